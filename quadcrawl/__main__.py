@@ -1,0 +1,7 @@
+"""Allow ``python -m quadcrawl``."""
+
+import sys
+
+from quadcrawl.cli import main
+
+sys.exit(main())

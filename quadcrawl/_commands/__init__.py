@@ -1,0 +1,1 @@
+"""Implementations of the ``quadcrawl`` subcommands, one module each (private)."""
