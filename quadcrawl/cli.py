@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "ik": "cylinder lengths of one foot tip (inverse kinematics, eqs 1-14)",
     "fk": "foot tip of three cylinder lengths (forward kinematics, eqs 15-25)",
     "derive": "write the derived equations (LaTeX, Markdown) and a workspace summary",
+    "bezier": "Bezier swing trajectories of the paper (eqs 26-36)",
 }
 
 EXIT_USAGE = 2
@@ -39,7 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, help_text in COMMANDS.items():
-        module = importlib.import_module(_module_name(name))
+        try:
+            module = importlib.import_module(_module_name(name))
+        except ModuleNotFoundError as error:  # a subcommand still under construction
+            if error.name != _module_name(name):
+                raise
+            continue
         command_parser = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(command_parser)
         command_parser.set_defaults(_module=module)

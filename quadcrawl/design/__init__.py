@@ -1,1 +1,40 @@
-"""quadcrawl.design."""
+"""The robot description: dataclasses, the TOML loader and the reference robot."""
+
+from quadcrawl.design.design import (
+    LEGS,
+    MCGHEE_FRANK_SEQUENCE,
+    PAPER_SEQUENCE,
+    Body,
+    Cylinder,
+    Cylinders,
+    Design,
+    Fpfc,
+    Gait,
+    Hips,
+    Hydraulics,
+    LegGeometry,
+    LegMasses,
+    Payload,
+    Stability,
+)
+from quadcrawl.design.loader import load_design, reference_toml
+
+__all__ = [
+    "LEGS",
+    "MCGHEE_FRANK_SEQUENCE",
+    "PAPER_SEQUENCE",
+    "Body",
+    "Cylinder",
+    "Cylinders",
+    "Design",
+    "Fpfc",
+    "Gait",
+    "Hips",
+    "Hydraulics",
+    "LegGeometry",
+    "LegMasses",
+    "Payload",
+    "Stability",
+    "load_design",
+    "reference_toml",
+]

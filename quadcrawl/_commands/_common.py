@@ -1,0 +1,59 @@
+"""Helpers shared by the subcommands: design loading, output folders, JSON printing."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from quadcrawl.design import Design, load_design
+from quadcrawl.errors import QuadcrawlError
+
+
+def add_design_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--design FILE`` (default: the reference robot)."""
+    parser.add_argument("--design", metavar="FILE", default=None,
+                        help="robot design TOML (default: the reference robot)")
+
+
+def add_json_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--json`` (machine-readable output on stdout)."""
+    parser.add_argument("--json", action="store_true", help="print JSON on stdout")
+
+
+def design_of(args: argparse.Namespace) -> Design:
+    """Load and check the design named by ``--design`` (mechanism check included)."""
+    from quadcrawl.kinematics.workspace import check_design
+
+    design = load_design(args.design)
+    check_design(design)
+    return design
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def output_dir(path: str) -> Path:
+    """Create (if needed) and return an output folder; refuse a path that is a file."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise QuadcrawlError(f"--out {path}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def print_json(data: Any) -> None:
+    """Print ``data`` as indented JSON on stdout."""
+    json.dump(data, sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")

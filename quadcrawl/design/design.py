@@ -1,0 +1,285 @@
+"""The robot description: frozen dataclasses, SI units, angles in radians.
+
+The TOML file speaks degrees (keys ending in ``_deg``); these classes hold radians, and
+the conversion happens in one place, :mod:`quadcrawl.design.loader`. Field metadata
+tells the loader the TOML key, the unit and the check a value must pass.
+
+Frames (REP-103): the body frame has x forward, y left, z up, its origin at the body's
+geometric centre. Each leg's *paper frame* (the frame of the paper's eqs 1-25) has its
+origin at the hip, x forward, z toward the ground and y completing a right-handed
+frame (so y points to the robot's right); see :mod:`quadcrawl.kinematics.frames`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+#: Leg names in the canonical array order used everywhere (arrays of shape (4, ...)).
+LEGS: tuple[str, ...] = ("LF", "RF", "LB", "RB")
+
+#: The paper's crawl order (section 3.1): left front, left back, right front, right back.
+PAPER_SEQUENCE: tuple[str, ...] = ("LF", "LB", "RF", "RB")
+
+#: McGhee and Frank's optimal crawl (wave) order for a quadruped, a cyclic rotation of
+#: LB, LF, RB, RF (hind before fore on each side).
+MCGHEE_FRANK_SEQUENCE: tuple[str, ...] = ("LF", "RB", "RF", "LB")
+
+
+def _meta(toml: str | None = None, unit: str = "", check: str = "finite") -> dict[str, Any]:
+    """Field metadata: TOML key (if it differs), unit as written in TOML, check name."""
+    return {"toml": toml, "unit": unit, "check": check}
+
+
+def _length(toml: str | None = None) -> Any:
+    return field(metadata=_meta(toml, "m", "positive"))
+
+
+def _angle(toml: str) -> Any:
+    return field(metadata=_meta(toml, "deg", "angle"))
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """Leg mechanism of the paper (Figs 2-3), in the paper's symbols.
+
+    Attributes:
+        L: Sagittal link parameter [m]; the hip-to-ankle distance is 4 L cos(alpha) (eq 7).
+        L_ft: Foot length, from ankle to foot tip [m] (eq 5).
+        D_h: Hip-to-body-mount distance of the up and down cylinders [m] (eqs 12-13).
+        D_up: Hip-to-link mount distance of the up cylinder [m] (eq 12).
+        D_dn: Hip-to-link mount distance of the down cylinder [m] (eq 13).
+        D_up_s: Abduction-axis-to-mount distance, upper mount of the swing cylinder [m].
+        D_dn_s: Abduction-axis-to-mount distance, lower mount of the swing cylinder [m].
+        lambda_l, lambda_s, lambda_up, lambda_dn, lambda_up_s, lambda_dn_s: Fixed mounting
+            angles of eqs 9-11 [rad].
+    """
+
+    L: float = _length()
+    L_ft: float = _length()
+    D_h: float = _length()
+    D_up: float = _length()
+    D_dn: float = _length()
+    D_up_s: float = _length()
+    D_dn_s: float = _length()
+    lambda_l: float = _angle("lambda_l_deg")
+    lambda_s: float = _angle("lambda_s_deg")
+    lambda_up: float = _angle("lambda_up_deg")
+    lambda_dn: float = _angle("lambda_dn_deg")
+    lambda_up_s: float = _angle("lambda_up_s_deg")
+    lambda_dn_s: float = _angle("lambda_dn_s_deg")
+
+    def as_dict(self) -> dict[str, float]:
+        """The parameters by the paper's symbol (SI units, radians)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """One hydraulic cylinder: pin-to-pin stroke limits and actuator limits.
+
+    Attributes:
+        min: Fully retracted pin-to-pin length [m].
+        max: Fully extended pin-to-pin length [m].
+        max_speed: Largest rod speed [m/s].
+        max_force: Largest rod force, either direction [N].
+    """
+
+    min: float = _length()
+    max: float = _length()
+    max_speed: float = field(metadata=_meta(None, "m/s", "positive"))
+    max_force: float = field(metadata=_meta(None, "N", "positive"))
+
+
+@dataclass(frozen=True)
+class Cylinders:
+    """The leg's three cylinders: up and down (sagittal plane), sw (abduction)."""
+
+    up: Cylinder
+    dn: Cylinder
+    sw: Cylinder
+
+    def as_tuple(self) -> tuple[Cylinder, Cylinder, Cylinder]:
+        """The cylinders in the order (up, dn, sw) used by every array."""
+        return (self.up, self.dn, self.sw)
+
+
+@dataclass(frozen=True)
+class Hips:
+    """Hip (abduction axis) positions in the body frame [m], REP-103 axes."""
+
+    LF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    RF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    LB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    RB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+
+    def of(self, leg: str) -> tuple[float, float, float]:
+        """Hip position of one leg [m]."""
+        return getattr(self, leg)
+
+
+@dataclass(frozen=True)
+class Body:
+    """The body (trunk) as a rigid box.
+
+    Attributes:
+        size: Box length, width, height along body x, y, z [m].
+        mass: Body mass without legs and payload [kg].
+        inertia: Principal moments about the body's centre of mass, Ixx, Iyy, Izz [kg m^2].
+        com: Centre of mass in the body frame [m].
+    """
+
+    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
+    mass: float = field(metadata=_meta(None, "kg", "positive"))
+    inertia: tuple[float, float, float] = field(
+        metadata=_meta(None, "kg m^2", "positive_vector3"))
+    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+
+
+@dataclass(frozen=True)
+class LegMasses:
+    """Masses of one leg's links [kg] and the foot sphere radius [m].
+
+    Attributes:
+        hip: Abduction link (rotates about the body x axis).
+        thigh: Link l of the sagittal mechanism (hip pitch).
+        shank: Link s of the sagittal mechanism.
+        foot: Foot segment of length L_ft.
+        foot_radius: Radius of the spherical foot whose centre is the foot tip [m].
+    """
+
+    hip: float = field(metadata=_meta(None, "kg", "positive"))
+    thigh: float = field(metadata=_meta(None, "kg", "positive"))
+    shank: float = field(metadata=_meta(None, "kg", "positive"))
+    foot: float = field(metadata=_meta(None, "kg", "positive"))
+    foot_radius: float = _length()
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A payload rigidly fixed to the body.
+
+    Attributes:
+        mass: Payload mass [kg]; zero means no payload.
+        com: Its centre of mass in the body frame [m].
+        size: Box size for inertia and drawing [m].
+    """
+
+    mass: float = field(metadata=_meta(None, "kg", "nonnegative"))
+    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
+
+
+@dataclass(frozen=True)
+class Gait:
+    """Crawl gait settings.
+
+    Attributes:
+        sequence: Swing order of the legs, a permutation of :data:`LEGS`.
+        duty_factor: Fraction of the cycle a foot is on the ground, in (0.75, 1).
+        period: Cycle period [s].
+        step_length: Stride, the foot displacement per swing [m].
+        step_height: Swing apex above the stance foot [m].
+        stance_height: Hip-to-foot-tip distance along the paper's z in stance [m].
+        foot_x: Foot x offset from the hip at mid-stance, body x [m].
+        foot_y: Outward foot offset from the hip, body y (positive = away from the body) [m].
+    """
+
+    sequence: tuple[str, ...] = field(metadata=_meta(None, "", "sequence"))
+    duty_factor: float = field(metadata=_meta(None, "", "duty_factor"))
+    period: float = field(metadata=_meta("period_s", "s", "positive"))
+    step_length: float = _length()
+    step_height: float = _length()
+    stance_height: float = _length()
+    foot_x: float = field(metadata=_meta(None, "m", "finite"))
+    foot_y: float = field(metadata=_meta(None, "m", "finite"))
+
+    @property
+    def swing_duration(self) -> float:
+        """Swing time of one foot [s]."""
+        return (1.0 - self.duty_factor) * self.period
+
+    @property
+    def body_speed(self) -> float:
+        """Steady body speed [m/s]: one stride per cycle."""
+        return self.step_length / self.period
+
+
+@dataclass(frozen=True)
+class Fpfc:
+    """Force-Posture Feedback Compensation settings (paper section 4).
+
+    Attributes:
+        theta1: Pitch threshold [rad] (paper: 5 deg).
+        theta2: Roll threshold [rad] (paper: 5 deg).
+        delta1: Roll gain, leg length per roll angle [m/rad].
+        delta2: Pitch gain, leg length per pitch angle [m/rad].
+        mode: ``"derived"`` (REP-103 levelling law) or ``"paper"`` (eqs 37-44 literally).
+        contact_force: Normal force above which a foot counts as touching [N].
+    """
+
+    theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
+    theta2: float = field(metadata=_meta("theta2_deg", "deg", "positive_angle"))
+    delta1: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
+    delta2: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
+    mode: str = field(metadata=_meta(None, "", "fpfc_mode"))
+    contact_force: float = field(metadata=_meta(None, "N", "positive"))
+
+
+@dataclass(frozen=True)
+class Stability:
+    """Static stability requirements.
+
+    Attributes:
+        required_margin: Smallest static stability margin the body sway must keep [m].
+        sway: Whether plans use a body-sway trajectory (see the margins tools).
+    """
+
+    required_margin: float = field(metadata=_meta(None, "m", "nonnegative"))
+    sway: bool = field(metadata=_meta(None, "", "bool"))
+
+
+@dataclass(frozen=True)
+class Hydraulics:
+    """Servo model of the cylinders for simulation.
+
+    Attributes:
+        bandwidth: First-order tracking bandwidth of a cylinder position servo [1/s].
+    """
+
+    bandwidth: float = field(metadata=_meta("bandwidth_per_s", "1/s", "positive"))
+
+
+@dataclass(frozen=True)
+class Design:
+    """A complete robot design.
+
+    Attributes:
+        name: Human-readable name.
+        source: Where it was loaded from (file path or ``"<reference>"``).
+    """
+
+    name: str = field(metadata=_meta(None, "", "text"))
+    leg: LegGeometry
+    cylinders: Cylinders
+    hips: Hips
+    body: Body
+    leg_masses: LegMasses
+    payload: Payload
+    gait: Gait
+    fpfc: Fpfc
+    stability: Stability
+    hydraulics: Hydraulics
+    source: str = field(default="<reference>", metadata=_meta(None, "", "internal"))
+
+    @property
+    def total_mass(self) -> float:
+        """Body, payload and four legs [kg]."""
+        m = self.leg_masses
+        return self.body.mass + self.payload.mass + 4 * (m.hip + m.thigh + m.shank + m.foot)
+
+
+def deg(value_rad: float) -> float:
+    """Radians to degrees, for output at the edges."""
+    return math.degrees(value_rad)

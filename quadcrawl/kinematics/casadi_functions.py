@@ -1,0 +1,68 @@
+"""CasADi SX functions of the leg kinematics, with their automatic derivatives.
+
+Built by evaluating :mod:`quadcrawl.kinematics.equations` with the CasADi backend, with
+the design's geometry baked in as constants, so the functions are ready for C code
+generation (:mod:`quadcrawl.export`). Functions are cached per geometry.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi
+
+from quadcrawl.design.design import LegGeometry
+from quadcrawl.kinematics.backend import CASADI
+from quadcrawl.kinematics.equations import CYLINDERS, FOOT, FORWARD, INVERSE, evaluate
+
+
+def _chain_outputs(steps: tuple, inputs: tuple[str, ...], outputs: tuple[str, ...],
+                   leg: LegGeometry, symbol: str) -> tuple[casadi.SX, casadi.SX]:
+    arg = casadi.SX.sym(symbol, 3)
+    known = {**leg.as_dict(), **{name: arg[i] for i, name in enumerate(inputs)}}
+    values = evaluate(steps, CASADI, known)
+    return arg, casadi.vertcat(*(values[name] for name in outputs))
+
+
+@lru_cache(maxsize=32)
+def ik_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_ik(p[3]) -> cy[3]``: foot tip in the paper's leg frame [m] to (up, dn, sw) [m]."""
+    p, cy = _chain_outputs(INVERSE, FOOT, CYLINDERS, leg, "p")
+    return casadi.Function("leg_ik", [p], [cy], ["p"], ["cy"])
+
+
+@lru_cache(maxsize=32)
+def fk_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_fk(cy[3]) -> p[3]``: cylinder lengths [m] to the foot tip in the leg frame [m]."""
+    cy, p = _chain_outputs(FORWARD, CYLINDERS, FOOT, leg, "cy")
+    return casadi.Function("leg_fk", [cy], [p], ["cy"], ["p"])
+
+
+@lru_cache(maxsize=32)
+def ik_jacobian_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_ik_jac(p[3]) -> J[3x3]`` with ``J = d cy / d p`` (cylinder speed per foot speed)."""
+    p, cy = _chain_outputs(INVERSE, FOOT, CYLINDERS, leg, "p")
+    return casadi.Function("leg_ik_jac", [p], [casadi.jacobian(cy, p)], ["p"], ["J"])
+
+
+@lru_cache(maxsize=32)
+def fk_jacobian_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_fk_jac(cy[3]) -> J[3x3]`` with ``J = d p / d cy`` (foot speed per cylinder speed)."""
+    cy, p = _chain_outputs(FORWARD, CYLINDERS, FOOT, leg, "cy")
+    return casadi.Function("leg_fk_jac", [cy], [casadi.jacobian(p, cy)], ["cy"], ["J"])
+
+
+@lru_cache(maxsize=32)
+def ik_rates_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_ik_rates(p, v, a) -> (cy, cy_dot, cy_ddot)`` along a foot motion.
+
+    With foot position ``p`` [m], velocity ``v`` [m/s] and acceleration ``a`` [m/s^2] in the
+    leg frame: ``cy_dot = J v`` and ``cy_ddot = J a + (d J / dt) v``, exact by forward-mode AD.
+    """
+    p, cy = _chain_outputs(INVERSE, FOOT, CYLINDERS, leg, "p")
+    v = casadi.SX.sym("v", 3)
+    a = casadi.SX.sym("a", 3)
+    cy_dot = casadi.jtimes(cy, p, v)
+    cy_ddot = casadi.jtimes(cy, p, a) + casadi.jtimes(cy_dot, p, v)
+    return casadi.Function("leg_ik_rates", [p, v, a], [cy, cy_dot, cy_ddot],
+                           ["p", "v", "a"], ["cy", "cy_dot", "cy_ddot"])

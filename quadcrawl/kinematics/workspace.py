@@ -1,0 +1,123 @@
+"""Workspace of a design: can the mechanism stand and walk inside its strokes?
+
+:func:`check_design` is the mechanism check the TOML loader cannot make on its own
+(it needs eqs 1-14); :func:`workspace_summary` is the table ``quadcrawl derive`` writes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadcrawl.design.design import Design
+from quadcrawl.errors import DesignError, WorkspaceError
+from quadcrawl.kinematics.equations import CYLINDERS
+from quadcrawl.kinematics.leg import inverse_kinematics, inverse_solution
+
+#: The paper's foot workspace: step 0.33 m (eq 31) and step height 0.2 m (eq 36).
+PAPER_STEP_LENGTH = 0.33
+PAPER_STEP_HEIGHT = 0.2
+
+#: Which design keys to look at when a workspace condition fails.
+_SUSPECTS = {
+    "z_p": "gait.stance_height",
+    "L_p'": "leg.L, leg.L_ft, gait.stance_height",
+    "beta_up": "leg.lambda_l_deg, leg.lambda_up_deg",
+    "beta_dn": "leg.lambda_s_deg, leg.lambda_dn_deg",
+    "beta_sw": "leg.lambda_up_s_deg, leg.lambda_dn_s_deg",
+    "cy_up": "cylinders.up",
+    "cy_dn": "cylinders.dn",
+    "cy_sw": "cylinders.sw",
+}
+
+
+def gait_box(design: Design, step_length: float | None = None,
+             step_height: float | None = None, n: int = 9) -> np.ndarray:
+    """Grid of foot tips [m] in the leg frame spanning a stride and a swing height.
+
+    x spans ``foot_x +- step_length / 2``, z spans ``stance_height - step_height`` to
+    ``stance_height``, y is the nominal foot offset (body y outward is leg -y for the
+    left legs; all legs share the leg frame, so both signs are included).
+    """
+    g = design.gait
+    half = (g.step_length if step_length is None else step_length) / 2
+    height = g.step_height if step_height is None else step_height
+    xs = np.linspace(g.foot_x - half, g.foot_x + half, n)
+    zs = np.linspace(g.stance_height - height, g.stance_height, n)
+    ys = np.array(sorted({-g.foot_y, g.foot_y}))
+    grid = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1)
+    return grid.reshape(-1, 3)
+
+
+def _suspects(error: WorkspaceError) -> str:
+    for token, keys in _SUSPECTS.items():
+        if error.condition.startswith(token):
+            return keys
+    return "leg"
+
+
+def check_design(design: Design) -> None:
+    """Raise DesignError if the design cannot stand or take its own gait's steps.
+
+    Every foot tip of :func:`gait_box` must be inside the workspace and the strokes.
+    """
+    try:
+        inverse_kinematics(design.leg, gait_box(design), design.cylinders)
+    except WorkspaceError as error:
+        raise DesignError(
+            f"the gait's foot workspace (stride {design.gait.step_length} m, step height "
+            f"{design.gait.step_height} m at stance height {design.gait.stance_height} m) "
+            f"is not reachable: {error}", design.source, _suspects(error)) from error
+
+
+@dataclass(frozen=True)
+class StrokeUse:
+    """How much of one cylinder's stroke a workspace needs [m]."""
+
+    cylinder: str
+    stroke_min: float
+    stroke_max: float
+    needed_min: float
+    needed_max: float
+
+    @property
+    def inside(self) -> bool:
+        """Whether the needed range lies within the stroke."""
+        return self.stroke_min <= self.needed_min and self.needed_max <= self.stroke_max
+
+
+def stroke_use(design: Design, points: np.ndarray) -> list[StrokeUse]:
+    """Cylinder length ranges needed to reach ``points`` [m] (no stroke check)."""
+    lengths = inverse_kinematics(design.leg, points)
+    return [StrokeUse(name, c.min, c.max, float(lengths[:, i].min()),
+                      float(lengths[:, i].max()))
+            for i, (name, c) in enumerate(zip(CYLINDERS, design.cylinders.as_tuple()))]
+
+
+def workspace_summary(design: Design) -> dict:
+    """Stroke use of the gait and of the paper's workspace, and the joint ranges, as JSON."""
+    gait_points = gait_box(design)
+    paper_points = gait_box(design, PAPER_STEP_LENGTH, PAPER_STEP_HEIGHT)
+    solution = inverse_solution(design.leg, paper_points)
+    angles = {name: [float(np.degrees(solution[name].min())),
+                     float(np.degrees(solution[name].max()))]
+              for name in ("theta_sw", "theta", "alpha", "beta_up", "beta_dn", "beta_sw")}
+
+    def table(points: np.ndarray) -> dict:
+        return {u.cylinder: {"stroke_m": [u.stroke_min, u.stroke_max],
+                             "needed_m": [u.needed_min, u.needed_max], "inside": u.inside}
+                for u in stroke_use(design, points)}
+
+    return {
+        "design": design.name,
+        "source": design.source,
+        "gait_workspace": {"step_length_m": design.gait.step_length,
+                           "step_height_m": design.gait.step_height,
+                           "stance_height_m": design.gait.stance_height,
+                           "cylinders": table(gait_points)},
+        "paper_workspace": {"step_length_m": PAPER_STEP_LENGTH,
+                            "step_height_m": PAPER_STEP_HEIGHT,
+                            "cylinders": table(paper_points),
+                            "angle_ranges_deg": angles},
+    }
