@@ -302,9 +302,9 @@ def _triangle_conditions(name: str, number: str, a: str, b: str) -> tuple[Condit
         return _cosine_rule_cos(side_a, side_b, opposite)
 
     low = Condition(f"{cylinder} > |{a} - {b}|: mount triangle not flat (eq {number})", "",
-                    lambda m, sa, sb, c: 1 + cosine(m, sa, sb, c), (a, b, cylinder))
+                    lambda m, sa, sb, c: 1 - cosine(m, sa, sb, c), (a, b, cylinder))
     high = Condition(f"{cylinder} < {a} + {b}: mount triangle not flat (eq {number})", "",
-                     lambda m, sa, sb, c: 1 - cosine(m, sa, sb, c), (a, b, cylinder))
+                     lambda m, sa, sb, c: 1 + cosine(m, sa, sb, c), (a, b, cylinder))
     return low, high
 
 

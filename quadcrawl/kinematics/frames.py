@@ -10,6 +10,9 @@ legs identical to it, see ``docs/errata.md``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -36,3 +39,20 @@ def vector_body_to_leg(vector_body: ArrayLike) -> NDArray[np.float64]:
 def vector_leg_to_body(vector_leg: ArrayLike) -> NDArray[np.float64]:
     """A free vector (velocity, force) from leg axes to body axes."""
     return np.asarray(vector_leg, dtype=float) @ BODY_TO_LEG
+
+
+def axes_body_to_leg(components: Sequence[Any]) -> tuple[Any, Any, Any]:
+    """``components @ BODY_TO_LEG`` for three scalars of any math backend.
+
+    For code written over a :class:`~quadcrawl.kinematics.backend.MathBackend` (CasADi SX,
+    SymPy, NumPy arrays of one component each). The rotation is its own inverse, so the
+    same function maps leg axes back to body axes. Zero entries of the matrix are skipped.
+    """
+    out = []
+    for i in range(3):
+        terms = [components[j] * float(BODY_TO_LEG[j, i]) for j in range(3) if BODY_TO_LEG[j, i]]
+        total = terms[0]
+        for term in terms[1:]:
+            total = total + term
+        out.append(total)
+    return out[0], out[1], out[2]

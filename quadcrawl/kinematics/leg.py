@@ -64,7 +64,7 @@ def _check(conditions: Sequence[Condition], values: dict[str, Any]) -> None:
 
 def _stroke_conditions(cylinders: Cylinders) -> tuple[Condition, ...]:
     out = []
-    for name, cylinder in zip(CYLINDERS, cylinders.as_tuple()):
+    for name, cylinder in zip(CYLINDERS, cylinders.as_tuple(), strict=True):
         lo, hi = cylinder.min, cylinder.max
         out.append(Condition(f"{name} >= {lo:g} m (stroke min)", "m",
                              lambda m, c, lo=lo: c - lo + 1e-12, (name,)))
@@ -195,8 +195,9 @@ def cylinder_rates(leg: LegGeometry, foot: ArrayLike, velocity: ArrayLike,
 
     Args:
         leg: The leg geometry.
-        foot, velocity, acceleration: Foot tip position [m], velocity [m/s] and
-            acceleration [m/s^2] in the leg frame, each of shape (..., 3).
+        foot: Foot tip position [m] in the leg frame, shape (..., 3).
+        velocity: Foot velocity [m/s], same shape.
+        acceleration: Foot acceleration [m/s^2], same shape.
     """
     points = _as_points(foot, "foot tip")
     inverse_solution(leg, points)

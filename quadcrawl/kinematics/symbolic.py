@@ -110,21 +110,21 @@ def factored_jacobians() -> tuple[sympy.Matrix, sympy.Matrix]:
     """
     q = [symbol(n) for n in JOINTS]
     tail = tuple(s for s in FORWARD if s.number in {"21", "22", "23", "24", "25"})
-    values = evaluate(tail, SYMPY, {**{n: symbol(n) for n in GEOMETRY}, **dict(zip(JOINTS, q))})
+    known = {**{n: symbol(n) for n in GEOMETRY}, **dict(zip(JOINTS, q, strict=True))}
+    values = evaluate(tail, SYMPY, known)
     foot = sympy.Matrix([values[n] for n in FOOT])
     g = sympy.simplify(foot.jacobian(q))
-    ik = {**{n: symbol(n) for n in GEOMETRY}, **dict(zip(JOINTS, q)),
-          "theta": (q[0] + q[1]) / 2}
+    ik = {**known, "theta": (q[0] + q[1]) / 2}
     lengths = evaluate(tuple(s for s in INVERSE if s.number in {"9", "10", "11", "12", "13",
                                                                  "14"}), SYMPY, ik)
-    d = sympy.diag(*(sympy.diff(lengths[c], qi) for c, qi in zip(CYLINDERS, q)))
+    d = sympy.diag(*(sympy.diff(lengths[c], qi) for c, qi in zip(CYLINDERS, q, strict=True)))
     return g, sympy.simplify(d)
 
 
 def equations() -> list[DerivedEquation]:
     """Every equation of section 2, in the paper's numbering, plus the Jacobians."""
     out = _step_equations(INVERSE)
-    for name, expr in zip(CYLINDERS, closed_form_ik()):
+    for name, expr in zip(CYLINDERS, closed_form_ik(), strict=True):
         out.append(DerivedEquation("IK", f"closed form of {name} (eqs 1-14 composed)",
                                    f"{LATEX_NAMES[name]} = {latex(expr)}"))
     out += _step_equations(FORWARD)

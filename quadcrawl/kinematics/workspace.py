@@ -1,4 +1,4 @@
-"""Workspace of a design: can the mechanism stand and walk inside its strokes?
+"""Workspace of a design: whether the mechanism can stand and walk inside its strokes.
 
 :func:`check_design` is the mechanism check the TOML loader cannot make on its own
 (it needs eqs 1-14); :func:`workspace_summary` is the table ``quadcrawl derive`` writes.
@@ -92,7 +92,7 @@ def stroke_use(design: Design, points: np.ndarray) -> list[StrokeUse]:
     lengths = inverse_kinematics(design.leg, points)
     return [StrokeUse(name, c.min, c.max, float(lengths[:, i].min()),
                       float(lengths[:, i].max()))
-            for i, (name, c) in enumerate(zip(CYLINDERS, design.cylinders.as_tuple()))]
+            for i, (name, c) in enumerate(zip(CYLINDERS, design.cylinders.as_tuple(), strict=True))]
 
 
 def workspace_summary(design: Design) -> dict:

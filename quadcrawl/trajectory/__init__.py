@@ -1,1 +1,82 @@
-"""quadcrawl.trajectory."""
+"""quadcrawl.trajectory: Bezier curves, constraint-based construction, swing trajectories."""
+
+from quadcrawl.trajectory.bezier import BezierCurve, PiecewiseBezier, piecewise
+from quadcrawl.trajectory.constraints import (
+    BezierProblem,
+    Bound,
+    Constraint,
+    CurveVariables,
+    Reduction,
+    conditions_at,
+    exact_control_points,
+    reduce,
+    solve,
+    solve_exact,
+)
+from quadcrawl.trajectory.feasibility import (
+    FeasibilityReport,
+    Finding,
+    Peak,
+    check_gait,
+    check_plan,
+)
+from quadcrawl.trajectory.gait import (
+    CrawlGait,
+    Frame,
+    body_state,
+    body_sway,
+    cycle_fraction,
+    foot_body,
+    foot_leg,
+    foot_world,
+    phase,
+)
+from quadcrawl.trajectory.plan import (
+    GaitPlan,
+    Motion,
+    leg_cylinders,
+    plan_gait,
+    plan_motion,
+    with_cylinders,
+)
+from quadcrawl.trajectory.swing import Apex, swing_foot, swing_x, swing_z
+
+__all__ = [
+    "Apex",
+    "BezierCurve",
+    "BezierProblem",
+    "Bound",
+    "Constraint",
+    "CrawlGait",
+    "CurveVariables",
+    "FeasibilityReport",
+    "Finding",
+    "Frame",
+    "GaitPlan",
+    "Motion",
+    "Peak",
+    "PiecewiseBezier",
+    "Reduction",
+    "body_state",
+    "body_sway",
+    "check_gait",
+    "check_plan",
+    "conditions_at",
+    "cycle_fraction",
+    "exact_control_points",
+    "foot_body",
+    "foot_leg",
+    "foot_world",
+    "leg_cylinders",
+    "phase",
+    "piecewise",
+    "plan_gait",
+    "plan_motion",
+    "reduce",
+    "solve",
+    "solve_exact",
+    "swing_foot",
+    "swing_x",
+    "swing_z",
+    "with_cylinders",
+]

@@ -11,6 +11,7 @@ normalisation above is what makes its numbers come out (see ``docs/errata_trajec
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from math import comb, factorial, isfinite
@@ -19,7 +20,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.errors import TrajectoryError
-import itertools
 
 #: How far outside ``[t0, t1]`` a time may lie (relative to the duration) and still be
 #: taken as the nearest end: room for the rounding of ``t0 + duration``.
@@ -179,9 +179,12 @@ class BezierCurve:
             raise TrajectoryError(f"derivative order must be an integer >= 0, got {order!r}")
         if order == 0:
             return self
-        matrix = derivative_matrix(self.degree, int(order), self.duration)
-        points = np.tensordot(matrix, self.control_points, axes=1)
-        return BezierCurve(points, self.t0, self.t1)
+        if order > self.degree:
+            return BezierCurve(np.zeros((1, *self.value_shape)), self.t0, self.t1)
+        scale = factorial(self.degree) / factorial(self.degree - order) / self.duration**order
+        # difference first, then scale: equal control points give an exact zero
+        return BezierCurve(scale * np.diff(self.control_points, n=int(order), axis=0),
+                           self.t0, self.t1)
 
     def power_coefficients(self) -> NDArray[np.float64]:
         r"""Coefficients :math:`c_0 \dots c_n` with :math:`B(t) = \sum_k c_k (t - t_0)^k`.
@@ -190,12 +193,10 @@ class BezierCurve:
             Read-only array shaped like ``control_points``; :math:`c_k` is in units of the
             curve per :math:`s^k`.
         """
-        n = self.degree
-        matrix = np.array(
-            [[comb(n, k) * comb(k, j) * (-1) ** (k - j) / self.duration**k if j <= k else 0.0
-              for j in range(n + 1)] for k in range(n + 1)]
-        )
-        return _read_only(np.tensordot(matrix, self.control_points, axes=1))
+        n, points = self.degree, self.control_points
+        rows = [comb(n, k) / self.duration**k * np.diff(points, n=k, axis=0)[0]
+                for k in range(n + 1)]
+        return _read_only(np.array(rows))
 
     @classmethod
     def from_power_coefficients(
@@ -377,7 +378,8 @@ class PiecewiseBezier:
             :math:`s^k`; all zero where the curve is :math:`C^k`.
         """
         jumps = [
-            np.asarray(right.derivative(order)(right.t0)) - np.asarray(left.derivative(order)(left.t1))
+            np.asarray(right.derivative(order)(right.t0))
+            - np.asarray(left.derivative(order)(left.t1))
             for left, right in zip(self.pieces, self.pieces[1:], strict=False)
         ]
         return np.array(jumps).reshape((len(jumps), *self.value_shape))

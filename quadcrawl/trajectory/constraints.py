@@ -17,6 +17,7 @@ joints. Every condition is linear in the stacked control points, :math:`A P = b`
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from math import comb, factorial
@@ -66,7 +67,8 @@ def _value_array(value: ArrayLike, name: str, allow_inf: bool = False) -> NDArra
         raise TrajectoryError(f"{name} must be a number or a 1-D vector, got shape {array.shape}")
     bad = np.isnan(array) if allow_inf else ~np.isfinite(array)
     if np.any(bad):
-        raise TrajectoryError(f"{name} must be {'a number' if allow_inf else 'finite'}, got {value!r}")
+        expected = "a number" if allow_inf else "finite"
+        raise TrajectoryError(f"{name} must be {expected}, got {value!r}")
     array.flags.writeable = False
     return array
 
@@ -102,7 +104,9 @@ class Constraint:
         return f"{name}({self.time:g})={value}"
 
 
-def conditions_at(time: float, values: Sequence[ArrayLike], piece: int = 0) -> tuple[Constraint, ...]:
+def conditions_at(
+    time: float, values: Sequence[ArrayLike], piece: int = 0
+) -> tuple[Constraint, ...]:
     """Return the constraints :math:`B^{(k)}(t) = v_k` for ``k = 0, 1, ...`` of ``values``.
 
     Example: ``conditions_at(0.0, (z0, 0.0, 0.0))`` is lift-off at rest.
@@ -212,7 +216,7 @@ class BezierProblem:
 
 
 def _rational(x: float) -> sympy.Rational:
-    """The decimal ``repr(x)`` as an exact rational (0.0975 -> 39/400)."""
+    """Return the decimal ``repr(x)`` as an exact rational (0.0975 -> 39/400)."""
     return sympy.Rational(repr(float(x)))
 
 
@@ -247,7 +251,7 @@ def _row(problem: BezierProblem, piece: int, order: int, t: Any, exact: bool) ->
 
 
 def _rows(problem: BezierProblem) -> tuple[list[list[Any]], list[list[Any]], list[str]]:
-    """The exact linear system ``A P = B`` and a label per row."""
+    """Return the exact linear system ``A P = B`` and a label per row."""
     width = max(1, int(np.prod(problem.value_shape)))
     rows, rhs, labels = [], [], []
     for c in problem.constraints:
@@ -335,8 +339,10 @@ def _degree_suggestion(problem: BezierProblem, conditions: int) -> tuple[int, in
     return None
 
 
-def _split(problem: BezierProblem, joints: Sequence[tuple[int, float]], order: int) -> BezierProblem:
-    """``problem`` with piece ``p`` cut at each ``(p, t)`` of ``joints``, :math:`C^{order}` there."""
+def _split(
+    problem: BezierProblem, joints: Sequence[tuple[int, float]], order: int
+) -> BezierProblem:
+    """Return ``problem`` with piece ``p`` cut at each ``(p, t)`` of ``joints``, C^order there."""
     breaks, degrees, continuity = [problem.breakpoints[0]], [], []
     pieces_of: list[list[int]] = []
     for p in range(problem.pieces):
@@ -352,7 +358,8 @@ def _split(problem: BezierProblem, joints: Sequence[tuple[int, float]], order: i
     moved = []
     for c in problem.constraints:
         own = pieces_of[c.piece]
-        moved.append(replace(c, piece=next(i for i in own if c.time <= breaks[i + 1] or i == own[-1])))
+        piece = next(i for i in own if c.time <= breaks[i + 1] or i == own[-1])
+        moved.append(replace(c, piece=piece))
     return BezierProblem(tuple(breaks), tuple(moved), tuple(degrees), tuple(continuity))
 
 
@@ -383,7 +390,8 @@ def _split_text(problem: BezierProblem, joints: Sequence[tuple[int, float]], ord
         text = (f"split into {len(joints) + 1} {_degree_name(problem.degrees[0])} pieces joined "
                 f"at t = {times} s with C{order} continuity")
     else:
-        text = f"split piece(s) {sorted({p for p, _ in joints})} at t = {times} s with C{order} continuity"
+        split = sorted({p for p, _ in joints})
+        text = f"split piece(s) {split} at t = {times} s with C{order} continuity"
     if free:
         text += f" ({free} control points then left free for solve() to choose)"
     return text
@@ -445,7 +453,7 @@ def _curve(problem: BezierProblem, points: NDArray[np.float64]) -> PiecewiseBezi
 
 
 def solve_exact(problem: BezierProblem) -> PiecewiseBezier:
-    """The curve the conditions determine, from :func:`exact_control_points` rounded to floats."""
+    """Return the curve the conditions determine: :func:`exact_control_points` as floats."""
     blocks = exact_control_points(problem)
     points = np.array(sympy.Matrix.vstack(*blocks).tolist(), dtype=float)
     return _curve(problem, points)
@@ -575,51 +583,82 @@ def _check_bounds(rows: _BoundRows, points: NDArray[np.float64]) -> None:
         )
 
 
+def _flat_directions(hessian: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+    """Scale of a PSD Hessian and a basis of the directions it does not penalise.
+
+    A ridge on these directions makes the minimiser unique without biasing it: the linear
+    term of a bounded quadratic vanishes along them.
+    """
+    values, vectors = np.linalg.eigh(hessian)
+    scale = float(np.max(np.abs(values))) if values.size else 0.0
+    scale = scale or 1.0
+    return scale, vectors[:, values <= 1e-12 * scale]
+
+
+def _free_rows(rows: _BoundRows, null: NDArray[np.float64],
+               particular: NDArray[np.float64]) -> _BoundRows:
+    """Check the bound rows the free control points cannot move; return the others."""
+    movable = np.abs(rows.weights @ null).max(axis=1, initial=0.0) > 1e-12 * (
+        1.0 + np.abs(rows.weights).max(axis=1, initial=0.0))
+    fixed = _BoundRows(rows.weights[~movable], rows.lower[~movable], rows.upper[~movable],
+                       tuple(label for label, m in zip(rows.labels, movable, strict=True)
+                             if not m))
+    _check_bounds(fixed, particular)
+    return _BoundRows(rows.weights[movable], rows.lower[movable], rows.upper[movable],
+                      tuple(label for label, m in zip(rows.labels, movable, strict=True) if m))
+
+
+def _set_objective(opti: Any, reduction: Reduction, points: Any, z: Any, null: NDArray,
+                   objective: Callable[[CurveVariables], Any] | None, smoothness: int) -> None:
+    """Quadratic default (qrqp, scaled, unbiased ridge on flat directions) or callable (ipopt)."""
+    import casadi
+
+    variables = CurveVariables(reduction.problem, points)
+    if objective is not None:
+        opti.minimize(objective(variables))
+        opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
+                    {"print_level": 0, "sb": "yes", "tol": 1e-10})
+        return
+    scale, flat = _flat_directions(null.T @ _hessian(reduction.problem, smoothness) @ null)
+    ridge = casadi.sumsqr(casadi.mtimes(casadi.DM(flat.T), z))
+    opti.minimize(variables.squared_derivative_integral(smoothness) / scale + ridge)
+    opti.solver("qrqp", {"print_time": False, "print_iter": False, "print_header": False,
+                         "print_info": False, "error_on_fail": False})
+
+
 def _optimise(reduction: Reduction, rows: _BoundRows,
               objective: Callable[[CurveVariables], Any] | None, smoothness: int) -> NDArray:
-    """Free control points chosen by CasADi: qrqp for the quadratic, ipopt for a callable."""
+    """Free control points chosen by CasADi; the conditions hold by construction."""
     import casadi
 
     particular = np.array(reduction.particular.tolist(), dtype=float)
     null = np.array(reduction.nullspace.tolist(), dtype=float)
-    width = particular.shape[1]
+    rows = _free_rows(rows, null, particular)
     opti = casadi.Opti() if objective is not None else casadi.Opti("conic")
-    z = opti.variable(reduction.free, width)
+    z = opti.variable(reduction.free, particular.shape[1])
     points = casadi.DM(particular) + casadi.mtimes(casadi.DM(null), z)
-    if objective is None:
-        hz = null.T @ _hessian(reduction.problem, smoothness) @ null
-        scale = float(np.max(np.abs(hz))) or 1.0
-        cost = CurveVariables(reduction.problem, points).squared_derivative_integral(smoothness)
-        opti.minimize(cost / scale + 1e-12 * casadi.sumsqr(z))  # tiny ridge: unique minimiser
-        opti.solver("qrqp", {"print_time": False, "print_iter": False, "print_header": False,
-                             "print_info": False, "error_on_fail": True})
-    else:
-        opti.minimize(objective(CurveVariables(reduction.problem, points)))
-        opti.solver("ipopt", {"print_time": False, "error_on_fail": True},
-                    {"print_level": 0, "sb": "yes", "tol": 1e-10})
-    if rows.weights.shape[0]:
-        values = casadi.mtimes(casadi.DM(rows.weights), points)
-        finite = np.isfinite(rows.lower) | np.isfinite(rows.upper)
-        for i, c in np.argwhere(finite):
-            opti.subject_to(opti.bounded(
-                max(rows.lower[i, c], -1e20), values[int(i), int(c)], min(rows.upper[i, c], 1e20)
-            ))
+    _set_objective(opti, reduction, points, z, null, objective, smoothness)
+    values = casadi.mtimes(casadi.DM(rows.weights), points)
+    for i, c in np.argwhere(np.isfinite(rows.lower) | np.isfinite(rows.upper)):
+        low, high = max(rows.lower[i, c], -1e20), min(rows.upper[i, c], 1e20)
+        opti.subject_to(opti.bounded(low, values[int(i), int(c)], high))
     try:
         solution = opti.solve()
     except RuntimeError as error:
-        status = opti.stats().get("return_status", "failed")
+        found = re.search(r"return_status is '([^']*)'", str(error))
         raise TrajectoryError(
-            f"the optimiser found no curve meeting the bounds ({status}); check that the bounds "
-            "are compatible with the constraints, or raise the degree"
+            f"the optimiser found no curve meeting the bounds "
+            f"({found.group(1) if found else 'solver failed'}); check that the bounds are "
+            "compatible with the constraints, or raise the degree"
         ) from error
-    free = np.array(solution.value(z), dtype=float).reshape(reduction.free, width)
+    free = np.array(solution.value(z), dtype=float).reshape(z.shape)
     return particular + null @ free
 
 
 def solve(problem: BezierProblem, bounds: Sequence[Bound] = (),
           objective: Callable[[CurveVariables], Any] | None = None,
           smoothness: int = 3) -> PiecewiseBezier:
-    r"""The curve meeting the conditions: exact if they determine it, else optimal.
+    r"""Return the curve meeting the conditions: exact if they determine it, else optimal.
 
     Args:
         problem: Pieces, constraints and continuity.
@@ -629,6 +668,9 @@ def solve(problem: BezierProblem, bounds: Sequence[Bound] = (),
             :math:`\int \lVert B^{(k)}\rVert^2 dt` with :math:`k` = ``smoothness``
             (3: squared jerk), a quadratic solved by CasADi's ``qrqp``.
         smoothness: Derivative order :math:`k` of the default objective.
+
+    When the conditions determine the curve, no optimiser runs: the exact solution is
+    returned if it meets the bounds (the objective is moot).
 
     Raises:
         TrajectoryError: If the conditions are inconsistent (the message names the degree or

@@ -1,0 +1,73 @@
+"""``quadcrawl margins``: report files, JSON summary, clear errors, nothing overwritten."""
+
+import json
+
+import pytest
+
+from quadcrawl import cli
+from quadcrawl.output import MARKER
+
+FAST = ["--rate", "25", "--no-study"]
+
+
+def _run(capsys, *argv):
+    code = cli.main(["margins", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_summary_and_files(tmp_path, capsys):
+    code, out, _ = _run(capsys, "--out", str(tmp_path), "--json", "--sequence",
+                        "LF,LB,RF,RB", "--no-sway", *FAST)
+    assert code == 0
+    summary = json.loads(out)
+    for key in ("sequence", "sway", "min_static_margin_m", "min_longitudinal_margin_m",
+                "min_energy_margin_m", "critical_time_s"):
+        assert key in summary
+    assert summary["sequence"] == ["LF", "LB", "RF", "RB"] and summary["sway"] is False
+    assert summary["min_static_margin_m"] < 0  # the paper's order leaves the triangle
+    for name in ("margins.md", "margins.json", "margins_cycle.png", "support_top.png"):
+        assert MARKER.encode() in (tmp_path / name).read_bytes()[:512]
+    text = (tmp_path / "margins.md").read_text()
+    assert "![margins over the cycle](margins_cycle.png)" in text
+    assert json.loads((tmp_path / "margins.json").read_text())["critical_time_s"] == \
+        summary["critical_time_s"]
+
+
+def test_sway_and_study(tmp_path, capsys):
+    code, out, _ = _run(capsys, "--out", str(tmp_path), "--json", "--sequence", "paper",
+                        "--sway", "--rate", "25")
+    assert code == 0
+    summary = json.loads(out)
+    assert summary["sway"] is True
+    assert summary["min_static_margin_m"] >= summary["required_margin_m"] - 1e-9
+    assert summary["no_sway"]["min_static_margin_m"] < 0
+    for name in ("sway.png", "sequence_study.png", "sequence_study.csv"):
+        assert (tmp_path / name).exists()
+    # a second run replaces its own files
+    assert _run(capsys, "--out", str(tmp_path), "--sequence", "paper", *FAST)[0] == 0
+
+
+def test_foreign_file_is_not_overwritten(tmp_path, capsys):
+    (tmp_path / "support_top.png").write_text("my own picture")
+    code, _, err = _run(capsys, "--out", str(tmp_path), *FAST)
+    assert code == 2 and "refusing to overwrite" in err
+    assert (tmp_path / "support_top.png").read_text() == "my own picture"
+    assert not (tmp_path / "margins.md").exists()  # nothing written at all
+
+
+def test_impossible_sway_says_why(tmp_path, capsys):
+    design = tmp_path / "robot.toml"
+    design.write_text("[stability]\nrequired_margin = 0.4\n")
+    code, _, err = _run(capsys, "--design", str(design), "--out", str(tmp_path / "out"),
+                        "--sway", *FAST)
+    assert code == 2
+    assert "inscribed radius" in err and "required_margin" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_bad_sequence_is_a_usage_error(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["margins", "--out", str(tmp_path), "--sequence", "LF,LF,RF,RB"])
+    assert exit_info.value.code == 2
+    assert "permutation" in capsys.readouterr().err
