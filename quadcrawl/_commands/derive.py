@@ -42,7 +42,7 @@ def markdown(entries: list[DerivedEquation]) -> str:
 
 
 def tag(number: str) -> str:
-    """An equation label safe inside ``\\tag{}`` (underscores escaped)."""
+    r"""An equation label safe inside ``\tag{}`` (underscores escaped)."""
     return number.replace("_", r"\_")
 
 
