@@ -1,0 +1,489 @@
+r"""The Force-Posture Feedback Compensation controller (paper section 4) as one pure step.
+
+:func:`fpfc_step` maps ``(state, inputs)`` to ``(new_state, outputs)`` for one control
+tick and all four legs. It is written once over a
+:class:`~quadcrawl.kinematics.backend.MathBackend`: with NumPy it is the reference
+implementation (:class:`FpfcController`, batched over any leading axes), with CasADi it
+is the SX graph exported to C (:func:`fpfc_function`). Every vector is flat and of fixed
+size (:data:`STATE_NAMES`, :data:`INPUT_NAMES`, :data:`OUTPUT_NAMES`), so the C step
+takes the state in and gives it out, without allocation.
+
+What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.LEGS`):
+
+1. **Nominal plan.** The gait's phase and body-frame foot motion,
+   :func:`~quadcrawl.trajectory.gait.phase` and :func:`~quadcrawl.trajectory.gait.foot_body`
+   (the very functions the plans use). With ``use_contact = 0`` and the attitude law
+   idle (the paper's case 1, :math:`|\theta| < \theta_1`, :math:`|\phi| < \theta_2`) the
+   commands are exactly the planned cylinder lengths.
+2. **Contact** (``use_contact = 1``; the paper's obstacle and hole subcases). A foot
+   touches when its normal force exceeds ``design.fpfc.contact_force``.
+
+   * The swing aims ``touchdown_depth`` below the expected ground and leaves the ground
+     the foot stood on smoothly (the offset at lift-off fades out with the swing profile
+     of eq 31), so a normal touchdown is a contact, not a hole.
+   * *Obstacle:* a force in the descending part of the swing (progress >=
+     ``latch_progress``; earlier it is the leaving foot still loaded through the servo
+     lag) latches the ground height: the measured foot height (forward kinematics of the
+     measured cylinders, eqs 15-25) corrected by the measured roll and pitch, relative to
+     the nominal ground. The foot stops there for the rest of the swing and stays on that
+     ground through its stance.
+   * *Hole:* no force when the swing has ended: the foot keeps extending at
+     ``hole_speed`` until it touches (then latches as above) or has gone ``hole_depth``
+     deeper, within the strokes.
+   * Lift-off clears the latch.
+3. **Attitude** (``use_attitude = 1``): every leg's length changes by the law of
+   :mod:`quadcrawl.control.attitude` (eqs 37-44, mode ``design.fpfc.mode``) while it is
+   active.
+4. **Cylinders.** The foot targets go to each leg frame (:mod:`quadcrawl.kinematics.frames`)
+   and through the leg IK (eqs 1-14) evaluated on dual numbers, which gives the length
+   commands and their rates (the IK Jacobian times the commanded foot velocity) in one
+   pass. Targets beyond the leg's reach are pulled back and commands are clamped to the
+   strokes, so no NaN leaves the step; a clamped cylinder gets rate 0.
+
+The rates are the feed-forward of the plan and of the contact logic; the attitude
+changes are steps (the law is proportional to the measured angles) and add no rate.
+
+Heights: ``ground`` values are the ground under a foot relative to the nominal ground,
+positive up [m], in the level (yaw-only) frame of the body centre.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from math import cos, isfinite
+from typing import Any
+
+import casadi
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from quadcrawl.control._ops import (
+    Dual,
+    both,
+    clip,
+    dual_backend,
+    either,
+    flag,
+    negation,
+    select,
+    smaller,
+)
+from quadcrawl.control.attitude import AttitudeLaw
+from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
+from quadcrawl.errors import DesignError, QuadcrawlError
+from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
+from quadcrawl.kinematics.equations import CYLINDERS, FOOT, FORWARD, INVERSE, evaluate
+from quadcrawl.kinematics.frames import axes_body_to_leg
+from quadcrawl.trajectory.gait import CrawlGait, body_sway, foot_body, phase
+from quadcrawl.trajectory.swing import swing_x
+
+Array = NDArray[np.float64]
+
+#: Per-leg state entries: touched (flag), ground [m], liftoff_ground [m], hole [m],
+#: swing (flag of the previous tick).
+LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "swing")
+#: The state vector: the previous tick's time, then :data:`LEG_STATE` per leg.
+STATE_NAMES: tuple[str, ...] = (
+    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE))
+#: The input vector.
+INPUT_NAMES: tuple[str, ...] = (
+    "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
+    *(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS), "use_contact", "use_attitude")
+#: The output vector: commands, rates, the attitude flag and the four length changes.
+OUTPUT_NAMES: tuple[str, ...] = (
+    *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
+    *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
+    "attitude_active", *(f"{leg}_dl" for leg in LEGS))
+
+#: Unit and meaning of every entry, by the name's suffix (or whole name).
+DESCRIPTIONS: dict[str, tuple[str, str]] = {
+    "t_prev": ("s", "time of the previous tick"),
+    "touched": ("flag", "1 once the foot has touched down since its lift-off"),
+    "ground": ("m", "latched ground under the foot, above the nominal ground (level frame)"),
+    "liftoff_ground": ("m", "ground the foot left at its last lift-off"),
+    "hole": ("m", "extra extension while searching for the ground after the swing"),
+    "swing": ("flag", "1 if the leg was swinging at the previous tick"),
+    "t": ("s", "time since the start of the gait"),
+    "roll": ("rad", "measured body roll, REP-103 (positive: left side up)"),
+    "pitch": ("rad", "measured body pitch, REP-103 (positive: nose down)"),
+    "force": ("N", "measured foot normal force"),
+    "cy_up": ("m", "measured length of the up cylinder"),
+    "cy_dn": ("m", "measured length of the down cylinder"),
+    "cy_sw": ("m", "measured length of the swing (abduction) cylinder"),
+    "use_contact": ("flag", "1: obstacle and hole handling on"),
+    "use_attitude": ("flag", "1: attitude law (eqs 37-44) on"),
+    "cmd": ("m", "cylinder length command"),
+    "rate": ("m/s", "cylinder speed feed-forward"),
+    "attitude_active": ("flag", "1 while the attitude law acts"),
+    "dl": ("m", "leg-length change of the attitude law (positive: longer)"),
+}
+
+#: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
+ALPHA_MIN = 0.05
+
+
+def describe(name: str) -> tuple[str, str]:
+    """Return the unit and meaning of a state, input or output entry."""
+    if name in DESCRIPTIONS:
+        return DESCRIPTIONS[name]
+    for suffix in sorted(DESCRIPTIONS, key=len, reverse=True):
+        if name.endswith("_" + suffix):
+            return DESCRIPTIONS[suffix]
+    raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class FpfcSettings:
+    """Constants of the step that the design file does not hold.
+
+    Attributes:
+        touchdown_depth: How far below the expected ground the swing aims [m].
+        hole_speed: Extension speed while searching for the ground [m/s].
+        hole_depth: Largest extra extension in a hole [m].
+        latch_progress: Swing progress (0 to 1) from which a force means touchdown.
+        max_dt: Largest time step the hole search integrates over at once [s].
+    """
+
+    touchdown_depth: float = 0.01
+    hole_speed: float = 0.15
+    hole_depth: float = 0.08
+    latch_progress: float = 0.5
+    max_dt: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("touchdown_depth", "hole_speed", "hole_depth", "max_dt"):
+            value = getattr(self, name)
+            if not (isfinite(value) and value >= 0.0):
+                raise DesignError(f"expected a finite value >= 0, got {value!r}",
+                                  "<fpfc settings>", name)
+        if not 0.0 <= self.latch_progress <= 1.0:
+            raise DesignError(f"expected a value in [0, 1], got {self.latch_progress!r}",
+                              "<fpfc settings>", "latch_progress")
+
+
+@dataclass(frozen=True)
+class FpfcModel:
+    """Everything the step reads besides its state and inputs (baked into generated code).
+
+    Attributes:
+        gait: The nominal crawl gait.
+        leg: Leg geometry (all four legs alike).
+        cylinders: Strokes of the cylinders.
+        attitude: The attitude law.
+        contact_force: Force above which a foot touches [N].
+        settings: The other constants.
+    """
+
+    gait: CrawlGait
+    leg: LegGeometry
+    cylinders: Cylinders
+    attitude: AttitudeLaw
+    contact_force: float
+    settings: FpfcSettings = field(default_factory=FpfcSettings)
+
+    @classmethod
+    def from_design(cls, design: Design, settings: FpfcSettings | None = None,
+                    gait: CrawlGait | None = None) -> FpfcModel:
+        """Build the controller of ``design`` (its gait unless ``gait`` is given)."""
+        return cls(gait=CrawlGait.from_design(design) if gait is None else gait,
+                   leg=design.leg, cylinders=design.cylinders,
+                   attitude=AttitudeLaw.from_design(design),
+                   contact_force=design.fpfc.contact_force,
+                   settings=FpfcSettings() if settings is None else settings)
+
+    @property
+    def reach(self) -> float:
+        """Largest hip-to-foot-tip distance a target may have [m] (reach guard)."""
+        return 4.0 * self.leg.L * cos(ALPHA_MIN) + self.leg.L_ft
+
+
+# --- The step, over a math backend ----------------------------------------------------
+
+
+def _blend(progress: Any) -> tuple[Any, Any]:
+    """Evaluate the swing profile of eq 31 on [0, 1] (0 to 1 at rest at both ends) and its slope."""
+    c = [float(v) for v in swing_x(0.0, 1.0, 1.0).power_coefficients()]
+    value: Any = c[-1]
+    for k in range(len(c) - 2, -1, -1):
+        value = value * progress + c[k]
+    d = [k * c[k] for k in range(1, len(c))]
+    slope: Any = d[-1]
+    for k in range(len(d) - 2, -1, -1):
+        slope = slope * progress + d[k]
+    return value, slope
+
+
+def _level_height(point: Sequence[Any], trig: tuple[Any, Any, Any, Any]) -> Any:
+    """Height of a body-frame point in the level frame: row 3 of ``R_y(pitch) R_x(roll)``."""
+    sr, cr, sp, cp = trig
+    return -sp * point[0] + cp * sr * point[1] + cp * cr * point[2]
+
+
+def _measured_foot(m: MathBackend, model: FpfcModel, leg: str,
+                   lengths: Sequence[Any]) -> tuple[Any, Any, Any]:
+    """Measured foot tip in the body frame [m] (eqs 15-25 on the clamped lengths)."""
+    strokes = model.cylinders.as_tuple()
+    clamped = {name: clip(m, value, c.min, c.max)
+               for name, value, c in zip(CYLINDERS, lengths, strokes, strict=True)}
+    values = evaluate(FORWARD, m, {**model.leg.as_dict(), **clamped})
+    body = axes_body_to_leg([values[n] for n in FOOT])
+    hip = model.gait.hip(leg)
+    return (body[0] + hip[0], body[1] + hip[1], body[2] + hip[2])
+
+
+def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[Any],
+               velocity: Sequence[Any]) -> tuple[list[Any], list[Any]]:
+    """Length commands [m] and rates [m/s] for a body-frame foot target and velocity."""
+    hip = model.gait.hip(leg)
+    p = axes_body_to_leg([c - h for c, h in zip(position, hip, strict=True)])
+    v = axes_body_to_leg(velocity)
+    radius = m.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    far = flag(m, radius > model.reach)
+    scale = select(m, far, model.reach / radius, 1.0)
+    dm = dual_backend(m)
+    known = {name: Dual(p[k] * scale, select(m, far, 0.0 * v[k], v[k]))
+             for k, name in enumerate(FOOT)}
+    values = evaluate(INVERSE, dm, {**model.leg.as_dict(), **known})
+    commands, rates = [], []
+    for name, c in zip(CYLINDERS, model.cylinders.as_tuple(), strict=True):
+        length = values[name]
+        outside = either(flag(m, length.value < c.min), flag(m, length.value > c.max))
+        commands.append(clip(m, length.value, c.min, c.max))
+        rates.append(select(m, outside, 0.0 * length.tangent, length.tangent))
+    return commands, rates
+
+
+def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
+             inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
+             progress: Any, ground_z: Any) -> dict[str, Any]:
+    """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
+    s = model.settings
+    lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
+    touched = select(m, lift, 0.0, flag(m, old["touched"] > 0.5))
+    liftoff_ground = select(m, lift, old["ground"], old["liftoff_ground"])
+    contact = flag(m, inputs[f"{leg}_force"] > model.contact_force)
+    foot = _measured_foot(m, model, leg, [inputs[f"{leg}_{cy}"] for cy in CYLINDERS])
+    measured_ground = _level_height(foot, trig) - ground_z
+    late = either(negation(swing), flag(m, progress >= s.latch_progress))
+    latch = both(both(negation(touched), contact), late)
+    touched = either(touched, latch)
+    searching = both(negation(swing), negation(touched))
+    return {
+        "touched": touched,
+        "ground": select(m, latch, measured_ground, old["ground"]),
+        "liftoff_ground": liftoff_ground,
+        "hole": select(m, searching, smaller(m, old["hole"] + s.hole_speed * dt, s.hole_depth),
+                       0.0),
+    }
+
+
+def _height(m: MathBackend, model: FpfcModel, swing: Any, progress: Any,
+            nominal: tuple[Any, Any], ground: tuple[Any, Any],
+            new: dict[str, Any]) -> tuple[Any, Any]:
+    """Return the commanded body-frame foot height [m] and its rate [m/s] (contact logic).
+
+    Args:
+        m: The math backend.
+        model: The controller's constants.
+        swing: Flag: the leg swings.
+        progress: Progress through the current phase, 0 to 1.
+        nominal: Planned foot height and its rate.
+        ground: Nominal ground height in the body frame and its rate.
+        new: The leg's new contact state.
+    """
+    s = model.settings
+    (pz, vz), (ground_z, ground_vz) = nominal, ground
+    blend, slope = _blend(progress)
+    slope = slope / model.gait.swing_duration
+    lifted = new["liftoff_ground"]
+    free = (pz + lifted * (1.0 - blend) - s.touchdown_depth * blend,
+            vz - (lifted + s.touchdown_depth) * slope)
+    held = (ground_z + new["ground"], ground_vz)
+    stance = (pz + new["ground"], vz)
+    search = (pz - s.touchdown_depth - new["hole"],
+              vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0))
+    touched = new["touched"]
+    z, rate = (select(m, swing, select(m, touched, h, f), select(m, touched, st, se))
+               for h, f, st, se in zip(held, free, stance, search, strict=True))
+    return z, rate
+
+
+def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
+              state: dict[str, Any], inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any],
+              use_contact: Any, change: Any) -> tuple[list[Any], list[Any], list[Any]]:
+    """One leg's tick: its new state entries, length commands and rates."""
+    gait = model.gait
+    old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
+    swing_flag, progress = phase(m, gait, leg, t)
+    swing = flag(m, swing_flag > 0.5)
+    (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
+    (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
+    ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
+    new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0])
+    z, z_rate = _height(m, model, swing, progress, (pz, vz), ground, new)
+    z = select(m, use_contact, z, pz) - change
+    z_rate = select(m, use_contact, z_rate, vz)
+    commands, rates = _cylinders(m, model, leg, (px, py, z), (vx, vy, z_rate))
+    nominal = {"touched": negation(swing), "ground": 0.0, "liftoff_ground": 0.0, "hole": 0.0}
+    entries = [select(m, use_contact, new[n], nominal[n] + 0.0 * t) for n in LEG_STATE[:-1]]
+    return [*entries, swing], commands, rates
+
+
+def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
+              inputs: Sequence[Any]) -> tuple[list[Any], list[Any]]:
+    """One control tick of the FPFC for all four legs.
+
+    Args:
+        m: The math backend (NumPy: arrays or floats per entry; CasADi: SX scalars).
+        model: The controller's constants.
+        state: The entries of :data:`STATE_NAMES`.
+        inputs: The entries of :data:`INPUT_NAMES` (units in :data:`DESCRIPTIONS`).
+
+    Returns:
+        ``(new_state, outputs)``: the entries of :data:`STATE_NAMES` and
+        :data:`OUTPUT_NAMES`.
+    """
+    if len(state) != len(STATE_NAMES) or len(inputs) != len(INPUT_NAMES):
+        raise QuadcrawlError(f"FPFC step: expected {len(STATE_NAMES)} state and "
+                             f"{len(INPUT_NAMES)} input entries, got {len(state)} and "
+                             f"{len(inputs)}")
+    s, u = dict(zip(STATE_NAMES, state, strict=True)), dict(zip(INPUT_NAMES, inputs, strict=True))
+    t, roll, pitch = u["t"], u["roll"], u["pitch"]
+    dt = clip(m, t - s["t_prev"], 0.0, model.settings.max_dt)
+    trig = (m.sin(roll), m.cos(roll), m.sin(pitch), m.cos(pitch))
+    use_contact = flag(m, u["use_contact"] > 0.5)
+    use_attitude = flag(m, u["use_attitude"] > 0.5)
+    active, changes = model.attitude.evaluate(m, roll, pitch)
+    active = both(active, use_attitude)
+    changes = [select(m, use_attitude, c, 0.0 * c) for c in changes]
+    new_state: list[Any] = [t]
+    commands: list[Any] = []
+    rates: list[Any] = []
+    for leg, change in zip(LEGS, changes, strict=True):
+        new, cmd, rate = _leg_step(m, model, leg, t, dt, s, u, trig, use_contact, change)
+        new_state += new
+        commands += cmd
+        rates += rate
+    return new_state, commands + rates + [active] + list(changes)
+
+
+def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
+    """Return the state at time ``t`` [s] with the robot standing on nominal ground.
+
+    Legs in stance have touched down; a leg in swing at ``t`` has not.
+    """
+    out: list[Any] = [t]
+    for leg in LEGS:
+        swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
+        out += [negation(swing), 0.0 * t, 0.0 * t, 0.0 * t, swing]
+    return out
+
+
+# --- Evaluation: NumPy reference and CasADi function ---------------------------------
+
+
+def _columns(values: ArrayLike, size: int, what: str) -> Array:
+    array = np.asarray(values, dtype=float)
+    if array.shape[-1:] != (size,):
+        raise QuadcrawlError(f"FPFC {what}: expected shape (..., {size}), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise QuadcrawlError(f"FPFC {what}: every entry must be finite (no NaN or inf)")
+    return array
+
+
+def _stack(entries: Sequence[Any], shape: tuple[int, ...]) -> Array:
+    return np.stack([np.broadcast_to(np.asarray(e, dtype=float), shape) for e in entries],
+                    axis=-1)
+
+
+@dataclass(frozen=True)
+class FpfcController:
+    """The FPFC step in NumPy: the reference implementation of the generated code.
+
+    Attributes:
+        model: The controller's constants.
+    """
+
+    model: FpfcModel
+
+    @classmethod
+    def from_design(cls, design: Design, settings: FpfcSettings | None = None,
+                    gait: CrawlGait | None = None) -> FpfcController:
+        """Build the controller of ``design``."""
+        return cls(FpfcModel.from_design(design, settings, gait))
+
+    def initial_state(self, t: ArrayLike = 0.0) -> Array:
+        """Return the initial state at time(s) ``t`` [s], shape ``shape(t) + (N_STATE,)``."""
+        times = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(times)):
+            raise QuadcrawlError("FPFC initial state: the time must be finite")
+        return _stack(initial_state(NUMPY, self.model, times), times.shape)
+
+    def step(self, state: ArrayLike, inputs: ArrayLike) -> tuple[Array, Array]:
+        """One tick for a state and inputs of shapes ``(..., N)`` (broadcast together).
+
+        Returns:
+            ``(new_state, outputs)`` of shapes ``(..., len(STATE_NAMES))`` and
+            ``(..., len(OUTPUT_NAMES))``.
+
+        Raises:
+            QuadcrawlError: A vector has the wrong size or a non-finite entry.
+        """
+        x = _columns(state, len(STATE_NAMES), "state")
+        u = _columns(inputs, len(INPUT_NAMES), "inputs")
+        shape = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        with np.errstate(all="ignore"):
+            new, out = fpfc_step(NUMPY, self.model, [x[..., k] for k in range(x.shape[-1])],
+                                 [u[..., k] for k in range(u.shape[-1])])
+        return _stack(new, shape), _stack(out, shape)
+
+
+def pack_inputs(t: float, roll: float, pitch: float, forces: ArrayLike, lengths: ArrayLike,
+                use_contact: bool = True, use_attitude: bool = True) -> Array:
+    """Build the input vector from named values.
+
+    Args:
+        t: Time [s].
+        roll: Body roll [rad] (REP-103).
+        pitch: Body pitch [rad] (REP-103).
+        forces: Four foot normal forces [N] in the order of ``LEGS``.
+        lengths: Measured cylinder lengths [m], shape (4, 3) (legs, up/dn/sw).
+        use_contact: Obstacle and hole handling on.
+        use_attitude: Attitude law on.
+    """
+    f = np.asarray(forces, dtype=float).reshape(len(LEGS))
+    cy = np.asarray(lengths, dtype=float).reshape(len(LEGS) * len(CYLINDERS))
+    return np.concatenate([[t, roll, pitch], f, cy, [float(use_contact), float(use_attitude)]])
+
+
+def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
+    """Commands [m] (4, 3), rates [m/s] (4, 3), attitude flag and length changes [m] (4,)."""
+    out = np.asarray(outputs, dtype=float)
+    n = len(LEGS) * len(CYLINDERS)
+    shape = out.shape[:-1]
+    return (out[..., :n].reshape((*shape, 4, 3)), out[..., n:2 * n].reshape((*shape, 4, 3)),
+            out[..., 2 * n], out[..., 2 * n + 1:])
+
+
+@lru_cache(maxsize=16)
+def fpfc_function(model: FpfcModel) -> casadi.Function:
+    """``fpfc_step(state, inputs) -> (new_state, outputs)`` as a CasADi SX function."""
+    x = casadi.SX.sym("state", len(STATE_NAMES))
+    u = casadi.SX.sym("inputs", len(INPUT_NAMES))
+    new, out = fpfc_step(CASADI, model, [x[k] for k in range(x.shape[0])],
+                         [u[k] for k in range(u.shape[0])])
+    return casadi.Function("fpfc_step", [x, u],
+                           [casadi.densify(casadi.vertcat(*new)),
+                            casadi.densify(casadi.vertcat(*out))],
+                           ["state", "inputs"], ["new_state", "outputs"])
+
+
+@lru_cache(maxsize=16)
+def initial_state_function(model: FpfcModel) -> casadi.Function:
+    """``fpfc_initial_state(t) -> state`` as a CasADi SX function."""
+    t = casadi.SX.sym("t")
+    state = initial_state(CASADI, model, t)
+    return casadi.Function("fpfc_initial_state", [t],
+                           [casadi.densify(casadi.vertcat(*state))], ["t"], ["state"])

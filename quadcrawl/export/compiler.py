@@ -1,0 +1,87 @@
+"""The system C compiler: find it, build the generated library with strict warnings.
+
+Flags are :data:`CFLAGS` (C99, ``-O2 -Wall -Wextra -Werror``, position independent);
+the generated Makefile uses the same. A failed compilation raises
+:class:`~quadcrawl.errors.ExportError` carrying the compiler's messages.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
+
+from quadcrawl.errors import ExportError
+
+#: Compiler flags of every build.
+CFLAGS: tuple[str, ...] = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC")
+#: Compilers tried, in order, when none is given (after the ``CC`` environment variable).
+CANDIDATES: tuple[str, ...] = ("cc", "gcc", "clang")
+#: Seconds a compilation may take.
+TIMEOUT = 300.0
+
+
+class CompilerNotFoundWarning(UserWarning):
+    """No C compiler was found; the in-process CasADi functions are used instead."""
+
+
+def find_compiler(compiler: str | None = None) -> str | None:
+    """Path of the C compiler: ``compiler``, else ``$CC``, else the first of :data:`CANDIDATES`.
+
+    Returns:
+        The executable's path, or ``None`` when there is none.
+    """
+    names = [compiler] if compiler else [os.environ.get("CC", ""), *CANDIDATES]
+    for name in names:
+        if name:
+            path = shutil.which(name)
+            if path:
+                return path
+    return None
+
+
+def _run(command: Sequence[str], what: str) -> None:
+    try:
+        result = subprocess.run(list(command), capture_output=True, text=True,
+                                timeout=TIMEOUT, check=False)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise ExportError(f"{what}: could not run {command[0]}: {error}") from error
+    if result.returncode != 0:
+        messages = (result.stderr or result.stdout).strip()
+        raise ExportError(f"{what} failed (exit {result.returncode}) with "
+                          f"{' '.join(command)}:\n{messages}")
+
+
+def compile_shared(sources: Sequence[Path], output: Path, compiler: str | None = None) -> Path:
+    """Compile C ``sources`` into the shared library ``output``.
+
+    Raises:
+        ExportError: No compiler, or the compilation failed (its messages included).
+    """
+    cc = find_compiler(compiler)
+    if cc is None:
+        raise ExportError("no C compiler found (tried $CC, " + ", ".join(CANDIDATES) + ")")
+    include = sorted({str(Path(s).parent) for s in sources})
+    command = [cc, *CFLAGS, *(f"-I{d}" for d in include), "-shared", "-o", str(output),
+               *map(str, sources), "-lm"]
+    _run(command, f"compiling {output.name}")
+    return output
+
+
+def compile_executable(sources: Sequence[Path], output: Path, compiler: str | None = None,
+                       flags: Sequence[str] = ()) -> Path:
+    """Compile C ``sources`` (one with a ``main``) into the program ``output``.
+
+    Raises:
+        ExportError: No compiler, or the compilation failed.
+    """
+    cc = find_compiler(compiler)
+    if cc is None:
+        raise ExportError("no C compiler found (tried $CC, " + ", ".join(CANDIDATES) + ")")
+    include = sorted({str(Path(s).parent) for s in sources})
+    command = [cc, *CFLAGS, *flags, *(f"-I{d}" for d in include), "-o", str(output),
+               *map(str, sources), "-lm"]
+    _run(command, f"compiling {output.name}")
+    return output
