@@ -6,7 +6,7 @@ the normalised time :math:`s = (t - t_0) / (t_1 - t_0)`:
 .. math:: B(t) = \sum_{i=0}^{n} \binom{n}{i} P_i (1 - s)^{n-i} s^i
 
 The paper writes eq 26 in :math:`t \in [0, 1]` and then evaluates it in seconds (eq 31); the
-normalisation above is what makes its numbers come out (see ``docs/errata_trajectory.md``).
+normalisation above is what makes its numbers come out (see ``docs/errata.md``, T1).
 """
 
 from __future__ import annotations

@@ -139,7 +139,7 @@ class Sway:
 
     @property
     def amplitude(self) -> tuple[float, float]:
-        """Largest |offset| along x and y over the cycle [m]."""
+        """Largest absolute offset along x and y over the cycle [m]."""
         t = np.linspace(self.curve.t0, self.curve.t1, 801)
         values = np.abs(np.asarray(self.curve(t)))
         return float(values[:, 0].max()), float(values[:, 1].max())

@@ -1,0 +1,194 @@
+"""``quadcrawl report``: stages, verdicts, the self-contained page, and nothing overwritten."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from quadcrawl import cli
+from quadcrawl.design import PAPER_SEQUENCE, load_design
+from quadcrawl.errors import QuadcrawlError
+from quadcrawl.output import MARKER
+from quadcrawl.validation import _page, _report_checks, report
+from quadcrawl.validation.report import Status, run_report, write_report
+
+
+@pytest.fixture(scope="module")
+def gait_and_export(design):
+    """A report of the two quick stages (shared: about 3 s)."""
+    return run_report(design, stages=("gait", "export"))
+
+
+def test_quick_stages_pass_on_the_reference_robot(gait_and_export) -> None:
+    stages = {s.name: s for s in gait_and_export.stages}
+    assert [s.name for s in gait_and_export.stages] == ["gait", "export"]  # running order
+    assert stages["gait"].status is Status.PASSED and stages["gait"].summary["feasible"]
+    assert not stages["gait"].summary["paper_gait"]["feasible"]  # a finding, not a verdict
+    assert stages["export"].status is Status.PASSED
+    assert max(stages["export"].summary["max_difference"].values()) <= 1e-12
+    assert gait_and_export.exit_code == 0
+
+
+def test_page_is_self_contained_and_matches_its_markdown(gait_and_export, tmp_path) -> None:
+    written = write_report(gait_and_export, tmp_path)
+    html = (tmp_path / "index.html").read_text()
+    assert MARKER in html[:512]
+    assert not re.search(r"""(src|href)=["']?(https?:|//|figures/)""", html)
+    images = re.findall(r'<img [^>]*src="([^"]+)"', html)
+    assert images and all(src.startswith("data:image/png;base64,") for src in images)
+    markdown = (tmp_path / "report.md").read_text()
+    linked = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", markdown)
+    assert len(linked) == len(images)
+    assert all((tmp_path / name).is_file() for name in linked)
+    summary = json.loads((tmp_path / "report.json").read_text())
+    assert summary["stages"]["gait"]["status"] == "passed"
+    assert {p.name for p in written} >= {"index.html", "report.md", "report.json",
+                                         "quadcrawl.h", "Makefile"}
+    write_report(gait_and_export, tmp_path)  # its own files are replaced on a second run
+
+
+def test_a_foreign_file_stops_the_report_before_any_work(tmp_path, monkeypatch) -> None:
+    foreign = tmp_path / "export" / "Makefile"
+    foreign.parent.mkdir()
+    foreign.write_text("all:\n\techo mine\n")
+    monkeypatch.setattr(report, "run_report", lambda *a, **k: pytest.fail("pipeline ran"))
+    assert cli.main(["report", "--out", str(tmp_path)]) == 2
+    assert foreign.read_text() == "all:\n\techo mine\n"
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["Makefile", "export"]
+
+
+def test_a_foreign_figure_is_refused(tmp_path) -> None:
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "holiday.png").write_bytes(b"\x89PNG not quadcrawl's")
+    with pytest.raises(QuadcrawlError, match=r"holiday\.png"):
+        report.check_targets(tmp_path, [])
+
+
+def test_a_crashing_stage_is_reported_with_its_error(design, monkeypatch) -> None:
+    def broken(_design):
+        raise ValueError("the planner broke")
+
+    monkeypatch.setattr(report, "gait_stage", broken)
+    lines: list[str] = []
+    result = run_report(design, stages=("gait",), progress=lines.append)
+    (stage,) = result.stages
+    assert stage.status is Status.ERROR and "the planner broke" in stage.verdict
+    assert result.exit_code == 1 and not result.passed
+    assert any("ERROR" in line for line in lines)
+    page = result.files()["index.html"].decode()
+    assert "the planner broke" in page and 'class="badge error"' in page
+
+
+def test_an_infeasible_gait_fails_and_sets_the_exit_code(tmp_path) -> None:
+    design_file = tmp_path / "fast.toml"
+    design_file.write_text("[gait]\nperiod_s = 1.0\n")
+    out = tmp_path / "out"
+    assert cli.main(["report", "--design", str(design_file), "--out", str(out),
+                     "--stages", "gait"]) == 1
+    summary = json.loads((out / "report.json").read_text())
+    assert summary["stages"]["gait"]["status"] == "failed"
+    assert summary["stages"]["gait"]["findings"]
+
+
+def test_unknown_stage_is_a_usage_error(tmp_path, capsys) -> None:
+    assert cli.main(["report", "--out", str(tmp_path), "--stages", "gait,dance"]) == 2
+    assert "dance" in capsys.readouterr().err
+
+
+def _fake_margins(static_no_sway: float, static_sway: float | None):
+    def order(design, sequence):
+        def summary(value):
+            return {"min_static_margin_m": value, "min_longitudinal_margin_m": value,
+                    "min_energy_margin_m": value / 100, "critical_time_s": 0.5,
+                    "critical_event": "LF touch-down"}
+
+        png = b"\x89PNG fake"
+        return {"no_sway": summary(static_no_sway),
+                "with_sway": None if static_sway is None else summary(static_sway),
+                "sway_error": None if static_sway is not None else "triangle too small",
+                "figures": {"margins_cycle.png": png, "support_top.png": png, "sway.png": png}}
+    return order
+
+
+class _Study:
+    rows = ()
+
+    def csv(self):
+        return f"# {MARKER}\n"
+
+
+@pytest.mark.parametrize(("sway", "no_sway", "with_sway", "status"), [
+    (False, 0.004, 0.05, Status.PASSED),   # fixed body: any positive margin
+    (False, -0.001, 0.05, Status.FAILED),
+    (True, 0.004, 0.05, Status.PASSED),    # sway asked for: the required 50 mm
+    (True, 0.004, 0.049, Status.FAILED),
+    (True, 0.004, None, Status.FAILED),    # no sway exists
+])
+def test_margins_verdict_is_on_the_design_as_configured(monkeypatch, sway, no_sway, with_sway,
+                                                        status) -> None:
+    from quadcrawl.validation import sequence_study
+
+    monkeypatch.setattr(_report_checks, "_order_margins", _fake_margins(no_sway, with_sway))
+    monkeypatch.setattr(sequence_study, "sequence_study", lambda design, rate: _Study())
+    monkeypatch.setattr(sequence_study, "study_figure", lambda study, required: b"png")
+    design = load_design(None, overrides={"stability.sway": sway})
+    result = report.margins_stage(design)
+    assert result.status is status, result.verdict
+
+
+def test_margins_compare_the_paper_order_with_the_recommended_one(design) -> None:
+    assert _report_checks._orders(design)[0][2] == PAPER_SEQUENCE
+    assert _report_checks._orders(design)[1][2] == tuple(design.gait.sequence)
+    paper_walker = load_design(None, overrides={"gait.sequence": list(PAPER_SEQUENCE)})
+    assert _report_checks._orders(paper_walker)[1][1] == "McGhee-Frank"
+
+
+def test_crossing_duration_takes_the_hind_feet_past_the_last_hump(design) -> None:
+    from quadcrawl.validation.terrain import load_terrain
+
+    terrain = load_terrain(report.TERRAIN)
+    seconds = report.crossing_duration(design, terrain)
+    hind = min(design.hips.of(leg)[0] for leg in ("LB", "RB")) + design.gait.foot_x
+    travelled = seconds * design.gait.body_speed
+    assert hind + travelled >= terrain.extent()[1] + design.gait.step_length - 1e-9
+    assert seconds < 60.0  # stays a short run
+
+
+def test_inline_markup_is_escaped() -> None:
+    text = _page.inline_html("a <script>x</script> `<b>` **bold** [link](report.json)")
+    assert "<script>" not in text and "&lt;script&gt;" in text
+    assert "<code>&lt;b&gt;</code>" in text and "<strong>bold</strong>" in text
+    assert '<a href="report.json">link</a>' in text
+
+
+def test_markdown_and_html_render_the_same_table() -> None:
+    sections = [_page.Section("S", (_page.Table(("a", "b|c"), (("1", "2"),), numeric=(1,)),),
+                              "passed", "s")]
+    markdown = _page.markdown("T", sections, "<!-- h -->")
+    assert "| a | b\\|c |" in markdown and "|---|---:|" in markdown and "[PASSED]" in markdown
+    html = _page.html("T", sections, "<!-- h -->")
+    assert "<td class=num>2</td>" in html and 'href="#s"' in html
+
+
+@pytest.mark.slow
+def test_simulation_stage_runs_both_controllers(design) -> None:
+    result = report.simulation_stage(design, duration=2.0)
+    assert result.status in (Status.PASSED, Status.FAILED), result.verdict
+    assert set(result.summary["runs"]) == {"none", "fpfc"}
+    names = [b.name for b in result.blocks if isinstance(b, _page.Figure)]
+    assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png"]
+
+
+@pytest.mark.slow
+def test_the_whole_report_from_the_command_line(tmp_path, capsys) -> None:
+    code = cli.main(["report", "--out", str(tmp_path), "--duration", "3"])
+    captured = capsys.readouterr()
+    summary = json.loads((tmp_path / "report.json").read_text())
+    statuses = {k: v["status"] for k, v in summary["stages"].items()}
+    assert list(statuses) == ["derive", "gait", "margins", "export", "simulation"]
+    assert code == (0 if all(s == "passed" for s in statuses.values()) else 1)
+    assert "[5/5] simulation" in captured.err
+    assert (tmp_path / "derive" / "equations.tex").is_file()
+    assert statuses["derive"] == "passed" and statuses["gait"] == "passed"
