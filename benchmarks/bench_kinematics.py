@@ -10,8 +10,8 @@ import timeit
 import numpy as np
 
 from quadcrawl.design import load_design
-from quadcrawl.kinematics import forward_kinematics, ik_jacobian, inverse_kinematics
 from quadcrawl.kinematics import casadi_functions as cf
+from quadcrawl.kinematics import forward_kinematics, ik_jacobian, inverse_kinematics
 
 
 def best(statement, number: int, repeat: int = 7) -> float:
