@@ -63,3 +63,18 @@ class ExportError(QuadcrawlError):
 
 class SimulationError(QuadcrawlError):
     """A simulation could not be set up (bad terrain file, missing model, ...)."""
+
+
+class StudyError(QuadcrawlError):
+    """A study (parameter sweep) description is invalid.
+
+    Attributes:
+        source: The study file (or ``"<study>"``).
+        key: Dotted key of the offending entry, e.g. ``"parameters.fpfc.delta1"``.
+    """
+
+    def __init__(self, message: str, source: str = "<study>", key: str | None = None):
+        self.source = source
+        self.key = key
+        where = f"{source}: {key}: " if key else f"{source}: "
+        super().__init__(where + message)
