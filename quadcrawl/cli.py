@@ -26,6 +26,9 @@ COMMANDS: dict[str, str] = {
     "export": "generate C (and NumPy) code of the leg kinematics, foot plan and FPFC step",
     "trajectory": "plan the crawl gait: CSV, figures (Figs 4-6), cylinder plan, feasibility",
     "margins": "static stability margins (Pinocchio COM), body sway, crawl sequence study",
+    "simulate": "crawl over humps and holes in PyBullet with and without FPFC (Figs 8-10)",
+    "report": "run the whole pipeline on a design and write one self-contained HTML page",
+    "sweep": "run a study over gains, payloads, terrains and controllers; report it",
 }
 
 EXIT_USAGE = 2
@@ -44,12 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, help_text in COMMANDS.items():
-        try:
-            module = importlib.import_module(_module_name(name))
-        except ModuleNotFoundError as error:  # a subcommand still under construction
-            if error.name != _module_name(name):
-                raise
-            continue
+        module = importlib.import_module(_module_name(name))
         command_parser = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(command_parser)
         command_parser.set_defaults(_module=module)

@@ -1,0 +1,156 @@
+"""Benchmark and validation runs of ``quadcrawl simulate`` (run by hand; minutes, not seconds).
+
+    python benchmarks/bench_simulation.py rtf [--repeat 3]
+    python benchmarks/bench_simulation.py paper [--sway] [--iterations N]
+    python benchmarks/bench_simulation.py ablation [--sway]
+    python benchmarks/bench_simulation.py unstable
+    python benchmarks/bench_simulation.py random [--count 20] [--workers 2] [--sway]
+    python benchmarks/bench_simulation.py all
+
+* ``rtf``: the real-time factor of the full loop at 1 kHz (compiled FPFC and servo model)
+  and of the physics step alone, best of ``--repeat`` runs of 10 s on ``paper-humps``,
+  and where a tick's time goes (the loop's own phase timers, ``info["tick_us"]``).
+* ``paper``: ``none`` and ``fpfc`` on ``paper-humps`` (box) and ``paper-bumps`` (smooth).
+* ``ablation``: ``none``, ``contact``, ``attitude``, ``fpfc`` on both paper terrains.
+* ``unstable``: the paper's crawl order (LF, LB, RF, RB) without sway, every controller.
+* ``random``: ``fpfc`` (and ``none``) on ``--count`` seeded random terrains (humps 2-8 cm,
+  holes up to 5 cm); counts the runs with a peak tilt below 5 deg and no fall.
+
+``--sway`` runs the design with ``stability.sway = true`` (the margins tools' body sway,
+keeping ``stability.required_margin``); ``--iterations`` changes PyBullet's solver
+iterations, to check that a result does not hinge on the solver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from quadcrawl.design import PAPER_SEQUENCE, load_design
+from quadcrawl.validation import simulation
+from quadcrawl.validation.controllers import with_sequence
+from quadcrawl.validation.simulation import simulate
+
+#: Simulated time of a paper or random run [s]: the hind feet cross every feature.
+DURATION = 38.0
+
+
+def _design(sway: bool, sequence: tuple[str, ...] | None = None):
+    design = load_design(overrides={"stability.sway": True} if sway else None)
+    return with_sequence(design, sequence) if sequence else design
+
+
+def _row(label: str, result) -> str:
+    m, info = result.metrics, result.info
+    fell = f"fell at {info['fall_time_s']:.1f} s" if m["fell"] else "no fall"
+    return (f"{label:34s} peak |pitch| {m['peak_pitch_deg']:6.2f} deg  |roll| "
+            f"{m['peak_roll_deg']:6.2f} deg  rms {m['rms_pitch_deg']:.2f}/{m['rms_roll_deg']:.2f}"
+            f"  {fell:15s} dist {m['distance_m']:5.2f} m  margin min "
+            f"{m['min_static_margin_m']:6.3f} p1 {info['p1_static_margin_m']:6.3f} m  force peak "
+            f"{m['peak_cylinder_force_n'] / 1e3:5.1f} p99 {m['p99_cylinder_force_n'] / 1e3:5.1f} kN"
+            f"  saturated {100 * info['force_saturation_fraction']:.2f} %  rtf "
+            f"{result.real_time_factor:.1f}")
+
+
+def _one(job: tuple) -> tuple[str, dict, dict, float]:
+    label, sway, sequence, terrain, controller, seed, iterations = job
+    if iterations:
+        simulation.SOLVER_ITERATIONS = iterations
+    result = simulate(_design(sway, sequence), terrain, controller, DURATION, seed=seed)
+    return label, result.metrics, result.info, result.real_time_factor
+
+
+class _Result:
+    def __init__(self, metrics, info, rtf):
+        self.metrics, self.info, self.real_time_factor = metrics, info, rtf
+
+
+def _run_all(jobs: list[tuple], workers: int) -> list[tuple[str, _Result]]:
+    if workers <= 1:
+        outcomes = [_one(job) for job in jobs]
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            outcomes = list(pool.map(_one, jobs))
+    return [(label, _Result(m, i, r)) for label, m, i, r in outcomes]
+
+
+def rtf(repeat: int) -> None:
+    design = load_design()
+    best = None
+    for _ in range(repeat):
+        result = simulate(design, "paper-humps", "fpfc", 10.0)
+        if best is None or result.real_time_factor > best.real_time_factor:
+            best = result
+    info = best.info
+    physics_rtf = info["simulated_s"] / info["physics_wall_s"]
+    print(f"full loop at 1 kHz (compiled FPFC {info['controller_backend']}, servo "
+          f"{info['servo_backend']}): real-time factor {best.real_time_factor:.2f} "
+          f"(best of {repeat}); physics step alone {physics_rtf:.2f}")
+    total = sum(info["tick_us"].values())
+    for phase, micro in info["tick_us"].items():
+        print(f"  {phase:10s} {micro:7.1f} us/tick  {100 * micro / total:5.1f} %")
+    print(f"  {'total':10s} {total:7.1f} us/tick; setup {info['setup_s']:.2f} s (URDF, terrain, "
+          "settling; the C is compiled once per process)")
+
+
+def paper(sway: bool, iterations: int, workers: int, controllers: tuple[str, ...]) -> None:
+    jobs = [(f"{terrain} {controller}", sway, None, terrain, controller, None, iterations)
+            for terrain in ("paper-humps", "paper-bumps") for controller in controllers]
+    for label, result in _run_all(jobs, workers):
+        print(_row(label, result), flush=True)
+
+
+def unstable(workers: int) -> None:
+    jobs = [(f"paper order, no sway, {controller}", False, PAPER_SEQUENCE, terrain, controller,
+             None, 0) for terrain in ("flat", "paper-humps")
+            for controller in ("none", "contact", "attitude", "fpfc")]
+    for label, result in _run_all(jobs, workers):
+        print(_row(label + " " + result.info["terrain"]["name"], result), flush=True)
+
+
+def random(count: int, workers: int, sway: bool, controllers: tuple[str, ...]) -> None:
+    jobs = [(f"random-{seed} {controller}", sway, None, "random", controller, seed, 0)
+            for controller in controllers for seed in range(count)]
+    started = time.perf_counter()
+    results = _run_all(jobs, workers)
+    for controller in controllers:
+        rows = [(label, r) for label, r in results if label.endswith(" " + controller)]
+        good = 0
+        for label, result in rows:
+            print(_row(label, result), flush=True)
+            tilt = max(result.metrics["peak_pitch_deg"], result.metrics["peak_roll_deg"])
+            good += int(tilt < 5.0 and not result.metrics["fell"])
+        tilts = sorted(max(r.metrics["peak_pitch_deg"], r.metrics["peak_roll_deg"])
+                       for _, r in rows)
+        print(f"{controller}: {good} of {len(rows)} random terrains with peak tilt < 5 deg and "
+              f"no fall; peak tilts {json.dumps([round(t, 2) for t in tilts])}")
+    print(f"{len(jobs)} runs in {time.perf_counter() - started:.0f} s with {workers} workers")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("what", choices=("rtf", "paper", "ablation", "unstable", "random",
+                                         "all"))
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--count", type=int, default=20)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--sway", action="store_true")
+    parser.add_argument("--iterations", type=int, default=0)
+    args = parser.parse_args()
+    if args.what in ("rtf", "all"):
+        rtf(args.repeat)
+    if args.what in ("paper", "all"):
+        paper(args.sway, args.iterations, args.workers, ("none", "fpfc"))
+    if args.what in ("ablation", "all"):
+        paper(args.sway, args.iterations, args.workers, ("none", "contact", "attitude", "fpfc"))
+    if args.what in ("unstable", "all"):
+        unstable(args.workers)
+    if args.what in ("random", "all"):
+        random(args.count, args.workers, args.sway, ("fpfc", "none"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,639 @@
+"""Terrains for the simulation: flat ground, humps, holes, rough ground, TOML files.
+
+A :class:`Terrain` is a list of features on a nominal ground at world z = 0. Positions
+are relative to the body centre at the start (the world origin), REP-103 axes (x along
+the walk, y to the left), SI units:
+
+* :class:`Hump`: a raised patch of ``height`` over ``length`` (along x) by ``width``
+  (along y) centred at (x, y); ``shape = "box"`` is a block with vertical sides,
+  ``"bump"`` a smooth raised cosine in both directions (zero slope at its rim and top);
+* :class:`Hole`: a pit of ``depth`` with a flat floor and vertical sides;
+* :class:`Roughness`: seeded smooth random ground of a peak ``amplitude`` and a
+  ``wavelength`` over ``start <= x <= end``, faded in and out over one wavelength.
+
+Named terrains (:data:`NAMED`): ``flat``, ``paper-humps`` (a 4 cm and a 6 cm box hump
+under the left feet, as the paper's section 5), ``paper-bumps`` (the same as smooth
+bumps), ``holes`` (a 3 cm and a 5 cm hole under the right feet), ``rough`` (seeded rough
+ground) and ``random`` (seeded humps of 2-8 cm and holes up to 5 cm along both feet's
+tracks). The humps sit where the reference robot's feet really land with its default gait
+(the sphere feet roll, so the body travels a few percent further than planned).
+
+A terrain file is TOML::
+
+    name = "two humps"          # optional
+    friction = 1.0              # optional, ground friction coefficient
+    [[hump]]
+    x = 1.2                     # m, centre along the walking direction
+    y = 0.3                     # m, centre, lateral
+    height = 0.06               # m
+    length = 0.35               # m, along x
+    width = 0.45                # m, along y
+    shape = "box"               # or "bump" (smooth)
+    [[hole]]
+    x = 2.4
+    y = -0.3
+    depth = 0.05
+    length = 0.35
+    width = 0.45
+    [rough]                     # optional
+    amplitude = 0.02            # m
+    wavelength = 0.3            # m
+    start = 0.9                 # m
+    end = 4.0                   # m
+    seed = 1                    # optional; else the seed given to load_terrain
+
+A malformed file raises :class:`~quadcrawl.errors.SimulationError` naming the file and the
+entry, e.g. ``terrain.toml: hump[2].height: expected a positive number in m, got -1``.
+
+In PyBullet (:func:`build_terrain`) the ground is an infinite plane, or without it boxes
+around the holes with a box floor in each; box humps are boxes; a bump is a small
+heightfield of :data:`BUMP_CELL` spacing over its footprint. Rough ground is one
+heightfield of :data:`ROUGH_CELL` spacing (holes and bumps carved in) surrounded by flat
+boxes. Heightfields cost far more physics time per touching foot than boxes (PyBullet tests
+the foot sphere against every triangle under it), so they cover only what needs them.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet
+from numpy.typing import ArrayLike, NDArray
+
+from quadcrawl.errors import SimulationError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+Array = NDArray[np.float64]
+
+#: Hump shapes.
+SHAPES: tuple[str, ...] = ("box", "bump")
+#: Heightfield spacing of a bump [m].
+BUMP_CELL = 0.015
+#: Heightfield spacing of rough ground [m].
+ROUGH_CELL = 0.025
+#: Flat margin [m] of the heightfield around its features.
+MARGIN = 1.0
+#: Lateral half-width [m] the heightfield covers at least (feet at +-0.3 m and sway).
+HALF_WIDTH = 1.2
+#: Depth [m] of the ground blocks around the heightfield and below box humps.
+BLOCK_DEPTH = 0.5
+#: Default ground friction coefficient (PyBullet multiplies it with the foot's).
+FRICTION = 1.0
+#: Colours of the drawn terrain (RGBA).
+GROUND_COLOUR = (0.62, 0.62, 0.58, 1.0)
+HUMP_COLOUR = (0.80, 0.52, 0.25, 1.0)
+
+
+@dataclass(frozen=True)
+class Hump:
+    """A raised patch of ground (world frame, REP-103, metres).
+
+    Attributes:
+        x: Centre along the walk [m].
+        y: Lateral centre [m].
+        height: Height above the nominal ground [m].
+        length: Extent along x [m].
+        width: Extent along y [m].
+        shape: ``"box"`` (vertical sides) or ``"bump"`` (smooth raised cosine).
+    """
+
+    x: float
+    y: float
+    height: float
+    length: float
+    width: float
+    shape: str = "box"
+
+    def heights(self, x: Array, y: Array) -> Array:
+        """Height [m] of the hump at world points (zero outside its footprint)."""
+        u = (x - self.x) / (self.length / 2)
+        v = (y - self.y) / (self.width / 2)
+        inside = (np.abs(u) <= 1.0) & (np.abs(v) <= 1.0)
+        if self.shape == "box":
+            return np.where(inside, self.height, 0.0)
+        profile = 0.25 * (1 + np.cos(np.pi * np.clip(u, -1, 1))) * (
+            1 + np.cos(np.pi * np.clip(v, -1, 1)))
+        return np.where(inside, self.height * profile, 0.0)
+
+
+@dataclass(frozen=True)
+class Hole:
+    """A pit in the ground with a flat floor (world frame, REP-103, metres).
+
+    Attributes:
+        x: Centre along the walk [m].
+        y: Lateral centre [m].
+        depth: Depth below the nominal ground [m].
+        length: Extent along x [m].
+        width: Extent along y [m].
+    """
+
+    x: float
+    y: float
+    depth: float
+    length: float
+    width: float
+
+    def inside(self, x: Array, y: Array) -> NDArray[np.bool_]:
+        """Whether world points lie over the hole."""
+        return (np.abs(x - self.x) <= self.length / 2) & (np.abs(y - self.y) <= self.width / 2)
+
+
+@dataclass(frozen=True)
+class Roughness:
+    """Seeded smooth random ground: a sum of plane waves, faded out at its borders.
+
+    Attributes:
+        amplitude: Largest deviation from the nominal ground [m].
+        wavelength: Shortest wavelength of the waves [m].
+        start: Where it begins along x [m].
+        end: Where it ends along x [m].
+        seed: Seed of the wave directions and phases.
+        half_width: It fades out at this lateral distance from y = 0 [m].
+        waves: Number of plane waves summed.
+    """
+
+    amplitude: float
+    wavelength: float
+    start: float
+    end: float
+    seed: int = 0
+    half_width: float = 1.0
+    waves: int = 24
+
+    def heights(self, x: Array, y: Array) -> Array:
+        """Height [m] of the rough ground at world points."""
+        rng = np.random.default_rng(self.seed)
+        angle = rng.uniform(0.0, 2 * np.pi, self.waves)
+        scale = rng.uniform(1.0, 3.0, self.waves) * self.wavelength
+        phase = rng.uniform(0.0, 2 * np.pi, self.waves)
+        k = 2 * np.pi / scale
+        total = np.zeros(np.broadcast_shapes(np.shape(x), np.shape(y)))
+        for a, kk, ph in zip(angle, k, phase, strict=True):
+            total = total + np.sin(kk * (np.cos(a) * x + np.sin(a) * y) + ph)
+        total = total / np.sqrt(self.waves / 2)  # unit RMS
+        fade = np.clip(np.minimum(np.minimum(x - self.start, self.end - x),
+                                  self.half_width - np.abs(y)) / self.wavelength, 0.0, 1.0)
+        fade = 0.5 - 0.5 * np.cos(np.pi * fade)
+        return self.amplitude * np.tanh(total / 2.0) * fade
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A terrain: features on a nominal ground at z = 0.
+
+    Attributes:
+        name: Its name (the named terrain, or the file's ``name``).
+        humps: Raised patches.
+        holes: Pits.
+        rough: Rough ground, or ``None``.
+        friction: Ground friction coefficient.
+        source: File it came from, or ``"<named>"``.
+    """
+
+    name: str
+    humps: tuple[Hump, ...] = ()
+    holes: tuple[Hole, ...] = ()
+    rough: Roughness | None = None
+    friction: float = FRICTION
+    source: str = "<named>"
+
+    def heights(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """Ground height [m] at world points (x, y) [m], as built in PyBullet.
+
+        Humps and rough ground combine by their maximum; over a hole the ground is its flat
+        floor (the shallower floor where holes overlap).
+        """
+        xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        ground = np.zeros(np.broadcast_shapes(xs.shape, ys.shape))
+        if self.rough is not None:
+            ground = ground + self.rough.heights(xs, ys)
+        for hump in self.humps:
+            ground = np.maximum(ground, hump.heights(xs, ys))
+        floor = np.full(ground.shape, -np.inf)
+        for hole in self.holes:
+            floor = np.where(hole.inside(xs, ys), np.maximum(floor, -hole.depth), floor)
+        return np.where(np.isfinite(floor), floor, ground)
+
+    def extent(self) -> tuple[float, float]:
+        """Smallest and largest x [m] of the features (0, 0 without any)."""
+        lows = [f.x - f.length / 2 for f in (*self.humps, *self.holes)]
+        highs = [f.x + f.length / 2 for f in (*self.humps, *self.holes)]
+        if self.rough is not None:
+            lows.append(self.rough.start)
+            highs.append(self.rough.end)
+        return (min(lows), max(highs)) if lows else (0.0, 0.0)
+
+    def summary(self) -> dict[str, Any]:
+        """The terrain as JSON-ready data."""
+        out: dict[str, Any] = {
+            "name": self.name, "source": self.source, "friction": self.friction,
+            "humps": [vars(h) for h in self.humps], "holes": [vars(h) for h in self.holes]}
+        if self.rough is not None:
+            out["rough"] = vars(self.rough)
+        return out
+
+
+# --- Named terrains -------------------------------------------------------------------
+
+#: Where the reference robot's feet land with its default gait on flat ground [m]: the
+#: left feet (LF at t = 4.6 s and 16.6 s, LB at 21.6 s and 33.6 s) and the right feet
+#: (RF at 6.6 s and 14.6 s, RB at 23.6 s and 31.6 s) each step once on each feature.
+LEFT_FEATURES = (1.18, 2.20)
+RIGHT_FEATURES = (1.35, 2.04)
+
+
+def _paper(shape: str) -> Terrain:
+    x4, x6 = LEFT_FEATURES
+    return Terrain(f"paper-{'humps' if shape == 'box' else 'bumps'}", humps=(
+        Hump(x4, 0.3, 0.04, 0.35, 0.40, shape), Hump(x6, 0.3, 0.06, 0.35, 0.40, shape)))
+
+
+def _holes() -> Terrain:
+    x3, x5 = RIGHT_FEATURES
+    return Terrain("holes", holes=(Hole(x3, -0.3, 0.03, 0.35, 0.40),
+                                   Hole(x5, -0.3, 0.05, 0.35, 0.40)))
+
+
+def _rough(seed: int) -> Terrain:
+    return Terrain("rough", rough=Roughness(0.02, 0.3, 0.9, 4.5, seed))
+
+
+#: Random terrain: features along x in this range [m].
+RANDOM_RANGE = (0.95, 2.45)
+#: Random terrain: hump heights and hole depths [m].
+RANDOM_HUMP_HEIGHT = (0.02, 0.08)
+RANDOM_HOLE_DEPTH = (0.02, 0.05)
+#: Random terrain: feature sizes along x and y [m], smallest gap between two [m].
+RANDOM_SIZE = (0.30, 0.40)
+RANDOM_GAP = 0.08
+#: Random terrain: the feet's tracks (y of the left and right feet) [m].
+TRACKS = (0.3, -0.3)
+
+
+def random_terrain(seed: int, humps: int = 3, holes: int = 2) -> Terrain:
+    """Seeded random humps (2-8 cm, box or bump) and holes (2-5 cm) under the feet's tracks.
+
+    The features are shuffled onto the left and right feet's tracks (at most three per
+    track), sized :data:`RANDOM_SIZE`, laid out along :data:`RANDOM_RANGE` with random gaps
+    of at least :data:`RANDOM_GAP`, and jittered by up to 4 cm sideways.
+
+    Raises:
+        SimulationError: More features than fit on two tracks.
+    """
+    count = humps + holes
+    if humps < 0 or holes < 0 or count > 6:
+        raise SimulationError(f"random terrain: expected 0 to 6 features in all, got {humps} "
+                              f"humps and {holes} holes")
+    rng = np.random.default_rng(seed)
+    kinds = ["hump"] * humps + ["hole"] * holes
+    rng.shuffle(kinds)
+    tracks = rng.permutation([0, 0, 0, 1, 1, 1])[:count]
+    features: list[Hump | Hole] = []
+    low, high = RANDOM_RANGE
+    for track in (0, 1):
+        mine = [kind for kind, t in zip(kinds, tracks, strict=True) if t == track]
+        if not mine:
+            continue
+        lengths = rng.uniform(*RANDOM_SIZE, len(mine))
+        slack = high - low - lengths.sum() - RANDOM_GAP * (len(mine) - 1)
+        parts = np.diff(np.concatenate([[0.0], np.sort(rng.uniform(0, slack, len(mine))),
+                                        [slack]]))
+        x = low
+        for kind, length, extra in zip(mine, lengths, parts[:-1], strict=True):
+            x += extra
+            centre, width = x + length / 2, float(rng.uniform(*RANDOM_SIZE))
+            y = TRACKS[track] + float(rng.uniform(-0.04, 0.04))
+            if kind == "hump":
+                shape = SHAPES[int(rng.integers(0, len(SHAPES)))]
+                features.append(Hump(float(centre), y, float(rng.uniform(*RANDOM_HUMP_HEIGHT)),
+                                     float(length), width, shape))
+            else:
+                features.append(Hole(float(centre), y, float(rng.uniform(*RANDOM_HOLE_DEPTH)),
+                                     float(length), width))
+            x += length + RANDOM_GAP
+    return Terrain(f"random-{seed}", humps=tuple(f for f in features if isinstance(f, Hump)),
+                   holes=tuple(f for f in features if isinstance(f, Hole)))
+
+
+#: Named terrains: name -> builder of the seed.
+NAMED: dict[str, Callable[[int], Terrain]] = {
+    "flat": lambda seed: Terrain("flat"),
+    "paper-humps": lambda seed: _paper("box"),
+    "paper-bumps": lambda seed: _paper("bump"),
+    "holes": lambda seed: _holes(),
+    "rough": _rough,
+    "random": random_terrain,
+}
+
+
+def load_terrain(spec: str, seed: int | None = None) -> Terrain:
+    """Return a named terrain (:data:`NAMED`) or the terrain of a TOML file.
+
+    Args:
+        spec: A name or a path to a TOML file.
+        seed: Seed of the random terrains (``rough``, ``random``, a file's ``[rough]``
+            without its own seed); ``None``: 0.
+
+    Raises:
+        SimulationError: Unknown name, unreadable file or invalid entry.
+    """
+    seed = 0 if seed is None else int(seed)
+    if spec in NAMED:
+        return NAMED[spec](seed)
+    path = Path(spec)
+    if path.suffix.lower() != ".toml" and not path.exists():
+        raise SimulationError(f"unknown terrain {spec!r}: expected one of "
+                              f"{', '.join(NAMED)} or a TOML file")
+    return terrain_from_file(path, seed)
+
+
+# --- TOML files ---------------------------------------------------------------------
+
+_FEATURE_KEYS = {
+    "hump": {"x": "m", "y": "m", "height": "m", "length": "m", "width": "m", "shape": ""},
+    "hole": {"x": "m", "y": "m", "depth": "m", "length": "m", "width": "m"},
+}
+_ROUGH_KEYS = {"amplitude": "m", "wavelength": "m", "start": "m", "end": "m", "seed": ""}
+_POSITIVE = {"height", "depth", "length", "width", "amplitude", "wavelength"}
+
+
+def _error(source: str, key: str, message: str) -> SimulationError:
+    return SimulationError(f"{source}: {key}: {message}")
+
+
+def _describe(value: Any) -> str:
+    return f"{value!r}"
+
+
+def _number(value: Any, source: str, key: str, unit: str, positive: bool) -> float:
+    kind = "a positive number" if positive else "a number"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _error(source, key, f"expected {kind} in {unit}, got {_describe(value)}")
+    number = float(value)
+    if not math.isfinite(number) or (positive and number <= 0.0):
+        raise _error(source, key, f"expected {kind} in {unit}, got {_describe(value)}")
+    return number
+
+
+def _table(entry: Any, source: str, key: str, known: dict[str, str],
+           optional: frozenset[str] = frozenset()) -> dict[str, Any]:
+    if not isinstance(entry, dict):
+        raise _error(source, key, f"expected a table, got {_describe(entry)}")
+    for name in entry:
+        if name not in known:
+            raise _error(source, f"{key}.{name}",
+                         f"unknown key (expected one of: {', '.join(known)})")
+    for name in known:
+        if name not in entry and name not in optional:
+            raise _error(source, f"{key}.{name}", "missing key")
+    values: dict[str, Any] = {}
+    for name, value in entry.items():
+        dotted = f"{key}.{name}"
+        if name == "shape":
+            if value not in SHAPES:
+                raise _error(source, dotted, f"expected one of {list(SHAPES)}, got "
+                                             f"{_describe(value)}")
+            values[name] = value
+        elif name == "seed":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise _error(source, dotted, f"expected an integer >= 0, got {_describe(value)}")
+            values[name] = value
+        else:
+            values[name] = _number(value, source, dotted, known[name], name in _POSITIVE)
+    return values
+
+
+def _features(data: dict[str, Any], kind: str, source: str) -> list[dict[str, Any]]:
+    entries = data.get(kind, [])
+    if not isinstance(entries, list):
+        raise _error(source, kind, f"expected an array of tables [[{kind}]], got "
+                                   f"{_describe(entries)}")
+    optional = frozenset({"shape"}) if kind == "hump" else frozenset()
+    return [_table(entry, source, f"{kind}[{i}]", _FEATURE_KEYS[kind], optional)
+            for i, entry in enumerate(entries)]
+
+
+def terrain_from_dict(data: dict[str, Any], source: str, seed: int = 0) -> Terrain:
+    """Build and check a terrain from a parsed TOML dictionary.
+
+    Raises:
+        SimulationError: An entry is invalid (the message names it).
+    """
+    top = {"name", "friction", "hump", "hole", "rough"}
+    for key in data:
+        if key not in top:
+            raise _error(source, key, f"unknown key (expected one of: {', '.join(sorted(top))})")
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise _error(source, "name", f"expected a string, got {_describe(name)}")
+    friction = _number(data.get("friction", FRICTION), source, "friction", "no unit", True)
+    humps = tuple(Hump(**v) for v in _features(data, "hump", source))
+    holes = tuple(Hole(**v) for v in _features(data, "hole", source))
+    rough = None
+    if "rough" in data:
+        values = _table(data["rough"], source, "rough", _ROUGH_KEYS, frozenset({"seed"}))
+        if values["end"] <= values["start"]:
+            raise _error(source, "rough.end", f"expected a value > rough.start = "
+                                              f"{values['start']!r} m, got {values['end']!r}")
+        rough = Roughness(**{"seed": seed, **values})
+    for i, hump in enumerate(humps):
+        for j, hole in enumerate(holes):
+            if _overlap(hump, hole):
+                raise _error(source, f"hump[{i}]", f"overlaps hole[{j}] (a hump cannot stand "
+                                                   "in a hole; move one of them)")
+    return Terrain(name, humps, holes, rough, friction, source)
+
+
+def _overlap(a: Hump | Hole, b: Hump | Hole) -> bool:
+    return (abs(a.x - b.x) < (a.length + b.length) / 2
+            and abs(a.y - b.y) < (a.width + b.width) / 2)
+
+
+def terrain_from_file(path: str | Path, seed: int = 0) -> Terrain:
+    """Read a terrain TOML file (format in the module docstring).
+
+    Raises:
+        SimulationError: The file cannot be read, is not TOML, or an entry is invalid.
+    """
+    file = Path(path)
+    source = str(file)
+    try:
+        with file.open("rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError as error:
+        raise SimulationError(f"{source}: file not found") from error
+    except OSError as error:
+        raise SimulationError(f"{source}: cannot read the file ({error.strerror})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise SimulationError(f"{source}: not valid TOML: {error}") from error
+    return terrain_from_dict(data, source, seed)
+
+
+# --- PyBullet -------------------------------------------------------------------------
+
+
+def _box(client: int, centre: tuple[float, float, float], half: tuple[float, float, float],
+         colour: tuple[float, float, float, float], friction: float) -> int:
+    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
+                                          physicsClientId=client)
+    visual = pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=colour,
+                                        physicsClientId=client)
+    body = pybullet.createMultiBody(0, shape, visual, basePosition=centre,
+                                    physicsClientId=client)
+    pybullet.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
+    return body
+
+
+def _slab(client: int, x: tuple[float, float], y: tuple[float, float], top: float,
+          colour: tuple[float, float, float, float], friction: float) -> int:
+    """A box of :data:`BLOCK_DEPTH` over ``x`` by ``y`` [m] with its top at ``top`` [m]."""
+    half = ((x[1] - x[0]) / 2, (y[1] - y[0]) / 2, BLOCK_DEPTH / 2)
+    centre = ((x[0] + x[1]) / 2, (y[0] + y[1]) / 2, top - BLOCK_DEPTH / 2)
+    return _box(client, centre, half, colour, friction)
+
+
+@dataclass(frozen=True)
+class Heightfield:
+    """A sampled patch of the ground.
+
+    Attributes:
+        x: Sample positions along x [m], (nx,).
+        y: Sample positions along y [m], (ny,).
+        heights: Ground heights [m], (ny, nx): x varies fastest, as PyBullet reads it.
+    """
+
+    x: Array
+    y: Array
+    heights: Array = field(repr=False)
+
+
+def _grid(low: float, high: float, cell: float) -> Array:
+    return np.arange(math.floor(low / cell), math.ceil(high / cell) + 1) * cell
+
+
+def sample(terrain: Terrain, x: tuple[float, float], y: tuple[float, float],
+           cell: float) -> Heightfield:
+    """Sample the terrain without its box humps over ``x`` by ``y`` [m] every ``cell`` [m]."""
+    xs, ys = _grid(*x, cell), _grid(*y, cell)
+    smooth = replace(terrain, humps=tuple(h for h in terrain.humps if h.shape != "box"))
+    return Heightfield(xs, ys, smooth.heights(xs[None, :], ys[:, None]))
+
+
+def _heightfield(client: int, field_: Heightfield, cell: float, friction: float,
+                 colour: tuple[float, float, float, float]) -> int:
+    heights = field_.heights
+    low, high = float(heights.min()), float(heights.max())
+    shape = pybullet.createCollisionShape(
+        pybullet.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0],
+        heightfieldData=heights.ravel().tolist(), numHeightfieldRows=field_.x.size,
+        numHeightfieldColumns=field_.y.size, physicsClientId=client)
+    # PyBullet centres a heightfield on its bounding box, heights included.
+    centre = (float(field_.x[0] + field_.x[-1]) / 2, float(field_.y[0] + field_.y[-1]) / 2,
+              (low + high) / 2)
+    body = pybullet.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
+    pybullet.changeVisualShape(body, -1, rgbaColor=colour, physicsClientId=client)
+    pybullet.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
+    return body
+
+
+def _cells(edges: list[float]) -> list[tuple[float, float]]:
+    far = 50.0
+    points = sorted({-far, far, *edges})
+    return list(itertools.pairwise(points))
+
+
+def _ground_around(client: int, terrain: Terrain, holes: list[tuple[float, float, float, float]]
+                   ) -> list[int]:
+    """Flat ground (top at z = 0) everywhere but over ``holes`` (x0, x1, y0, y1) [m]."""
+    xs = _cells([v for h in holes for v in h[:2]])
+    ys = _cells([v for h in holes for v in h[2:]])
+    bodies = []
+    for y0, y1 in ys:
+        run: list[tuple[float, float]] = []
+        for x0, x1 in xs:
+            cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+            if any(h[0] < cx < h[1] and h[2] < cy < h[3] for h in holes):
+                if run:
+                    bodies.append(_slab(client, (run[0][0], run[-1][1]), (y0, y1), 0.0,
+                                        GROUND_COLOUR, terrain.friction))
+                run = []
+            else:
+                run.append((x0, x1))
+        if run:
+            bodies.append(_slab(client, (run[0][0], run[-1][1]), (y0, y1), 0.0,
+                                GROUND_COLOUR, terrain.friction))
+    return bodies
+
+
+def _plane(client: int, terrain: Terrain) -> int:
+    plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
+    visual = pybullet.createVisualShape(  # a plane has no default visual
+        pybullet.GEOM_BOX, halfExtents=(50.0, 50.0, 0.001), rgbaColor=GROUND_COLOUR,
+        visualFramePosition=(0.0, 0.0, -0.001), physicsClientId=client)
+    body = pybullet.createMultiBody(0, plane, visual, physicsClientId=client)
+    pybullet.changeDynamics(body, -1, lateralFriction=terrain.friction, physicsClientId=client)
+    return body
+
+
+def _rough_ground(client: int, terrain: Terrain) -> list[int]:
+    """One heightfield over the rough region and the features, flat boxes around it."""
+    low, high = terrain.extent()
+    half = max([HALF_WIDTH] + [abs(f.y) + f.width / 2 + MARGIN / 2
+                               for f in (*terrain.humps, *terrain.holes)])
+    field_ = sample(terrain, (min(low, 0.0) - MARGIN, high + MARGIN), (-half, half),
+                    ROUGH_CELL)
+    x0, x1 = float(field_.x[0]), float(field_.x[-1])
+    y0, y1 = float(field_.y[0]), float(field_.y[-1])
+    bodies = [_heightfield(client, field_, ROUGH_CELL, terrain.friction, GROUND_COLOUR)]
+    return bodies + _ground_around(client, terrain, [(x0, x1, y0, y1)])
+
+
+def build_terrain(terrain: Terrain, client: int) -> list[int]:
+    """Create the terrain's bodies in a PyBullet client; return their ids.
+
+    Raises:
+        SimulationError: PyBullet refused a shape.
+    """
+    bodies: list[int] = []
+    try:
+        if terrain.rough is not None:
+            bodies += _rough_ground(client, terrain)
+        else:
+            rectangles = [(h.x - h.length / 2, h.x + h.length / 2, h.y - h.width / 2,
+                           h.y + h.width / 2) for h in terrain.holes]
+            if rectangles:
+                bodies += _ground_around(client, terrain, rectangles)
+                for hole, (x0, x1, y0, y1) in zip(terrain.holes, rectangles, strict=True):
+                    bodies.append(_slab(client, (x0, x1), (y0, y1), -hole.depth,
+                                        GROUND_COLOUR, terrain.friction))
+            else:
+                bodies.append(_plane(client, terrain))
+            for hump in terrain.humps:
+                if hump.shape != "box":
+                    x = (hump.x - hump.length / 2, hump.x + hump.length / 2)
+                    y = (hump.y - hump.width / 2, hump.y + hump.width / 2)
+                    patch = Heightfield(_grid(*x, BUMP_CELL), _grid(*y, BUMP_CELL), np.zeros(0))
+                    heights = hump.heights(patch.x[None, :], patch.y[:, None])
+                    bodies.append(_heightfield(client, replace(patch, heights=heights),
+                                               BUMP_CELL, terrain.friction, HUMP_COLOUR))
+        for hump in terrain.humps:
+            if hump.shape == "box":
+                half = (hump.length / 2, hump.width / 2, (hump.height + BLOCK_DEPTH) / 2)
+                centre = (hump.x, hump.y, (hump.height - BLOCK_DEPTH) / 2)
+                bodies.append(_box(client, centre, half, HUMP_COLOUR, terrain.friction))
+    except pybullet.error as error:
+        raise SimulationError(f"terrain {terrain.name}: PyBullet could not build it: "
+                              f"{error}") from error
+    return bodies
