@@ -12,19 +12,27 @@ class QuadcrawlError(Exception):
     """Base class of every error raised by quadcrawl."""
 
 
-class DesignError(QuadcrawlError):
-    """A robot design file or value is invalid.
+class LocatedError(QuadcrawlError):
+    """An error in an input file, located by the file and a dotted key.
 
     Attributes:
-        source: The file (or ``"<design>"``) the value came from.
-        key: Dotted key of the offending value, e.g. ``"leg.D_up"``.
+        source: The file (or a placeholder such as ``"<design>"``) the value came from.
+        key: Dotted key of the offending value, e.g. ``"leg.D_up"``, or ``None``.
     """
 
-    def __init__(self, message: str, source: str = "<design>", key: str | None = None):
-        self.source = source
+    default_source = "<input>"
+
+    def __init__(self, message: str, source: str | None = None, key: str | None = None):
+        self.source = source if source is not None else self.default_source
         self.key = key
-        where = f"{source}: {key}: " if key else f"{source}: "
+        where = f"{self.source}: {key}: " if key else f"{self.source}: "
         super().__init__(where + message)
+
+
+class DesignError(LocatedError):
+    """A robot design file or value is invalid (``source``, ``key`` as in LocatedError)."""
+
+    default_source = "<design>"
 
 
 class WorkspaceError(QuadcrawlError):
@@ -65,16 +73,7 @@ class SimulationError(QuadcrawlError):
     """A simulation could not be set up (bad terrain file, missing model, ...)."""
 
 
-class StudyError(QuadcrawlError):
-    """A study (parameter sweep) description is invalid.
+class StudyError(LocatedError):
+    """A study (parameter sweep) description is invalid, e.g. ``parameters.fpfc.delta1``."""
 
-    Attributes:
-        source: The study file (or ``"<study>"``).
-        key: Dotted key of the offending entry, e.g. ``"parameters.fpfc.delta1"``.
-    """
-
-    def __init__(self, message: str, source: str = "<study>", key: str | None = None):
-        self.source = source
-        self.key = key
-        where = f"{source}: {key}: " if key else f"{source}: "
-        super().__init__(where + message)
+    default_source = "<study>"

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadcrawl.design import Design, load_design
+from quadcrawl.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE, Design, load_design
 from quadcrawl.errors import QuadcrawlError
 
 
@@ -42,6 +42,21 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return value
+
+
+NAMED_SEQUENCES = {"paper": PAPER_SEQUENCE, "mcghee-frank": MCGHEE_FRANK_SEQUENCE}
+
+
+def leg_sequence(text: str) -> tuple[str, ...]:
+    """An argparse type: ``paper``, ``mcghee-frank`` or a permutation like ``LF,LB,RF,RB``."""
+    if text.lower() in NAMED_SEQUENCES:
+        return NAMED_SEQUENCES[text.lower()]
+    legs = tuple(part.strip().upper() for part in text.split(","))
+    if sorted(legs) != sorted(LEGS):
+        raise argparse.ArgumentTypeError(
+            f"expected 'paper', 'mcghee-frank' or a comma-separated permutation of "
+            f"{','.join(LEGS)}, got {text!r}")
+    return legs
 
 
 def output_dir(path: str) -> Path:

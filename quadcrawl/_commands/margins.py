@@ -21,23 +21,10 @@ from quadcrawl._commands._common import (
     add_json_argument,
     design_of,
     finite_float,
+    leg_sequence,
     output_dir,
     print_json,
 )
-from quadcrawl.design.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE
-
-_NAMED_SEQUENCES = {"paper": PAPER_SEQUENCE, "mcghee-frank": MCGHEE_FRANK_SEQUENCE}
-
-
-def _sequence(text: str) -> tuple[str, ...]:
-    if text.lower() in _NAMED_SEQUENCES:
-        return _NAMED_SEQUENCES[text.lower()]
-    legs = tuple(part.strip().upper() for part in text.split(","))
-    if sorted(legs) != sorted(LEGS):
-        raise argparse.ArgumentTypeError(
-            f"expected 'paper', 'mcghee-frank' or a comma-separated permutation of "
-            f"{','.join(LEGS)}, got {text!r}")
-    return legs
 
 
 def _rate(text: str) -> float:
@@ -50,7 +37,7 @@ def _rate(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl margins``."""
     add_design_argument(parser)
-    parser.add_argument("--sequence", type=_sequence, metavar="ORDER",
+    parser.add_argument("--sequence", type=leg_sequence, metavar="ORDER",
                         help="swing order: 'paper', 'mcghee-frank' or e.g. LF,LB,RF,RB "
                              "(default: the design's gait.sequence)")
     sway = parser.add_mutually_exclusive_group()

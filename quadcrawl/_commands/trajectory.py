@@ -16,8 +16,14 @@ import argparse
 import contextlib
 from pathlib import Path
 
-from quadcrawl._commands._common import add_design_argument, design_of, finite_float, output_dir
-from quadcrawl.design.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE
+from quadcrawl._commands._common import (
+    add_design_argument,
+    design_of,
+    finite_float,
+    leg_sequence,
+    output_dir,
+)
+from quadcrawl.design.design import PAPER_SEQUENCE
 from quadcrawl.errors import QuadcrawlError, WorkspaceError
 
 #: Exit code of a plan that exceeds a limit.
@@ -27,18 +33,6 @@ EXIT_INFEASIBLE = 1
 PAPER_GAIT = {"sequence": PAPER_SEQUENCE, "duty_factor": 0.85, "period": 0.65,
               "step_length": 0.33, "step_height": 0.2}
 
-_NAMED_SEQUENCES = {"paper": PAPER_SEQUENCE, "mcghee-frank": MCGHEE_FRANK_SEQUENCE}
-
-
-def _sequence(text: str) -> tuple[str, ...]:
-    if text.lower() in _NAMED_SEQUENCES:
-        return _NAMED_SEQUENCES[text.lower()]
-    legs = tuple(part.strip().upper() for part in text.split(","))
-    if sorted(legs) != sorted(LEGS):
-        raise argparse.ArgumentTypeError(
-            f"expected 'paper', 'mcghee-frank' or a comma-separated permutation of "
-            f"{','.join(LEGS)}, got {text!r}")
-    return legs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--paper", action="store_true",
                         help="the paper's gait: LF,LB,RF,RB, T = 0.65 s, duty 0.85, step "
                              "0.33 m, height 0.2 m (options below still override)")
-    parser.add_argument("--sequence", type=_sequence, metavar="ORDER",
+    parser.add_argument("--sequence", type=leg_sequence, metavar="ORDER",
                         help="swing order: 'paper', 'mcghee-frank' or e.g. LF,RB,RF,LB")
     parser.add_argument("--period", type=finite_float, metavar="S", help="cycle period [s]")
     parser.add_argument("--duty-factor", type=finite_float, metavar="B", help="duty factor")
