@@ -20,18 +20,11 @@ from quadcrawl._commands._common import (
     add_design_argument,
     add_json_argument,
     design_of,
-    finite_float,
     leg_sequence,
     output_dir,
+    positive_float,
     print_json,
 )
-
-
-def _rate(text: str) -> float:
-    value = finite_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive rate [Hz], got {text!r}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sway.add_argument("--no-sway", dest="sway", action="store_false",
                       help="keep the body on its nominal path")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    parser.add_argument("--rate", type=_rate, default=100.0, metavar="HZ",
+    parser.add_argument("--rate", type=positive_float("rate [Hz]"), default=100.0, metavar="HZ",
                         help="sampling rate of the margins [Hz] (default 100)")
     parser.add_argument("--zmp", action="store_true",
                         help="with --sway: keep the margin for the cart-table ZMP (dynamic) "

@@ -18,14 +18,12 @@ import argparse
 import sys
 import time
 
-from quadcrawl._commands._common import add_design_argument, design_of, finite_float, output_dir
-
-
-def _duration(text: str) -> float:
-    value = finite_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive duration [s], got {text!r}")
-    return value
+from quadcrawl._commands._common import (
+    add_design_argument,
+    design_of,
+    output_dir,
+    positive_float,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_design_argument(parser)
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output folder (index.html, report.md, report.json, ...)")
-    parser.add_argument("--duration", type=_duration, metavar="S", default=None,
+    parser.add_argument("--duration", type=positive_float("duration [s]"), metavar="S",
+                        default=None,
                         help="simulated time of each two-hump run [s] (default: long enough "
                              "to cross both humps)")
     parser.add_argument("--stages", metavar="LIST", default=None,

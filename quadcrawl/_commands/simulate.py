@@ -20,8 +20,9 @@ from quadcrawl._commands._common import (
     add_design_argument,
     add_json_argument,
     design_of,
-    finite_float,
+    integer_at_least,
     output_dir,
+    positive_float,
     print_json,
 )
 
@@ -49,21 +50,6 @@ def _controllers(text: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _positive(text: str) -> float:
-    value = finite_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive duration [s], got {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,11 +62,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="LIST", help="comma-separated controllers: none, fpfc, "
                                              "contact, attitude, or both (= none,fpfc; "
                                              "default)")
-    parser.add_argument("--duration", type=_positive, default=DEFAULT_DURATION, metavar="S",
+    parser.add_argument("--duration", type=positive_float("duration [s]"),
+                        default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated time per run [s] (default {DEFAULT_DURATION:g})")
-    parser.add_argument("--seed", type=_count, default=None, metavar="N",
+    parser.add_argument("--seed", type=integer_at_least(0), default=None, metavar="N",
                         help="seed of the rough and random terrains (default 0)")
-    parser.add_argument("--frames", type=_count, default=DEFAULT_FRAMES, metavar="N",
+    parser.add_argument("--frames", type=integer_at_least(0), default=DEFAULT_FRAMES, metavar="N",
                         help=f"rendered frames per run (default {DEFAULT_FRAMES}; 0: none)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_json_argument(parser)

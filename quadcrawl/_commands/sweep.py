@@ -24,17 +24,7 @@ import sys
 import time
 from typing import Any
 
-from quadcrawl._commands._common import add_json_argument, print_json
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1 worker, got {value}")
-    return value
+from quadcrawl._commands._common import add_json_argument, integer_at_least, print_json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output folder (results.csv, runs/, report.md, figures); "
                              "required unless --check")
-    parser.add_argument("--workers", type=_workers, metavar="N", default=None,
+    parser.add_argument("--workers", type=integer_at_least(1), metavar="N", default=None,
                         help="local worker processes (default: the usable cores)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "
