@@ -59,7 +59,13 @@ import casadi
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.control._ops import (
+from quadcrawl.control.attitude import AttitudeLaw
+from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
+from quadcrawl.errors import DesignError, QuadcrawlError
+from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
+from quadcrawl.kinematics.equations import CYLINDERS, FOOT, FORWARD, INVERSE, evaluate
+from quadcrawl.kinematics.frames import axes_body_to_leg
+from quadcrawl.kinematics.operations import (
     Dual,
     both,
     clip,
@@ -70,12 +76,6 @@ from quadcrawl.control._ops import (
     select,
     smaller,
 )
-from quadcrawl.control.attitude import AttitudeLaw
-from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
-from quadcrawl.errors import DesignError, QuadcrawlError
-from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
-from quadcrawl.kinematics.equations import CYLINDERS, FOOT, FORWARD, INVERSE, evaluate
-from quadcrawl.kinematics.frames import axes_body_to_leg
 from quadcrawl.trajectory.gait import CrawlGait, body_sway, foot_body, phase
 from quadcrawl.trajectory.swing import swing_x
 

@@ -58,7 +58,6 @@ import casadi
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.control._ops import Dual, clip, dual_backend
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.design.urdf import JOINTS
 from quadcrawl.errors import DesignError, ExportError
@@ -66,6 +65,7 @@ from quadcrawl.export.codegen import silence_unused
 from quadcrawl.export.compiler import CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.kinematics.backend import CASADI, MathBackend
 from quadcrawl.kinematics.equations import CYLINDERS, INVERSE, evaluate
+from quadcrawl.kinematics.operations import Dual, clip, dual_backend
 from quadcrawl.output import MARKER
 
 Array = NDArray[np.float64]

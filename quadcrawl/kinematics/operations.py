@@ -1,10 +1,11 @@
-"""Backend-generic helpers of the controller: flags, selections, clamps, dual numbers.
+"""Backend-generic operations: flags, selections, clamps, dual numbers.
 
-The controller is one function over a :class:`~quadcrawl.kinematics.backend.MathBackend`,
-evaluated on NumPy arrays (the reference implementation) and on CasADi SX symbols (the
-generated C). Branches therefore cannot be Python ``if`` statements: they are
-``m.where`` selections, and the logic works on *flags*, floats that are 0 or 1, combined
-by arithmetic (``and`` is a product). A flag is tested with ``flag > 0.5``.
+The controller and the servo model are functions over a
+:class:`~quadcrawl.kinematics.backend.MathBackend`, evaluated on NumPy arrays (the reference
+implementation) and on CasADi SX symbols (the generated C). Branches therefore cannot be
+Python ``if`` statements: they are ``m.where`` selections, and the logic works on *flags*,
+floats that are 0 or 1, combined by arithmetic (``and`` is a product). A flag is tested with
+``flag > 0.5``.
 
 :func:`dual_backend` turns any backend into one over :class:`Dual` numbers
 ``value + tangent * eps`` (``eps**2 = 0``): evaluating the leg equations on duals gives
