@@ -16,3 +16,13 @@ settings.load_profile("ci")
 def design() -> Design:
     """The reference robot."""
     return load_design()
+
+
+#: The paper's attitude law alone: its 5 deg thresholds and no levelling integral.
+PAPER_LAW = {"fpfc.theta1_deg": 5.0, "fpfc.theta2_deg": 5.0, "fpfc.level_rate": 0.0}
+
+
+@pytest.fixture(scope="session")
+def paper_law_design() -> Design:
+    """The reference robot with the paper's attitude law alone (:data:`PAPER_LAW`)."""
+    return load_design(overrides=PAPER_LAW)

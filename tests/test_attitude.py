@@ -152,7 +152,8 @@ def test_paper_case2_tilts_the_body_further_case3_levels_it(design):
     assert [float(c) for c in case2] == pytest.approx([-float(c) for c in derived], abs=0)
 
 
-def test_thresholds_exactly_at_five_degrees(design):
+def test_thresholds_exactly_at_five_degrees(paper_law_design):
+    design = paper_law_design
     derived, paper = AttitudeLaw.from_design(design), paper_law(design)
     t1, t2 = derived.theta1, derived.theta2
     assert t1 == pytest.approx(5 * DEG) and t2 == pytest.approx(5 * DEG)

@@ -471,7 +471,7 @@ def swaying_gait(design) -> CrawlGait:
 def test_a_custom_gait_with_body_sway_is_exported_and_named(design):
     gait = swaying_gait(design)
     sources = codegen.c_sources(design, gait=gait)
-    assert f"Gait: custom, {codegen.gait_digest(gait)}" in sources[0].text
+    assert f"Gait: the design's, with a body sway, {codegen.gait_digest(gait)}" in sources[0].text
     assert "Gait: the design's" in codegen.c_sources(design)[0].text
     controller = FpfcController.from_design(design, gait=gait)
     x, u = random_cases(design, 1000, seed=10)

@@ -31,6 +31,13 @@ LF = 0
 
 
 @pytest.fixture(scope="module")
+def design(paper_law_design):
+    """The step's logic is tested with the paper's law alone; the levelling integral and
+    the reference thresholds have tests of their own below."""
+    return paper_law_design
+
+
+@pytest.fixture(scope="module")
 def controller(design) -> FpfcController:
     return FpfcController.from_design(design)
 
@@ -83,7 +90,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (21, 21, 29)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (31, 21, 29)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -283,3 +290,94 @@ def test_settings_are_checked():
         FpfcSettings(hole_speed=-1.0)
     with pytest.raises(DesignError, match="latch_progress"):
         FpfcSettings(latch_progress=1.5)
+
+
+# --- beyond the paper: lost ground, snag, levelling ---------------------------------------
+
+def test_an_unloaded_stance_foot_seeks_its_ground_after_the_delay(design, controller, gait):
+    s = controller.model.settings
+    t = 0.8  # LF in stance
+    lengths = nominal_lengths(design, gait, t)
+    unloaded = (0.0, 500.0, 500.0, 500.0)
+    early, out_early = controller.step(state(controller, t, LF_unloaded=0.5 * s.seek_delay),
+                                       inputs(t, lengths, forces=unloaded))
+    assert early[SI["LF_ground"]] == 0.0  # not yet: a foot unloads for moments in stance
+    assert early[SI["LF_unloaded"]] == pytest.approx(0.5 * s.seek_delay + 0.001)
+    x = state(controller, t, LF_unloaded=2.0 * s.seek_delay, LF_ground=0.02)
+    new, out = controller.step(x, inputs(t, lengths, forces=unloaded))
+    assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001, abs=1e-12)
+    feet = commanded_feet_body(design, gait, unpack_outputs(out)[0])
+    planned = gait.foot("LF", t, "body")[0]
+    assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]], abs=1e-9)
+    rate = unpack_outputs(out)[1][LF]
+    rate_early = unpack_outputs(out_early)[1][LF]
+    assert np.linalg.norm(rate - rate_early) > 0.01  # the seek speed is fed forward
+    loaded, _ = controller.step(x, inputs(t, lengths))
+    assert loaded[SI["LF_ground"]] == 0.02 and loaded[SI["LF_unloaded"]] == 0.0
+    deep = state(controller, t, LF_unloaded=1.0, LF_ground=-s.hole_depth)
+    assert controller.step(deep, inputs(t, lengths, forces=unloaded))[0][
+        SI["LF_ground"]] == -s.hole_depth  # never deeper than the hole search
+
+
+def test_a_swing_foot_held_by_an_obstacle_face_climbs(design, controller, gait):
+    s = controller.model.settings
+    t = 0.15  # LF rising, progress 0.25
+    swing, progress = gait.phase_of("LF", t)
+    assert swing and s.snag_progress < progress < s.latch_progress
+    lengths = nominal_lengths(design, gait, t)
+    x = state(controller, t, LF_touched=0.0, LF_swing=1.0, LF_climb=0.01)
+    held, out = controller.step(x, inputs(t, lengths))
+    free, out_free = controller.step(x, inputs(t, lengths, forces=(0.0, 500, 500, 500)))
+    assert held[SI["LF_climb"]] == pytest.approx(0.01 + s.climb_speed * 0.001)
+    assert free[SI["LF_climb"]] == 0.01 and held[SI["LF_touched"]] == 0.0
+    lift = [commanded_feet_body(design, gait, unpack_outputs(o)[0])[LF][2]
+            for o in (out, out_free)]
+    blend = float(_blend(progress)[0])
+    assert lift[0] - lift[1] == pytest.approx(s.climb_speed * 0.001 * (1 - blend), abs=1e-9)
+    planned = gait.foot("LF", t, "body")[0][2]
+    assert lift[1] > planned + 0.009 * (1 - blend) - s.touchdown_depth * blend
+    early_t = 0.02  # progress below snag_progress: the leaving foot's load, not a snag
+    assert gait.phase_of("LF", early_t)[1] < s.snag_progress
+    early, _ = controller.step(state(controller, early_t, LF_touched=0.0, LF_swing=1.0),
+                               inputs(early_t, nominal_lengths(design, gait, early_t)))
+    assert early[SI["LF_climb"]] == 0.0
+    landed, _ = controller.step(state(controller, 0.8, LF_climb=0.05),
+                                inputs(0.8, nominal_lengths(design, gait, 0.8)))
+    assert landed[SI["LF_climb"]] == 0.0  # stance clears it
+
+
+def test_levelling_integral_accumulates_the_tilt_through_the_derived_law(design):
+    from quadcrawl.design import load_design
+
+    levelled = load_design(overrides={"fpfc.level_rate": 2.0})
+    controller = FpfcController.from_design(levelled)
+    gait = CrawlGait.from_design(levelled)
+    t, roll, pitch = 0.8, 1.0 * DEG, -0.5 * DEG  # below the 2 deg thresholds
+    lengths = nominal_lengths(levelled, gait, t)
+    x = state(controller, t, level_roll=0.01, level_pitch=-0.02)
+    new, out = controller.step(x, inputs(t, lengths, roll=roll, pitch=pitch))
+    assert new[SI["level_roll"]] == pytest.approx(0.01 + 2.0 * 0.001 * roll)
+    assert new[SI["level_pitch"]] == pytest.approx(-0.02 + 2.0 * 0.001 * pitch)
+    _, _, active, changes = unpack_outputs(out)
+    f = levelled.fpfc
+    assert active == 0.0  # the thresholded law is idle; the integral alone acts
+    np.testing.assert_allclose(changes, derived_lengths(new[SI["level_roll"]],
+                                                        new[SI["level_pitch"]],
+                                                        f.delta1, f.delta2), atol=1e-15)
+    limit = controller.model.settings.level_limit
+    wound, out_wound = controller.step(state(controller, t, level_roll=limit),
+                                       inputs(t, lengths, roll=roll))
+    assert wound[SI["level_roll"]] == limit  # anti-windup
+    # positive roll (left side up): the left legs shorten, the right ones lengthen
+    rolled = unpack_outputs(out_wound)[3]
+    assert rolled[LEGS.index("LF")] < 0 < rolled[LEGS.index("RF")]
+    off, out_off = controller.step(x, inputs(t, lengths, roll=roll, attitude=False))
+    assert off[SI["level_roll"]] == 0.0 and np.all(unpack_outputs(out_off)[3] == 0.0)
+
+
+def test_the_reference_design_levels_below_its_thresholds(design):
+    from quadcrawl.design import load_design
+
+    reference = load_design()
+    assert reference.fpfc.level_rate > 0 and reference.stability.sway
+    assert design.fpfc.level_rate == 0.0  # this module's fixture: the paper's law alone

@@ -30,9 +30,9 @@ from quadcrawl.validation.controllers import (
     CONTROLLERS,
     FpfcLoop,
     PlanController,
-    nominal_gait,
     with_sequence,
 )
+from quadcrawl.validation.margins import design_gait
 from quadcrawl.validation.robot import SimRobot, euler_roll_pitch, tilt_of
 from quadcrawl.validation.servo import (
     N_CYLINDERS,
@@ -193,7 +193,7 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
     monkeypatch.setattr(simulation, "SOLVER_ITERATIONS", 200)
     design = load_design(overrides={"leg_masses.thigh": 0.05, "leg_masses.shank": 0.03,
                                     "leg_masses.foot": 0.02, "leg_masses.hip": 0.05})
-    body0, angles, lengths = simulation._initial_pose(design, nominal_gait(design))
+    body0, angles, lengths = simulation._initial_pose(design, design_gait(design))
     client = pybullet.connect(pybullet.DIRECT)
     try:
         simulation._setup_physics(client)
@@ -239,7 +239,7 @@ def test_fpfc_with_everything_off_is_the_plan(design):
     assert loop.backend == "c"
     index = {n: i for i, n in enumerate(INPUT_NAMES)}
     loop._u[index["use_contact"]] = loop._u[index["use_attitude"]] = 0.0
-    plan = PlanController(design, nominal_gait(design), 4.0, 1000.0)
+    plan = PlanController(design, design_gait(design), 4.0, 1000.0)
     loop.start()
     lengths = np.full(12, 0.37)
     for k in range(0, 4000, 7):
@@ -315,13 +315,13 @@ def test_random_terrains_short(design):
 
 
 def test_body_sway_is_used_when_the_design_asks(design):
-    swaying = replace(design, stability=replace(design.stability, sway=True))
-    gait = nominal_gait(swaying)
-    assert gait.body_offset is not None and nominal_gait(design).body_offset is None
-    result = simulate(swaying, "flat", "fpfc", 2.0)
+    assert design.stability.sway  # the reference robot sways
+    fixed = replace(design, stability=replace(design.stability, sway=False))
+    assert design_gait(design).body_offset is not None and design_gait(fixed).body_offset is None
+    result = simulate(design, "flat", "fpfc", 2.0)
     assert result.metrics["min_static_margin_m"] > 0.03  # the sway keeps the required margin
     assert result.metrics["min_static_margin_m"] > simulate(
-        design, "flat", "fpfc", 2.0).metrics["min_static_margin_m"]
+        fixed, "flat", "fpfc", 2.0).metrics["min_static_margin_m"]
 
 
 def test_frames_are_rendered(design):

@@ -24,9 +24,10 @@ def run(args: argparse.Namespace) -> int:
     """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
     from quadcrawl._commands._common import print_json
     from quadcrawl.export.library import build_library, export_files, write_files
+    from quadcrawl.validation.margins import design_gait
 
     design = design_of(args)
-    paths = write_files(export_files(design), args.out)
+    paths = write_files(export_files(design, gait=design_gait(design)), args.out)
     if args.compile:
         paths.append(build_library(args.out, args.compiler))
     if args.json:

@@ -127,6 +127,7 @@ class AttitudeLaw:
         theta2: Roll threshold [rad].
         delta1: Roll gain [m/rad].
         delta2: Pitch gain [m/rad].
+        level_rate: Rate of the levelling integral [1/s] (0: off).
     """
 
     mode: AttitudeMode
@@ -134,6 +135,7 @@ class AttitudeLaw:
     theta2: float
     delta1: float
     delta2: float
+    level_rate: float = 0.0
 
     @classmethod
     def from_fpfc(cls, fpfc: Fpfc, source: str = "<design>") -> AttitudeLaw:
@@ -147,7 +149,7 @@ class AttitudeLaw:
         except ValueError:
             raise DesignError(f"expected 'derived' or 'paper', got {fpfc.mode!r}", source,
                               "fpfc.mode") from None
-        return cls(mode, fpfc.theta1, fpfc.theta2, fpfc.delta1, fpfc.delta2)
+        return cls(mode, fpfc.theta1, fpfc.theta2, fpfc.delta1, fpfc.delta2, fpfc.level_rate)
 
     @classmethod
     def from_design(cls, design: Design) -> AttitudeLaw:

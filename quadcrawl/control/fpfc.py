@@ -31,9 +31,20 @@ What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.
      ``hole_speed`` until it touches (then latches as above) or has gone ``hole_depth``
      deeper, within the strokes.
    * Lift-off clears the latch.
+   * *Lost ground* (beyond the paper): a touched-down stance foot that has carried no
+     load for ``seek_delay`` (it slid off an edge, or its latched ground was too high)
+     extends at ``seek_speed`` until it carries load again, down to ``hole_depth``.
+   * *Snag* (beyond the paper): a force in the rising half of the swing, after
+     ``snag_progress``, is the foot meeting an obstacle's face or a rim; the foot then
+     lifts faster by ``climb_speed`` for as long as it is held, and the extra lift fades
+     out with the swing profile.
 3. **Attitude** (``use_attitude = 1``): every leg's length changes by the law of
    :mod:`quadcrawl.control.attitude` (eqs 37-44, mode ``design.fpfc.mode``) while it is
-   active.
+   active, plus a levelling integral (beyond the paper): the roll and pitch integrated
+   at ``design.fpfc.level_rate`` (clipped to ``level_limit``), through the derived law's
+   signs and gains. The thresholded law reacts to large tilts at once; the integral
+   removes, within about ``1 / level_rate`` seconds, the tilt it leaves below its
+   thresholds.
 4. **Cylinders.** The foot targets go to each leg frame (:mod:`quadcrawl.kinematics.frames`)
    and through the leg IK (eqs 1-14) evaluated on dual numbers, which gives the length
    commands and their rates (the IK Jacobian times the commanded foot velocity) in one
@@ -59,7 +70,7 @@ import casadi
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.control.attitude import AttitudeLaw
+from quadcrawl.control.attitude import AttitudeLaw, derived_lengths
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -72,6 +83,7 @@ from quadcrawl.kinematics.operations import (
     dual_backend,
     either,
     flag,
+    larger,
     negation,
     select,
     smaller,
@@ -83,10 +95,14 @@ Array = NDArray[np.float64]
 
 #: Per-leg state entries: touched (flag), ground [m], liftoff_ground [m], hole [m],
 #: swing (flag of the previous tick).
-LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "swing")
-#: The state vector: the previous tick's time, then :data:`LEG_STATE` per leg.
+LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "unloaded",
+                              "climb", "swing")
+#: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
+LEVEL_STATE: tuple[str, ...] = ("level_roll", "level_pitch")
+#: The state vector: the previous tick's time, :data:`LEG_STATE` per leg, then
+#: :data:`LEVEL_STATE`.
 STATE_NAMES: tuple[str, ...] = (
-    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE))
+    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE)
 #: The input vector.
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
@@ -104,7 +120,11 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "ground": ("m", "latched ground under the foot, above the nominal ground (level frame)"),
     "liftoff_ground": ("m", "ground the foot left at its last lift-off"),
     "hole": ("m", "extra extension while searching for the ground after the swing"),
+    "unloaded": ("s", "time a touched-down stance foot has carried no load"),
+    "climb": ("m", "extra lift of a swing foot that met an obstacle while rising"),
     "swing": ("flag", "1 if the leg was swinging at the previous tick"),
+    "level_roll": ("rad", "levelling integral of the measured roll"),
+    "level_pitch": ("rad", "levelling integral of the measured pitch"),
     "t": ("s", "time since the start of the gait"),
     "roll": ("rad", "measured body roll, REP-103 (positive: left side up)"),
     "pitch": ("rad", "measured body pitch, REP-103 (positive: nose down)"),
@@ -144,6 +164,12 @@ class FpfcSettings:
         hole_depth: Largest extra extension in a hole [m].
         latch_progress: Swing progress (0 to 1) from which a force means touchdown.
         max_dt: Largest time step the hole search integrates over at once [s].
+        seek_speed: Extension speed of a stance foot that has lost its ground [m/s].
+        seek_delay: How long a stance foot carries no load before it seeks the ground [s].
+        snag_progress: Swing progress from which a force in the rising half of the swing
+            means the foot has met an obstacle's face (earlier it is the leaving load).
+        climb_speed: Extra lift speed of a swing foot held by an obstacle's face [m/s].
+        level_limit: Largest levelling integral [rad].
     """
 
     touchdown_depth: float = 0.01
@@ -151,16 +177,24 @@ class FpfcSettings:
     hole_depth: float = 0.08
     latch_progress: float = 0.5
     max_dt: float = 0.05
+    seek_speed: float = 0.1
+    seek_delay: float = 0.15
+    snag_progress: float = 0.1
+    climb_speed: float = 0.3
+    level_limit: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("touchdown_depth", "hole_speed", "hole_depth", "max_dt"):
+        for name in ("touchdown_depth", "hole_speed", "hole_depth", "max_dt", "seek_speed",
+                     "seek_delay", "climb_speed", "level_limit"):
             value = getattr(self, name)
             if not (isfinite(value) and value >= 0.0):
                 raise DesignError(f"expected a finite value >= 0, got {value!r}",
                                   "<fpfc settings>", name)
-        if not 0.0 <= self.latch_progress <= 1.0:
-            raise DesignError(f"expected a value in [0, 1], got {self.latch_progress!r}",
-                              "<fpfc settings>", "latch_progress")
+        for name in ("latch_progress", "snag_progress"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise DesignError(f"expected a value in [0, 1], got {value!r}",
+                                  "<fpfc settings>", name)
 
 
 @dataclass(frozen=True)
@@ -270,9 +304,21 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
     latch = both(both(negation(touched), contact), late)
     touched = either(touched, latch)
     searching = both(negation(swing), negation(touched))
+    rising = both(both(swing, flag(m, progress >= s.snag_progress)), negation(late))
+    snag = both(rising, contact)
+    climb = select(m, lift, 0.0 * dt, old["climb"]) + s.climb_speed * dt * snag
+    unloaded = both(both(negation(swing), touched), negation(contact))
+    unloaded_time = select(m, unloaded, old["unloaded"] + dt, 0.0 * dt)
+    seeking = both(unloaded, flag(m, unloaded_time > s.seek_delay))
+    ground = select(m, latch, measured_ground, old["ground"])
+    floor = smaller(m, ground, -s.hole_depth)
     return {
         "touched": touched,
-        "ground": select(m, latch, measured_ground, old["ground"]),
+        "seeking": seeking,
+        "unloaded": unloaded_time,
+        "climb": select(m, swing, climb, 0.0 * climb),
+        "snag": snag,
+        "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
         "liftoff_ground": liftoff_ground,
         "hole": select(m, searching, smaller(m, old["hole"] + s.hole_speed * dt, s.hole_depth),
                        0.0),
@@ -298,16 +344,28 @@ def _height(m: MathBackend, model: FpfcModel, swing: Any, progress: Any,
     blend, slope = _blend(progress)
     slope = slope / model.gait.swing_duration
     lifted = new["liftoff_ground"]
-    free = (pz + lifted * (1.0 - blend) - s.touchdown_depth * blend,
-            vz - (lifted + s.touchdown_depth) * slope)
+    climb = new["climb"]
+    free = (pz + (lifted + climb) * (1.0 - blend) - s.touchdown_depth * blend,
+            vz - (lifted + climb + s.touchdown_depth) * slope
+            + s.climb_speed * new["snag"] * (1.0 - blend))
     held = (ground_z + new["ground"], ground_vz)
-    stance = (pz + new["ground"], vz)
+    stance = (pz + new["ground"], vz - s.seek_speed * new["seeking"])
     search = (pz - s.touchdown_depth - new["hole"],
               vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0))
     touched = new["touched"]
     z, rate = (select(m, swing, select(m, touched, h, f), select(m, touched, st, se))
                for h, f, st, se in zip(held, free, stance, search, strict=True))
     return z, rate
+
+
+def _level(m: MathBackend, model: FpfcModel, dt: Any, state: dict[str, Any],
+           tilt: tuple[Any, Any], use_attitude: Any) -> list[Any]:
+    """Advance the levelling integrals of roll and pitch [rad] (zero with the law off)."""
+    s = model.settings
+    return [select(m, use_attitude,
+                   clip(m, state[name] + model.attitude.level_rate * dt * angle, -s.level_limit,
+                        s.level_limit), 0.0 * angle)
+            for name, angle in zip(LEVEL_STATE, tilt, strict=True)]
 
 
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
@@ -326,7 +384,8 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     z = select(m, use_contact, z, pz) - change
     z_rate = select(m, use_contact, z_rate, vz)
     commands, rates = _cylinders(m, model, leg, (px, py, z), (vx, vy, z_rate))
-    nominal = {"touched": negation(swing), "ground": 0.0, "liftoff_ground": 0.0, "hole": 0.0}
+    nominal = {"touched": negation(swing), "ground": 0.0, "liftoff_ground": 0.0, "hole": 0.0,
+               "unloaded": 0.0, "climb": 0.0}
     entries = [select(m, use_contact, new[n], nominal[n] + 0.0 * t) for n in LEG_STATE[:-1]]
     return [*entries, swing], commands, rates
 
@@ -357,7 +416,10 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     use_attitude = flag(m, u["use_attitude"] > 0.5)
     active, changes = model.attitude.evaluate(m, roll, pitch)
     active = both(active, use_attitude)
-    changes = [select(m, use_attitude, c, 0.0 * c) for c in changes]
+    level = _level(m, model, dt, s, (roll, pitch), use_attitude)
+    levelling = derived_lengths(*level, model.attitude.delta1, model.attitude.delta2)
+    changes = [select(m, use_attitude, c + c_level, 0.0 * c)
+               for c, c_level in zip(changes, levelling, strict=True)]
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
@@ -366,6 +428,7 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
         new_state += new
         commands += cmd
         rates += rate
+    new_state += level
     return new_state, commands + rates + [active] + list(changes)
 
 
@@ -377,8 +440,8 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     out: list[Any] = [t]
     for leg in LEGS:
         swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
-        out += [negation(swing), 0.0 * t, 0.0 * t, 0.0 * t, swing]
-    return out
+        out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
+    return out + [0.0 * t for _ in LEVEL_STATE]
 
 
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------

@@ -217,6 +217,8 @@ class Fpfc:
         delta2: Pitch gain, leg length per pitch angle [m/rad].
         mode: ``"derived"`` (REP-103 levelling law) or ``"paper"`` (eqs 37-44 literally).
         contact_force: Normal force above which a foot counts as touching [N].
+        level_rate: Rate of the levelling integral [1/s], which removes the tilt the
+            thresholded law leaves (0: the paper's law alone).
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
@@ -225,6 +227,7 @@ class Fpfc:
     delta2: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
     mode: str = field(metadata=_meta(None, "", "fpfc_mode"))
     contact_force: float = field(metadata=_meta(None, "N", "positive"))
+    level_rate: float = field(metadata=_meta(None, "1/s", "nonnegative"))
 
 
 @dataclass(frozen=True)

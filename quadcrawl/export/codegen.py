@@ -21,7 +21,7 @@ import json
 import re
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -93,8 +93,11 @@ class Provenance:
     def of(cls, design: Design, model: FpfcModel) -> Provenance:
         """Build the provenance of code generated from ``design`` as ``model``."""
         gait = cls.gait
-        if model.gait != CrawlGait.from_design(design):
-            gait = f"custom, {gait_digest(model.gait)}"
+        plain = CrawlGait.from_design(design)
+        if model.gait != plain:
+            swayed = replace(model.gait, body_offset=None) == plain
+            kind = "the design's, with a body sway" if swayed else "custom"
+            gait = f"{kind}, {gait_digest(model.gait)}"
         return cls(design.name, design.source, design_digest(design), model.settings, gait)
 
     def lines(self, what: str) -> list[str]:
@@ -108,7 +111,10 @@ class Provenance:
             f"Design hash: {self.digest}",
             f"FPFC settings: touchdown_depth {s.touchdown_depth:g} m, hole_speed "
             f"{s.hole_speed:g} m/s, hole_depth {s.hole_depth:g} m,",
-            f"  latch_progress {s.latch_progress:g}, max_dt {s.max_dt:g} s.",
+            f"  latch_progress {s.latch_progress:g}, max_dt {s.max_dt:g} s, seek_speed "
+            f"{s.seek_speed:g} m/s, seek_delay {s.seek_delay:g} s,",
+            f"  snag_progress {s.snag_progress:g}, climb_speed {s.climb_speed:g} m/s, "
+            f"level_limit {s.level_limit:g} rad.",
             f"Gait: {self.gait}.",
         ]
 

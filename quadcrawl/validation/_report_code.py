@@ -19,28 +19,13 @@ from quadcrawl.validation._report_stage import (
     json_bytes,
     json_ready,
 )
+from quadcrawl.validation.margins import design_gait
 
 #: Agreement required between the compiled C and the NumPy reference.
 EXPORT_TOLERANCE = 1e-12
 
 
 @functools.lru_cache(maxsize=4)
-def design_gait(design: Design) -> Any:
-    """The gait the design walks: with the margins tools' body sway if ``stability.sway``.
-
-    Raises:
-        TrajectoryError: The design asks for a sway and none keeps the required margin.
-    """
-    from quadcrawl.trajectory.gait import CrawlGait
-
-    gait = CrawlGait.from_design(design)
-    if not design.stability.sway:
-        return gait
-    from quadcrawl.validation.margins import plan_sway
-
-    return plan_sway(design, gait).gait
-
-
 # --- Stage 1: derive ------------------------------------------------------------------
 
 

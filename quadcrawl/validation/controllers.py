@@ -32,6 +32,7 @@ from quadcrawl.errors import SimulationError
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.plan import plan_gait
+from quadcrawl.validation.margins import design_gait
 
 Array = NDArray[np.float64]
 
@@ -59,26 +60,11 @@ def check_controller(name: str) -> str:
 
 
 @functools.lru_cache(maxsize=8)
-def nominal_gait(design: Design) -> CrawlGait:
-    """The design's gait, with the body sway of the margins tools if ``stability.sway``.
-
-    Raises:
-        TrajectoryError: The sway cannot keep the required margin.
-    """
-    gait = CrawlGait.from_design(design)
-    if not design.stability.sway:
-        return gait
-    from quadcrawl.validation.margins import plan_sway
-
-    return plan_sway(design, gait).gait
-
-
-@functools.lru_cache(maxsize=8)
 def _fpfc_functions(design: Design, compiled: bool) -> Any:
     from quadcrawl.export import CasadiFunctions, load_functions
     from quadcrawl.export.codegen import model_of
 
-    gait = nominal_gait(design)
+    gait = design_gait(design)
     if not compiled:
         return CasadiFunctions(model_of(design, FpfcSettings(), gait))
     return load_functions(design, settings=FpfcSettings(), gait=gait)
@@ -207,7 +193,7 @@ def make_controller(design: Design, name: str, duration: float, rate: float,
         ExportError: Generating or compiling the FPFC failed.
     """
     if CONTROLLERS[check_controller(name)] is None:
-        return PlanController(design, nominal_gait(design), duration + 1.0 / rate, rate)
+        return PlanController(design, design_gait(design), duration + 1.0 / rate, rate)
     return FpfcLoop(design, name, compiled)
 
 

@@ -16,6 +16,7 @@ grid four times denser than the optimiser's (and at every support event).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -296,3 +297,17 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
         f"the body sway met the required margin {required:.4g} m in the optimiser but not "
         f"with the Pinocchio {what} after {max_iterations} iterations (worst "
         f"{float(achieved.min()):.4g} m)")
+
+
+@functools.lru_cache(maxsize=8)
+def design_gait(design: Design) -> CrawlGait:
+    """The gait the design walks: with the body sway of :func:`plan_sway` if ``stability.sway``.
+
+    Every consumer (simulation, export, report) takes the gait from here, so the
+    controller that is exported and the one that is simulated run the same plan.
+
+    Raises:
+        TrajectoryError: The design asks for a sway and none keeps the required margin.
+    """
+    gait = CrawlGait.from_design(design)
+    return plan_sway(design, gait).gait if design.stability.sway else gait

@@ -46,7 +46,8 @@ from quadcrawl.kinematics.joints import joints_from_foot
 from quadcrawl.kinematics.leg import inverse_kinematics
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.support import static_margin, support_polygon
-from quadcrawl.validation.controllers import check_controller, make_controller, nominal_gait
+from quadcrawl.validation.controllers import check_controller, make_controller
+from quadcrawl.validation.margins import design_gait
 from quadcrawl.validation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
 from quadcrawl.validation.servo import ServoModel, servo_functions
 from quadcrawl.validation.terrain import Terrain, build_terrain, load_terrain
@@ -267,7 +268,7 @@ def simulate(design: Design, terrain: Terrain | str, controller: str, duration: 
     if isinstance(terrain, str):
         terrain = load_terrain(terrain, seed)
     ticks = max(1, round(duration * RATE))
-    gait = nominal_gait(design)
+    gait = design_gait(design)
     body0, angles, lengths0 = _initial_pose(design, gait)
     control = make_controller(design, controller, duration, RATE, compiled)
     servo = servo_functions(ServoModel.from_design(design), compiled)

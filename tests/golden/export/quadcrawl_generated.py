@@ -2,9 +2,10 @@
 # Dependency-free NumPy module of the exported functions (needs only numpy).
 # Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
 # Source: <reference>
-# Design hash: sha256:e7d8c9a62839f2a1
+# Design hash: sha256:3c3f4bcf46738c05
 # FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
-#   latch_progress 0.5, max_dt 0.05 s.
+#   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
+#   snag_progress 0.1, climb_speed 0.3 m/s, level_limit 0.1 rad.
 # Gait: the design's (CrawlGait.from_design).
 
 """The quadcrawl controller and leg kinematics in plain NumPy.
@@ -885,7 +886,7 @@ def _fpfc_initial_state(x0):
     """FPFC state at t [s], standing on nominal ground."""
     arg0 = _vector(x0, 1, 't')
     shape = np.broadcast_shapes(arg0.shape[:-1])
-    res0 = np.empty(shape + (21,))
+    res0 = np.empty(shape + (31,))
     with np.errstate(all='ignore'):
         w0 = arg0[..., 0]
         res0[..., 0] = w0
@@ -906,7 +907,9 @@ def _fpfc_initial_state(x0):
         res0[..., 2] = w6
         res0[..., 3] = w6
         res0[..., 4] = w6
-        res0[..., 5] = w4
+        res0[..., 5] = w6
+        res0[..., 6] = w6
+        res0[..., 7] = w4
         w4 = w0 / w3
         w4 = w4 - w2
         w7 = np.floor(w4)
@@ -916,11 +919,13 @@ def _fpfc_initial_state(x0):
         w4 = (w2 < w4) * 1.0
         w4 = np.where(w4 != 0, w1, 0.0)
         w7 = w1 - w4
-        res0[..., 6] = w7
-        res0[..., 7] = w6
-        res0[..., 8] = w6
+        res0[..., 8] = w7
         res0[..., 9] = w6
-        res0[..., 10] = w4
+        res0[..., 10] = w6
+        res0[..., 11] = w6
+        res0[..., 12] = w6
+        res0[..., 13] = w6
+        res0[..., 14] = w4
         w4 = w0 / w3
         w7 = np.float64(0.75)
         w4 = w4 - w7
@@ -931,11 +936,13 @@ def _fpfc_initial_state(x0):
         w4 = (w2 < w4) * 1.0
         w4 = np.where(w4 != 0, w1, 0.0)
         w7 = w1 - w4
-        res0[..., 11] = w7
-        res0[..., 12] = w6
-        res0[..., 13] = w6
-        res0[..., 14] = w6
-        res0[..., 15] = w4
+        res0[..., 15] = w7
+        res0[..., 16] = w6
+        res0[..., 17] = w6
+        res0[..., 18] = w6
+        res0[..., 19] = w6
+        res0[..., 20] = w6
+        res0[..., 21] = w4
         w0 = w0 / w3
         w3 = np.float64(0.25)
         w0 = w0 - w3
@@ -946,20 +953,24 @@ def _fpfc_initial_state(x0):
         w2 = (w2 < w0) * 1.0
         w2 = np.where(w2 != 0, w1, 0.0)
         w1 = w1 - w2
-        res0[..., 16] = w1
-        res0[..., 17] = w6
-        res0[..., 18] = w6
-        res0[..., 19] = w6
-        res0[..., 20] = w2
+        res0[..., 22] = w1
+        res0[..., 23] = w6
+        res0[..., 24] = w6
+        res0[..., 25] = w6
+        res0[..., 26] = w6
+        res0[..., 27] = w6
+        res0[..., 28] = w2
+        res0[..., 29] = w6
+        res0[..., 30] = w6
     return (res0,)
 
 
 def _fpfc_step(x0, x1):
     """One FPFC tick: (state, inputs) -> (new_state, outputs)."""
-    arg0 = _vector(x0, 21, 'state')
+    arg0 = _vector(x0, 31, 'state')
     arg1 = _vector(x1, 21, 'inputs')
     shape = np.broadcast_shapes(arg0.shape[:-1], arg1.shape[:-1])
-    res0 = np.empty(shape + (21,))
+    res0 = np.empty(shape + (31,))
     res1 = np.empty(shape + (29,))
     with np.errstate(all='ignore'):
         w0 = arg1[..., 0]
@@ -978,7 +989,7 @@ def _fpfc_step(x0, x1):
         w8 = (w6 < w7) * 1.0
         w9 = np.where(w8 != 0, w3, 0.0)
         w9 = (w1 < w9) * 1.0
-        w10 = arg0[..., 5]
+        w10 = arg0[..., 7]
         w10 = (w1 < w10) * 1.0
         w10 = np.where(w10 != 0, w3, 0.0)
         w10 = w3 - w10
@@ -993,1922 +1004,2215 @@ def _fpfc_step(x0, x1):
         w15 = arg1[..., 3]
         w15 = (w14 < w15) * 1.0
         w16 = w3 - w13
-        w9 = np.where(w9 != 0, w3, 0.0)
-        w17 = w3 - w9
-        w18 = w6 / w7
-        w18 = np.where(w8 != 0, w18, 0.0)
+        w17 = np.where(w9 != 0, w3, 0.0)
+        w18 = w3 - w17
+        w19 = w6 / w7
+        w19 = np.where(w8 != 0, w19, 0.0)
         w8 = (w8 == 0) * 1.0
         w6 = w6 - w7
-        w19 = np.float64(0.85)
-        w6 = w6 / w19
+        w20 = np.float64(0.85)
+        w6 = w6 / w20
         w8 = np.where(w8 != 0, w6, 0.0)
-        w18 = w18 + w8
-        w8 = (w1 <= w18) * 1.0
+        w19 = w19 + w8
+        w8 = (w1 <= w19) * 1.0
         w6 = np.where(w8 != 0, w3, 0.0)
-        w6 = w17 + w6
-        w8 = np.where(w8 != 0, w17, 0.0)
+        w6 = w18 + w6
+        w8 = np.where(w8 != 0, w18, 0.0)
         w6 = w6 - w8
         w16 = w16 * w6
-        w6 = np.where(w15 != 0, w16, 0.0)
-        w13 = w13 + w6
+        w8 = np.where(w15 != 0, w16, 0.0)
+        w13 = w13 + w8
         w12 = np.where(w12 != 0, w16, 0.0)
         w11 = np.where(w11 != 0, w12, 0.0)
-        w15 = np.where(w15 != 0, w11, 0.0)
-        w13 = w13 - w15
-        w15 = np.where(w4 != 0, w13, 0.0)
+        w11 = np.where(w15 != 0, w11, 0.0)
+        w13 = w13 - w11
+        w11 = np.where(w4 != 0, w13, 0.0)
         w4 = (w4 == 0) * 1.0
-        w11 = w3 - w9
-        w4 = np.where(w4 != 0, w11, 0.0)
-        w15 = w15 + w4
-        res0[..., 1] = w15
-        w15 = (w1 < w2) * 1.0
-        w6 = (w1 < w6) * 1.0
+        w12 = w3 - w17
+        w4 = np.where(w4 != 0, w12, 0.0)
+        w11 = w11 + w4
+        res0[..., 1] = w11
+        w11 = (w1 < w2) * 1.0
+        w8 = (w1 < w8) * 1.0
         w4 = arg1[..., 2]
-        w11 = np.cos(w4)
-        w12 = arg1[..., 1]
-        w16 = np.sin(w12)
-        w8 = w11 * w16
-        w17 = np.float64(1.5707963267948966)
-        w20 = np.float64(0.07250000000000001)
-        w21 = arg1[..., 9]
-        w22 = np.float64(0.22)
-        w23 = (w21 < w22) * 1.0
-        w24 = np.where(w23 != 0, w22, 0.0)
-        w23 = (w23 == 0) * 1.0
-        w25 = np.float64(0.31)
-        w26 = (w25 < w21) * 1.0
+        w12 = np.cos(w4)
+        w16 = arg1[..., 1]
+        w18 = np.sin(w16)
+        w21 = w12 * w18
+        w22 = np.float64(1.5707963267948966)
+        w23 = np.float64(0.07250000000000001)
+        w24 = arg1[..., 9]
+        w25 = np.float64(0.22)
+        w26 = (w24 < w25) * 1.0
         w27 = np.where(w26 != 0, w25, 0.0)
         w26 = (w26 == 0) * 1.0
-        w26 = np.where(w26 != 0, w21, 0.0)
+        w28 = np.float64(0.31)
+        w29 = (w28 < w24) * 1.0
+        w30 = np.where(w29 != 0, w28, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w24, 0.0)
+        w30 = w30 + w29
+        w26 = np.where(w26 != 0, w30, 0.0)
         w27 = w27 + w26
-        w23 = np.where(w23 != 0, w27, 0.0)
-        w24 = w24 + w23
-        w24 = w24 * w24
-        w24 = w20 - w24
-        w23 = np.float64(0.05)
-        w24 = w24 / w23
-        w24 = np.arccos(w24)
-        w24 = w17 - w24
-        w27 = np.sin(w24)
-        w26 = np.float64(-0.6981317007977317)
-        w21 = np.float64(0.145)
-        w28 = arg1[..., 7]
-        w29 = np.float64(0.28)
-        w30 = (w28 < w29) * 1.0
-        w31 = np.where(w30 != 0, w29, 0.0)
-        w30 = (w30 == 0) * 1.0
-        w32 = np.float64(0.46)
-        w33 = (w32 < w28) * 1.0
+        w27 = w27 * w27
+        w27 = w23 - w27
+        w26 = np.float64(0.05)
+        w27 = w27 / w26
+        w27 = np.arccos(w27)
+        w27 = w22 - w27
+        w30 = np.sin(w27)
+        w29 = np.float64(-0.6981317007977317)
+        w24 = np.float64(0.145)
+        w31 = arg1[..., 7]
+        w32 = np.float64(0.28)
+        w33 = (w31 < w32) * 1.0
         w34 = np.where(w33 != 0, w32, 0.0)
         w33 = (w33 == 0) * 1.0
-        w33 = np.where(w33 != 0, w28, 0.0)
-        w34 = w34 + w33
-        w30 = np.where(w30 != 0, w34, 0.0)
-        w31 = w31 + w30
-        w31 = w31 * w31
-        w31 = w21 - w31
-        w30 = np.float64(0.105)
-        w31 = w31 / w30
-        w31 = np.arccos(w31)
-        w31 = w26 + w31
-        w34 = np.float64(3.839724354387525)
-        w33 = arg1[..., 8]
-        w28 = (w33 < w29) * 1.0
-        w35 = np.where(w28 != 0, w29, 0.0)
-        w28 = (w28 == 0) * 1.0
-        w36 = (w32 < w33) * 1.0
-        w37 = np.where(w36 != 0, w32, 0.0)
+        w35 = np.float64(0.46)
+        w36 = (w35 < w31) * 1.0
+        w37 = np.where(w36 != 0, w35, 0.0)
         w36 = (w36 == 0) * 1.0
-        w36 = np.where(w36 != 0, w33, 0.0)
+        w36 = np.where(w36 != 0, w31, 0.0)
         w37 = w37 + w36
-        w28 = np.where(w28 != 0, w37, 0.0)
-        w35 = w35 + w28
-        w35 = w35 * w35
-        w35 = w21 - w35
-        w35 = w35 / w30
-        w35 = np.arccos(w35)
-        w35 = w34 - w35
-        w35 = w31 + w35
-        w28 = np.float64(2.0)
-        w35 = w35 / w28
-        w31 = w35 - w31
-        w31 = np.cos(w31)
-        w31 = w31 + w23
-        w37 = np.sin(w35)
-        w37 = w31 * w37
-        w27 = w27 * w37
-        w36 = np.float64(0.3)
-        w27 = w27 + w36
-        w8 = w8 * w27
-        w27 = np.sin(w4)
-        w35 = np.cos(w35)
-        w31 = w31 * w35
-        w35 = np.float64(0.6)
-        w31 = w31 + w35
-        w31 = w27 * w31
-        w8 = w8 - w31
-        w31 = np.cos(w12)
-        w33 = w11 * w31
-        w24 = np.cos(w24)
-        w24 = w24 * w37
-        w33 = w33 * w24
-        w8 = w8 - w33
-        w33 = np.float64(-0.85)
-        w8 = w8 - w33
-        w8 = np.where(w6 != 0, w8, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w24 = arg0[..., 2]
-        w6 = np.where(w6 != 0, w24, 0.0)
-        w8 = w8 + w6
-        w15 = np.where(w15 != 0, w8, 0.0)
-        res0[..., 2] = w15
-        w15 = (w1 < w2) * 1.0
-        w10 = (w1 < w10) * 1.0
-        w24 = np.where(w10 != 0, w24, 0.0)
-        w10 = (w10 == 0) * 1.0
-        w6 = arg0[..., 3]
-        w10 = np.where(w10 != 0, w6, 0.0)
-        w24 = w24 + w10
-        w15 = np.where(w15 != 0, w24, 0.0)
-        res0[..., 3] = w15
-        w15 = (w1 < w2) * 1.0
-        w10 = w3 - w9
-        w6 = w3 - w13
-        w10 = w10 * w6
-        w10 = (w1 < w10) * 1.0
-        w6 = arg0[..., 4]
-        w37 = arg0[..., 0]
-        w37 = w0 - w37
-        w38 = np.float64(0.0)
-        w39 = (w37 < w38) * 1.0
+        w33 = np.where(w33 != 0, w37, 0.0)
+        w34 = w34 + w33
+        w34 = w34 * w34
+        w34 = w24 - w34
+        w33 = np.float64(0.105)
+        w34 = w34 / w33
+        w34 = np.arccos(w34)
+        w34 = w29 + w34
+        w37 = np.float64(3.839724354387525)
+        w36 = arg1[..., 8]
+        w31 = (w36 < w32) * 1.0
+        w38 = np.where(w31 != 0, w32, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w39 = (w35 < w36) * 1.0
+        w40 = np.where(w39 != 0, w35, 0.0)
         w39 = (w39 == 0) * 1.0
-        w40 = np.float64(0.15)
-        w41 = (w23 < w37) * 1.0
-        w42 = np.where(w41 != 0, w23, 0.0)
-        w41 = (w41 == 0) * 1.0
-        w41 = np.where(w41 != 0, w37, 0.0)
-        w42 = w42 + w41
-        w41 = w40 * w42
-        w41 = np.where(w39 != 0, w41, 0.0)
-        w6 = w6 + w41
-        w41 = np.float64(0.08)
-        w37 = (w6 < w41) * 1.0
-        w6 = np.where(w37 != 0, w6, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w37 = np.where(w37 != 0, w41, 0.0)
-        w6 = w6 + w37
-        w10 = np.where(w10 != 0, w6, 0.0)
-        w15 = np.where(w15 != 0, w10, 0.0)
-        res0[..., 4] = w15
-        res0[..., 5] = w9
-        w15 = (w1 < w2) * 1.0
-        w6 = w0 / w5
-        w6 = w6 - w1
-        w37 = np.floor(w6)
-        w6 = w6 - w37
-        w37 = (w6 < w7) * 1.0
-        w43 = np.where(w37 != 0, w3, 0.0)
-        w43 = (w1 < w43) * 1.0
-        w44 = arg0[..., 10]
-        w44 = (w1 < w44) * 1.0
-        w44 = np.where(w44 != 0, w3, 0.0)
-        w44 = w3 - w44
-        w44 = np.where(w43 != 0, w44, 0.0)
-        w45 = (w1 < w44) * 1.0
-        w45 = (w45 == 0) * 1.0
-        w46 = arg0[..., 6]
-        w46 = (w1 < w46) * 1.0
-        w47 = np.where(w46 != 0, w3, 0.0)
-        w47 = np.where(w45 != 0, w47, 0.0)
-        w48 = arg1[..., 4]
-        w48 = (w14 < w48) * 1.0
-        w49 = w3 - w47
-        w43 = np.where(w43 != 0, w3, 0.0)
-        w50 = w3 - w43
-        w51 = w6 / w7
-        w51 = np.where(w37 != 0, w51, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w6 = w6 - w7
-        w6 = w6 / w19
-        w37 = np.where(w37 != 0, w6, 0.0)
-        w51 = w51 + w37
-        w37 = (w1 <= w51) * 1.0
-        w6 = np.where(w37 != 0, w3, 0.0)
-        w6 = w50 + w6
-        w37 = np.where(w37 != 0, w50, 0.0)
-        w6 = w6 - w37
-        w49 = w49 * w6
-        w6 = np.where(w48 != 0, w49, 0.0)
-        w47 = w47 + w6
-        w46 = np.where(w46 != 0, w49, 0.0)
-        w45 = np.where(w45 != 0, w46, 0.0)
-        w48 = np.where(w48 != 0, w45, 0.0)
-        w47 = w47 - w48
-        w48 = np.where(w15 != 0, w47, 0.0)
-        w15 = (w15 == 0) * 1.0
-        w45 = w3 - w43
-        w15 = np.where(w15 != 0, w45, 0.0)
-        w48 = w48 + w15
-        res0[..., 6] = w48
-        w48 = (w1 < w2) * 1.0
-        w6 = (w1 < w6) * 1.0
-        w15 = w11 * w16
-        w45 = arg1[..., 12]
-        w46 = (w45 < w22) * 1.0
-        w49 = np.where(w46 != 0, w22, 0.0)
-        w46 = (w46 == 0) * 1.0
-        w37 = (w25 < w45) * 1.0
-        w50 = np.where(w37 != 0, w25, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w37 = np.where(w37 != 0, w45, 0.0)
-        w50 = w50 + w37
-        w46 = np.where(w46 != 0, w50, 0.0)
-        w49 = w49 + w46
-        w49 = w49 * w49
-        w49 = w20 - w49
-        w49 = w49 / w23
-        w49 = np.arccos(w49)
-        w49 = w17 - w49
-        w46 = np.sin(w49)
-        w50 = arg1[..., 10]
-        w37 = (w50 < w29) * 1.0
-        w45 = np.where(w37 != 0, w29, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w52 = (w32 < w50) * 1.0
-        w53 = np.where(w52 != 0, w32, 0.0)
-        w52 = (w52 == 0) * 1.0
-        w52 = np.where(w52 != 0, w50, 0.0)
-        w53 = w53 + w52
-        w37 = np.where(w37 != 0, w53, 0.0)
-        w45 = w45 + w37
-        w45 = w45 * w45
-        w45 = w21 - w45
-        w45 = w45 / w30
-        w45 = np.arccos(w45)
-        w45 = w26 + w45
-        w37 = arg1[..., 11]
-        w53 = (w37 < w29) * 1.0
-        w52 = np.where(w53 != 0, w29, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w50 = (w32 < w37) * 1.0
-        w54 = np.where(w50 != 0, w32, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w50 = np.where(w50 != 0, w37, 0.0)
-        w54 = w54 + w50
-        w53 = np.where(w53 != 0, w54, 0.0)
-        w52 = w52 + w53
-        w52 = w52 * w52
-        w52 = w21 - w52
-        w52 = w52 / w30
-        w52 = np.arccos(w52)
-        w52 = w34 - w52
-        w52 = w45 + w52
-        w52 = w52 / w28
-        w45 = w52 - w45
-        w45 = np.cos(w45)
-        w45 = w45 + w23
-        w53 = np.sin(w52)
-        w53 = w45 * w53
-        w46 = w46 * w53
-        w54 = np.float64(-0.3)
-        w46 = w46 + w54
-        w15 = w15 * w46
-        w52 = np.cos(w52)
-        w45 = w45 * w52
-        w45 = w45 + w35
-        w45 = w27 * w45
-        w15 = w15 - w45
-        w45 = w11 * w31
-        w49 = np.cos(w49)
-        w49 = w49 * w53
-        w45 = w45 * w49
-        w15 = w15 - w45
-        w15 = w15 - w33
-        w15 = np.where(w6 != 0, w15, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w45 = arg0[..., 7]
-        w6 = np.where(w6 != 0, w45, 0.0)
-        w15 = w15 + w6
-        w48 = np.where(w48 != 0, w15, 0.0)
-        res0[..., 7] = w48
-        w48 = (w1 < w2) * 1.0
-        w44 = (w1 < w44) * 1.0
-        w45 = np.where(w44 != 0, w45, 0.0)
-        w44 = (w44 == 0) * 1.0
-        w6 = arg0[..., 8]
-        w44 = np.where(w44 != 0, w6, 0.0)
-        w45 = w45 + w44
-        w48 = np.where(w48 != 0, w45, 0.0)
-        res0[..., 8] = w48
-        w48 = (w1 < w2) * 1.0
-        w44 = w3 - w43
-        w6 = w3 - w47
-        w44 = w44 * w6
-        w44 = (w1 < w44) * 1.0
-        w6 = arg0[..., 9]
-        w49 = w40 * w42
-        w49 = np.where(w39 != 0, w49, 0.0)
-        w6 = w6 + w49
-        w49 = (w6 < w41) * 1.0
-        w6 = np.where(w49 != 0, w6, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w41, 0.0)
-        w6 = w6 + w49
-        w44 = np.where(w44 != 0, w6, 0.0)
-        w48 = np.where(w48 != 0, w44, 0.0)
-        res0[..., 9] = w48
-        res0[..., 10] = w43
-        w48 = (w1 < w2) * 1.0
-        w6 = w0 / w5
-        w49 = np.float64(0.75)
-        w6 = w6 - w49
-        w53 = np.floor(w6)
-        w6 = w6 - w53
-        w53 = (w6 < w7) * 1.0
-        w52 = np.where(w53 != 0, w3, 0.0)
-        w52 = (w1 < w52) * 1.0
-        w46 = arg0[..., 15]
-        w46 = (w1 < w46) * 1.0
-        w46 = np.where(w46 != 0, w3, 0.0)
-        w46 = w3 - w46
-        w46 = np.where(w52 != 0, w46, 0.0)
-        w50 = (w1 < w46) * 1.0
-        w50 = (w50 == 0) * 1.0
-        w37 = arg0[..., 11]
-        w37 = (w1 < w37) * 1.0
-        w55 = np.where(w37 != 0, w3, 0.0)
-        w55 = np.where(w50 != 0, w55, 0.0)
-        w56 = arg1[..., 5]
-        w56 = (w14 < w56) * 1.0
-        w57 = w3 - w55
-        w52 = np.where(w52 != 0, w3, 0.0)
-        w58 = w3 - w52
-        w59 = w6 / w7
-        w59 = np.where(w53 != 0, w59, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w6 = w6 - w7
-        w6 = w6 / w19
-        w53 = np.where(w53 != 0, w6, 0.0)
-        w59 = w59 + w53
-        w53 = (w1 <= w59) * 1.0
-        w6 = np.where(w53 != 0, w3, 0.0)
-        w6 = w58 + w6
-        w53 = np.where(w53 != 0, w58, 0.0)
-        w6 = w6 - w53
-        w57 = w57 * w6
-        w6 = np.where(w56 != 0, w57, 0.0)
-        w55 = w55 + w6
-        w37 = np.where(w37 != 0, w57, 0.0)
-        w50 = np.where(w50 != 0, w37, 0.0)
-        w56 = np.where(w56 != 0, w50, 0.0)
-        w55 = w55 - w56
-        w56 = np.where(w48 != 0, w55, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w50 = w3 - w52
-        w48 = np.where(w48 != 0, w50, 0.0)
-        w56 = w56 + w48
-        res0[..., 11] = w56
-        w56 = (w1 < w2) * 1.0
-        w6 = (w1 < w6) * 1.0
-        w48 = w11 * w16
-        w50 = arg1[..., 15]
-        w37 = (w50 < w22) * 1.0
-        w57 = np.where(w37 != 0, w22, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w53 = (w25 < w50) * 1.0
-        w58 = np.where(w53 != 0, w25, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w53 = np.where(w53 != 0, w50, 0.0)
-        w58 = w58 + w53
-        w37 = np.where(w37 != 0, w58, 0.0)
-        w57 = w57 + w37
-        w57 = w57 * w57
-        w57 = w20 - w57
-        w57 = w57 / w23
-        w57 = np.arccos(w57)
-        w57 = w17 - w57
-        w37 = np.sin(w57)
-        w58 = arg1[..., 13]
-        w53 = (w58 < w29) * 1.0
-        w50 = np.where(w53 != 0, w29, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w60 = (w32 < w58) * 1.0
-        w61 = np.where(w60 != 0, w32, 0.0)
-        w60 = (w60 == 0) * 1.0
-        w60 = np.where(w60 != 0, w58, 0.0)
-        w61 = w61 + w60
-        w53 = np.where(w53 != 0, w61, 0.0)
-        w50 = w50 + w53
-        w50 = w50 * w50
-        w50 = w21 - w50
-        w50 = w50 / w30
-        w50 = np.arccos(w50)
-        w50 = w26 + w50
-        w53 = arg1[..., 14]
-        w61 = (w53 < w29) * 1.0
-        w60 = np.where(w61 != 0, w29, 0.0)
-        w61 = (w61 == 0) * 1.0
-        w58 = (w32 < w53) * 1.0
-        w62 = np.where(w58 != 0, w32, 0.0)
-        w58 = (w58 == 0) * 1.0
-        w58 = np.where(w58 != 0, w53, 0.0)
-        w62 = w62 + w58
-        w61 = np.where(w61 != 0, w62, 0.0)
-        w60 = w60 + w61
-        w60 = w60 * w60
-        w60 = w21 - w60
-        w60 = w60 / w30
-        w60 = np.arccos(w60)
-        w60 = w34 - w60
-        w60 = w50 + w60
-        w60 = w60 / w28
-        w50 = w60 - w50
-        w50 = np.cos(w50)
-        w50 = w50 + w23
-        w61 = np.sin(w60)
-        w61 = w50 * w61
-        w37 = w37 * w61
-        w37 = w37 + w36
-        w48 = w48 * w37
-        w60 = np.cos(w60)
-        w50 = w50 * w60
-        w60 = np.float64(-0.6)
-        w50 = w50 + w60
-        w50 = w27 * w50
-        w48 = w48 - w50
-        w50 = w11 * w31
-        w57 = np.cos(w57)
-        w57 = w57 * w61
-        w50 = w50 * w57
-        w48 = w48 - w50
-        w48 = w48 - w33
-        w48 = np.where(w6 != 0, w48, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w50 = arg0[..., 12]
-        w6 = np.where(w6 != 0, w50, 0.0)
-        w48 = w48 + w6
-        w56 = np.where(w56 != 0, w48, 0.0)
-        res0[..., 12] = w56
-        w56 = (w1 < w2) * 1.0
-        w46 = (w1 < w46) * 1.0
-        w50 = np.where(w46 != 0, w50, 0.0)
-        w46 = (w46 == 0) * 1.0
-        w6 = arg0[..., 13]
-        w46 = np.where(w46 != 0, w6, 0.0)
-        w50 = w50 + w46
-        w56 = np.where(w56 != 0, w50, 0.0)
-        res0[..., 13] = w56
-        w56 = (w1 < w2) * 1.0
-        w46 = w3 - w52
-        w6 = w3 - w55
-        w46 = w46 * w6
-        w46 = (w1 < w46) * 1.0
-        w6 = arg0[..., 14]
-        w57 = w40 * w42
-        w57 = np.where(w39 != 0, w57, 0.0)
-        w6 = w6 + w57
-        w57 = (w6 < w41) * 1.0
-        w6 = np.where(w57 != 0, w6, 0.0)
-        w57 = (w57 == 0) * 1.0
-        w57 = np.where(w57 != 0, w41, 0.0)
-        w6 = w6 + w57
-        w46 = np.where(w46 != 0, w6, 0.0)
-        w56 = np.where(w56 != 0, w46, 0.0)
-        res0[..., 14] = w56
-        res0[..., 15] = w52
-        w56 = (w1 < w2) * 1.0
-        w6 = w0 / w5
-        w57 = np.float64(0.25)
-        w6 = w6 - w57
-        w61 = np.floor(w6)
-        w6 = w6 - w61
-        w61 = (w6 < w7) * 1.0
-        w37 = np.where(w61 != 0, w3, 0.0)
-        w37 = (w1 < w37) * 1.0
-        w62 = arg0[..., 20]
-        w62 = (w1 < w62) * 1.0
-        w62 = np.where(w62 != 0, w3, 0.0)
-        w62 = w3 - w62
-        w62 = np.where(w37 != 0, w62, 0.0)
-        w58 = (w1 < w62) * 1.0
-        w58 = (w58 == 0) * 1.0
-        w53 = arg0[..., 16]
-        w53 = (w1 < w53) * 1.0
-        w63 = np.where(w53 != 0, w3, 0.0)
-        w63 = np.where(w58 != 0, w63, 0.0)
-        w64 = arg1[..., 6]
-        w14 = (w14 < w64) * 1.0
-        w64 = w3 - w63
-        w37 = np.where(w37 != 0, w3, 0.0)
-        w65 = w3 - w37
-        w66 = w6 / w7
-        w66 = np.where(w61 != 0, w66, 0.0)
-        w61 = (w61 == 0) * 1.0
-        w6 = w6 - w7
-        w6 = w6 / w19
-        w61 = np.where(w61 != 0, w6, 0.0)
-        w66 = w66 + w61
-        w61 = (w1 <= w66) * 1.0
-        w6 = np.where(w61 != 0, w3, 0.0)
-        w6 = w65 + w6
-        w61 = np.where(w61 != 0, w65, 0.0)
-        w6 = w6 - w61
-        w64 = w64 * w6
-        w6 = np.where(w14 != 0, w64, 0.0)
-        w63 = w63 + w6
-        w53 = np.where(w53 != 0, w64, 0.0)
-        w58 = np.where(w58 != 0, w53, 0.0)
-        w14 = np.where(w14 != 0, w58, 0.0)
-        w63 = w63 - w14
-        w14 = np.where(w56 != 0, w63, 0.0)
-        w56 = (w56 == 0) * 1.0
-        w58 = w3 - w37
-        w56 = np.where(w56 != 0, w58, 0.0)
-        w14 = w14 + w56
-        res0[..., 16] = w14
-        w14 = (w1 < w2) * 1.0
-        w6 = (w1 < w6) * 1.0
-        w16 = w11 * w16
-        w56 = arg1[..., 18]
-        w58 = (w56 < w22) * 1.0
-        w53 = np.where(w58 != 0, w22, 0.0)
-        w58 = (w58 == 0) * 1.0
-        w64 = (w25 < w56) * 1.0
-        w61 = np.where(w64 != 0, w25, 0.0)
-        w64 = (w64 == 0) * 1.0
-        w64 = np.where(w64 != 0, w56, 0.0)
-        w61 = w61 + w64
-        w58 = np.where(w58 != 0, w61, 0.0)
-        w53 = w53 + w58
-        w53 = w53 * w53
-        w53 = w20 - w53
-        w53 = w53 / w23
-        w53 = np.arccos(w53)
-        w53 = w17 - w53
-        w58 = np.sin(w53)
-        w61 = arg1[..., 16]
-        w64 = (w61 < w29) * 1.0
-        w56 = np.where(w64 != 0, w29, 0.0)
-        w64 = (w64 == 0) * 1.0
-        w65 = (w32 < w61) * 1.0
-        w19 = np.where(w65 != 0, w32, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w65 = np.where(w65 != 0, w61, 0.0)
-        w19 = w19 + w65
-        w64 = np.where(w64 != 0, w19, 0.0)
-        w56 = w56 + w64
-        w56 = w56 * w56
-        w56 = w21 - w56
-        w56 = w56 / w30
-        w56 = np.arccos(w56)
-        w26 = w26 + w56
-        w56 = arg1[..., 17]
-        w64 = (w56 < w29) * 1.0
-        w19 = np.where(w64 != 0, w29, 0.0)
-        w64 = (w64 == 0) * 1.0
-        w65 = (w32 < w56) * 1.0
-        w61 = np.where(w65 != 0, w32, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w65 = np.where(w65 != 0, w56, 0.0)
-        w61 = w61 + w65
-        w64 = np.where(w64 != 0, w61, 0.0)
-        w19 = w19 + w64
-        w19 = w19 * w19
-        w19 = w21 - w19
-        w19 = w19 / w30
-        w19 = np.arccos(w19)
-        w34 = w34 - w19
-        w34 = w26 + w34
-        w34 = w34 / w28
-        w26 = w34 - w26
-        w26 = np.cos(w26)
-        w26 = w26 + w23
-        w28 = np.sin(w34)
-        w28 = w26 * w28
-        w58 = w58 * w28
-        w58 = w58 + w54
-        w16 = w16 * w58
+        w39 = np.where(w39 != 0, w36, 0.0)
+        w40 = w40 + w39
+        w31 = np.where(w31 != 0, w40, 0.0)
+        w38 = w38 + w31
+        w38 = w38 * w38
+        w38 = w24 - w38
+        w38 = w38 / w33
+        w38 = np.arccos(w38)
+        w38 = w37 - w38
+        w38 = w34 + w38
+        w31 = np.float64(2.0)
+        w38 = w38 / w31
+        w34 = w38 - w34
         w34 = np.cos(w34)
-        w26 = w26 * w34
-        w26 = w26 + w60
-        w27 = w27 * w26
-        w16 = w16 - w27
-        w11 = w11 * w31
-        w53 = np.cos(w53)
-        w53 = w53 * w28
-        w11 = w11 * w53
-        w16 = w16 - w11
-        w16 = w16 - w33
-        w16 = np.where(w6 != 0, w16, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w11 = arg0[..., 17]
-        w6 = np.where(w6 != 0, w11, 0.0)
-        w16 = w16 + w6
-        w14 = np.where(w14 != 0, w16, 0.0)
-        res0[..., 17] = w14
-        w14 = (w1 < w2) * 1.0
-        w62 = (w1 < w62) * 1.0
-        w11 = np.where(w62 != 0, w11, 0.0)
-        w62 = (w62 == 0) * 1.0
-        w6 = arg0[..., 18]
-        w62 = np.where(w62 != 0, w6, 0.0)
-        w11 = w11 + w62
-        w14 = np.where(w14 != 0, w11, 0.0)
-        res0[..., 18] = w14
-        w14 = (w1 < w2) * 1.0
-        w62 = w3 - w37
-        w6 = w3 - w63
-        w62 = w62 * w6
-        w62 = (w1 < w62) * 1.0
-        w6 = arg0[..., 19]
-        w42 = w40 * w42
-        w39 = np.where(w39 != 0, w42, 0.0)
-        w6 = w6 + w39
-        w39 = (w6 < w41) * 1.0
-        w6 = np.where(w39 != 0, w6, 0.0)
-        w39 = (w39 == 0) * 1.0
-        w39 = np.where(w39 != 0, w41, 0.0)
-        w6 = w6 + w39
-        w62 = np.where(w62 != 0, w6, 0.0)
-        w14 = np.where(w14 != 0, w62, 0.0)
-        res0[..., 19] = w14
-        res0[..., 20] = w37
-        w14 = np.float64(3.141592653589793)
-        w6 = np.float64(1.7453292519943295)
-        w39 = (w1 < w2) * 1.0
-        w42 = (w1 < w9) * 1.0
-        w53 = (w1 < w13) * 1.0
-        w28 = w33 + w8
-        w28 = np.where(w53 != 0, w28, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w31 = w0 / w5
-        w27 = np.floor(w31)
-        w31 = w31 - w27
-        w27 = (w31 < w7) * 1.0
-        w26 = w5 * w31
-        w34 = np.float64(0.30000000000000004)
-        w58 = (w26 < w34) * 1.0
-        w19 = np.float64(987.6543209876538)
-        w64 = w19 * w31
-        w61 = np.float64(-185.1851851851851)
-        w64 = w64 + w61
-        w64 = w64 * w26
-        w65 = np.float64(37.037037037037024)
-        w64 = w64 + w65
-        w64 = w64 * w26
-        w64 = w64 * w26
-        w64 = w64 * w26
-        w64 = np.where(w58 != 0, w64, 0.0)
-        w58 = (w58 == 0) * 1.0
-        w56 = np.float64(-246.91358024691345)
-        w67 = w26 - w34
-        w68 = w56 * w67
-        w69 = np.float64(185.1851851851851)
-        w68 = w68 + w69
-        w68 = w68 * w67
-        w70 = np.float64(-37.037037037037024)
-        w68 = w68 + w70
-        w68 = w68 * w67
-        w68 = w68 * w67
-        w68 = w68 * w67
-        w71 = np.float64(0.1)
-        w68 = w68 + w71
-        w58 = np.where(w58 != 0, w68, 0.0)
-        w64 = w64 + w58
-        w64 = np.where(w27 != 0, w64, 0.0)
-        w64 = w33 + w64
-        w58 = np.float64(6.0)
-        w68 = w58 * w18
-        w72 = np.float64(-15.0)
-        w68 = w68 + w72
-        w68 = w68 * w18
-        w73 = np.float64(10.0)
-        w68 = w68 + w73
-        w68 = w68 * w18
-        w68 = w68 * w18
-        w68 = w68 * w18
-        w74 = w3 - w68
-        w74 = w24 * w74
-        w74 = w64 + w74
-        w75 = np.float64(0.01)
-        w68 = w75 * w68
-        w74 = w74 - w68
-        w53 = np.where(w53 != 0, w74, 0.0)
-        w28 = w28 + w53
-        w28 = np.where(w42 != 0, w28, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w53 = (w1 < w13) * 1.0
-        w8 = w64 + w8
-        w8 = np.where(w53 != 0, w8, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w74 = w64 - w75
-        w74 = w74 - w10
-        w53 = np.where(w53 != 0, w74, 0.0)
-        w8 = w8 + w53
-        w42 = np.where(w42 != 0, w8, 0.0)
-        w28 = w28 + w42
-        w28 = np.where(w39 != 0, w28, 0.0)
-        w39 = (w39 == 0) * 1.0
-        w39 = np.where(w39 != 0, w64, 0.0)
-        w28 = w28 + w39
-        w39 = arg1[..., 20]
-        w39 = (w1 < w39) * 1.0
-        w64 = np.where(w39 != 0, w3, 0.0)
-        w42 = (w1 < w64) * 1.0
-        w8 = np.float64(0.08726646259971647)
-        w53 = (w4 < w38) * 1.0
-        w74 = -w4
-        w74 = np.where(w53 != 0, w74, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w53 = np.where(w53 != 0, w4, 0.0)
-        w74 = w74 + w53
-        w74 = (w8 <= w74) * 1.0
-        w53 = np.where(w74 != 0, w3, 0.0)
-        w68 = (w12 < w38) * 1.0
-        w76 = -w12
-        w76 = np.where(w68 != 0, w76, 0.0)
-        w68 = (w68 == 0) * 1.0
-        w68 = np.where(w68 != 0, w12, 0.0)
-        w76 = w76 + w68
-        w8 = (w8 <= w76) * 1.0
-        w76 = np.where(w8 != 0, w3, 0.0)
-        w53 = w53 + w76
-        w74 = np.where(w74 != 0, w3, 0.0)
-        w8 = np.where(w8 != 0, w74, 0.0)
-        w53 = w53 - w8
-        w8 = (w1 < w53) * 1.0
-        w74 = w54 * w12
-        w76 = w35 * w4
-        w74 = w74 + w76
-        w8 = np.where(w8 != 0, w74, 0.0)
-        w42 = np.where(w42 != 0, w8, 0.0)
-        w28 = w28 - w42
-        w8 = np.float64(1.0487502603949663)
-        w74 = np.float64(0.45975)
-        w76 = np.float64(101.85185185185178)
-        w68 = w76 * w31
-        w77 = np.float64(-38.19444444444442)
-        w68 = w68 + w77
-        w68 = w68 * w26
-        w78 = np.float64(15.277777777777771)
-        w68 = w68 + w78
-        w68 = w68 * w26
-        w68 = w68 * w26
-        w68 = w68 * w26
-        w68 = w74 + w68
-        w79 = np.float64(0.33)
-        w80 = w79 * w31
-        w68 = w68 - w80
-        w68 = np.where(w27 != 0, w68, 0.0)
-        w80 = (w27 == 0) * 1.0
-        w81 = np.float64(0.74025)
-        w82 = np.float64(0.0825)
-        w83 = np.float64(0.6000000000000001)
-        w84 = w26 - w83
-        w84 = w82 * w84
-        w84 = w81 - w84
-        w80 = np.where(w80 != 0, w84, 0.0)
-        w68 = w68 + w80
-        w68 = w68 - w35
-        w80 = w68 * w68
-        w84 = w28 * w28
-        w80 = w80 + w84
-        w80 = np.sqrt(w80)
-        w84 = (w8 < w80) * 1.0
-        w84 = np.where(w84 != 0, w3, 0.0)
-        w85 = (w1 < w84) * 1.0
-        w80 = w8 / w80
-        w80 = np.where(w85 != 0, w80, 0.0)
-        w85 = (w85 == 0) * 1.0
-        w85 = np.where(w85 != 0, w3, 0.0)
-        w80 = w80 + w85
-        w28 = w28 * w80
-        w85 = -w28
-        w85 = np.arctan2(w38, w85)
-        w86 = np.cos(w85)
-        w28 = w86 * w28
-        w87 = -w28
-        w68 = w68 * w80
-        w80 = np.arctan2(w87, w68)
-        w88 = w68 * w68
-        w89 = w28 * w28
-        w88 = w88 + w89
-        w88 = np.sqrt(w88)
-        w89 = w88 - w23
-        w90 = np.arccos(w89)
-        w91 = w80 - w90
-        w91 = w6 - w91
-        w91 = w14 - w91
-        w92 = np.float64(0.6981317007977318)
-        w91 = w91 - w92
-        w93 = np.cos(w91)
-        w93 = w30 * w93
-        w93 = w21 - w93
-        w93 = np.sqrt(w93)
-        w94 = (w93 < w29) * 1.0
-        w95 = np.where(w94 != 0, w29, 0.0)
-        w94 = (w94 == 0) * 1.0
-        w96 = (w32 < w93) * 1.0
-        w97 = np.where(w96 != 0, w32, 0.0)
-        w96 = (w96 == 0) * 1.0
-        w96 = np.where(w96 != 0, w93, 0.0)
-        w97 = w97 + w96
-        w94 = np.where(w94 != 0, w97, 0.0)
-        w95 = w95 + w94
-        res1[..., 0] = w95
-        w95 = np.float64(3.490658503988659)
-        w80 = w80 + w90
-        w80 = w95 - w80
-        w90 = np.float64(0.3490658503988659)
-        w80 = w80 + w90
-        w94 = np.cos(w80)
-        w94 = w30 * w94
-        w94 = w21 - w94
-        w94 = np.sqrt(w94)
-        w97 = (w94 < w29) * 1.0
-        w96 = np.where(w97 != 0, w29, 0.0)
-        w97 = (w97 == 0) * 1.0
-        w98 = (w32 < w94) * 1.0
-        w99 = np.where(w98 != 0, w32, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w98 = np.where(w98 != 0, w94, 0.0)
-        w99 = w99 + w98
-        w97 = np.where(w97 != 0, w99, 0.0)
-        w96 = w96 + w97
-        res1[..., 1] = w96
-        w85 = w17 - w85
-        w85 = np.cos(w85)
-        w85 = w23 * w85
-        w85 = w20 - w85
-        w85 = np.sqrt(w85)
-        w96 = (w85 < w22) * 1.0
-        w97 = np.where(w96 != 0, w22, 0.0)
-        w96 = (w96 == 0) * 1.0
-        w99 = (w25 < w85) * 1.0
-        w98 = np.where(w99 != 0, w25, 0.0)
-        w99 = (w99 == 0) * 1.0
-        w99 = np.where(w99 != 0, w85, 0.0)
-        w98 = w98 + w99
-        w96 = np.where(w96 != 0, w98, 0.0)
-        w97 = w97 + w96
-        res1[..., 2] = w97
-        w97 = (w1 < w2) * 1.0
-        w96 = (w1 < w43) * 1.0
-        w98 = (w1 < w47) * 1.0
-        w99 = w33 + w15
-        w99 = np.where(w98 != 0, w99, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w85 = w0 / w5
-        w85 = w85 - w1
-        w100 = np.floor(w85)
-        w85 = w85 - w100
-        w100 = (w85 < w7) * 1.0
-        w101 = w5 * w85
-        w102 = (w101 < w34) * 1.0
-        w103 = w19 * w85
-        w103 = w103 + w61
-        w103 = w103 * w101
-        w103 = w103 + w65
-        w103 = w103 * w101
-        w103 = w103 * w101
-        w103 = w103 * w101
-        w103 = np.where(w102 != 0, w103, 0.0)
-        w102 = (w102 == 0) * 1.0
-        w104 = w101 - w34
-        w105 = w56 * w104
-        w105 = w105 + w69
-        w105 = w105 * w104
-        w105 = w105 + w70
-        w105 = w105 * w104
-        w105 = w105 * w104
-        w105 = w105 * w104
-        w105 = w105 + w71
-        w102 = np.where(w102 != 0, w105, 0.0)
-        w103 = w103 + w102
-        w103 = np.where(w100 != 0, w103, 0.0)
-        w103 = w33 + w103
-        w102 = w58 * w51
-        w102 = w102 + w72
-        w102 = w102 * w51
-        w102 = w102 + w73
-        w102 = w102 * w51
-        w102 = w102 * w51
-        w102 = w102 * w51
-        w105 = w3 - w102
-        w105 = w45 * w105
-        w105 = w103 + w105
-        w102 = w75 * w102
-        w105 = w105 - w102
-        w98 = np.where(w98 != 0, w105, 0.0)
-        w99 = w99 + w98
-        w99 = np.where(w96 != 0, w99, 0.0)
-        w96 = (w96 == 0) * 1.0
-        w98 = (w1 < w47) * 1.0
-        w15 = w103 + w15
-        w15 = np.where(w98 != 0, w15, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w105 = w103 - w75
-        w105 = w105 - w44
-        w98 = np.where(w98 != 0, w105, 0.0)
-        w15 = w15 + w98
-        w96 = np.where(w96 != 0, w15, 0.0)
-        w99 = w99 + w96
-        w99 = np.where(w97 != 0, w99, 0.0)
-        w97 = (w97 == 0) * 1.0
-        w97 = np.where(w97 != 0, w103, 0.0)
-        w99 = w99 + w97
-        w97 = (w1 < w64) * 1.0
-        w103 = (w1 < w53) * 1.0
-        w96 = w36 * w12
-        w15 = w35 * w4
-        w96 = w96 + w15
-        w103 = np.where(w103 != 0, w96, 0.0)
-        w97 = np.where(w97 != 0, w103, 0.0)
-        w99 = w99 - w97
-        w103 = w76 * w85
-        w103 = w103 + w77
-        w103 = w103 * w101
-        w103 = w103 + w78
-        w103 = w103 * w101
-        w103 = w103 * w101
-        w103 = w103 * w101
-        w74 = w74 + w103
-        w103 = w79 * w85
-        w74 = w74 - w103
-        w74 = np.where(w100 != 0, w74, 0.0)
-        w103 = (w100 == 0) * 1.0
-        w96 = w101 - w83
-        w96 = w82 * w96
-        w81 = w81 - w96
-        w103 = np.where(w103 != 0, w81, 0.0)
-        w74 = w74 + w103
-        w74 = w74 - w35
-        w35 = w74 * w74
-        w103 = w99 * w99
-        w35 = w35 + w103
-        w35 = np.sqrt(w35)
-        w103 = (w8 < w35) * 1.0
-        w103 = np.where(w103 != 0, w3, 0.0)
-        w81 = (w1 < w103) * 1.0
-        w35 = w8 / w35
-        w35 = np.where(w81 != 0, w35, 0.0)
-        w81 = (w81 == 0) * 1.0
-        w81 = np.where(w81 != 0, w3, 0.0)
-        w35 = w35 + w81
-        w99 = w99 * w35
-        w81 = -w99
-        w81 = np.arctan2(w38, w81)
-        w96 = np.cos(w81)
-        w99 = w96 * w99
-        w15 = -w99
-        w74 = w74 * w35
-        w35 = np.arctan2(w15, w74)
-        w98 = w74 * w74
-        w105 = w99 * w99
-        w98 = w98 + w105
-        w98 = np.sqrt(w98)
-        w105 = w98 - w23
-        w102 = np.arccos(w105)
-        w106 = w35 - w102
-        w106 = w6 - w106
-        w106 = w14 - w106
-        w106 = w106 - w92
-        w107 = np.cos(w106)
-        w107 = w30 * w107
-        w107 = w21 - w107
-        w107 = np.sqrt(w107)
-        w108 = (w107 < w29) * 1.0
-        w109 = np.where(w108 != 0, w29, 0.0)
-        w108 = (w108 == 0) * 1.0
-        w110 = (w32 < w107) * 1.0
-        w111 = np.where(w110 != 0, w32, 0.0)
-        w110 = (w110 == 0) * 1.0
-        w110 = np.where(w110 != 0, w107, 0.0)
-        w111 = w111 + w110
-        w108 = np.where(w108 != 0, w111, 0.0)
-        w109 = w109 + w108
-        res1[..., 3] = w109
-        w35 = w35 + w102
-        w35 = w95 - w35
-        w35 = w35 + w90
-        w102 = np.cos(w35)
-        w102 = w30 * w102
-        w102 = w21 - w102
-        w102 = np.sqrt(w102)
-        w109 = (w102 < w29) * 1.0
-        w108 = np.where(w109 != 0, w29, 0.0)
-        w109 = (w109 == 0) * 1.0
-        w111 = (w32 < w102) * 1.0
-        w110 = np.where(w111 != 0, w32, 0.0)
-        w111 = (w111 == 0) * 1.0
-        w111 = np.where(w111 != 0, w102, 0.0)
-        w110 = w110 + w111
-        w109 = np.where(w109 != 0, w110, 0.0)
-        w108 = w108 + w109
-        res1[..., 4] = w108
-        w81 = w17 - w81
-        w81 = np.cos(w81)
-        w81 = w23 * w81
-        w81 = w20 - w81
-        w81 = np.sqrt(w81)
-        w108 = (w81 < w22) * 1.0
-        w109 = np.where(w108 != 0, w22, 0.0)
-        w108 = (w108 == 0) * 1.0
-        w110 = (w25 < w81) * 1.0
-        w111 = np.where(w110 != 0, w25, 0.0)
-        w110 = (w110 == 0) * 1.0
-        w110 = np.where(w110 != 0, w81, 0.0)
-        w111 = w111 + w110
-        w108 = np.where(w108 != 0, w111, 0.0)
-        w109 = w109 + w108
-        res1[..., 5] = w109
-        w109 = (w1 < w2) * 1.0
-        w108 = (w1 < w52) * 1.0
-        w111 = (w1 < w55) * 1.0
-        w110 = w33 + w48
-        w110 = np.where(w111 != 0, w110, 0.0)
-        w111 = (w111 == 0) * 1.0
-        w81 = w0 / w5
-        w81 = w81 - w49
-        w49 = np.floor(w81)
-        w81 = w81 - w49
-        w49 = (w81 < w7) * 1.0
-        w112 = w5 * w81
-        w113 = (w112 < w34) * 1.0
-        w114 = w19 * w81
-        w114 = w114 + w61
-        w114 = w114 * w112
-        w114 = w114 + w65
-        w114 = w114 * w112
-        w114 = w114 * w112
-        w114 = w114 * w112
-        w114 = np.where(w113 != 0, w114, 0.0)
-        w113 = (w113 == 0) * 1.0
-        w115 = w112 - w34
-        w116 = w56 * w115
-        w116 = w116 + w69
-        w116 = w116 * w115
-        w116 = w116 + w70
-        w116 = w116 * w115
-        w116 = w116 * w115
-        w116 = w116 * w115
-        w116 = w116 + w71
-        w113 = np.where(w113 != 0, w116, 0.0)
-        w114 = w114 + w113
-        w114 = np.where(w49 != 0, w114, 0.0)
-        w114 = w33 + w114
-        w113 = w58 * w59
-        w113 = w113 + w72
-        w113 = w113 * w59
-        w113 = w113 + w73
-        w113 = w113 * w59
-        w113 = w113 * w59
-        w113 = w113 * w59
-        w116 = w3 - w113
-        w116 = w50 * w116
-        w116 = w114 + w116
-        w113 = w75 * w113
-        w116 = w116 - w113
-        w111 = np.where(w111 != 0, w116, 0.0)
-        w110 = w110 + w111
-        w110 = np.where(w108 != 0, w110, 0.0)
-        w108 = (w108 == 0) * 1.0
-        w111 = (w1 < w55) * 1.0
-        w48 = w114 + w48
-        w48 = np.where(w111 != 0, w48, 0.0)
-        w111 = (w111 == 0) * 1.0
-        w116 = w114 - w75
-        w116 = w116 - w46
-        w111 = np.where(w111 != 0, w116, 0.0)
-        w48 = w48 + w111
-        w108 = np.where(w108 != 0, w48, 0.0)
-        w110 = w110 + w108
-        w110 = np.where(w109 != 0, w110, 0.0)
-        w109 = (w109 == 0) * 1.0
-        w109 = np.where(w109 != 0, w114, 0.0)
-        w110 = w110 + w109
-        w109 = (w1 < w64) * 1.0
-        w114 = (w1 < w53) * 1.0
-        w54 = w54 * w12
-        w108 = w60 * w4
-        w54 = w54 + w108
-        w114 = np.where(w114 != 0, w54, 0.0)
-        w109 = np.where(w109 != 0, w114, 0.0)
-        w110 = w110 - w109
-        w114 = np.float64(-0.74025)
-        w54 = w76 * w81
-        w54 = w54 + w77
-        w54 = w54 * w112
-        w54 = w54 + w78
-        w54 = w54 * w112
-        w54 = w54 * w112
-        w54 = w54 * w112
-        w54 = w114 + w54
-        w108 = w79 * w81
-        w54 = w54 - w108
-        w54 = np.where(w49 != 0, w54, 0.0)
-        w108 = (w49 == 0) * 1.0
-        w48 = np.float64(-0.45975)
-        w111 = w112 - w83
-        w111 = w82 * w111
-        w111 = w48 - w111
-        w108 = np.where(w108 != 0, w111, 0.0)
-        w54 = w54 + w108
-        w54 = w54 - w60
-        w108 = w54 * w54
-        w111 = w110 * w110
-        w108 = w108 + w111
-        w108 = np.sqrt(w108)
-        w111 = (w8 < w108) * 1.0
-        w111 = np.where(w111 != 0, w3, 0.0)
-        w116 = (w1 < w111) * 1.0
-        w108 = w8 / w108
-        w108 = np.where(w116 != 0, w108, 0.0)
-        w116 = (w116 == 0) * 1.0
-        w116 = np.where(w116 != 0, w3, 0.0)
-        w108 = w108 + w116
-        w110 = w110 * w108
-        w116 = -w110
-        w116 = np.arctan2(w38, w116)
-        w113 = np.cos(w116)
-        w110 = w113 * w110
-        w117 = -w110
-        w54 = w54 * w108
-        w108 = np.arctan2(w117, w54)
-        w118 = w54 * w54
-        w119 = w110 * w110
-        w118 = w118 + w119
-        w118 = np.sqrt(w118)
-        w119 = w118 - w23
-        w120 = np.arccos(w119)
-        w121 = w108 - w120
-        w121 = w6 - w121
-        w121 = w14 - w121
-        w121 = w121 - w92
-        w122 = np.cos(w121)
-        w122 = w30 * w122
-        w122 = w21 - w122
-        w122 = np.sqrt(w122)
-        w123 = (w122 < w29) * 1.0
-        w124 = np.where(w123 != 0, w29, 0.0)
-        w123 = (w123 == 0) * 1.0
-        w125 = (w32 < w122) * 1.0
-        w126 = np.where(w125 != 0, w32, 0.0)
-        w125 = (w125 == 0) * 1.0
-        w125 = np.where(w125 != 0, w122, 0.0)
-        w126 = w126 + w125
-        w123 = np.where(w123 != 0, w126, 0.0)
-        w124 = w124 + w123
-        res1[..., 6] = w124
-        w108 = w108 + w120
-        w108 = w95 - w108
-        w108 = w108 + w90
-        w120 = np.cos(w108)
-        w120 = w30 * w120
-        w120 = w21 - w120
-        w120 = np.sqrt(w120)
-        w124 = (w120 < w29) * 1.0
-        w123 = np.where(w124 != 0, w29, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w126 = (w32 < w120) * 1.0
-        w125 = np.where(w126 != 0, w32, 0.0)
-        w126 = (w126 == 0) * 1.0
-        w126 = np.where(w126 != 0, w120, 0.0)
-        w125 = w125 + w126
-        w124 = np.where(w124 != 0, w125, 0.0)
-        w123 = w123 + w124
-        res1[..., 7] = w123
-        w116 = w17 - w116
-        w116 = np.cos(w116)
-        w116 = w23 * w116
-        w116 = w20 - w116
-        w116 = np.sqrt(w116)
-        w123 = (w116 < w22) * 1.0
-        w124 = np.where(w123 != 0, w22, 0.0)
-        w123 = (w123 == 0) * 1.0
-        w125 = (w25 < w116) * 1.0
-        w126 = np.where(w125 != 0, w25, 0.0)
-        w125 = (w125 == 0) * 1.0
-        w125 = np.where(w125 != 0, w116, 0.0)
-        w126 = w126 + w125
-        w123 = np.where(w123 != 0, w126, 0.0)
-        w124 = w124 + w123
-        res1[..., 8] = w124
-        w124 = (w1 < w2) * 1.0
-        w123 = (w1 < w37) * 1.0
-        w126 = (w1 < w63) * 1.0
-        w125 = w33 + w16
-        w125 = np.where(w126 != 0, w125, 0.0)
-        w126 = (w126 == 0) * 1.0
-        w0 = w0 / w5
-        w0 = w0 - w57
-        w57 = np.floor(w0)
-        w0 = w0 - w57
-        w7 = (w0 < w7) * 1.0
-        w5 = w5 * w0
-        w57 = (w5 < w34) * 1.0
-        w19 = w19 * w0
-        w19 = w19 + w61
-        w19 = w19 * w5
-        w19 = w19 + w65
-        w19 = w19 * w5
-        w19 = w19 * w5
-        w19 = w19 * w5
-        w19 = np.where(w57 != 0, w19, 0.0)
-        w57 = (w57 == 0) * 1.0
-        w65 = w5 - w34
-        w56 = w56 * w65
-        w56 = w56 + w69
-        w56 = w56 * w65
-        w56 = w56 + w70
-        w56 = w56 * w65
-        w56 = w56 * w65
-        w56 = w56 * w65
-        w56 = w56 + w71
-        w57 = np.where(w57 != 0, w56, 0.0)
-        w19 = w19 + w57
-        w19 = np.where(w7 != 0, w19, 0.0)
-        w33 = w33 + w19
-        w58 = w58 * w66
-        w58 = w58 + w72
-        w58 = w58 * w66
-        w58 = w58 + w73
-        w58 = w58 * w66
-        w58 = w58 * w66
-        w58 = w58 * w66
-        w73 = w3 - w58
-        w73 = w11 * w73
-        w73 = w33 + w73
-        w58 = w75 * w58
-        w73 = w73 - w58
-        w126 = np.where(w126 != 0, w73, 0.0)
-        w125 = w125 + w126
-        w125 = np.where(w123 != 0, w125, 0.0)
-        w123 = (w123 == 0) * 1.0
-        w126 = (w1 < w63) * 1.0
-        w16 = w33 + w16
-        w16 = np.where(w126 != 0, w16, 0.0)
-        w126 = (w126 == 0) * 1.0
-        w73 = w33 - w75
-        w73 = w73 - w62
-        w126 = np.where(w126 != 0, w73, 0.0)
-        w16 = w16 + w126
-        w123 = np.where(w123 != 0, w16, 0.0)
-        w125 = w125 + w123
-        w125 = np.where(w124 != 0, w125, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w124 = np.where(w124 != 0, w33, 0.0)
-        w125 = w125 + w124
-        w64 = (w1 < w64) * 1.0
-        w124 = (w1 < w53) * 1.0
-        w36 = w36 * w12
-        w4 = w60 * w4
-        w36 = w36 + w4
-        w124 = np.where(w124 != 0, w36, 0.0)
-        w64 = np.where(w64 != 0, w124, 0.0)
-        w125 = w125 - w64
-        w76 = w76 * w0
-        w76 = w76 + w77
-        w76 = w76 * w5
-        w76 = w76 + w78
-        w76 = w76 * w5
-        w76 = w76 * w5
-        w76 = w76 * w5
-        w114 = w114 + w76
-        w79 = w79 * w0
-        w114 = w114 - w79
-        w114 = np.where(w7 != 0, w114, 0.0)
-        w79 = (w7 == 0) * 1.0
-        w76 = w5 - w83
-        w76 = w82 * w76
-        w48 = w48 - w76
-        w79 = np.where(w79 != 0, w48, 0.0)
-        w114 = w114 + w79
-        w114 = w114 - w60
-        w60 = w114 * w114
-        w79 = w125 * w125
-        w60 = w60 + w79
-        w60 = np.sqrt(w60)
-        w79 = (w8 < w60) * 1.0
-        w79 = np.where(w79 != 0, w3, 0.0)
-        w48 = (w1 < w79) * 1.0
-        w8 = w8 / w60
-        w8 = np.where(w48 != 0, w8, 0.0)
+        w34 = w34 + w26
+        w40 = np.sin(w38)
+        w40 = w34 * w40
+        w30 = w30 * w40
+        w39 = np.float64(0.3)
+        w30 = w30 + w39
+        w21 = w21 * w30
+        w30 = np.sin(w4)
+        w38 = np.cos(w38)
+        w34 = w34 * w38
+        w38 = np.float64(0.6)
+        w34 = w34 + w38
+        w34 = w30 * w34
+        w21 = w21 - w34
+        w34 = np.cos(w16)
+        w36 = w12 * w34
+        w27 = np.cos(w27)
+        w27 = w27 * w40
+        w36 = w36 * w27
+        w21 = w21 - w36
+        w36 = np.float64(-0.85)
+        w21 = w21 - w36
+        w21 = np.where(w8 != 0, w21, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w27 = arg0[..., 2]
+        w8 = np.where(w8 != 0, w27, 0.0)
+        w21 = w21 + w8
+        w8 = np.float64(-0.08)
+        w40 = (w21 < w8) * 1.0
+        w41 = np.where(w40 != 0, w21, 0.0)
+        w40 = (w40 == 0) * 1.0
+        w40 = np.where(w40 != 0, w8, 0.0)
+        w41 = w41 + w40
+        w40 = np.float64(0.15)
+        w42 = w3 - w17
+        w42 = w42 * w13
+        w43 = np.where(w15 != 0, w3, 0.0)
+        w43 = w3 - w43
+        w42 = w42 * w43
+        w43 = (w1 < w42) * 1.0
+        w44 = arg0[..., 5]
+        w45 = arg0[..., 0]
+        w45 = w0 - w45
+        w46 = np.float64(0.0)
+        w47 = (w45 < w46) * 1.0
+        w47 = (w47 == 0) * 1.0
+        w48 = (w26 < w45) * 1.0
+        w49 = np.where(w48 != 0, w26, 0.0)
         w48 = (w48 == 0) * 1.0
-        w48 = np.where(w48 != 0, w3, 0.0)
-        w8 = w8 + w48
-        w125 = w125 * w8
-        w48 = -w125
-        w48 = np.arctan2(w38, w48)
-        w60 = np.cos(w48)
-        w125 = w60 * w125
-        w76 = -w125
-        w114 = w114 * w8
-        w8 = np.arctan2(w76, w114)
-        w78 = w114 * w114
-        w77 = w125 * w125
-        w78 = w78 + w77
-        w78 = np.sqrt(w78)
-        w77 = w78 - w23
-        w124 = np.arccos(w77)
-        w36 = w8 - w124
-        w6 = w6 - w36
-        w14 = w14 - w6
-        w14 = w14 - w92
-        w92 = np.cos(w14)
-        w92 = w30 * w92
-        w92 = w21 - w92
-        w92 = np.sqrt(w92)
-        w6 = (w92 < w29) * 1.0
-        w36 = np.where(w6 != 0, w29, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w4 = (w32 < w92) * 1.0
-        w12 = np.where(w4 != 0, w32, 0.0)
-        w4 = (w4 == 0) * 1.0
-        w4 = np.where(w4 != 0, w92, 0.0)
-        w12 = w12 + w4
-        w6 = np.where(w6 != 0, w12, 0.0)
-        w36 = w36 + w6
-        res1[..., 9] = w36
-        w8 = w8 + w124
-        w95 = w95 - w8
-        w95 = w95 + w90
-        w90 = np.cos(w95)
-        w90 = w30 * w90
-        w21 = w21 - w90
-        w21 = np.sqrt(w21)
-        w90 = (w21 < w29) * 1.0
-        w8 = np.where(w90 != 0, w29, 0.0)
-        w90 = (w90 == 0) * 1.0
-        w124 = (w32 < w21) * 1.0
-        w36 = np.where(w124 != 0, w32, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w124 = np.where(w124 != 0, w21, 0.0)
-        w36 = w36 + w124
-        w90 = np.where(w90 != 0, w36, 0.0)
-        w8 = w8 + w90
-        res1[..., 10] = w8
-        w17 = w17 - w48
-        w17 = np.cos(w17)
-        w23 = w23 * w17
-        w20 = w20 - w23
-        w20 = np.sqrt(w20)
-        w23 = (w20 < w22) * 1.0
-        w22 = np.where(w23 != 0, w22, 0.0)
-        w23 = (w23 == 0) * 1.0
-        w17 = (w25 < w20) * 1.0
-        w25 = np.where(w17 != 0, w25, 0.0)
-        w17 = (w17 == 0) * 1.0
-        w17 = np.where(w17 != 0, w20, 0.0)
-        w25 = w25 + w17
-        w23 = np.where(w23 != 0, w25, 0.0)
-        w22 = w22 + w23
-        res1[..., 11] = w22
-        w22 = (w93 < w29) * 1.0
-        w23 = np.where(w22 != 0, w3, 0.0)
-        w25 = (w32 < w93) * 1.0
-        w17 = np.where(w25 != 0, w3, 0.0)
-        w23 = w23 + w17
-        w22 = np.where(w22 != 0, w3, 0.0)
-        w25 = np.where(w25 != 0, w22, 0.0)
-        w23 = w23 - w25
-        w23 = (w1 < w23) * 1.0
-        w23 = (w23 == 0) * 1.0
-        w91 = np.sin(w91)
-        w25 = (w1 < w84) * 1.0
-        w25 = (w25 == 0) * 1.0
-        w22 = (w1 < w2) * 1.0
-        w9 = (w1 < w9) * 1.0
-        w17 = (w1 < w13) * 1.0
-        w17 = (w17 == 0) * 1.0
-        w20 = (w26 < w34) * 1.0
-        w48 = np.float64(4938.271604938269)
-        w8 = w48 * w31
-        w90 = np.float64(-740.7407407407404)
-        w8 = w8 + w90
-        w8 = w8 * w26
-        w36 = np.float64(111.11111111111107)
-        w8 = w8 + w36
-        w8 = w8 * w26
-        w8 = w8 * w26
-        w8 = np.where(w20 != 0, w8, 0.0)
-        w20 = (w20 == 0) * 1.0
-        w124 = np.float64(-1234.5679012345672)
-        w6 = w124 * w67
-        w12 = np.float64(740.7407407407404)
-        w6 = w6 + w12
-        w6 = w6 * w67
-        w4 = np.float64(-111.11111111111107)
-        w6 = w6 + w4
-        w6 = w6 * w67
-        w6 = w6 * w67
-        w20 = np.where(w20 != 0, w6, 0.0)
-        w8 = w8 + w20
-        w8 = np.where(w27 != 0, w8, 0.0)
-        w24 = w24 + w75
-        w20 = np.float64(30.0)
-        w6 = w20 * w18
-        w67 = np.float64(-60.0)
-        w6 = w6 + w67
-        w6 = w6 * w18
-        w6 = w6 + w20
-        w6 = w6 * w18
-        w6 = w6 * w18
-        w6 = w6 / w83
-        w24 = w24 * w6
-        w24 = w8 - w24
-        w17 = np.where(w17 != 0, w24, 0.0)
-        w17 = np.where(w9 != 0, w17, 0.0)
-        w9 = (w9 == 0) * 1.0
-        w13 = (w1 < w13) * 1.0
-        w24 = np.where(w13 != 0, w8, 0.0)
-        w13 = (w13 == 0) * 1.0
-        w10 = (w10 < w41) * 1.0
-        w10 = np.where(w10 != 0, w3, 0.0)
+        w48 = np.where(w48 != 0, w45, 0.0)
+        w49 = w49 + w48
+        w48 = np.where(w47 != 0, w49, 0.0)
+        w44 = w44 + w48
+        w43 = np.where(w43 != 0, w44, 0.0)
+        w44 = (w40 < w43) * 1.0
+        w45 = np.float64(0.1)
+        w50 = w45 * w49
+        w50 = w50 * w42
+        w50 = np.where(w47 != 0, w50, 0.0)
+        w50 = np.where(w44 != 0, w50, 0.0)
+        w21 = w21 - w50
+        w50 = (w41 < w21) * 1.0
+        w21 = np.where(w50 != 0, w21, 0.0)
+        w50 = (w50 == 0) * 1.0
+        w50 = np.where(w50 != 0, w41, 0.0)
+        w21 = w21 + w50
+        w11 = np.where(w11 != 0, w21, 0.0)
+        res0[..., 2] = w11
+        w11 = (w1 < w2) * 1.0
+        w50 = (w1 < w10) * 1.0
+        w27 = np.where(w50 != 0, w27, 0.0)
+        w50 = (w50 == 0) * 1.0
+        w41 = arg0[..., 3]
+        w50 = np.where(w50 != 0, w41, 0.0)
+        w27 = w27 + w50
+        w11 = np.where(w11 != 0, w27, 0.0)
+        res0[..., 3] = w11
+        w11 = (w1 < w2) * 1.0
+        w50 = w3 - w17
+        w41 = w3 - w13
+        w50 = w50 * w41
+        w50 = (w1 < w50) * 1.0
+        w41 = arg0[..., 4]
+        w51 = w40 * w49
+        w51 = np.where(w47 != 0, w51, 0.0)
+        w41 = w41 + w51
+        w51 = np.float64(0.08)
+        w52 = (w41 < w51) * 1.0
+        w41 = np.where(w52 != 0, w41, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w51, 0.0)
+        w41 = w41 + w52
+        w50 = np.where(w50 != 0, w41, 0.0)
+        w11 = np.where(w11 != 0, w50, 0.0)
+        res0[..., 4] = w11
+        w11 = (w1 < w2) * 1.0
+        w11 = np.where(w11 != 0, w43, 0.0)
+        res0[..., 5] = w11
+        w11 = (w1 < w2) * 1.0
+        w43 = (w1 < w17) * 1.0
         w10 = (w1 < w10) * 1.0
-        w10 = np.where(w10 != 0, w40, 0.0)
-        w10 = w8 - w10
-        w13 = np.where(w13 != 0, w10, 0.0)
-        w24 = w24 + w13
-        w9 = np.where(w9 != 0, w24, 0.0)
-        w17 = w17 + w9
-        w17 = np.where(w22 != 0, w17, 0.0)
-        w22 = (w22 == 0) * 1.0
-        w22 = np.where(w22 != 0, w8, 0.0)
-        w17 = w17 + w22
-        w86 = w86 * w17
-        w17 = w68 * w86
-        w17 = -w17
-        w17 = np.where(w25 != 0, w17, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w41 = arg0[..., 6]
+        w10 = np.where(w10 != 0, w41, 0.0)
+        w41 = (w45 <= w19) * 1.0
+        w52 = w39 * w49
+        w6 = w3 - w6
+        w52 = w52 * w6
+        w52 = np.where(w47 != 0, w52, 0.0)
+        w52 = np.where(w9 != 0, w52, 0.0)
+        w52 = np.where(w41 != 0, w52, 0.0)
+        w52 = np.where(w15 != 0, w52, 0.0)
+        w10 = w10 + w52
+        w43 = np.where(w43 != 0, w10, 0.0)
+        w11 = np.where(w11 != 0, w43, 0.0)
+        res0[..., 6] = w11
+        res0[..., 7] = w17
+        w11 = (w1 < w2) * 1.0
+        w10 = w0 / w5
+        w10 = w10 - w1
+        w52 = np.floor(w10)
+        w10 = w10 - w52
+        w52 = (w10 < w7) * 1.0
+        w53 = np.where(w52 != 0, w3, 0.0)
+        w53 = (w1 < w53) * 1.0
+        w54 = arg0[..., 14]
+        w54 = (w1 < w54) * 1.0
+        w54 = np.where(w54 != 0, w3, 0.0)
+        w54 = w3 - w54
+        w54 = np.where(w53 != 0, w54, 0.0)
+        w55 = (w1 < w54) * 1.0
+        w55 = (w55 == 0) * 1.0
+        w56 = arg0[..., 8]
+        w56 = (w1 < w56) * 1.0
+        w57 = np.where(w56 != 0, w3, 0.0)
+        w57 = np.where(w55 != 0, w57, 0.0)
+        w58 = arg1[..., 4]
+        w58 = (w14 < w58) * 1.0
+        w59 = w3 - w57
+        w60 = np.where(w53 != 0, w3, 0.0)
+        w61 = w3 - w60
+        w62 = w10 / w7
+        w62 = np.where(w52 != 0, w62, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w10 = w10 - w7
+        w10 = w10 / w20
+        w52 = np.where(w52 != 0, w10, 0.0)
+        w62 = w62 + w52
+        w52 = (w1 <= w62) * 1.0
+        w10 = np.where(w52 != 0, w3, 0.0)
+        w10 = w61 + w10
+        w52 = np.where(w52 != 0, w61, 0.0)
+        w10 = w10 - w52
+        w59 = w59 * w10
+        w52 = np.where(w58 != 0, w59, 0.0)
+        w57 = w57 + w52
+        w56 = np.where(w56 != 0, w59, 0.0)
+        w55 = np.where(w55 != 0, w56, 0.0)
+        w55 = np.where(w58 != 0, w55, 0.0)
+        w57 = w57 - w55
+        w55 = np.where(w11 != 0, w57, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w56 = w3 - w60
+        w11 = np.where(w11 != 0, w56, 0.0)
+        w55 = w55 + w11
+        res0[..., 8] = w55
+        w55 = (w1 < w2) * 1.0
+        w52 = (w1 < w52) * 1.0
+        w11 = w12 * w18
+        w56 = arg1[..., 12]
+        w59 = (w56 < w25) * 1.0
+        w61 = np.where(w59 != 0, w25, 0.0)
+        w59 = (w59 == 0) * 1.0
+        w63 = (w28 < w56) * 1.0
+        w64 = np.where(w63 != 0, w28, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w63 = np.where(w63 != 0, w56, 0.0)
+        w64 = w64 + w63
+        w59 = np.where(w59 != 0, w64, 0.0)
+        w61 = w61 + w59
+        w61 = w61 * w61
+        w61 = w23 - w61
+        w61 = w61 / w26
+        w61 = np.arccos(w61)
+        w61 = w22 - w61
+        w59 = np.sin(w61)
+        w64 = arg1[..., 10]
+        w63 = (w64 < w32) * 1.0
+        w56 = np.where(w63 != 0, w32, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w65 = (w35 < w64) * 1.0
+        w66 = np.where(w65 != 0, w35, 0.0)
+        w65 = (w65 == 0) * 1.0
+        w65 = np.where(w65 != 0, w64, 0.0)
+        w66 = w66 + w65
+        w63 = np.where(w63 != 0, w66, 0.0)
+        w56 = w56 + w63
+        w56 = w56 * w56
+        w56 = w24 - w56
+        w56 = w56 / w33
+        w56 = np.arccos(w56)
+        w56 = w29 + w56
+        w63 = arg1[..., 11]
+        w66 = (w63 < w32) * 1.0
+        w65 = np.where(w66 != 0, w32, 0.0)
+        w66 = (w66 == 0) * 1.0
+        w64 = (w35 < w63) * 1.0
+        w67 = np.where(w64 != 0, w35, 0.0)
+        w64 = (w64 == 0) * 1.0
+        w64 = np.where(w64 != 0, w63, 0.0)
+        w67 = w67 + w64
+        w66 = np.where(w66 != 0, w67, 0.0)
+        w65 = w65 + w66
+        w65 = w65 * w65
+        w65 = w24 - w65
+        w65 = w65 / w33
+        w65 = np.arccos(w65)
+        w65 = w37 - w65
+        w65 = w56 + w65
+        w65 = w65 / w31
+        w56 = w65 - w56
+        w56 = np.cos(w56)
+        w56 = w56 + w26
+        w66 = np.sin(w65)
+        w66 = w56 * w66
+        w59 = w59 * w66
+        w67 = np.float64(-0.3)
+        w59 = w59 + w67
+        w11 = w11 * w59
+        w65 = np.cos(w65)
+        w56 = w56 * w65
+        w56 = w56 + w38
+        w56 = w30 * w56
+        w11 = w11 - w56
+        w56 = w12 * w34
+        w61 = np.cos(w61)
+        w61 = w61 * w66
+        w56 = w56 * w61
+        w11 = w11 - w56
+        w11 = w11 - w36
+        w11 = np.where(w52 != 0, w11, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w56 = arg0[..., 9]
+        w52 = np.where(w52 != 0, w56, 0.0)
+        w11 = w11 + w52
+        w52 = (w11 < w8) * 1.0
+        w61 = np.where(w52 != 0, w11, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w8, 0.0)
+        w61 = w61 + w52
+        w52 = w3 - w60
+        w52 = w52 * w57
+        w66 = np.where(w58 != 0, w3, 0.0)
+        w66 = w3 - w66
+        w52 = w52 * w66
+        w66 = (w1 < w52) * 1.0
+        w65 = arg0[..., 12]
+        w65 = w65 + w48
+        w66 = np.where(w66 != 0, w65, 0.0)
+        w65 = (w40 < w66) * 1.0
+        w59 = w45 * w49
+        w59 = w59 * w52
+        w59 = np.where(w47 != 0, w59, 0.0)
+        w59 = np.where(w65 != 0, w59, 0.0)
+        w11 = w11 - w59
+        w59 = (w61 < w11) * 1.0
+        w11 = np.where(w59 != 0, w11, 0.0)
+        w59 = (w59 == 0) * 1.0
+        w59 = np.where(w59 != 0, w61, 0.0)
+        w11 = w11 + w59
+        w55 = np.where(w55 != 0, w11, 0.0)
+        res0[..., 9] = w55
+        w55 = (w1 < w2) * 1.0
+        w59 = (w1 < w54) * 1.0
+        w56 = np.where(w59 != 0, w56, 0.0)
+        w59 = (w59 == 0) * 1.0
+        w61 = arg0[..., 10]
+        w59 = np.where(w59 != 0, w61, 0.0)
+        w56 = w56 + w59
+        w55 = np.where(w55 != 0, w56, 0.0)
+        res0[..., 10] = w55
+        w55 = (w1 < w2) * 1.0
+        w59 = w3 - w60
+        w61 = w3 - w57
+        w59 = w59 * w61
+        w59 = (w1 < w59) * 1.0
+        w61 = arg0[..., 11]
+        w64 = w40 * w49
+        w64 = np.where(w47 != 0, w64, 0.0)
+        w61 = w61 + w64
+        w64 = (w61 < w51) * 1.0
+        w61 = np.where(w64 != 0, w61, 0.0)
+        w64 = (w64 == 0) * 1.0
+        w64 = np.where(w64 != 0, w51, 0.0)
+        w61 = w61 + w64
+        w59 = np.where(w59 != 0, w61, 0.0)
+        w55 = np.where(w55 != 0, w59, 0.0)
+        res0[..., 11] = w55
+        w55 = (w1 < w2) * 1.0
+        w55 = np.where(w55 != 0, w66, 0.0)
+        res0[..., 12] = w55
+        w55 = (w1 < w2) * 1.0
+        w66 = (w1 < w60) * 1.0
+        w54 = (w1 < w54) * 1.0
+        w54 = (w54 == 0) * 1.0
+        w61 = arg0[..., 13]
+        w54 = np.where(w54 != 0, w61, 0.0)
+        w61 = (w45 <= w62) * 1.0
+        w64 = w39 * w49
+        w10 = w3 - w10
+        w64 = w64 * w10
+        w64 = np.where(w47 != 0, w64, 0.0)
+        w64 = np.where(w53 != 0, w64, 0.0)
+        w64 = np.where(w61 != 0, w64, 0.0)
+        w64 = np.where(w58 != 0, w64, 0.0)
+        w54 = w54 + w64
+        w66 = np.where(w66 != 0, w54, 0.0)
+        w55 = np.where(w55 != 0, w66, 0.0)
+        res0[..., 13] = w55
+        res0[..., 14] = w60
+        w55 = (w1 < w2) * 1.0
+        w54 = w0 / w5
+        w64 = np.float64(0.75)
+        w54 = w54 - w64
+        w63 = np.floor(w54)
+        w54 = w54 - w63
+        w63 = (w54 < w7) * 1.0
+        w68 = np.where(w63 != 0, w3, 0.0)
+        w68 = (w1 < w68) * 1.0
+        w69 = arg0[..., 21]
+        w69 = (w1 < w69) * 1.0
+        w69 = np.where(w69 != 0, w3, 0.0)
+        w69 = w3 - w69
+        w69 = np.where(w68 != 0, w69, 0.0)
+        w70 = (w1 < w69) * 1.0
+        w70 = (w70 == 0) * 1.0
+        w71 = arg0[..., 15]
+        w71 = (w1 < w71) * 1.0
+        w72 = np.where(w71 != 0, w3, 0.0)
+        w72 = np.where(w70 != 0, w72, 0.0)
+        w73 = arg1[..., 5]
+        w73 = (w14 < w73) * 1.0
+        w74 = w3 - w72
+        w75 = np.where(w68 != 0, w3, 0.0)
+        w76 = w3 - w75
+        w77 = w54 / w7
+        w77 = np.where(w63 != 0, w77, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w54 = w54 - w7
+        w54 = w54 / w20
+        w63 = np.where(w63 != 0, w54, 0.0)
+        w77 = w77 + w63
+        w63 = (w1 <= w77) * 1.0
+        w54 = np.where(w63 != 0, w3, 0.0)
+        w54 = w76 + w54
+        w63 = np.where(w63 != 0, w76, 0.0)
+        w54 = w54 - w63
+        w74 = w74 * w54
+        w63 = np.where(w73 != 0, w74, 0.0)
+        w72 = w72 + w63
+        w71 = np.where(w71 != 0, w74, 0.0)
+        w70 = np.where(w70 != 0, w71, 0.0)
+        w70 = np.where(w73 != 0, w70, 0.0)
+        w72 = w72 - w70
+        w70 = np.where(w55 != 0, w72, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w71 = w3 - w75
+        w55 = np.where(w55 != 0, w71, 0.0)
+        w70 = w70 + w55
+        res0[..., 15] = w70
+        w70 = (w1 < w2) * 1.0
+        w63 = (w1 < w63) * 1.0
+        w55 = w12 * w18
+        w71 = arg1[..., 15]
+        w74 = (w71 < w25) * 1.0
+        w76 = np.where(w74 != 0, w25, 0.0)
+        w74 = (w74 == 0) * 1.0
+        w78 = (w28 < w71) * 1.0
+        w79 = np.where(w78 != 0, w28, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w78 = np.where(w78 != 0, w71, 0.0)
+        w79 = w79 + w78
+        w74 = np.where(w74 != 0, w79, 0.0)
+        w76 = w76 + w74
+        w76 = w76 * w76
+        w76 = w23 - w76
+        w76 = w76 / w26
+        w76 = np.arccos(w76)
+        w76 = w22 - w76
+        w74 = np.sin(w76)
+        w79 = arg1[..., 13]
+        w78 = (w79 < w32) * 1.0
+        w71 = np.where(w78 != 0, w32, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w80 = (w35 < w79) * 1.0
+        w81 = np.where(w80 != 0, w35, 0.0)
+        w80 = (w80 == 0) * 1.0
+        w80 = np.where(w80 != 0, w79, 0.0)
+        w81 = w81 + w80
+        w78 = np.where(w78 != 0, w81, 0.0)
+        w71 = w71 + w78
+        w71 = w71 * w71
+        w71 = w24 - w71
+        w71 = w71 / w33
+        w71 = np.arccos(w71)
+        w71 = w29 + w71
+        w78 = arg1[..., 14]
+        w81 = (w78 < w32) * 1.0
+        w80 = np.where(w81 != 0, w32, 0.0)
+        w81 = (w81 == 0) * 1.0
+        w79 = (w35 < w78) * 1.0
+        w82 = np.where(w79 != 0, w35, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w78, 0.0)
+        w82 = w82 + w79
+        w81 = np.where(w81 != 0, w82, 0.0)
+        w80 = w80 + w81
+        w80 = w80 * w80
+        w80 = w24 - w80
+        w80 = w80 / w33
+        w80 = np.arccos(w80)
+        w80 = w37 - w80
+        w80 = w71 + w80
+        w80 = w80 / w31
+        w71 = w80 - w71
+        w71 = np.cos(w71)
+        w71 = w71 + w26
+        w81 = np.sin(w80)
+        w81 = w71 * w81
+        w74 = w74 * w81
+        w74 = w74 + w39
+        w55 = w55 * w74
+        w80 = np.cos(w80)
+        w71 = w71 * w80
+        w80 = np.float64(-0.6)
+        w71 = w71 + w80
+        w71 = w30 * w71
+        w55 = w55 - w71
+        w71 = w12 * w34
+        w76 = np.cos(w76)
+        w76 = w76 * w81
+        w71 = w71 * w76
+        w55 = w55 - w71
+        w55 = w55 - w36
+        w55 = np.where(w63 != 0, w55, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w71 = arg0[..., 16]
+        w63 = np.where(w63 != 0, w71, 0.0)
+        w55 = w55 + w63
+        w63 = (w55 < w8) * 1.0
+        w76 = np.where(w63 != 0, w55, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w63 = np.where(w63 != 0, w8, 0.0)
+        w76 = w76 + w63
+        w63 = w3 - w75
+        w63 = w63 * w72
+        w81 = np.where(w73 != 0, w3, 0.0)
+        w81 = w3 - w81
+        w63 = w63 * w81
+        w81 = (w1 < w63) * 1.0
+        w74 = arg0[..., 19]
+        w74 = w74 + w48
+        w81 = np.where(w81 != 0, w74, 0.0)
+        w74 = (w40 < w81) * 1.0
+        w82 = w45 * w49
+        w82 = w82 * w63
+        w82 = np.where(w47 != 0, w82, 0.0)
+        w82 = np.where(w74 != 0, w82, 0.0)
+        w55 = w55 - w82
+        w82 = (w76 < w55) * 1.0
+        w55 = np.where(w82 != 0, w55, 0.0)
+        w82 = (w82 == 0) * 1.0
+        w82 = np.where(w82 != 0, w76, 0.0)
+        w55 = w55 + w82
+        w70 = np.where(w70 != 0, w55, 0.0)
+        res0[..., 16] = w70
+        w70 = (w1 < w2) * 1.0
+        w82 = (w1 < w69) * 1.0
+        w71 = np.where(w82 != 0, w71, 0.0)
+        w82 = (w82 == 0) * 1.0
+        w76 = arg0[..., 17]
+        w82 = np.where(w82 != 0, w76, 0.0)
+        w71 = w71 + w82
+        w70 = np.where(w70 != 0, w71, 0.0)
+        res0[..., 17] = w70
+        w70 = (w1 < w2) * 1.0
+        w82 = w3 - w75
+        w76 = w3 - w72
+        w82 = w82 * w76
+        w82 = (w1 < w82) * 1.0
+        w76 = arg0[..., 18]
+        w79 = w40 * w49
+        w79 = np.where(w47 != 0, w79, 0.0)
+        w76 = w76 + w79
+        w79 = (w76 < w51) * 1.0
+        w76 = np.where(w79 != 0, w76, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w51, 0.0)
+        w76 = w76 + w79
+        w82 = np.where(w82 != 0, w76, 0.0)
+        w70 = np.where(w70 != 0, w82, 0.0)
+        res0[..., 18] = w70
+        w70 = (w1 < w2) * 1.0
+        w70 = np.where(w70 != 0, w81, 0.0)
+        res0[..., 19] = w70
+        w70 = (w1 < w2) * 1.0
+        w81 = (w1 < w75) * 1.0
+        w69 = (w1 < w69) * 1.0
+        w69 = (w69 == 0) * 1.0
+        w76 = arg0[..., 20]
+        w69 = np.where(w69 != 0, w76, 0.0)
+        w76 = (w45 <= w77) * 1.0
+        w79 = w39 * w49
+        w54 = w3 - w54
+        w79 = w79 * w54
+        w79 = np.where(w47 != 0, w79, 0.0)
+        w79 = np.where(w68 != 0, w79, 0.0)
+        w79 = np.where(w76 != 0, w79, 0.0)
+        w79 = np.where(w73 != 0, w79, 0.0)
+        w69 = w69 + w79
+        w81 = np.where(w81 != 0, w69, 0.0)
+        w70 = np.where(w70 != 0, w81, 0.0)
+        res0[..., 20] = w70
+        res0[..., 21] = w75
+        w70 = (w1 < w2) * 1.0
+        w69 = w0 / w5
+        w79 = np.float64(0.25)
+        w69 = w69 - w79
+        w78 = np.floor(w69)
+        w69 = w69 - w78
+        w78 = (w69 < w7) * 1.0
+        w83 = np.where(w78 != 0, w3, 0.0)
+        w83 = (w1 < w83) * 1.0
+        w84 = arg0[..., 28]
+        w84 = (w1 < w84) * 1.0
+        w84 = np.where(w84 != 0, w3, 0.0)
+        w84 = w3 - w84
+        w84 = np.where(w83 != 0, w84, 0.0)
+        w85 = (w1 < w84) * 1.0
+        w85 = (w85 == 0) * 1.0
+        w86 = arg0[..., 22]
+        w86 = (w1 < w86) * 1.0
+        w87 = np.where(w86 != 0, w3, 0.0)
+        w87 = np.where(w85 != 0, w87, 0.0)
+        w88 = arg1[..., 6]
+        w14 = (w14 < w88) * 1.0
+        w88 = w3 - w87
+        w89 = np.where(w83 != 0, w3, 0.0)
+        w90 = w3 - w89
+        w91 = w69 / w7
+        w91 = np.where(w78 != 0, w91, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w69 = w69 - w7
+        w69 = w69 / w20
+        w78 = np.where(w78 != 0, w69, 0.0)
+        w91 = w91 + w78
+        w78 = (w1 <= w91) * 1.0
+        w69 = np.where(w78 != 0, w3, 0.0)
+        w69 = w90 + w69
+        w78 = np.where(w78 != 0, w90, 0.0)
+        w69 = w69 - w78
+        w88 = w88 * w69
+        w78 = np.where(w14 != 0, w88, 0.0)
+        w87 = w87 + w78
+        w86 = np.where(w86 != 0, w88, 0.0)
+        w85 = np.where(w85 != 0, w86, 0.0)
+        w85 = np.where(w14 != 0, w85, 0.0)
+        w87 = w87 - w85
+        w85 = np.where(w70 != 0, w87, 0.0)
+        w70 = (w70 == 0) * 1.0
+        w86 = w3 - w89
+        w70 = np.where(w70 != 0, w86, 0.0)
+        w85 = w85 + w70
+        res0[..., 22] = w85
+        w85 = (w1 < w2) * 1.0
+        w78 = (w1 < w78) * 1.0
+        w18 = w12 * w18
+        w70 = arg1[..., 18]
+        w86 = (w70 < w25) * 1.0
+        w88 = np.where(w86 != 0, w25, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w90 = (w28 < w70) * 1.0
+        w20 = np.where(w90 != 0, w28, 0.0)
+        w90 = (w90 == 0) * 1.0
+        w90 = np.where(w90 != 0, w70, 0.0)
+        w20 = w20 + w90
+        w86 = np.where(w86 != 0, w20, 0.0)
+        w88 = w88 + w86
+        w88 = w88 * w88
+        w88 = w23 - w88
+        w88 = w88 / w26
+        w88 = np.arccos(w88)
+        w88 = w22 - w88
+        w86 = np.sin(w88)
+        w20 = arg1[..., 16]
+        w90 = (w20 < w32) * 1.0
+        w70 = np.where(w90 != 0, w32, 0.0)
+        w90 = (w90 == 0) * 1.0
+        w92 = (w35 < w20) * 1.0
+        w93 = np.where(w92 != 0, w35, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w92 = np.where(w92 != 0, w20, 0.0)
+        w93 = w93 + w92
+        w90 = np.where(w90 != 0, w93, 0.0)
+        w70 = w70 + w90
+        w70 = w70 * w70
+        w70 = w24 - w70
+        w70 = w70 / w33
+        w70 = np.arccos(w70)
+        w29 = w29 + w70
+        w70 = arg1[..., 17]
+        w90 = (w70 < w32) * 1.0
+        w93 = np.where(w90 != 0, w32, 0.0)
+        w90 = (w90 == 0) * 1.0
+        w92 = (w35 < w70) * 1.0
+        w20 = np.where(w92 != 0, w35, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w92 = np.where(w92 != 0, w70, 0.0)
+        w20 = w20 + w92
+        w90 = np.where(w90 != 0, w20, 0.0)
+        w93 = w93 + w90
+        w93 = w93 * w93
+        w93 = w24 - w93
+        w93 = w93 / w33
+        w93 = np.arccos(w93)
+        w37 = w37 - w93
+        w37 = w29 + w37
+        w37 = w37 / w31
+        w29 = w37 - w29
+        w29 = np.cos(w29)
+        w29 = w29 + w26
+        w31 = np.sin(w37)
+        w31 = w29 * w31
+        w86 = w86 * w31
+        w86 = w86 + w67
+        w18 = w18 * w86
+        w37 = np.cos(w37)
+        w29 = w29 * w37
+        w29 = w29 + w80
+        w30 = w30 * w29
+        w18 = w18 - w30
+        w12 = w12 * w34
+        w88 = np.cos(w88)
+        w88 = w88 * w31
+        w12 = w12 * w88
+        w18 = w18 - w12
+        w18 = w18 - w36
+        w18 = np.where(w78 != 0, w18, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w12 = arg0[..., 23]
+        w78 = np.where(w78 != 0, w12, 0.0)
+        w18 = w18 + w78
+        w78 = (w18 < w8) * 1.0
+        w88 = np.where(w78 != 0, w18, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w78 = np.where(w78 != 0, w8, 0.0)
+        w88 = w88 + w78
+        w78 = w3 - w89
+        w78 = w78 * w87
+        w8 = np.where(w14 != 0, w3, 0.0)
+        w8 = w3 - w8
+        w78 = w78 * w8
+        w8 = (w1 < w78) * 1.0
+        w31 = arg0[..., 26]
+        w31 = w31 + w48
+        w8 = np.where(w8 != 0, w31, 0.0)
+        w31 = (w40 < w8) * 1.0
+        w48 = w45 * w49
+        w48 = w48 * w78
+        w48 = np.where(w47 != 0, w48, 0.0)
+        w48 = np.where(w31 != 0, w48, 0.0)
+        w18 = w18 - w48
+        w48 = (w88 < w18) * 1.0
+        w18 = np.where(w48 != 0, w18, 0.0)
+        w48 = (w48 == 0) * 1.0
+        w48 = np.where(w48 != 0, w88, 0.0)
+        w18 = w18 + w48
+        w85 = np.where(w85 != 0, w18, 0.0)
+        res0[..., 23] = w85
+        w85 = (w1 < w2) * 1.0
+        w48 = (w1 < w84) * 1.0
+        w12 = np.where(w48 != 0, w12, 0.0)
+        w48 = (w48 == 0) * 1.0
+        w88 = arg0[..., 24]
+        w48 = np.where(w48 != 0, w88, 0.0)
+        w12 = w12 + w48
+        w85 = np.where(w85 != 0, w12, 0.0)
+        res0[..., 24] = w85
+        w85 = (w1 < w2) * 1.0
+        w48 = w3 - w89
+        w88 = w3 - w87
+        w48 = w48 * w88
+        w48 = (w1 < w48) * 1.0
+        w88 = arg0[..., 25]
+        w34 = w40 * w49
+        w34 = np.where(w47 != 0, w34, 0.0)
+        w88 = w88 + w34
+        w34 = (w88 < w51) * 1.0
+        w88 = np.where(w34 != 0, w88, 0.0)
+        w34 = (w34 == 0) * 1.0
+        w34 = np.where(w34 != 0, w51, 0.0)
+        w88 = w88 + w34
+        w48 = np.where(w48 != 0, w88, 0.0)
+        w85 = np.where(w85 != 0, w48, 0.0)
+        res0[..., 25] = w85
+        w85 = (w1 < w2) * 1.0
+        w85 = np.where(w85 != 0, w8, 0.0)
+        res0[..., 26] = w85
+        w85 = (w1 < w2) * 1.0
+        w8 = (w1 < w89) * 1.0
         w84 = (w1 < w84) * 1.0
         w84 = (w84 == 0) * 1.0
-        w22 = np.float64(509.2592592592589)
-        w31 = w22 * w31
-        w8 = np.float64(-152.7777777777777)
-        w31 = w31 + w8
-        w31 = w31 * w26
-        w9 = np.float64(45.833333333333314)
-        w31 = w31 + w9
-        w31 = w31 * w26
-        w31 = w31 * w26
-        w31 = w31 - w82
-        w31 = np.where(w27 != 0, w31, 0.0)
-        w27 = (w27 == 0) * 1.0
-        w26 = np.float64(-0.0825)
-        w27 = np.where(w27 != 0, w26, 0.0)
-        w31 = w31 + w27
-        w27 = w28 * w31
-        w27 = -w27
-        w27 = np.where(w84 != 0, w27, 0.0)
-        w17 = w17 - w27
-        w28 = w28 * w28
-        w27 = w68 * w68
-        w28 = w28 + w27
-        w17 = w17 / w28
-        w68 = 2.0 * w68
-        w68 = w68 * w31
-        w84 = np.where(w84 != 0, w68, 0.0)
-        w87 = 2.0 * w87
-        w87 = w87 * w86
-        w87 = -w87
-        w25 = np.where(w25 != 0, w87, 0.0)
-        w84 = w84 + w25
-        w88 = 2.0 * w88
-        w84 = w84 / w88
-        w89 = w89 * w89
-        w89 = w3 - w89
-        w89 = np.sqrt(w89)
-        w84 = w84 / w89
-        w89 = w17 + w84
-        w91 = w91 * w89
-        w91 = w30 * w91
-        w93 = 2.0 * w93
-        w91 = w91 / w93
-        w23 = np.where(w23 != 0, w91, 0.0)
-        res1[..., 12] = w23
-        w23 = (w94 < w29) * 1.0
-        w91 = np.where(w23 != 0, w3, 0.0)
-        w93 = (w32 < w94) * 1.0
-        w89 = np.where(w93 != 0, w3, 0.0)
-        w91 = w91 + w89
-        w23 = np.where(w23 != 0, w3, 0.0)
-        w93 = np.where(w93 != 0, w23, 0.0)
-        w91 = w91 - w93
-        w91 = (w1 < w91) * 1.0
-        w91 = (w91 == 0) * 1.0
-        w80 = np.sin(w80)
-        w17 = w17 - w84
-        w80 = w80 * w17
-        w80 = w30 * w80
-        w94 = 2.0 * w94
-        w80 = w80 / w94
-        w80 = -w80
-        w91 = np.where(w91 != 0, w80, 0.0)
-        res1[..., 13] = w91
-        res1[..., 14] = w38
-        w91 = (w107 < w29) * 1.0
-        w80 = np.where(w91 != 0, w3, 0.0)
-        w94 = (w32 < w107) * 1.0
-        w17 = np.where(w94 != 0, w3, 0.0)
-        w80 = w80 + w17
-        w91 = np.where(w91 != 0, w3, 0.0)
-        w94 = np.where(w94 != 0, w91, 0.0)
-        w80 = w80 - w94
-        w80 = (w1 < w80) * 1.0
-        w80 = (w80 == 0) * 1.0
-        w106 = np.sin(w106)
-        w94 = (w1 < w103) * 1.0
-        w94 = (w94 == 0) * 1.0
-        w91 = (w1 < w2) * 1.0
-        w43 = (w1 < w43) * 1.0
-        w17 = (w1 < w47) * 1.0
-        w17 = (w17 == 0) * 1.0
-        w84 = (w101 < w34) * 1.0
-        w93 = w48 * w85
-        w93 = w93 + w90
-        w93 = w93 * w101
-        w93 = w93 + w36
-        w93 = w93 * w101
-        w93 = w93 * w101
-        w93 = np.where(w84 != 0, w93, 0.0)
-        w84 = (w84 == 0) * 1.0
-        w23 = w124 * w104
-        w23 = w23 + w12
-        w23 = w23 * w104
-        w23 = w23 + w4
-        w23 = w23 * w104
-        w23 = w23 * w104
-        w84 = np.where(w84 != 0, w23, 0.0)
-        w93 = w93 + w84
-        w93 = np.where(w100 != 0, w93, 0.0)
-        w45 = w45 + w75
-        w84 = w20 * w51
-        w84 = w84 + w67
-        w84 = w84 * w51
-        w84 = w84 + w20
-        w84 = w84 * w51
-        w84 = w84 * w51
-        w84 = w84 / w83
-        w45 = w45 * w84
-        w45 = w93 - w45
-        w17 = np.where(w17 != 0, w45, 0.0)
-        w17 = np.where(w43 != 0, w17, 0.0)
-        w43 = (w43 == 0) * 1.0
-        w47 = (w1 < w47) * 1.0
-        w45 = np.where(w47 != 0, w93, 0.0)
-        w47 = (w47 == 0) * 1.0
-        w44 = (w44 < w41) * 1.0
-        w44 = np.where(w44 != 0, w3, 0.0)
-        w44 = (w1 < w44) * 1.0
-        w44 = np.where(w44 != 0, w40, 0.0)
-        w44 = w93 - w44
-        w47 = np.where(w47 != 0, w44, 0.0)
-        w45 = w45 + w47
-        w43 = np.where(w43 != 0, w45, 0.0)
-        w17 = w17 + w43
-        w17 = np.where(w91 != 0, w17, 0.0)
-        w91 = (w91 == 0) * 1.0
-        w91 = np.where(w91 != 0, w93, 0.0)
-        w17 = w17 + w91
-        w96 = w96 * w17
-        w17 = w74 * w96
-        w17 = -w17
-        w17 = np.where(w94 != 0, w17, 0.0)
-        w103 = (w1 < w103) * 1.0
-        w103 = (w103 == 0) * 1.0
-        w85 = w22 * w85
-        w85 = w85 + w8
-        w85 = w85 * w101
-        w85 = w85 + w9
-        w85 = w85 * w101
-        w85 = w85 * w101
-        w85 = w85 - w82
-        w85 = np.where(w100 != 0, w85, 0.0)
-        w100 = (w100 == 0) * 1.0
-        w100 = np.where(w100 != 0, w26, 0.0)
-        w85 = w85 + w100
-        w100 = w99 * w85
-        w100 = -w100
-        w100 = np.where(w103 != 0, w100, 0.0)
-        w17 = w17 - w100
-        w99 = w99 * w99
-        w100 = w74 * w74
-        w99 = w99 + w100
-        w17 = w17 / w99
-        w74 = 2.0 * w74
-        w74 = w74 * w85
-        w103 = np.where(w103 != 0, w74, 0.0)
-        w15 = 2.0 * w15
-        w15 = w15 * w96
-        w15 = -w15
-        w94 = np.where(w94 != 0, w15, 0.0)
-        w103 = w103 + w94
-        w98 = 2.0 * w98
-        w103 = w103 / w98
-        w105 = w105 * w105
-        w105 = w3 - w105
-        w105 = np.sqrt(w105)
-        w103 = w103 / w105
-        w105 = w17 + w103
-        w106 = w106 * w105
-        w106 = w30 * w106
-        w107 = 2.0 * w107
-        w106 = w106 / w107
-        w80 = np.where(w80 != 0, w106, 0.0)
-        res1[..., 15] = w80
-        w80 = (w102 < w29) * 1.0
-        w106 = np.where(w80 != 0, w3, 0.0)
-        w107 = (w32 < w102) * 1.0
-        w105 = np.where(w107 != 0, w3, 0.0)
-        w106 = w106 + w105
-        w80 = np.where(w80 != 0, w3, 0.0)
-        w107 = np.where(w107 != 0, w80, 0.0)
-        w106 = w106 - w107
-        w106 = (w1 < w106) * 1.0
-        w106 = (w106 == 0) * 1.0
-        w35 = np.sin(w35)
-        w17 = w17 - w103
-        w35 = w35 * w17
-        w35 = w30 * w35
-        w102 = 2.0 * w102
-        w35 = w35 / w102
-        w35 = -w35
-        w106 = np.where(w106 != 0, w35, 0.0)
-        res1[..., 16] = w106
-        res1[..., 17] = w38
-        w106 = (w122 < w29) * 1.0
-        w35 = np.where(w106 != 0, w3, 0.0)
-        w102 = (w32 < w122) * 1.0
-        w17 = np.where(w102 != 0, w3, 0.0)
-        w35 = w35 + w17
-        w106 = np.where(w106 != 0, w3, 0.0)
-        w102 = np.where(w102 != 0, w106, 0.0)
-        w35 = w35 - w102
-        w35 = (w1 < w35) * 1.0
-        w35 = (w35 == 0) * 1.0
-        w121 = np.sin(w121)
-        w102 = (w1 < w111) * 1.0
-        w102 = (w102 == 0) * 1.0
-        w106 = (w1 < w2) * 1.0
-        w52 = (w1 < w52) * 1.0
-        w17 = (w1 < w55) * 1.0
-        w17 = (w17 == 0) * 1.0
-        w103 = (w112 < w34) * 1.0
-        w107 = w48 * w81
-        w107 = w107 + w90
-        w107 = w107 * w112
-        w107 = w107 + w36
-        w107 = w107 * w112
-        w107 = w107 * w112
-        w107 = np.where(w103 != 0, w107, 0.0)
-        w103 = (w103 == 0) * 1.0
-        w80 = w124 * w115
-        w80 = w80 + w12
-        w80 = w80 * w115
-        w80 = w80 + w4
-        w80 = w80 * w115
-        w80 = w80 * w115
-        w103 = np.where(w103 != 0, w80, 0.0)
-        w107 = w107 + w103
-        w107 = np.where(w49 != 0, w107, 0.0)
-        w50 = w50 + w75
-        w103 = w20 * w59
-        w103 = w103 + w67
-        w103 = w103 * w59
-        w103 = w103 + w20
-        w103 = w103 * w59
-        w103 = w103 * w59
-        w103 = w103 / w83
-        w50 = w50 * w103
-        w50 = w107 - w50
-        w17 = np.where(w17 != 0, w50, 0.0)
-        w17 = np.where(w52 != 0, w17, 0.0)
-        w52 = (w52 == 0) * 1.0
-        w55 = (w1 < w55) * 1.0
-        w50 = np.where(w55 != 0, w107, 0.0)
-        w55 = (w55 == 0) * 1.0
-        w46 = (w46 < w41) * 1.0
-        w46 = np.where(w46 != 0, w3, 0.0)
-        w46 = (w1 < w46) * 1.0
-        w46 = np.where(w46 != 0, w40, 0.0)
-        w46 = w107 - w46
-        w55 = np.where(w55 != 0, w46, 0.0)
-        w50 = w50 + w55
-        w52 = np.where(w52 != 0, w50, 0.0)
-        w17 = w17 + w52
-        w17 = np.where(w106 != 0, w17, 0.0)
-        w106 = (w106 == 0) * 1.0
-        w106 = np.where(w106 != 0, w107, 0.0)
-        w17 = w17 + w106
-        w113 = w113 * w17
-        w17 = w54 * w113
-        w17 = -w17
-        w17 = np.where(w102 != 0, w17, 0.0)
-        w111 = (w1 < w111) * 1.0
-        w111 = (w111 == 0) * 1.0
-        w81 = w22 * w81
-        w81 = w81 + w8
-        w81 = w81 * w112
-        w81 = w81 + w9
-        w81 = w81 * w112
-        w81 = w81 * w112
-        w81 = w81 - w82
-        w81 = np.where(w49 != 0, w81, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w26, 0.0)
-        w81 = w81 + w49
-        w49 = w110 * w81
-        w49 = -w49
-        w49 = np.where(w111 != 0, w49, 0.0)
-        w17 = w17 - w49
-        w110 = w110 * w110
-        w49 = w54 * w54
-        w110 = w110 + w49
-        w17 = w17 / w110
-        w54 = 2.0 * w54
-        w54 = w54 * w81
-        w111 = np.where(w111 != 0, w54, 0.0)
-        w117 = 2.0 * w117
-        w117 = w117 * w113
-        w117 = -w117
-        w102 = np.where(w102 != 0, w117, 0.0)
-        w111 = w111 + w102
-        w118 = 2.0 * w118
-        w111 = w111 / w118
-        w119 = w119 * w119
-        w119 = w3 - w119
-        w119 = np.sqrt(w119)
-        w111 = w111 / w119
-        w119 = w17 + w111
-        w121 = w121 * w119
-        w121 = w30 * w121
-        w122 = 2.0 * w122
-        w121 = w121 / w122
-        w35 = np.where(w35 != 0, w121, 0.0)
-        res1[..., 18] = w35
-        w35 = (w120 < w29) * 1.0
-        w121 = np.where(w35 != 0, w3, 0.0)
-        w122 = (w32 < w120) * 1.0
-        w119 = np.where(w122 != 0, w3, 0.0)
-        w121 = w121 + w119
-        w35 = np.where(w35 != 0, w3, 0.0)
-        w122 = np.where(w122 != 0, w35, 0.0)
-        w121 = w121 - w122
-        w121 = (w1 < w121) * 1.0
-        w121 = (w121 == 0) * 1.0
-        w108 = np.sin(w108)
-        w17 = w17 - w111
-        w108 = w108 * w17
-        w108 = w30 * w108
-        w120 = 2.0 * w120
-        w108 = w108 / w120
-        w108 = -w108
-        w121 = np.where(w121 != 0, w108, 0.0)
-        res1[..., 19] = w121
-        res1[..., 20] = w38
-        w121 = (w92 < w29) * 1.0
-        w108 = np.where(w121 != 0, w3, 0.0)
-        w120 = (w32 < w92) * 1.0
-        w17 = np.where(w120 != 0, w3, 0.0)
-        w108 = w108 + w17
-        w121 = np.where(w121 != 0, w3, 0.0)
-        w120 = np.where(w120 != 0, w121, 0.0)
-        w108 = w108 - w120
-        w108 = (w1 < w108) * 1.0
-        w108 = (w108 == 0) * 1.0
-        w14 = np.sin(w14)
-        w120 = (w1 < w79) * 1.0
-        w120 = (w120 == 0) * 1.0
-        w2 = (w1 < w2) * 1.0
-        w37 = (w1 < w37) * 1.0
-        w121 = (w1 < w63) * 1.0
-        w121 = (w121 == 0) * 1.0
-        w34 = (w5 < w34) * 1.0
-        w48 = w48 * w0
-        w48 = w48 + w90
-        w48 = w48 * w5
-        w48 = w48 + w36
-        w48 = w48 * w5
-        w48 = w48 * w5
-        w48 = np.where(w34 != 0, w48, 0.0)
-        w34 = (w34 == 0) * 1.0
-        w124 = w124 * w65
-        w124 = w124 + w12
-        w124 = w124 * w65
-        w124 = w124 + w4
-        w124 = w124 * w65
-        w124 = w124 * w65
-        w34 = np.where(w34 != 0, w124, 0.0)
-        w48 = w48 + w34
-        w48 = np.where(w7 != 0, w48, 0.0)
-        w11 = w11 + w75
-        w75 = w20 * w66
-        w75 = w75 + w67
-        w75 = w75 * w66
-        w75 = w75 + w20
-        w75 = w75 * w66
-        w75 = w75 * w66
-        w75 = w75 / w83
-        w11 = w11 * w75
-        w11 = w48 - w11
-        w121 = np.where(w121 != 0, w11, 0.0)
-        w121 = np.where(w37 != 0, w121, 0.0)
+        w88 = arg0[..., 27]
+        w84 = np.where(w84 != 0, w88, 0.0)
+        w88 = (w45 <= w91) * 1.0
+        w34 = w39 * w49
+        w69 = w3 - w69
+        w34 = w34 * w69
+        w34 = np.where(w47 != 0, w34, 0.0)
+        w34 = np.where(w83 != 0, w34, 0.0)
+        w34 = np.where(w88 != 0, w34, 0.0)
+        w34 = np.where(w14 != 0, w34, 0.0)
+        w84 = w84 + w34
+        w8 = np.where(w8 != 0, w84, 0.0)
+        w85 = np.where(w85 != 0, w8, 0.0)
+        res0[..., 27] = w85
+        res0[..., 28] = w89
+        w85 = arg1[..., 20]
+        w85 = (w1 < w85) * 1.0
+        w84 = np.where(w85 != 0, w3, 0.0)
+        w34 = (w1 < w84) * 1.0
+        w30 = arg0[..., 29]
+        w29 = w49 * w16
+        w29 = np.where(w47 != 0, w29, 0.0)
+        w30 = w30 + w29
+        w29 = np.float64(-0.1)
+        w37 = (w30 < w29) * 1.0
+        w86 = np.where(w37 != 0, w29, 0.0)
         w37 = (w37 == 0) * 1.0
-        w63 = (w1 < w63) * 1.0
-        w11 = np.where(w63 != 0, w48, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w62 = (w62 < w41) * 1.0
-        w62 = np.where(w62 != 0, w3, 0.0)
-        w62 = (w1 < w62) * 1.0
-        w62 = np.where(w62 != 0, w40, 0.0)
-        w62 = w48 - w62
-        w63 = np.where(w63 != 0, w62, 0.0)
-        w11 = w11 + w63
-        w37 = np.where(w37 != 0, w11, 0.0)
-        w121 = w121 + w37
-        w121 = np.where(w2 != 0, w121, 0.0)
-        w2 = (w2 == 0) * 1.0
-        w2 = np.where(w2 != 0, w48, 0.0)
-        w121 = w121 + w2
-        w60 = w60 * w121
-        w121 = w114 * w60
-        w121 = -w121
-        w121 = np.where(w120 != 0, w121, 0.0)
-        w79 = (w1 < w79) * 1.0
+        w93 = (w45 < w30) * 1.0
+        w90 = np.where(w93 != 0, w45, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w93 = np.where(w93 != 0, w30, 0.0)
+        w90 = w90 + w93
+        w37 = np.where(w37 != 0, w90, 0.0)
+        w86 = w86 + w37
+        w37 = np.where(w34 != 0, w86, 0.0)
+        res0[..., 29] = w37
+        w37 = (w1 < w84) * 1.0
+        w90 = arg0[..., 30]
+        w49 = w49 * w4
+        w47 = np.where(w47 != 0, w49, 0.0)
+        w90 = w90 + w47
+        w47 = (w90 < w29) * 1.0
+        w29 = np.where(w47 != 0, w29, 0.0)
+        w47 = (w47 == 0) * 1.0
+        w49 = (w45 < w90) * 1.0
+        w93 = np.where(w49 != 0, w45, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w49 = np.where(w49 != 0, w90, 0.0)
+        w93 = w93 + w49
+        w47 = np.where(w47 != 0, w93, 0.0)
+        w29 = w29 + w47
+        w47 = np.where(w37 != 0, w29, 0.0)
+        res0[..., 30] = w47
+        w47 = np.float64(3.141592653589793)
+        w93 = np.float64(1.7453292519943295)
+        w49 = (w1 < w2) * 1.0
+        w90 = (w1 < w17) * 1.0
+        w30 = (w1 < w13) * 1.0
+        w20 = w36 + w21
+        w20 = np.where(w30 != 0, w20, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w92 = w0 / w5
+        w70 = np.floor(w92)
+        w92 = w92 - w70
+        w70 = (w92 < w7) * 1.0
+        w94 = w5 * w92
+        w95 = np.float64(0.30000000000000004)
+        w96 = (w94 < w95) * 1.0
+        w97 = np.float64(987.6543209876538)
+        w98 = w97 * w92
+        w99 = np.float64(-185.1851851851851)
+        w98 = w98 + w99
+        w98 = w98 * w94
+        w100 = np.float64(37.037037037037024)
+        w98 = w98 + w100
+        w98 = w98 * w94
+        w98 = w98 * w94
+        w98 = w98 * w94
+        w98 = np.where(w96 != 0, w98, 0.0)
+        w96 = (w96 == 0) * 1.0
+        w101 = np.float64(-246.91358024691345)
+        w102 = w94 - w95
+        w103 = w101 * w102
+        w104 = np.float64(185.1851851851851)
+        w103 = w103 + w104
+        w103 = w103 * w102
+        w105 = np.float64(-37.037037037037024)
+        w103 = w103 + w105
+        w103 = w103 * w102
+        w103 = w103 * w102
+        w103 = w103 * w102
+        w103 = w103 + w45
+        w96 = np.where(w96 != 0, w103, 0.0)
+        w98 = w98 + w96
+        w98 = np.where(w70 != 0, w98, 0.0)
+        w98 = w36 + w98
+        w96 = w27 + w43
+        w103 = np.float64(6.0)
+        w106 = w103 * w19
+        w107 = np.float64(-15.0)
+        w106 = w106 + w107
+        w106 = w106 * w19
+        w108 = np.float64(10.0)
+        w106 = w106 + w108
+        w106 = w106 * w19
+        w106 = w106 * w19
+        w106 = w106 * w19
+        w109 = w3 - w106
+        w96 = w96 * w109
+        w96 = w98 + w96
+        w109 = np.float64(0.01)
+        w110 = w109 * w106
+        w96 = w96 - w110
+        w30 = np.where(w30 != 0, w96, 0.0)
+        w20 = w20 + w30
+        w20 = np.where(w90 != 0, w20, 0.0)
+        w90 = (w90 == 0) * 1.0
+        w30 = (w1 < w13) * 1.0
+        w21 = w98 + w21
+        w21 = np.where(w30 != 0, w21, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w96 = w98 - w109
+        w96 = w96 - w50
+        w30 = np.where(w30 != 0, w96, 0.0)
+        w21 = w21 + w30
+        w90 = np.where(w90 != 0, w21, 0.0)
+        w20 = w20 + w90
+        w20 = np.where(w49 != 0, w20, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w49 = np.where(w49 != 0, w98, 0.0)
+        w20 = w20 + w49
+        w49 = (w1 < w84) * 1.0
+        w98 = np.float64(0.03490658503988659)
+        w90 = (w4 < w46) * 1.0
+        w21 = -w4
+        w21 = np.where(w90 != 0, w21, 0.0)
+        w90 = (w90 == 0) * 1.0
+        w90 = np.where(w90 != 0, w4, 0.0)
+        w21 = w21 + w90
+        w21 = (w98 <= w21) * 1.0
+        w90 = np.where(w21 != 0, w3, 0.0)
+        w30 = (w16 < w46) * 1.0
+        w96 = -w16
+        w96 = np.where(w30 != 0, w96, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w30 = np.where(w30 != 0, w16, 0.0)
+        w96 = w96 + w30
+        w98 = (w98 <= w96) * 1.0
+        w96 = np.where(w98 != 0, w3, 0.0)
+        w90 = w90 + w96
+        w21 = np.where(w21 != 0, w3, 0.0)
+        w98 = np.where(w98 != 0, w21, 0.0)
+        w90 = w90 - w98
+        w98 = (w1 < w90) * 1.0
+        w21 = w67 * w16
+        w96 = w38 * w4
+        w21 = w21 + w96
+        w98 = np.where(w98 != 0, w21, 0.0)
+        w21 = w67 * w86
+        w21 = np.where(w34 != 0, w21, 0.0)
+        w96 = w38 * w29
+        w96 = np.where(w37 != 0, w96, 0.0)
+        w21 = w21 + w96
+        w98 = w98 + w21
+        w49 = np.where(w49 != 0, w98, 0.0)
+        w20 = w20 - w49
+        w98 = np.float64(1.0487502603949663)
+        w21 = np.float64(0.45975)
+        w96 = np.float64(101.85185185185178)
+        w30 = w96 * w92
+        w110 = np.float64(-38.19444444444442)
+        w30 = w30 + w110
+        w30 = w30 * w94
+        w111 = np.float64(15.277777777777771)
+        w30 = w30 + w111
+        w30 = w30 * w94
+        w30 = w30 * w94
+        w30 = w30 * w94
+        w30 = w21 + w30
+        w112 = np.float64(0.33)
+        w113 = w112 * w92
+        w30 = w30 - w113
+        w30 = np.where(w70 != 0, w30, 0.0)
+        w113 = (w70 == 0) * 1.0
+        w114 = np.float64(0.74025)
+        w115 = np.float64(0.0825)
+        w116 = np.float64(0.6000000000000001)
+        w117 = w94 - w116
+        w117 = w115 * w117
+        w117 = w114 - w117
+        w113 = np.where(w113 != 0, w117, 0.0)
+        w30 = w30 + w113
+        w30 = w30 - w38
+        w113 = w30 * w30
+        w117 = w20 * w20
+        w113 = w113 + w117
+        w113 = np.sqrt(w113)
+        w117 = (w98 < w113) * 1.0
+        w117 = np.where(w117 != 0, w3, 0.0)
+        w118 = (w1 < w117) * 1.0
+        w113 = w98 / w113
+        w113 = np.where(w118 != 0, w113, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w3, 0.0)
+        w113 = w113 + w118
+        w20 = w20 * w113
+        w118 = -w20
+        w118 = np.arctan2(w46, w118)
+        w119 = np.cos(w118)
+        w20 = w119 * w20
+        w120 = -w20
+        w30 = w30 * w113
+        w113 = np.arctan2(w120, w30)
+        w121 = w30 * w30
+        w122 = w20 * w20
+        w121 = w121 + w122
+        w121 = np.sqrt(w121)
+        w122 = w121 - w26
+        w123 = np.arccos(w122)
+        w124 = w113 - w123
+        w124 = w93 - w124
+        w124 = w47 - w124
+        w125 = np.float64(0.6981317007977318)
+        w124 = w124 - w125
+        w126 = np.cos(w124)
+        w126 = w33 * w126
+        w126 = w24 - w126
+        w126 = np.sqrt(w126)
+        w127 = (w126 < w32) * 1.0
+        w128 = np.where(w127 != 0, w32, 0.0)
+        w127 = (w127 == 0) * 1.0
+        w129 = (w35 < w126) * 1.0
+        w130 = np.where(w129 != 0, w35, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w129 = np.where(w129 != 0, w126, 0.0)
+        w130 = w130 + w129
+        w127 = np.where(w127 != 0, w130, 0.0)
+        w128 = w128 + w127
+        res1[..., 0] = w128
+        w128 = np.float64(3.490658503988659)
+        w113 = w113 + w123
+        w113 = w128 - w113
+        w123 = np.float64(0.3490658503988659)
+        w113 = w113 + w123
+        w127 = np.cos(w113)
+        w127 = w33 * w127
+        w127 = w24 - w127
+        w127 = np.sqrt(w127)
+        w130 = (w127 < w32) * 1.0
+        w129 = np.where(w130 != 0, w32, 0.0)
+        w130 = (w130 == 0) * 1.0
+        w131 = (w35 < w127) * 1.0
+        w132 = np.where(w131 != 0, w35, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w131 = np.where(w131 != 0, w127, 0.0)
+        w132 = w132 + w131
+        w130 = np.where(w130 != 0, w132, 0.0)
+        w129 = w129 + w130
+        res1[..., 1] = w129
+        w118 = w22 - w118
+        w118 = np.cos(w118)
+        w118 = w26 * w118
+        w118 = w23 - w118
+        w118 = np.sqrt(w118)
+        w129 = (w118 < w25) * 1.0
+        w130 = np.where(w129 != 0, w25, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w132 = (w28 < w118) * 1.0
+        w131 = np.where(w132 != 0, w28, 0.0)
+        w132 = (w132 == 0) * 1.0
+        w132 = np.where(w132 != 0, w118, 0.0)
+        w131 = w131 + w132
+        w129 = np.where(w129 != 0, w131, 0.0)
+        w130 = w130 + w129
+        res1[..., 2] = w130
+        w130 = (w1 < w2) * 1.0
+        w129 = (w1 < w60) * 1.0
+        w131 = (w1 < w57) * 1.0
+        w132 = w36 + w11
+        w132 = np.where(w131 != 0, w132, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w118 = w0 / w5
+        w118 = w118 - w1
+        w133 = np.floor(w118)
+        w118 = w118 - w133
+        w133 = (w118 < w7) * 1.0
+        w134 = w5 * w118
+        w135 = (w134 < w95) * 1.0
+        w136 = w97 * w118
+        w136 = w136 + w99
+        w136 = w136 * w134
+        w136 = w136 + w100
+        w136 = w136 * w134
+        w136 = w136 * w134
+        w136 = w136 * w134
+        w136 = np.where(w135 != 0, w136, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w137 = w134 - w95
+        w138 = w101 * w137
+        w138 = w138 + w104
+        w138 = w138 * w137
+        w138 = w138 + w105
+        w138 = w138 * w137
+        w138 = w138 * w137
+        w138 = w138 * w137
+        w138 = w138 + w45
+        w135 = np.where(w135 != 0, w138, 0.0)
+        w136 = w136 + w135
+        w136 = np.where(w133 != 0, w136, 0.0)
+        w136 = w36 + w136
+        w135 = w56 + w66
+        w138 = w103 * w62
+        w138 = w138 + w107
+        w138 = w138 * w62
+        w138 = w138 + w108
+        w138 = w138 * w62
+        w138 = w138 * w62
+        w138 = w138 * w62
+        w139 = w3 - w138
+        w135 = w135 * w139
+        w135 = w136 + w135
+        w139 = w109 * w138
+        w135 = w135 - w139
+        w131 = np.where(w131 != 0, w135, 0.0)
+        w132 = w132 + w131
+        w132 = np.where(w129 != 0, w132, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w131 = (w1 < w57) * 1.0
+        w11 = w136 + w11
+        w11 = np.where(w131 != 0, w11, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w135 = w136 - w109
+        w135 = w135 - w59
+        w131 = np.where(w131 != 0, w135, 0.0)
+        w11 = w11 + w131
+        w129 = np.where(w129 != 0, w11, 0.0)
+        w132 = w132 + w129
+        w132 = np.where(w130 != 0, w132, 0.0)
+        w130 = (w130 == 0) * 1.0
+        w130 = np.where(w130 != 0, w136, 0.0)
+        w132 = w132 + w130
+        w130 = (w1 < w84) * 1.0
+        w136 = (w1 < w90) * 1.0
+        w129 = w39 * w16
+        w11 = w38 * w4
+        w129 = w129 + w11
+        w136 = np.where(w136 != 0, w129, 0.0)
+        w129 = w39 * w86
+        w129 = np.where(w34 != 0, w129, 0.0)
+        w11 = w38 * w29
+        w11 = np.where(w37 != 0, w11, 0.0)
+        w129 = w129 + w11
+        w136 = w136 + w129
+        w130 = np.where(w130 != 0, w136, 0.0)
+        w132 = w132 - w130
+        w136 = w96 * w118
+        w136 = w136 + w110
+        w136 = w136 * w134
+        w136 = w136 + w111
+        w136 = w136 * w134
+        w136 = w136 * w134
+        w136 = w136 * w134
+        w21 = w21 + w136
+        w136 = w112 * w118
+        w21 = w21 - w136
+        w21 = np.where(w133 != 0, w21, 0.0)
+        w136 = (w133 == 0) * 1.0
+        w129 = w134 - w116
+        w129 = w115 * w129
+        w114 = w114 - w129
+        w136 = np.where(w136 != 0, w114, 0.0)
+        w21 = w21 + w136
+        w21 = w21 - w38
+        w38 = w21 * w21
+        w136 = w132 * w132
+        w38 = w38 + w136
+        w38 = np.sqrt(w38)
+        w136 = (w98 < w38) * 1.0
+        w136 = np.where(w136 != 0, w3, 0.0)
+        w114 = (w1 < w136) * 1.0
+        w38 = w98 / w38
+        w38 = np.where(w114 != 0, w38, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w114 = np.where(w114 != 0, w3, 0.0)
+        w38 = w38 + w114
+        w132 = w132 * w38
+        w114 = -w132
+        w114 = np.arctan2(w46, w114)
+        w129 = np.cos(w114)
+        w132 = w129 * w132
+        w11 = -w132
+        w21 = w21 * w38
+        w38 = np.arctan2(w11, w21)
+        w131 = w21 * w21
+        w135 = w132 * w132
+        w131 = w131 + w135
+        w131 = np.sqrt(w131)
+        w135 = w131 - w26
+        w139 = np.arccos(w135)
+        w140 = w38 - w139
+        w140 = w93 - w140
+        w140 = w47 - w140
+        w140 = w140 - w125
+        w141 = np.cos(w140)
+        w141 = w33 * w141
+        w141 = w24 - w141
+        w141 = np.sqrt(w141)
+        w142 = (w141 < w32) * 1.0
+        w143 = np.where(w142 != 0, w32, 0.0)
+        w142 = (w142 == 0) * 1.0
+        w144 = (w35 < w141) * 1.0
+        w145 = np.where(w144 != 0, w35, 0.0)
+        w144 = (w144 == 0) * 1.0
+        w144 = np.where(w144 != 0, w141, 0.0)
+        w145 = w145 + w144
+        w142 = np.where(w142 != 0, w145, 0.0)
+        w143 = w143 + w142
+        res1[..., 3] = w143
+        w38 = w38 + w139
+        w38 = w128 - w38
+        w38 = w38 + w123
+        w139 = np.cos(w38)
+        w139 = w33 * w139
+        w139 = w24 - w139
+        w139 = np.sqrt(w139)
+        w143 = (w139 < w32) * 1.0
+        w142 = np.where(w143 != 0, w32, 0.0)
+        w143 = (w143 == 0) * 1.0
+        w145 = (w35 < w139) * 1.0
+        w144 = np.where(w145 != 0, w35, 0.0)
+        w145 = (w145 == 0) * 1.0
+        w145 = np.where(w145 != 0, w139, 0.0)
+        w144 = w144 + w145
+        w143 = np.where(w143 != 0, w144, 0.0)
+        w142 = w142 + w143
+        res1[..., 4] = w142
+        w114 = w22 - w114
+        w114 = np.cos(w114)
+        w114 = w26 * w114
+        w114 = w23 - w114
+        w114 = np.sqrt(w114)
+        w142 = (w114 < w25) * 1.0
+        w143 = np.where(w142 != 0, w25, 0.0)
+        w142 = (w142 == 0) * 1.0
+        w144 = (w28 < w114) * 1.0
+        w145 = np.where(w144 != 0, w28, 0.0)
+        w144 = (w144 == 0) * 1.0
+        w144 = np.where(w144 != 0, w114, 0.0)
+        w145 = w145 + w144
+        w142 = np.where(w142 != 0, w145, 0.0)
+        w143 = w143 + w142
+        res1[..., 5] = w143
+        w143 = (w1 < w2) * 1.0
+        w142 = (w1 < w75) * 1.0
+        w145 = (w1 < w72) * 1.0
+        w144 = w36 + w55
+        w144 = np.where(w145 != 0, w144, 0.0)
+        w145 = (w145 == 0) * 1.0
+        w114 = w0 / w5
+        w114 = w114 - w64
+        w64 = np.floor(w114)
+        w114 = w114 - w64
+        w64 = (w114 < w7) * 1.0
+        w146 = w5 * w114
+        w147 = (w146 < w95) * 1.0
+        w148 = w97 * w114
+        w148 = w148 + w99
+        w148 = w148 * w146
+        w148 = w148 + w100
+        w148 = w148 * w146
+        w148 = w148 * w146
+        w148 = w148 * w146
+        w148 = np.where(w147 != 0, w148, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w149 = w146 - w95
+        w150 = w101 * w149
+        w150 = w150 + w104
+        w150 = w150 * w149
+        w150 = w150 + w105
+        w150 = w150 * w149
+        w150 = w150 * w149
+        w150 = w150 * w149
+        w150 = w150 + w45
+        w147 = np.where(w147 != 0, w150, 0.0)
+        w148 = w148 + w147
+        w148 = np.where(w64 != 0, w148, 0.0)
+        w148 = w36 + w148
+        w147 = w71 + w81
+        w150 = w103 * w77
+        w150 = w150 + w107
+        w150 = w150 * w77
+        w150 = w150 + w108
+        w150 = w150 * w77
+        w150 = w150 * w77
+        w150 = w150 * w77
+        w151 = w3 - w150
+        w147 = w147 * w151
+        w147 = w148 + w147
+        w151 = w109 * w150
+        w147 = w147 - w151
+        w145 = np.where(w145 != 0, w147, 0.0)
+        w144 = w144 + w145
+        w144 = np.where(w142 != 0, w144, 0.0)
+        w142 = (w142 == 0) * 1.0
+        w145 = (w1 < w72) * 1.0
+        w55 = w148 + w55
+        w55 = np.where(w145 != 0, w55, 0.0)
+        w145 = (w145 == 0) * 1.0
+        w147 = w148 - w109
+        w147 = w147 - w82
+        w145 = np.where(w145 != 0, w147, 0.0)
+        w55 = w55 + w145
+        w142 = np.where(w142 != 0, w55, 0.0)
+        w144 = w144 + w142
+        w144 = np.where(w143 != 0, w144, 0.0)
+        w143 = (w143 == 0) * 1.0
+        w143 = np.where(w143 != 0, w148, 0.0)
+        w144 = w144 + w143
+        w143 = (w1 < w84) * 1.0
+        w148 = (w1 < w90) * 1.0
+        w142 = w67 * w16
+        w55 = w80 * w4
+        w142 = w142 + w55
+        w148 = np.where(w148 != 0, w142, 0.0)
+        w67 = w67 * w86
+        w67 = np.where(w34 != 0, w67, 0.0)
+        w142 = w80 * w29
+        w142 = np.where(w37 != 0, w142, 0.0)
+        w67 = w67 + w142
+        w148 = w148 + w67
+        w143 = np.where(w143 != 0, w148, 0.0)
+        w144 = w144 - w143
+        w148 = np.float64(-0.74025)
+        w67 = w96 * w114
+        w67 = w67 + w110
+        w67 = w67 * w146
+        w67 = w67 + w111
+        w67 = w67 * w146
+        w67 = w67 * w146
+        w67 = w67 * w146
+        w67 = w148 + w67
+        w142 = w112 * w114
+        w67 = w67 - w142
+        w67 = np.where(w64 != 0, w67, 0.0)
+        w142 = (w64 == 0) * 1.0
+        w55 = np.float64(-0.45975)
+        w145 = w146 - w116
+        w145 = w115 * w145
+        w145 = w55 - w145
+        w142 = np.where(w142 != 0, w145, 0.0)
+        w67 = w67 + w142
+        w67 = w67 - w80
+        w142 = w67 * w67
+        w145 = w144 * w144
+        w142 = w142 + w145
+        w142 = np.sqrt(w142)
+        w145 = (w98 < w142) * 1.0
+        w145 = np.where(w145 != 0, w3, 0.0)
+        w147 = (w1 < w145) * 1.0
+        w142 = w98 / w142
+        w142 = np.where(w147 != 0, w142, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w3, 0.0)
+        w142 = w142 + w147
+        w144 = w144 * w142
+        w147 = -w144
+        w147 = np.arctan2(w46, w147)
+        w151 = np.cos(w147)
+        w144 = w151 * w144
+        w152 = -w144
+        w67 = w67 * w142
+        w142 = np.arctan2(w152, w67)
+        w153 = w67 * w67
+        w154 = w144 * w144
+        w153 = w153 + w154
+        w153 = np.sqrt(w153)
+        w154 = w153 - w26
+        w155 = np.arccos(w154)
+        w156 = w142 - w155
+        w156 = w93 - w156
+        w156 = w47 - w156
+        w156 = w156 - w125
+        w157 = np.cos(w156)
+        w157 = w33 * w157
+        w157 = w24 - w157
+        w157 = np.sqrt(w157)
+        w158 = (w157 < w32) * 1.0
+        w159 = np.where(w158 != 0, w32, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w160 = (w35 < w157) * 1.0
+        w161 = np.where(w160 != 0, w35, 0.0)
+        w160 = (w160 == 0) * 1.0
+        w160 = np.where(w160 != 0, w157, 0.0)
+        w161 = w161 + w160
+        w158 = np.where(w158 != 0, w161, 0.0)
+        w159 = w159 + w158
+        res1[..., 6] = w159
+        w142 = w142 + w155
+        w142 = w128 - w142
+        w142 = w142 + w123
+        w155 = np.cos(w142)
+        w155 = w33 * w155
+        w155 = w24 - w155
+        w155 = np.sqrt(w155)
+        w159 = (w155 < w32) * 1.0
+        w158 = np.where(w159 != 0, w32, 0.0)
+        w159 = (w159 == 0) * 1.0
+        w161 = (w35 < w155) * 1.0
+        w160 = np.where(w161 != 0, w35, 0.0)
+        w161 = (w161 == 0) * 1.0
+        w161 = np.where(w161 != 0, w155, 0.0)
+        w160 = w160 + w161
+        w159 = np.where(w159 != 0, w160, 0.0)
+        w158 = w158 + w159
+        res1[..., 7] = w158
+        w147 = w22 - w147
+        w147 = np.cos(w147)
+        w147 = w26 * w147
+        w147 = w23 - w147
+        w147 = np.sqrt(w147)
+        w158 = (w147 < w25) * 1.0
+        w159 = np.where(w158 != 0, w25, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w160 = (w28 < w147) * 1.0
+        w161 = np.where(w160 != 0, w28, 0.0)
+        w160 = (w160 == 0) * 1.0
+        w160 = np.where(w160 != 0, w147, 0.0)
+        w161 = w161 + w160
+        w158 = np.where(w158 != 0, w161, 0.0)
+        w159 = w159 + w158
+        res1[..., 8] = w159
+        w159 = (w1 < w2) * 1.0
+        w158 = (w1 < w89) * 1.0
+        w161 = (w1 < w87) * 1.0
+        w160 = w36 + w18
+        w160 = np.where(w161 != 0, w160, 0.0)
+        w161 = (w161 == 0) * 1.0
+        w0 = w0 / w5
+        w0 = w0 - w79
+        w79 = np.floor(w0)
+        w0 = w0 - w79
+        w7 = (w0 < w7) * 1.0
+        w5 = w5 * w0
+        w79 = (w5 < w95) * 1.0
+        w97 = w97 * w0
+        w97 = w97 + w99
+        w97 = w97 * w5
+        w97 = w97 + w100
+        w97 = w97 * w5
+        w97 = w97 * w5
+        w97 = w97 * w5
+        w97 = np.where(w79 != 0, w97, 0.0)
         w79 = (w79 == 0) * 1.0
-        w22 = w22 * w0
-        w22 = w22 + w8
-        w22 = w22 * w5
-        w22 = w22 + w9
-        w22 = w22 * w5
-        w22 = w22 * w5
-        w22 = w22 - w82
-        w22 = np.where(w7 != 0, w22, 0.0)
-        w7 = (w7 == 0) * 1.0
-        w7 = np.where(w7 != 0, w26, 0.0)
-        w22 = w22 + w7
-        w7 = w125 * w22
-        w7 = -w7
-        w7 = np.where(w79 != 0, w7, 0.0)
-        w121 = w121 - w7
-        w125 = w125 * w125
-        w7 = w114 * w114
-        w125 = w125 + w7
-        w121 = w121 / w125
-        w114 = 2.0 * w114
-        w114 = w114 * w22
-        w79 = np.where(w79 != 0, w114, 0.0)
-        w76 = 2.0 * w76
-        w76 = w76 * w60
-        w76 = -w76
-        w120 = np.where(w120 != 0, w76, 0.0)
-        w79 = w79 + w120
-        w78 = 2.0 * w78
-        w79 = w79 / w78
-        w77 = w77 * w77
-        w77 = w3 - w77
-        w77 = np.sqrt(w77)
-        w79 = w79 / w77
-        w77 = w121 + w79
-        w14 = w14 * w77
-        w14 = w30 * w14
-        w92 = 2.0 * w92
-        w14 = w14 / w92
-        w108 = np.where(w108 != 0, w14, 0.0)
-        res1[..., 21] = w108
-        w29 = (w21 < w29) * 1.0
-        w108 = np.where(w29 != 0, w3, 0.0)
-        w32 = (w32 < w21) * 1.0
-        w14 = np.where(w32 != 0, w3, 0.0)
-        w108 = w108 + w14
-        w29 = np.where(w29 != 0, w3, 0.0)
-        w32 = np.where(w32 != 0, w29, 0.0)
-        w108 = w108 - w32
-        w1 = (w1 < w108) * 1.0
-        w1 = (w1 == 0) * 1.0
-        w95 = np.sin(w95)
-        w121 = w121 - w79
-        w95 = w95 * w121
-        w30 = w30 * w95
+        w100 = w5 - w95
+        w101 = w101 * w100
+        w101 = w101 + w104
+        w101 = w101 * w100
+        w101 = w101 + w105
+        w101 = w101 * w100
+        w101 = w101 * w100
+        w101 = w101 * w100
+        w101 = w101 + w45
+        w79 = np.where(w79 != 0, w101, 0.0)
+        w97 = w97 + w79
+        w97 = np.where(w7 != 0, w97, 0.0)
+        w36 = w36 + w97
+        w97 = w12 + w8
+        w103 = w103 * w91
+        w103 = w103 + w107
+        w103 = w103 * w91
+        w103 = w103 + w108
+        w103 = w103 * w91
+        w103 = w103 * w91
+        w103 = w103 * w91
+        w108 = w3 - w103
+        w97 = w97 * w108
+        w97 = w36 + w97
+        w108 = w109 * w103
+        w97 = w97 - w108
+        w161 = np.where(w161 != 0, w97, 0.0)
+        w160 = w160 + w161
+        w160 = np.where(w158 != 0, w160, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w161 = (w1 < w87) * 1.0
+        w18 = w36 + w18
+        w18 = np.where(w161 != 0, w18, 0.0)
+        w161 = (w161 == 0) * 1.0
+        w97 = w36 - w109
+        w97 = w97 - w48
+        w161 = np.where(w161 != 0, w97, 0.0)
+        w18 = w18 + w161
+        w158 = np.where(w158 != 0, w18, 0.0)
+        w160 = w160 + w158
+        w160 = np.where(w159 != 0, w160, 0.0)
+        w159 = (w159 == 0) * 1.0
+        w159 = np.where(w159 != 0, w36, 0.0)
+        w160 = w160 + w159
+        w84 = (w1 < w84) * 1.0
+        w159 = (w1 < w90) * 1.0
+        w16 = w39 * w16
+        w4 = w80 * w4
+        w16 = w16 + w4
+        w159 = np.where(w159 != 0, w16, 0.0)
+        w86 = w39 * w86
+        w34 = np.where(w34 != 0, w86, 0.0)
+        w29 = w80 * w29
+        w37 = np.where(w37 != 0, w29, 0.0)
+        w34 = w34 + w37
+        w159 = w159 + w34
+        w84 = np.where(w84 != 0, w159, 0.0)
+        w160 = w160 - w84
+        w96 = w96 * w0
+        w96 = w96 + w110
+        w96 = w96 * w5
+        w96 = w96 + w111
+        w96 = w96 * w5
+        w96 = w96 * w5
+        w96 = w96 * w5
+        w148 = w148 + w96
+        w112 = w112 * w0
+        w148 = w148 - w112
+        w148 = np.where(w7 != 0, w148, 0.0)
+        w112 = (w7 == 0) * 1.0
+        w96 = w5 - w116
+        w96 = w115 * w96
+        w55 = w55 - w96
+        w112 = np.where(w112 != 0, w55, 0.0)
+        w148 = w148 + w112
+        w148 = w148 - w80
+        w80 = w148 * w148
+        w112 = w160 * w160
+        w80 = w80 + w112
+        w80 = np.sqrt(w80)
+        w112 = (w98 < w80) * 1.0
+        w112 = np.where(w112 != 0, w3, 0.0)
+        w55 = (w1 < w112) * 1.0
+        w98 = w98 / w80
+        w98 = np.where(w55 != 0, w98, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w55 = np.where(w55 != 0, w3, 0.0)
+        w98 = w98 + w55
+        w160 = w160 * w98
+        w55 = -w160
+        w55 = np.arctan2(w46, w55)
+        w80 = np.cos(w55)
+        w160 = w80 * w160
+        w96 = -w160
+        w148 = w148 * w98
+        w98 = np.arctan2(w96, w148)
+        w111 = w148 * w148
+        w110 = w160 * w160
+        w111 = w111 + w110
+        w111 = np.sqrt(w111)
+        w110 = w111 - w26
+        w159 = np.arccos(w110)
+        w34 = w98 - w159
+        w93 = w93 - w34
+        w47 = w47 - w93
+        w47 = w47 - w125
+        w125 = np.cos(w47)
+        w125 = w33 * w125
+        w125 = w24 - w125
+        w125 = np.sqrt(w125)
+        w93 = (w125 < w32) * 1.0
+        w34 = np.where(w93 != 0, w32, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w37 = (w35 < w125) * 1.0
+        w29 = np.where(w37 != 0, w35, 0.0)
+        w37 = (w37 == 0) * 1.0
+        w37 = np.where(w37 != 0, w125, 0.0)
+        w29 = w29 + w37
+        w93 = np.where(w93 != 0, w29, 0.0)
+        w34 = w34 + w93
+        res1[..., 9] = w34
+        w98 = w98 + w159
+        w128 = w128 - w98
+        w128 = w128 + w123
+        w123 = np.cos(w128)
+        w123 = w33 * w123
+        w24 = w24 - w123
+        w24 = np.sqrt(w24)
+        w123 = (w24 < w32) * 1.0
+        w98 = np.where(w123 != 0, w32, 0.0)
+        w123 = (w123 == 0) * 1.0
+        w159 = (w35 < w24) * 1.0
+        w34 = np.where(w159 != 0, w35, 0.0)
+        w159 = (w159 == 0) * 1.0
+        w159 = np.where(w159 != 0, w24, 0.0)
+        w34 = w34 + w159
+        w123 = np.where(w123 != 0, w34, 0.0)
+        w98 = w98 + w123
+        res1[..., 10] = w98
+        w22 = w22 - w55
+        w22 = np.cos(w22)
+        w26 = w26 * w22
+        w23 = w23 - w26
+        w23 = np.sqrt(w23)
+        w26 = (w23 < w25) * 1.0
+        w25 = np.where(w26 != 0, w25, 0.0)
+        w26 = (w26 == 0) * 1.0
+        w22 = (w28 < w23) * 1.0
+        w28 = np.where(w22 != 0, w28, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w23, 0.0)
+        w28 = w28 + w22
+        w26 = np.where(w26 != 0, w28, 0.0)
+        w25 = w25 + w26
+        res1[..., 11] = w25
+        w25 = (w126 < w32) * 1.0
+        w26 = np.where(w25 != 0, w3, 0.0)
+        w28 = (w35 < w126) * 1.0
+        w22 = np.where(w28 != 0, w3, 0.0)
+        w26 = w26 + w22
+        w25 = np.where(w25 != 0, w3, 0.0)
+        w28 = np.where(w28 != 0, w25, 0.0)
+        w26 = w26 - w28
+        w26 = (w1 < w26) * 1.0
+        w26 = (w26 == 0) * 1.0
+        w124 = np.sin(w124)
+        w28 = (w1 < w117) * 1.0
+        w28 = (w28 == 0) * 1.0
+        w25 = (w1 < w2) * 1.0
+        w17 = (w1 < w17) * 1.0
+        w22 = (w1 < w13) * 1.0
+        w22 = (w22 == 0) * 1.0
+        w23 = (w94 < w95) * 1.0
+        w55 = np.float64(4938.271604938269)
+        w98 = w55 * w92
+        w123 = np.float64(-740.7407407407404)
+        w98 = w98 + w123
+        w98 = w98 * w94
+        w34 = np.float64(111.11111111111107)
+        w98 = w98 + w34
+        w98 = w98 * w94
+        w98 = w98 * w94
+        w98 = np.where(w23 != 0, w98, 0.0)
+        w23 = (w23 == 0) * 1.0
+        w159 = np.float64(-1234.5679012345672)
+        w93 = w159 * w102
+        w29 = np.float64(740.7407407407404)
+        w93 = w93 + w29
+        w93 = w93 * w102
+        w37 = np.float64(-111.11111111111107)
+        w93 = w93 + w37
+        w93 = w93 * w102
+        w93 = w93 * w102
+        w23 = np.where(w23 != 0, w93, 0.0)
+        w98 = w98 + w23
+        w98 = np.where(w70 != 0, w98, 0.0)
+        w27 = w27 + w43
+        w27 = w27 + w109
+        w43 = np.float64(30.0)
+        w23 = w43 * w19
+        w93 = np.float64(-60.0)
+        w23 = w23 + w93
+        w23 = w23 * w19
+        w23 = w23 + w43
+        w23 = w23 * w19
+        w23 = w23 * w19
+        w23 = w23 / w116
+        w27 = w27 * w23
+        w27 = w98 - w27
+        w6 = w39 * w6
+        w106 = w3 - w106
+        w6 = w6 * w106
+        w9 = np.where(w9 != 0, w6, 0.0)
+        w41 = np.where(w41 != 0, w9, 0.0)
+        w15 = np.where(w15 != 0, w41, 0.0)
+        w27 = w27 + w15
+        w22 = np.where(w22 != 0, w27, 0.0)
+        w22 = np.where(w17 != 0, w22, 0.0)
+        w17 = (w17 == 0) * 1.0
+        w13 = (w1 < w13) * 1.0
+        w42 = w45 * w42
+        w44 = np.where(w44 != 0, w42, 0.0)
+        w44 = w98 - w44
+        w44 = np.where(w13 != 0, w44, 0.0)
+        w13 = (w13 == 0) * 1.0
+        w50 = (w50 < w51) * 1.0
+        w50 = np.where(w50 != 0, w3, 0.0)
+        w50 = (w1 < w50) * 1.0
+        w50 = np.where(w50 != 0, w40, 0.0)
+        w50 = w98 - w50
+        w13 = np.where(w13 != 0, w50, 0.0)
+        w44 = w44 + w13
+        w17 = np.where(w17 != 0, w44, 0.0)
+        w22 = w22 + w17
+        w22 = np.where(w25 != 0, w22, 0.0)
+        w25 = (w25 == 0) * 1.0
+        w25 = np.where(w25 != 0, w98, 0.0)
+        w22 = w22 + w25
+        w119 = w119 * w22
+        w22 = w30 * w119
+        w22 = -w22
+        w22 = np.where(w28 != 0, w22, 0.0)
+        w117 = (w1 < w117) * 1.0
+        w117 = (w117 == 0) * 1.0
+        w25 = np.float64(509.2592592592589)
+        w92 = w25 * w92
+        w98 = np.float64(-152.7777777777777)
+        w92 = w92 + w98
+        w92 = w92 * w94
+        w17 = np.float64(45.833333333333314)
+        w92 = w92 + w17
+        w92 = w92 * w94
+        w92 = w92 * w94
+        w92 = w92 - w115
+        w92 = np.where(w70 != 0, w92, 0.0)
+        w70 = (w70 == 0) * 1.0
+        w94 = np.float64(-0.0825)
+        w70 = np.where(w70 != 0, w94, 0.0)
+        w92 = w92 + w70
+        w70 = w20 * w92
+        w70 = -w70
+        w70 = np.where(w117 != 0, w70, 0.0)
+        w22 = w22 - w70
+        w20 = w20 * w20
+        w70 = w30 * w30
+        w20 = w20 + w70
+        w22 = w22 / w20
+        w30 = 2.0 * w30
+        w30 = w30 * w92
+        w117 = np.where(w117 != 0, w30, 0.0)
+        w120 = 2.0 * w120
+        w120 = w120 * w119
+        w120 = -w120
+        w28 = np.where(w28 != 0, w120, 0.0)
+        w117 = w117 + w28
+        w121 = 2.0 * w121
+        w117 = w117 / w121
+        w122 = w122 * w122
+        w122 = w3 - w122
+        w122 = np.sqrt(w122)
+        w117 = w117 / w122
+        w122 = w22 + w117
+        w124 = w124 * w122
+        w124 = w33 * w124
+        w126 = 2.0 * w126
+        w124 = w124 / w126
+        w26 = np.where(w26 != 0, w124, 0.0)
+        res1[..., 12] = w26
+        w26 = (w127 < w32) * 1.0
+        w124 = np.where(w26 != 0, w3, 0.0)
+        w126 = (w35 < w127) * 1.0
+        w122 = np.where(w126 != 0, w3, 0.0)
+        w124 = w124 + w122
+        w26 = np.where(w26 != 0, w3, 0.0)
+        w126 = np.where(w126 != 0, w26, 0.0)
+        w124 = w124 - w126
+        w124 = (w1 < w124) * 1.0
+        w124 = (w124 == 0) * 1.0
+        w113 = np.sin(w113)
+        w22 = w22 - w117
+        w113 = w113 * w22
+        w113 = w33 * w113
+        w127 = 2.0 * w127
+        w113 = w113 / w127
+        w113 = -w113
+        w124 = np.where(w124 != 0, w113, 0.0)
+        res1[..., 13] = w124
+        res1[..., 14] = w46
+        w124 = (w141 < w32) * 1.0
+        w113 = np.where(w124 != 0, w3, 0.0)
+        w127 = (w35 < w141) * 1.0
+        w22 = np.where(w127 != 0, w3, 0.0)
+        w113 = w113 + w22
+        w124 = np.where(w124 != 0, w3, 0.0)
+        w127 = np.where(w127 != 0, w124, 0.0)
+        w113 = w113 - w127
+        w113 = (w1 < w113) * 1.0
+        w113 = (w113 == 0) * 1.0
+        w140 = np.sin(w140)
+        w127 = (w1 < w136) * 1.0
+        w127 = (w127 == 0) * 1.0
+        w124 = (w1 < w2) * 1.0
+        w60 = (w1 < w60) * 1.0
+        w22 = (w1 < w57) * 1.0
+        w22 = (w22 == 0) * 1.0
+        w117 = (w134 < w95) * 1.0
+        w126 = w55 * w118
+        w126 = w126 + w123
+        w126 = w126 * w134
+        w126 = w126 + w34
+        w126 = w126 * w134
+        w126 = w126 * w134
+        w126 = np.where(w117 != 0, w126, 0.0)
+        w117 = (w117 == 0) * 1.0
+        w26 = w159 * w137
+        w26 = w26 + w29
+        w26 = w26 * w137
+        w26 = w26 + w37
+        w26 = w26 * w137
+        w26 = w26 * w137
+        w117 = np.where(w117 != 0, w26, 0.0)
+        w126 = w126 + w117
+        w126 = np.where(w133 != 0, w126, 0.0)
+        w56 = w56 + w66
+        w56 = w56 + w109
+        w66 = w43 * w62
+        w66 = w66 + w93
+        w66 = w66 * w62
+        w66 = w66 + w43
+        w66 = w66 * w62
+        w66 = w66 * w62
+        w66 = w66 / w116
+        w56 = w56 * w66
+        w56 = w126 - w56
+        w10 = w39 * w10
+        w138 = w3 - w138
+        w10 = w10 * w138
+        w53 = np.where(w53 != 0, w10, 0.0)
+        w61 = np.where(w61 != 0, w53, 0.0)
+        w58 = np.where(w58 != 0, w61, 0.0)
+        w56 = w56 + w58
+        w22 = np.where(w22 != 0, w56, 0.0)
+        w22 = np.where(w60 != 0, w22, 0.0)
+        w60 = (w60 == 0) * 1.0
+        w57 = (w1 < w57) * 1.0
+        w52 = w45 * w52
+        w65 = np.where(w65 != 0, w52, 0.0)
+        w65 = w126 - w65
+        w65 = np.where(w57 != 0, w65, 0.0)
+        w57 = (w57 == 0) * 1.0
+        w59 = (w59 < w51) * 1.0
+        w59 = np.where(w59 != 0, w3, 0.0)
+        w59 = (w1 < w59) * 1.0
+        w59 = np.where(w59 != 0, w40, 0.0)
+        w59 = w126 - w59
+        w57 = np.where(w57 != 0, w59, 0.0)
+        w65 = w65 + w57
+        w60 = np.where(w60 != 0, w65, 0.0)
+        w22 = w22 + w60
+        w22 = np.where(w124 != 0, w22, 0.0)
+        w124 = (w124 == 0) * 1.0
+        w124 = np.where(w124 != 0, w126, 0.0)
+        w22 = w22 + w124
+        w129 = w129 * w22
+        w22 = w21 * w129
+        w22 = -w22
+        w22 = np.where(w127 != 0, w22, 0.0)
+        w136 = (w1 < w136) * 1.0
+        w136 = (w136 == 0) * 1.0
+        w118 = w25 * w118
+        w118 = w118 + w98
+        w118 = w118 * w134
+        w118 = w118 + w17
+        w118 = w118 * w134
+        w118 = w118 * w134
+        w118 = w118 - w115
+        w118 = np.where(w133 != 0, w118, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w133 = np.where(w133 != 0, w94, 0.0)
+        w118 = w118 + w133
+        w133 = w132 * w118
+        w133 = -w133
+        w133 = np.where(w136 != 0, w133, 0.0)
+        w22 = w22 - w133
+        w132 = w132 * w132
+        w133 = w21 * w21
+        w132 = w132 + w133
+        w22 = w22 / w132
         w21 = 2.0 * w21
-        w30 = w30 / w21
-        w30 = -w30
-        w1 = np.where(w1 != 0, w30, 0.0)
+        w21 = w21 * w118
+        w136 = np.where(w136 != 0, w21, 0.0)
+        w11 = 2.0 * w11
+        w11 = w11 * w129
+        w11 = -w11
+        w127 = np.where(w127 != 0, w11, 0.0)
+        w136 = w136 + w127
+        w131 = 2.0 * w131
+        w136 = w136 / w131
+        w135 = w135 * w135
+        w135 = w3 - w135
+        w135 = np.sqrt(w135)
+        w136 = w136 / w135
+        w135 = w22 + w136
+        w140 = w140 * w135
+        w140 = w33 * w140
+        w141 = 2.0 * w141
+        w140 = w140 / w141
+        w113 = np.where(w113 != 0, w140, 0.0)
+        res1[..., 15] = w113
+        w113 = (w139 < w32) * 1.0
+        w140 = np.where(w113 != 0, w3, 0.0)
+        w141 = (w35 < w139) * 1.0
+        w135 = np.where(w141 != 0, w3, 0.0)
+        w140 = w140 + w135
+        w113 = np.where(w113 != 0, w3, 0.0)
+        w141 = np.where(w141 != 0, w113, 0.0)
+        w140 = w140 - w141
+        w140 = (w1 < w140) * 1.0
+        w140 = (w140 == 0) * 1.0
+        w38 = np.sin(w38)
+        w22 = w22 - w136
+        w38 = w38 * w22
+        w38 = w33 * w38
+        w139 = 2.0 * w139
+        w38 = w38 / w139
+        w38 = -w38
+        w140 = np.where(w140 != 0, w38, 0.0)
+        res1[..., 16] = w140
+        res1[..., 17] = w46
+        w140 = (w157 < w32) * 1.0
+        w38 = np.where(w140 != 0, w3, 0.0)
+        w139 = (w35 < w157) * 1.0
+        w22 = np.where(w139 != 0, w3, 0.0)
+        w38 = w38 + w22
+        w140 = np.where(w140 != 0, w3, 0.0)
+        w139 = np.where(w139 != 0, w140, 0.0)
+        w38 = w38 - w139
+        w38 = (w1 < w38) * 1.0
+        w38 = (w38 == 0) * 1.0
+        w156 = np.sin(w156)
+        w139 = (w1 < w145) * 1.0
+        w139 = (w139 == 0) * 1.0
+        w140 = (w1 < w2) * 1.0
+        w75 = (w1 < w75) * 1.0
+        w22 = (w1 < w72) * 1.0
+        w22 = (w22 == 0) * 1.0
+        w136 = (w146 < w95) * 1.0
+        w141 = w55 * w114
+        w141 = w141 + w123
+        w141 = w141 * w146
+        w141 = w141 + w34
+        w141 = w141 * w146
+        w141 = w141 * w146
+        w141 = np.where(w136 != 0, w141, 0.0)
+        w136 = (w136 == 0) * 1.0
+        w113 = w159 * w149
+        w113 = w113 + w29
+        w113 = w113 * w149
+        w113 = w113 + w37
+        w113 = w113 * w149
+        w113 = w113 * w149
+        w136 = np.where(w136 != 0, w113, 0.0)
+        w141 = w141 + w136
+        w141 = np.where(w64 != 0, w141, 0.0)
+        w71 = w71 + w81
+        w71 = w71 + w109
+        w81 = w43 * w77
+        w81 = w81 + w93
+        w81 = w81 * w77
+        w81 = w81 + w43
+        w81 = w81 * w77
+        w81 = w81 * w77
+        w81 = w81 / w116
+        w71 = w71 * w81
+        w71 = w141 - w71
+        w54 = w39 * w54
+        w150 = w3 - w150
+        w54 = w54 * w150
+        w68 = np.where(w68 != 0, w54, 0.0)
+        w76 = np.where(w76 != 0, w68, 0.0)
+        w73 = np.where(w73 != 0, w76, 0.0)
+        w71 = w71 + w73
+        w22 = np.where(w22 != 0, w71, 0.0)
+        w22 = np.where(w75 != 0, w22, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w72 = (w1 < w72) * 1.0
+        w63 = w45 * w63
+        w74 = np.where(w74 != 0, w63, 0.0)
+        w74 = w141 - w74
+        w74 = np.where(w72 != 0, w74, 0.0)
+        w72 = (w72 == 0) * 1.0
+        w82 = (w82 < w51) * 1.0
+        w82 = np.where(w82 != 0, w3, 0.0)
+        w82 = (w1 < w82) * 1.0
+        w82 = np.where(w82 != 0, w40, 0.0)
+        w82 = w141 - w82
+        w72 = np.where(w72 != 0, w82, 0.0)
+        w74 = w74 + w72
+        w75 = np.where(w75 != 0, w74, 0.0)
+        w22 = w22 + w75
+        w22 = np.where(w140 != 0, w22, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w141, 0.0)
+        w22 = w22 + w140
+        w151 = w151 * w22
+        w22 = w67 * w151
+        w22 = -w22
+        w22 = np.where(w139 != 0, w22, 0.0)
+        w145 = (w1 < w145) * 1.0
+        w145 = (w145 == 0) * 1.0
+        w114 = w25 * w114
+        w114 = w114 + w98
+        w114 = w114 * w146
+        w114 = w114 + w17
+        w114 = w114 * w146
+        w114 = w114 * w146
+        w114 = w114 - w115
+        w114 = np.where(w64 != 0, w114, 0.0)
+        w64 = (w64 == 0) * 1.0
+        w64 = np.where(w64 != 0, w94, 0.0)
+        w114 = w114 + w64
+        w64 = w144 * w114
+        w64 = -w64
+        w64 = np.where(w145 != 0, w64, 0.0)
+        w22 = w22 - w64
+        w144 = w144 * w144
+        w64 = w67 * w67
+        w144 = w144 + w64
+        w22 = w22 / w144
+        w67 = 2.0 * w67
+        w67 = w67 * w114
+        w145 = np.where(w145 != 0, w67, 0.0)
+        w152 = 2.0 * w152
+        w152 = w152 * w151
+        w152 = -w152
+        w139 = np.where(w139 != 0, w152, 0.0)
+        w145 = w145 + w139
+        w153 = 2.0 * w153
+        w145 = w145 / w153
+        w154 = w154 * w154
+        w154 = w3 - w154
+        w154 = np.sqrt(w154)
+        w145 = w145 / w154
+        w154 = w22 + w145
+        w156 = w156 * w154
+        w156 = w33 * w156
+        w157 = 2.0 * w157
+        w156 = w156 / w157
+        w38 = np.where(w38 != 0, w156, 0.0)
+        res1[..., 18] = w38
+        w38 = (w155 < w32) * 1.0
+        w156 = np.where(w38 != 0, w3, 0.0)
+        w157 = (w35 < w155) * 1.0
+        w154 = np.where(w157 != 0, w3, 0.0)
+        w156 = w156 + w154
+        w38 = np.where(w38 != 0, w3, 0.0)
+        w157 = np.where(w157 != 0, w38, 0.0)
+        w156 = w156 - w157
+        w156 = (w1 < w156) * 1.0
+        w156 = (w156 == 0) * 1.0
+        w142 = np.sin(w142)
+        w22 = w22 - w145
+        w142 = w142 * w22
+        w142 = w33 * w142
+        w155 = 2.0 * w155
+        w142 = w142 / w155
+        w142 = -w142
+        w156 = np.where(w156 != 0, w142, 0.0)
+        res1[..., 19] = w156
+        res1[..., 20] = w46
+        w156 = (w125 < w32) * 1.0
+        w142 = np.where(w156 != 0, w3, 0.0)
+        w155 = (w35 < w125) * 1.0
+        w22 = np.where(w155 != 0, w3, 0.0)
+        w142 = w142 + w22
+        w156 = np.where(w156 != 0, w3, 0.0)
+        w155 = np.where(w155 != 0, w156, 0.0)
+        w142 = w142 - w155
+        w142 = (w1 < w142) * 1.0
+        w142 = (w142 == 0) * 1.0
+        w47 = np.sin(w47)
+        w155 = (w1 < w112) * 1.0
+        w155 = (w155 == 0) * 1.0
+        w2 = (w1 < w2) * 1.0
+        w89 = (w1 < w89) * 1.0
+        w156 = (w1 < w87) * 1.0
+        w156 = (w156 == 0) * 1.0
+        w95 = (w5 < w95) * 1.0
+        w55 = w55 * w0
+        w55 = w55 + w123
+        w55 = w55 * w5
+        w55 = w55 + w34
+        w55 = w55 * w5
+        w55 = w55 * w5
+        w55 = np.where(w95 != 0, w55, 0.0)
+        w95 = (w95 == 0) * 1.0
+        w159 = w159 * w100
+        w159 = w159 + w29
+        w159 = w159 * w100
+        w159 = w159 + w37
+        w159 = w159 * w100
+        w159 = w159 * w100
+        w95 = np.where(w95 != 0, w159, 0.0)
+        w55 = w55 + w95
+        w55 = np.where(w7 != 0, w55, 0.0)
+        w12 = w12 + w8
+        w12 = w12 + w109
+        w109 = w43 * w91
+        w109 = w109 + w93
+        w109 = w109 * w91
+        w109 = w109 + w43
+        w109 = w109 * w91
+        w109 = w109 * w91
+        w109 = w109 / w116
+        w12 = w12 * w109
+        w12 = w55 - w12
+        w39 = w39 * w69
+        w103 = w3 - w103
+        w39 = w39 * w103
+        w83 = np.where(w83 != 0, w39, 0.0)
+        w88 = np.where(w88 != 0, w83, 0.0)
+        w14 = np.where(w14 != 0, w88, 0.0)
+        w12 = w12 + w14
+        w156 = np.where(w156 != 0, w12, 0.0)
+        w156 = np.where(w89 != 0, w156, 0.0)
+        w89 = (w89 == 0) * 1.0
+        w87 = (w1 < w87) * 1.0
+        w45 = w45 * w78
+        w31 = np.where(w31 != 0, w45, 0.0)
+        w31 = w55 - w31
+        w31 = np.where(w87 != 0, w31, 0.0)
+        w87 = (w87 == 0) * 1.0
+        w48 = (w48 < w51) * 1.0
+        w48 = np.where(w48 != 0, w3, 0.0)
+        w48 = (w1 < w48) * 1.0
+        w48 = np.where(w48 != 0, w40, 0.0)
+        w48 = w55 - w48
+        w87 = np.where(w87 != 0, w48, 0.0)
+        w31 = w31 + w87
+        w89 = np.where(w89 != 0, w31, 0.0)
+        w156 = w156 + w89
+        w156 = np.where(w2 != 0, w156, 0.0)
+        w2 = (w2 == 0) * 1.0
+        w2 = np.where(w2 != 0, w55, 0.0)
+        w156 = w156 + w2
+        w80 = w80 * w156
+        w156 = w148 * w80
+        w156 = -w156
+        w156 = np.where(w155 != 0, w156, 0.0)
+        w112 = (w1 < w112) * 1.0
+        w112 = (w112 == 0) * 1.0
+        w25 = w25 * w0
+        w25 = w25 + w98
+        w25 = w25 * w5
+        w25 = w25 + w17
+        w25 = w25 * w5
+        w25 = w25 * w5
+        w25 = w25 - w115
+        w25 = np.where(w7 != 0, w25, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w7 = np.where(w7 != 0, w94, 0.0)
+        w25 = w25 + w7
+        w7 = w160 * w25
+        w7 = -w7
+        w7 = np.where(w112 != 0, w7, 0.0)
+        w156 = w156 - w7
+        w160 = w160 * w160
+        w7 = w148 * w148
+        w160 = w160 + w7
+        w156 = w156 / w160
+        w148 = 2.0 * w148
+        w148 = w148 * w25
+        w112 = np.where(w112 != 0, w148, 0.0)
+        w96 = 2.0 * w96
+        w96 = w96 * w80
+        w96 = -w96
+        w155 = np.where(w155 != 0, w96, 0.0)
+        w112 = w112 + w155
+        w111 = 2.0 * w111
+        w112 = w112 / w111
+        w110 = w110 * w110
+        w110 = w3 - w110
+        w110 = np.sqrt(w110)
+        w112 = w112 / w110
+        w110 = w156 + w112
+        w47 = w47 * w110
+        w47 = w33 * w47
+        w125 = 2.0 * w125
+        w47 = w47 / w125
+        w142 = np.where(w142 != 0, w47, 0.0)
+        res1[..., 21] = w142
+        w32 = (w24 < w32) * 1.0
+        w142 = np.where(w32 != 0, w3, 0.0)
+        w35 = (w35 < w24) * 1.0
+        w47 = np.where(w35 != 0, w3, 0.0)
+        w142 = w142 + w47
+        w32 = np.where(w32 != 0, w3, 0.0)
+        w35 = np.where(w35 != 0, w32, 0.0)
+        w142 = w142 - w35
+        w1 = (w1 < w142) * 1.0
+        w1 = (w1 == 0) * 1.0
+        w128 = np.sin(w128)
+        w156 = w156 - w112
+        w128 = w128 * w156
+        w33 = w33 * w128
+        w24 = 2.0 * w24
+        w33 = w33 / w24
+        w33 = -w33
+        w1 = np.where(w1 != 0, w33, 0.0)
         res1[..., 22] = w1
-        res1[..., 23] = w38
-        w39 = np.where(w39 != 0, w53, 0.0)
-        res1[..., 24] = w39
-        res1[..., 25] = w42
-        res1[..., 26] = w97
-        res1[..., 27] = w109
-        res1[..., 28] = w64
+        res1[..., 23] = w46
+        w85 = np.where(w85 != 0, w90, 0.0)
+        res1[..., 24] = w85
+        res1[..., 25] = w49
+        res1[..., 26] = w130
+        res1[..., 27] = w143
+        res1[..., 28] = w84
     return (res0, res1,)
 
 
-STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_swing')
+STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_unloaded', 'LF_climb', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_unloaded', 'RF_climb', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_unloaded', 'LB_climb', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_unloaded', 'RB_climb', 'RB_swing', 'level_roll', 'level_pitch')
 INPUT_NAMES = ('t', 'roll', 'pitch', 'LF_force', 'RF_force', 'LB_force', 'RB_force', 'LF_cy_up', 'LF_cy_dn', 'LF_cy_sw', 'RF_cy_up', 'RF_cy_dn', 'RF_cy_sw', 'LB_cy_up', 'LB_cy_dn', 'LB_cy_sw', 'RB_cy_up', 'RB_cy_dn', 'RB_cy_sw', 'use_contact', 'use_attitude')
 OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl')
-DESIGN_HASH = 'sha256:e7d8c9a62839f2a1'
+DESIGN_HASH = 'sha256:3c3f4bcf46738c05'
 
 
 def leg_ik(p):
