@@ -1,10 +1,10 @@
 """Benchmark and validation runs of ``quadcrawl simulate`` (run by hand; minutes, not seconds).
 
     python benchmarks/bench_simulation.py rtf [--repeat 3]
-    python benchmarks/bench_simulation.py paper [--sway] [--iterations N]
-    python benchmarks/bench_simulation.py ablation [--sway]
+    python benchmarks/bench_simulation.py paper [--fixed-body] [--paper-law] [--iterations N]
+    python benchmarks/bench_simulation.py ablation [--fixed-body] [--paper-law]
     python benchmarks/bench_simulation.py unstable
-    python benchmarks/bench_simulation.py random [--count 20] [--workers 2] [--sway]
+    python benchmarks/bench_simulation.py random [--count 20] [--workers 2] [--fixed-body]
     python benchmarks/bench_simulation.py all
 
 * ``rtf``: the real-time factor of the full loop at 1 kHz (compiled FPFC and servo model)
@@ -16,8 +16,9 @@
 * ``random``: ``fpfc`` (and ``none``) on ``--count`` seeded random terrains (humps 2-8 cm,
   holes up to 5 cm); counts the runs with a peak tilt below 5 deg and no fall.
 
-``--sway`` runs the design with ``stability.sway = true`` (the margins tools' body sway,
-keeping ``stability.required_margin``); ``--iterations`` changes PyBullet's solver
+The reference robot sways (``stability.sway = true``); ``--fixed-body`` runs it without
+the sway (its static margin is then 4 mm), ``--paper-law`` with the paper's attitude law
+alone (5 deg thresholds, no levelling integral). ``--iterations`` changes PyBullet's solver
 iterations, to check that a result does not hinge on the solver.
 """
 
@@ -37,8 +38,13 @@ from quadcrawl.validation.simulation import simulate
 DURATION = 38.0
 
 
-def _design(sway: bool, sequence: tuple[str, ...] | None = None):
-    design = load_design(overrides={"stability.sway": True} if sway else None)
+#: Design changes of the command-line flags.
+FIXED_BODY = {"stability.sway": False}
+PAPER_LAW = {"fpfc.theta1_deg": 5.0, "fpfc.theta2_deg": 5.0, "fpfc.level_rate": 0.0}
+
+
+def _design(overrides: dict, sequence: tuple[str, ...] | None = None):
+    design = load_design(overrides=overrides or None)
     return with_sequence(design, sequence) if sequence else design
 
 
@@ -55,10 +61,10 @@ def _row(label: str, result) -> str:
 
 
 def _one(job: tuple) -> tuple[str, dict, dict, float]:
-    label, sway, sequence, terrain, controller, seed, iterations = job
+    label, overrides, sequence, terrain, controller, seed, iterations = job
     if iterations:
         simulation.SOLVER_ITERATIONS = iterations
-    result = simulate(_design(sway, sequence), terrain, controller, DURATION, seed=seed)
+    result = simulate(_design(overrides, sequence), terrain, controller, DURATION, seed=seed)
     return label, result.metrics, result.info, result.real_time_factor
 
 
@@ -95,23 +101,25 @@ def rtf(repeat: int) -> None:
           "settling; the C is compiled once per process)")
 
 
-def paper(sway: bool, iterations: int, workers: int, controllers: tuple[str, ...]) -> None:
-    jobs = [(f"{terrain} {controller}", sway, None, terrain, controller, None, iterations)
+def paper(overrides: dict, iterations: int, workers: int, controllers: tuple[str, ...]
+          ) -> None:
+    jobs = [(f"{terrain} {controller}", overrides, None, terrain, controller, None, iterations)
             for terrain in ("paper-humps", "paper-bumps") for controller in controllers]
     for label, result in _run_all(jobs, workers):
         print(_row(label, result), flush=True)
 
 
 def unstable(workers: int) -> None:
-    jobs = [(f"paper order, no sway, {controller}", False, PAPER_SEQUENCE, terrain, controller,
+    jobs = [(f"paper order, no sway, {controller}", FIXED_BODY, PAPER_SEQUENCE, terrain,
+             controller,
              None, 0) for terrain in ("flat", "paper-humps")
             for controller in ("none", "contact", "attitude", "fpfc")]
     for label, result in _run_all(jobs, workers):
         print(_row(label + " " + result.info["terrain"]["name"], result), flush=True)
 
 
-def random(count: int, workers: int, sway: bool, controllers: tuple[str, ...]) -> None:
-    jobs = [(f"random-{seed} {controller}", sway, None, "random", controller, seed, 0)
+def random(count: int, workers: int, overrides: dict, controllers: tuple[str, ...]) -> None:
+    jobs = [(f"random-{seed} {controller}", overrides, None, "random", controller, seed, 0)
             for controller in controllers for seed in range(count)]
     started = time.perf_counter()
     results = _run_all(jobs, workers)
@@ -137,19 +145,23 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--count", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--sway", action="store_true")
+    parser.add_argument("--fixed-body", action="store_true")
+    parser.add_argument("--paper-law", action="store_true")
     parser.add_argument("--iterations", type=int, default=0)
     args = parser.parse_args()
+    overrides = {**(FIXED_BODY if args.fixed_body else {}),
+                 **(PAPER_LAW if args.paper_law else {})}
     if args.what in ("rtf", "all"):
         rtf(args.repeat)
     if args.what in ("paper", "all"):
-        paper(args.sway, args.iterations, args.workers, ("none", "fpfc"))
+        paper(overrides, args.iterations, args.workers, ("none", "fpfc"))
     if args.what in ("ablation", "all"):
-        paper(args.sway, args.iterations, args.workers, ("none", "contact", "attitude", "fpfc"))
+        paper(overrides, args.iterations, args.workers,
+              ("none", "contact", "attitude", "fpfc"))
     if args.what in ("unstable", "all"):
         unstable(args.workers)
     if args.what in ("random", "all"):
-        random(args.count, args.workers, args.sway, ("fpfc", "none"))
+        random(args.count, args.workers, overrides, ("fpfc", "none"))
 
 
 if __name__ == "__main__":

@@ -90,7 +90,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (31, 21, 29)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 29)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -330,10 +330,16 @@ def test_a_swing_foot_held_by_an_obstacle_face_climbs(design, controller, gait):
     free, out_free = controller.step(x, inputs(t, lengths, forces=(0.0, 500, 500, 500)))
     assert held[SI["LF_climb"]] == pytest.approx(0.01 + s.climb_speed * 0.001)
     assert free[SI["LF_climb"]] == 0.01 and held[SI["LF_touched"]] == 0.0
-    lift = [commanded_feet_body(design, gait, unpack_outputs(o)[0])[LF][2]
-            for o in (out, out_free)]
+    feet = [commanded_feet_body(design, gait, unpack_outputs(o)[0])[LF] for o in (out, out_free)]
+    lift = [f[2] for f in feet]
     blend = float(_blend(progress)[0])
     assert lift[0] - lift[1] == pytest.approx(s.climb_speed * 0.001 * (1 - blend), abs=1e-9)
+    # held: the foot stops advancing over the ground (the body still walks on)
+    advance = gait.foot("LF", t, "body")[1][0] + gait.step_length / gait.period
+    assert advance > 0.1
+    assert feet[0][0] - feet[1][0] == pytest.approx(-advance * 0.001, abs=1e-9)
+    assert held[SI["LF_hold"]] * (1 - blend) == pytest.approx(advance * 0.001)
+    assert free[SI["LF_hold"]] == 0.0
     planned = gait.foot("LF", t, "body")[0][2]
     assert lift[1] > planned + 0.009 * (1 - blend) - s.touchdown_depth * blend
     early_t = 0.02  # progress below snag_progress: the leaving foot's load, not a snag
@@ -341,9 +347,17 @@ def test_a_swing_foot_held_by_an_obstacle_face_climbs(design, controller, gait):
     early, _ = controller.step(state(controller, early_t, LF_touched=0.0, LF_swing=1.0),
                                inputs(early_t, nominal_lengths(design, gait, early_t)))
     assert early[SI["LF_climb"]] == 0.0
-    landed, _ = controller.step(state(controller, 0.8, LF_climb=0.05),
+    landed, _ = controller.step(state(controller, 0.8, LF_climb=0.05, LF_hold=0.05),
                                 inputs(0.8, nominal_lengths(design, gait, 0.8)))
-    assert landed[SI["LF_climb"]] == 0.0  # stance clears it
+    assert landed[SI["LF_climb"]] == 0.0 and landed[SI["LF_hold"]] == 0.0  # stance clears
+    end = 0.5995  # the held-back motion has faded out when the foot lands
+    late = state(controller, end, LF_touched=0.0, LF_swing=1.0, LF_hold=0.05, LF_climb=0.05)
+    _, out_end = controller.step(late, inputs(end, nominal_lengths(design, gait, end),
+                                              forces=(0.0, 500, 500, 500)))
+    foot = commanded_feet_body(design, gait, unpack_outputs(out_end)[0])[LF]
+    planned_end = gait.foot("LF", end, "body")[0]
+    assert abs(foot[0] - planned_end[0]) < 1e-6
+    assert abs(foot[2] - (planned_end[2] - s.touchdown_depth)) < 1e-5
 
 
 def test_levelling_integral_accumulates_the_tilt_through_the_derived_law(design):

@@ -35,9 +35,10 @@ What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.
      load for ``seek_delay`` (it slid off an edge, or its latched ground was too high)
      extends at ``seek_speed`` until it carries load again, down to ``hole_depth``.
    * *Snag* (beyond the paper): a force in the rising half of the swing, after
-     ``snag_progress``, is the foot meeting an obstacle's face or a rim; the foot then
-     lifts faster by ``climb_speed`` for as long as it is held, and the extra lift fades
-     out with the swing profile.
+     ``snag_progress``, is the foot meeting an obstacle's face or a rim. For as long as it
+     is held the foot stops advancing over the ground and lifts faster by
+     ``climb_speed``; the forward motion it held back and the extra lift fade out with
+     the swing profile, so it still lands on its planned foothold.
 3. **Attitude** (``use_attitude = 1``): every leg's length changes by the law of
    :mod:`quadcrawl.control.attitude` (eqs 37-44, mode ``design.fpfc.mode``) while it is
    active, plus a levelling integral (beyond the paper): the roll and pitch integrated
@@ -96,7 +97,7 @@ Array = NDArray[np.float64]
 #: Per-leg state entries: touched (flag), ground [m], liftoff_ground [m], hole [m],
 #: swing (flag of the previous tick).
 LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "unloaded",
-                              "climb", "swing")
+                              "climb", "hold", "swing")
 #: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
 LEVEL_STATE: tuple[str, ...] = ("level_roll", "level_pitch")
 #: The state vector: the previous tick's time, :data:`LEG_STATE` per leg, then
@@ -122,6 +123,7 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "hole": ("m", "extra extension while searching for the ground after the swing"),
     "unloaded": ("s", "time a touched-down stance foot has carried no load"),
     "climb": ("m", "extra lift of a swing foot that met an obstacle while rising"),
+    "hold": ("m", "forward motion a snagged swing foot has held back (before its fade-out)"),
     "swing": ("flag", "1 if the leg was swinging at the previous tick"),
     "level_roll": ("rad", "levelling integral of the measured roll"),
     "level_pitch": ("rad", "levelling integral of the measured pitch"),
@@ -168,7 +170,8 @@ class FpfcSettings:
         seek_delay: How long a stance foot carries no load before it seeks the ground [s].
         snag_progress: Swing progress from which a force in the rising half of the swing
             means the foot has met an obstacle's face (earlier it is the leaving load).
-        climb_speed: Extra lift speed of a swing foot held by an obstacle's face [m/s].
+        climb_speed: Extra lift speed of a swing foot held by an obstacle's face [m/s]
+            (it also stops advancing while held).
         level_limit: Largest levelling integral [rad].
     """
 
@@ -180,7 +183,7 @@ class FpfcSettings:
     seek_speed: float = 0.1
     seek_delay: float = 0.15
     snag_progress: float = 0.1
-    climb_speed: float = 0.3
+    climb_speed: float = 0.6
     level_limit: float = 0.1
 
     def __post_init__(self) -> None:
@@ -291,7 +294,7 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
 
 def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
              inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
-             progress: Any, ground_z: Any) -> dict[str, Any]:
+             progress: Any, ground_z: Any, advance: Any) -> dict[str, Any]:
     """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
     s = model.settings
     lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
@@ -317,6 +320,9 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
         "seeking": seeking,
         "unloaded": unloaded_time,
         "climb": select(m, swing, climb, 0.0 * climb),
+        "hold": select(m, swing, select(m, lift, 0.0 * dt, old["hold"])
+                       + snag * dt * advance
+                       / larger(m, 1.0 - _blend(progress)[0], 0.05), 0.0 * dt),
         "snag": snag,
         "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
         "liftoff_ground": liftoff_ground,
@@ -379,13 +385,18 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
     ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
-    new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0])
+    advance = vx + gait.step_length / gait.period  # world-frame foot speed [m/s]
+    new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance)
     z, z_rate = _height(m, model, swing, progress, (pz, vz), ground, new)
+    blend, slope = _blend(progress)
+    x = select(m, use_contact, px - new["hold"] * (1.0 - blend), px)
+    x_rate = select(m, use_contact, vx - new["snag"] * advance
+                    + new["hold"] * slope / gait.swing_duration, vx)
     z = select(m, use_contact, z, pz) - change
     z_rate = select(m, use_contact, z_rate, vz)
-    commands, rates = _cylinders(m, model, leg, (px, py, z), (vx, vy, z_rate))
+    commands, rates = _cylinders(m, model, leg, (x, py, z), (x_rate, vy, z_rate))
     nominal = {"touched": negation(swing), "ground": 0.0, "liftoff_ground": 0.0, "hole": 0.0,
-               "unloaded": 0.0, "climb": 0.0}
+               "unloaded": 0.0, "climb": 0.0, "hold": 0.0}
     entries = [select(m, use_contact, new[n], nominal[n] + 0.0 * t) for n in LEG_STATE[:-1]]
     return [*entries, swing], commands, rates
 

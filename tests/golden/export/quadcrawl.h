@@ -6,7 +6,7 @@
  * Design hash: sha256:3c3f4bcf46738c05
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
- *   snag_progress 0.1, climb_speed 0.3 m/s, level_limit 0.1 rad.
+ *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
  * Gait: the design's (CrawlGait.from_design).
  *
  * State, inputs and outputs are flat double vectors; the macros below give each
@@ -21,7 +21,7 @@
 extern "C" {
 #endif
 
-#define QUADCRAWL_N_STATE 31
+#define QUADCRAWL_N_STATE 35
 #define QUADCRAWL_STATE_T_PREV 0  /* [s] time of the previous tick */
 #define QUADCRAWL_STATE_LF_TOUCHED 1  /* [flag] 1 once the foot has touched down since its lift-off */
 #define QUADCRAWL_STATE_LF_GROUND 2  /* [m] latched ground under the foot, above the nominal ground (level frame) */
@@ -29,30 +29,34 @@ extern "C" {
 #define QUADCRAWL_STATE_LF_HOLE 4  /* [m] extra extension while searching for the ground after the swing */
 #define QUADCRAWL_STATE_LF_UNLOADED 5  /* [s] time a touched-down stance foot has carried no load */
 #define QUADCRAWL_STATE_LF_CLIMB 6  /* [m] extra lift of a swing foot that met an obstacle while rising */
-#define QUADCRAWL_STATE_LF_SWING 7  /* [flag] 1 if the leg was swinging at the previous tick */
-#define QUADCRAWL_STATE_RF_TOUCHED 8  /* [flag] 1 once the foot has touched down since its lift-off */
-#define QUADCRAWL_STATE_RF_GROUND 9  /* [m] latched ground under the foot, above the nominal ground (level frame) */
-#define QUADCRAWL_STATE_RF_LIFTOFF_GROUND 10  /* [m] ground the foot left at its last lift-off */
-#define QUADCRAWL_STATE_RF_HOLE 11  /* [m] extra extension while searching for the ground after the swing */
-#define QUADCRAWL_STATE_RF_UNLOADED 12  /* [s] time a touched-down stance foot has carried no load */
-#define QUADCRAWL_STATE_RF_CLIMB 13  /* [m] extra lift of a swing foot that met an obstacle while rising */
-#define QUADCRAWL_STATE_RF_SWING 14  /* [flag] 1 if the leg was swinging at the previous tick */
-#define QUADCRAWL_STATE_LB_TOUCHED 15  /* [flag] 1 once the foot has touched down since its lift-off */
-#define QUADCRAWL_STATE_LB_GROUND 16  /* [m] latched ground under the foot, above the nominal ground (level frame) */
-#define QUADCRAWL_STATE_LB_LIFTOFF_GROUND 17  /* [m] ground the foot left at its last lift-off */
-#define QUADCRAWL_STATE_LB_HOLE 18  /* [m] extra extension while searching for the ground after the swing */
-#define QUADCRAWL_STATE_LB_UNLOADED 19  /* [s] time a touched-down stance foot has carried no load */
-#define QUADCRAWL_STATE_LB_CLIMB 20  /* [m] extra lift of a swing foot that met an obstacle while rising */
-#define QUADCRAWL_STATE_LB_SWING 21  /* [flag] 1 if the leg was swinging at the previous tick */
-#define QUADCRAWL_STATE_RB_TOUCHED 22  /* [flag] 1 once the foot has touched down since its lift-off */
-#define QUADCRAWL_STATE_RB_GROUND 23  /* [m] latched ground under the foot, above the nominal ground (level frame) */
-#define QUADCRAWL_STATE_RB_LIFTOFF_GROUND 24  /* [m] ground the foot left at its last lift-off */
-#define QUADCRAWL_STATE_RB_HOLE 25  /* [m] extra extension while searching for the ground after the swing */
-#define QUADCRAWL_STATE_RB_UNLOADED 26  /* [s] time a touched-down stance foot has carried no load */
-#define QUADCRAWL_STATE_RB_CLIMB 27  /* [m] extra lift of a swing foot that met an obstacle while rising */
-#define QUADCRAWL_STATE_RB_SWING 28  /* [flag] 1 if the leg was swinging at the previous tick */
-#define QUADCRAWL_STATE_LEVEL_ROLL 29  /* [rad] levelling integral of the measured roll */
-#define QUADCRAWL_STATE_LEVEL_PITCH 30  /* [rad] levelling integral of the measured pitch */
+#define QUADCRAWL_STATE_LF_HOLD 7  /* [m] forward motion a snagged swing foot has held back (before its fade-out) */
+#define QUADCRAWL_STATE_LF_SWING 8  /* [flag] 1 if the leg was swinging at the previous tick */
+#define QUADCRAWL_STATE_RF_TOUCHED 9  /* [flag] 1 once the foot has touched down since its lift-off */
+#define QUADCRAWL_STATE_RF_GROUND 10  /* [m] latched ground under the foot, above the nominal ground (level frame) */
+#define QUADCRAWL_STATE_RF_LIFTOFF_GROUND 11  /* [m] ground the foot left at its last lift-off */
+#define QUADCRAWL_STATE_RF_HOLE 12  /* [m] extra extension while searching for the ground after the swing */
+#define QUADCRAWL_STATE_RF_UNLOADED 13  /* [s] time a touched-down stance foot has carried no load */
+#define QUADCRAWL_STATE_RF_CLIMB 14  /* [m] extra lift of a swing foot that met an obstacle while rising */
+#define QUADCRAWL_STATE_RF_HOLD 15  /* [m] forward motion a snagged swing foot has held back (before its fade-out) */
+#define QUADCRAWL_STATE_RF_SWING 16  /* [flag] 1 if the leg was swinging at the previous tick */
+#define QUADCRAWL_STATE_LB_TOUCHED 17  /* [flag] 1 once the foot has touched down since its lift-off */
+#define QUADCRAWL_STATE_LB_GROUND 18  /* [m] latched ground under the foot, above the nominal ground (level frame) */
+#define QUADCRAWL_STATE_LB_LIFTOFF_GROUND 19  /* [m] ground the foot left at its last lift-off */
+#define QUADCRAWL_STATE_LB_HOLE 20  /* [m] extra extension while searching for the ground after the swing */
+#define QUADCRAWL_STATE_LB_UNLOADED 21  /* [s] time a touched-down stance foot has carried no load */
+#define QUADCRAWL_STATE_LB_CLIMB 22  /* [m] extra lift of a swing foot that met an obstacle while rising */
+#define QUADCRAWL_STATE_LB_HOLD 23  /* [m] forward motion a snagged swing foot has held back (before its fade-out) */
+#define QUADCRAWL_STATE_LB_SWING 24  /* [flag] 1 if the leg was swinging at the previous tick */
+#define QUADCRAWL_STATE_RB_TOUCHED 25  /* [flag] 1 once the foot has touched down since its lift-off */
+#define QUADCRAWL_STATE_RB_GROUND 26  /* [m] latched ground under the foot, above the nominal ground (level frame) */
+#define QUADCRAWL_STATE_RB_LIFTOFF_GROUND 27  /* [m] ground the foot left at its last lift-off */
+#define QUADCRAWL_STATE_RB_HOLE 28  /* [m] extra extension while searching for the ground after the swing */
+#define QUADCRAWL_STATE_RB_UNLOADED 29  /* [s] time a touched-down stance foot has carried no load */
+#define QUADCRAWL_STATE_RB_CLIMB 30  /* [m] extra lift of a swing foot that met an obstacle while rising */
+#define QUADCRAWL_STATE_RB_HOLD 31  /* [m] forward motion a snagged swing foot has held back (before its fade-out) */
+#define QUADCRAWL_STATE_RB_SWING 32  /* [flag] 1 if the leg was swinging at the previous tick */
+#define QUADCRAWL_STATE_LEVEL_ROLL 33  /* [rad] levelling integral of the measured roll */
+#define QUADCRAWL_STATE_LEVEL_PITCH 34  /* [rad] levelling integral of the measured pitch */
 
 #define QUADCRAWL_N_INPUT 21
 #define QUADCRAWL_INPUT_T 0  /* [s] time since the start of the gait */
