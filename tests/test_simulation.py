@@ -413,18 +413,19 @@ def test_cli_reports_bad_input(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("terrain,bound", [("paper-humps", 1.5), ("paper-bumps", 2.5)])
 def test_paper_scenario_full(terrain, bound):
-    design = load_design(overrides={"stability.sway": True})
+    """The reference robot: several degrees without FPFC (the paper: 4.8 / 9.5), level with."""
+    design = load_design()
     with_fpfc = simulate(design, terrain, "fpfc", 38.0)
     without = simulate(design, terrain, "none", 38.0)
-    assert not with_fpfc.metrics["fell"]
+    assert not with_fpfc.metrics["fell"] and not without.metrics["fell"]
     assert max(with_fpfc.metrics["peak_pitch_deg"], with_fpfc.metrics["peak_roll_deg"]) <= bound
-    assert max(without.metrics["peak_pitch_deg"], without.metrics["peak_roll_deg"]) > 3.0
+    assert min(without.metrics["peak_pitch_deg"], without.metrics["peak_roll_deg"]) > 3.0
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the issue's 19 of 20 is not reached yet: 1 of 20 with "
-                   "the reference design, 15-17 of 20 with stability.sway = true and 2 deg "
-                   "thresholds (docs/errata_simulation.md S5); strict, so a fix shows up")
+@pytest.mark.xfail(strict=True, reason="the issue's 19 of 20 is missed by one on seeds 0-19: "
+                   "18 of 20 (19 of 20 on seeds 20-39, 37 of 40 in all; "
+                   "docs/errata_simulation.md S7); strict, so a fix shows up")
 def test_twenty_random_terrains_full(design):
     good = 0
     for seed in range(20):
