@@ -67,6 +67,10 @@ def test_design_is_frozen(design):
         ("[body]\nsize = [1.0, 2.0]\n", "body.size", "list of 3 numbers"),
         ("[hips]\nLF = [0.6, 'a', 0.0]\n", "hips.LF[1]", "expected a number"),
         ("[stability]\nsway = 1\n", "stability.sway", "true or false"),
+        ("[hydraulics]\nswing_force_fraction = 0.0\n", "hydraulics.swing_force_fraction",
+         "fraction in (0, 1]"),
+        ("[hydraulics]\nswing_force_fraction = 1.5\n", "hydraulics.swing_force_fraction",
+         "fraction in (0, 1]"),
         ("leg = 3\n", "leg", "expected a table"),
     ],
 )

@@ -19,6 +19,7 @@ import pytest
 from quadcrawl import cli
 from quadcrawl.control.fpfc import (
     INPUT_NAMES,
+    OUTPUT_NAMES,
     STATE_NAMES,
     FpfcController,
     FpfcModel,
@@ -37,6 +38,8 @@ GOLDEN = Path(__file__).parent / "golden" / "export"
 UPDATE = os.environ.get("QUADCRAWL_UPDATE_GOLDEN") == "1"
 SI = {name: i for i, name in enumerate(STATE_NAMES)}
 II = {name: i for i, name in enumerate(INPUT_NAMES)}
+ACTIVE = OUTPUT_NAMES.index("attitude_active")
+CHANGES = [OUTPUT_NAMES.index(f"{leg}_dl") for leg in LEGS]
 TOLERANCE = 1e-12
 needs_compiler = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
@@ -174,14 +177,14 @@ def test_scenarios_do_what_they_say(design, reference):
         assert np.all(hole[2] > 0.02)
         lifted = new[block, SI[f"{leg}_liftoff_ground"]].reshape(4, per_event)
         assert np.all(lifted[3] == 0.03)
-    active = out[:, -5].reshape(-1, 2)  # at the thresholds / at 6 deg, derived mode
+    active = out[:, ACTIVE].reshape(-1, 2)  # at the thresholds / at 6 deg, derived mode
     assert np.all(active[:, 1][np.abs(u[1::2, II["roll"]]) > 0] == 1.0)
 
 
 def coverage(reference, x, u) -> dict[str, int]:
     """How often each branch of the state machine occurs in the cases."""
     new, out = reference.step(x, u)
-    counts = {"attitude": int((out[:, -5] == 1.0).sum())}
+    counts = {"attitude": int((out[:, ACTIVE] == 1.0).sum())}
     for key in ("latch", "lift", "search", "hole_limit"):
         counts[key] = 0
     depth = reference.model.settings.hole_depth
@@ -309,7 +312,7 @@ def test_paper_mode_design_exports_its_own_law(design, tmp_path):
     new, out = function(x.T, u.T)
     assert_agree(controller.step(x, u), (np.asarray(new).T, np.asarray(out).T), "paper mode")
     derived = FpfcController.from_design(design).step(x, u)[1]
-    assert np.any(np.abs(derived[:, -4:] - np.asarray(out).T[:, -4:]) > 1e-3)
+    assert np.any(np.abs(derived[:, CHANGES] - np.asarray(out).T[:, CHANGES]) > 1e-3)
 
 
 # --- Golden files ---------------------------------------------------------------------

@@ -90,7 +90,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 29)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 33)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -395,3 +395,16 @@ def test_the_reference_design_levels_below_its_thresholds(design):
     reference = load_design()
     assert reference.fpfc.level_rate > 0 and reference.stability.sway
     assert design.fpfc.level_rate == 0.0  # this module's fixture: the paper's law alone
+
+
+def test_a_swinging_leg_may_use_only_its_share_of_the_force(design, controller, gait):
+    from quadcrawl.control.fpfc import force_scales
+
+    fraction = design.hydraulics.swing_force_fraction
+    assert 0.0 < fraction < 1.0
+    for t in (0.3, 0.8, 1.3):
+        swinging = [gait.phase_of(leg, t)[0] for leg in LEGS]
+        _, out = controller.step(state(controller, t), inputs(t, nominal_lengths(design, gait, t)))
+        expected = [fraction if s else 1.0 for s in swinging]
+        np.testing.assert_allclose(force_scales(out), expected, atol=1e-15)
+    assert [gait.phase_of(leg, 0.3)[0] for leg in LEGS] == [True, False, False, False]

@@ -22,6 +22,7 @@ from quadcrawl.design import LEGS, PAPER_SEQUENCE, load_design
 from quadcrawl.design.urdf import JOINTS, joint_name
 from quadcrawl.errors import SimulationError
 from quadcrawl.export.compiler import CompilerNotFoundWarning
+from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.kinematics.frames import body_to_leg, vector_body_to_leg
 from quadcrawl.kinematics.joints import joints_from_lengths
 from quadcrawl.kinematics.leg import cylinder_forces
@@ -306,6 +307,25 @@ def test_a_fall_is_reported_not_raised(design):
     assert result.series["t"][-1] <= result.info["fall_time_s"]
 
 
+def test_swinging_legs_keep_to_the_reduced_force_limit(design):
+    """Rod forces of a swinging leg stay within hydraulics.swing_force_fraction of the limit."""
+    result = simulate(design, "paper-humps", "fpfc", 6.0)
+    gait = design_gait(design)
+    fraction = design.hydraulics.swing_force_fraction
+    t = result.series["t"]
+    swung = 0
+    for leg in LEGS:
+        swinging = np.array([gait.phase_of(leg, tk)[0] for tk in t])
+        # the controller's swing flag is one tick behind the plan's at the phase edges
+        inside = swinging & np.roll(swinging, 1) & np.roll(swinging, -1)
+        swung += int(inside.sum())
+        for cy, limit in zip(CYLINDERS, design.cylinders.as_tuple(), strict=True):
+            forces = np.abs(result.series[f"{leg}_{cy}_force"][inside])
+            assert forces.max(initial=0.0) <= fraction * limit.max_force * (1 + 1e-6), (leg, cy)
+    assert swung > 100
+    assert result.metrics["peak_cylinder_force_n"] < 0.5 * design.cylinders.up.max_force
+
+
 def test_random_terrains_short(design):
     """The 20-terrain robustness check, short: three seeds, the first features only."""
     for seed in (0, 1, 2):
@@ -423,10 +443,8 @@ def test_paper_scenario_full(terrain, bound):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the issue's 19 of 20 is missed by one on seeds 0-19: "
-                   "18 of 20 (19 of 20 on seeds 20-39, 37 of 40 in all; "
-                   "docs/errata_simulation.md S7); strict, so a fix shows up")
 def test_twenty_random_terrains_full(design):
+    """The issue's robustness check: 19 of 20 seeded random terrains below 5 deg, no fall."""
     good = 0
     for seed in range(20):
         m = simulate(design, "random", "fpfc", 38.0, seed=seed).metrics

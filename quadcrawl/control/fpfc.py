@@ -46,7 +46,11 @@ What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.
    signs and gains. The thresholded law reacts to large tilts at once; the integral
    removes, within about ``1 / level_rate`` seconds, the tilt it leaves below its
    thresholds.
-4. **Cylinders.** The foot targets go to each leg frame (:mod:`quadcrawl.kinematics.frames`)
+4. **Force scale** (beyond the paper): a swinging leg may use only
+   ``design.hydraulics.swing_force_fraction`` of its cylinders' force limits (the output
+   ``<leg>_force_scale``, for the valve that reduces the supply pressure in swing), so an
+   early touchdown on an obstacle cannot throw the body.
+5. **Cylinders.** The foot targets go to each leg frame (:mod:`quadcrawl.kinematics.frames`)
    and through the leg IK (eqs 1-14) evaluated on dual numbers, which gives the length
    commands and their rates (the IK Jacobian times the commanded foot velocity) in one
    pass. Targets beyond the leg's reach are pulled back and commands are clamped to the
@@ -108,11 +112,13 @@ STATE_NAMES: tuple[str, ...] = (
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
     *(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS), "use_contact", "use_attitude")
-#: The output vector: commands, rates, the attitude flag and the four length changes.
+#: The output vector: commands, rates, the attitude flag, the four length changes and
+#: the four legs' force scales.
 OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
     *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
-    "attitude_active", *(f"{leg}_dl" for leg in LEGS))
+    "attitude_active", *(f"{leg}_dl" for leg in LEGS),
+    *(f"{leg}_force_scale" for leg in LEGS))
 
 #: Unit and meaning of every entry, by the name's suffix (or whole name).
 DESCRIPTIONS: dict[str, tuple[str, str]] = {
@@ -140,6 +146,8 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "rate": ("m/s", "cylinder speed feed-forward"),
     "attitude_active": ("flag", "1 while the attitude law acts"),
     "dl": ("m", "leg-length change of the attitude law (positive: longer)"),
+    "force_scale": ("fraction", "share of the cylinders' force limits the leg may use "
+                    "(design.hydraulics.swing_force_fraction in swing, 1 in stance)"),
 }
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
@@ -211,6 +219,7 @@ class FpfcModel:
         attitude: The attitude law.
         contact_force: Force above which a foot touches [N].
         settings: The other constants.
+        swing_force: Force scale of a swinging leg (``design.hydraulics``).
     """
 
     gait: CrawlGait
@@ -219,6 +228,7 @@ class FpfcModel:
     attitude: AttitudeLaw
     contact_force: float
     settings: FpfcSettings = field(default_factory=FpfcSettings)
+    swing_force: float = 1.0
 
     @classmethod
     def from_design(cls, design: Design, settings: FpfcSettings | None = None,
@@ -228,7 +238,8 @@ class FpfcModel:
                    leg=design.leg, cylinders=design.cylinders,
                    attitude=AttitudeLaw.from_design(design),
                    contact_force=design.fpfc.contact_force,
-                   settings=FpfcSettings() if settings is None else settings)
+                   settings=FpfcSettings() if settings is None else settings,
+                   swing_force=design.hydraulics.swing_force_fraction)
 
     @property
     def reach(self) -> float:
@@ -434,13 +445,15 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
+    scales: list[Any] = []
     for leg, change in zip(LEGS, changes, strict=True):
         new, cmd, rate = _leg_step(m, model, leg, t, dt, s, u, trig, use_contact, change)
         new_state += new
         commands += cmd
         rates += rate
+        scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
     new_state += level
-    return new_state, commands + rates + [active] + list(changes)
+    return new_state, commands + rates + [active] + list(changes) + scales
 
 
 def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
@@ -538,7 +551,12 @@ def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
     n = len(LEGS) * len(CYLINDERS)
     shape = out.shape[:-1]
     return (out[..., :n].reshape((*shape, 4, 3)), out[..., n:2 * n].reshape((*shape, 4, 3)),
-            out[..., 2 * n], out[..., 2 * n + 1:])
+            out[..., 2 * n], out[..., 2 * n + 1:2 * n + 1 + len(LEGS)])
+
+
+def force_scales(outputs: ArrayLike) -> Array:
+    """The four legs' force scales (share of the cylinders' force limits), shape (..., 4)."""
+    return np.asarray(outputs, dtype=float)[..., -len(LEGS):]
 
 
 @lru_cache(maxsize=16)

@@ -249,9 +249,12 @@ class Hydraulics:
 
     Attributes:
         bandwidth: First-order tracking bandwidth of a cylinder position servo [1/s].
+        swing_force_fraction: Share of the cylinders' force limits a swinging leg may use
+            (a pressure-reducing valve the controller switches in swing; 1: off).
     """
 
     bandwidth: float = field(metadata=_meta("bandwidth_per_s", "1/s", "positive"))
+    swing_force_fraction: float = field(metadata=_meta(None, "", "fraction"))
 
 
 @dataclass(frozen=True)

@@ -197,6 +197,8 @@ def _check_number(number: float, check: str, unit: str, source: str, key: str) -
         raise DesignError(f"expected a positive value in {unit}, got {number!r}", source, key)
     if check == "nonnegative" and number < 0.0:
         raise DesignError(f"expected a value >= 0 in {unit}, got {number!r}", source, key)
+    if check == "fraction" and not 0.0 < number <= 1.0:
+        raise DesignError(f"expected a fraction in (0, 1], got {number!r}", source, key)
     if check == "duty_factor" and not 0.75 <= number < 1.0:
         raise DesignError(
             f"expected a duty factor in [0.75, 1) for a crawl (at most one foot in the air), "

@@ -33,6 +33,7 @@ from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.plan import plan_gait
 from quadcrawl.validation.margins import design_gait
+from quadcrawl.validation.servo import N_JOINTS
 
 Array = NDArray[np.float64]
 
@@ -45,6 +46,8 @@ CONTROLLERS: dict[str, tuple[float, float] | None] = {
 }
 
 _N = len(LEGS) * len(CYLINDERS)
+#: Joints driven by a cylinder, first in each leg's ``JOINTS`` (abduction, hip, knee).
+_CYLINDER_JOINTS = len(CYLINDERS)
 
 
 def check_controller(name: str) -> str:
@@ -77,11 +80,15 @@ class Controller:
         name: Its name in :data:`CONTROLLERS`.
         backend: What computes the commands: ``"plan"``, ``"c"``, ``"casadi"``.
         attitude_active: 1.0 while the attitude law acts (the last tick), else 0.0.
+        force_scale: Share of each joint motor's torque limit the controller allows (the
+            last tick; 16 entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's
+            ``<leg>_force_scale`` on the three cylinder joints, 1 on the ankle.
     """
 
     name = ""
     backend = ""
     attitude_active = 0.0
+    force_scale: Array = np.ones(N_JOINTS)
 
     def start(self) -> None:
         """Reset the controller's state to the start of the gait (t = 0)."""
@@ -156,11 +163,14 @@ class FpfcLoop(Controller):
         self._commands = slice(out[f"{first}_cmd"], out[f"{last}_cmd"] + 1)
         self._rates = slice(out[f"{first}_rate"], out[f"{last}_rate"] + 1)
         self._active = out["attitude_active"]
+        self._scales = slice(out[f"{LEGS[0]}_force_scale"], out[f"{LEGS[-1]}_force_scale"] + 1)
+        self.force_scale = np.ones(N_JOINTS)
         self._state = self._functions.fpfc_initial_state(0.0)
 
     def start(self) -> None:  # noqa: D102
         self._state = self._functions.fpfc_initial_state(0.0)
         self.attitude_active = 0.0
+        self.force_scale[:] = 1.0
 
     def step(self, k: int, t: float, roll: float, pitch: float, forces: list[float],
              lengths: Array) -> tuple[Array, Array]:
@@ -174,6 +184,8 @@ class FpfcLoop(Controller):
         u[self._lengths] = lengths
         self._state, out = self._functions.fpfc_step(self._state, u)
         self.attitude_active = float(out[self._active])
+        scale = self.force_scale.reshape(len(LEGS), -1)
+        scale[:, :_CYLINDER_JOINTS] = np.asarray(out[self._scales])[:, None]
         return out[self._commands], out[self._rates]
 
 

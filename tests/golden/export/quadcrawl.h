@@ -3,7 +3,7 @@
  * Public C API of the generated quadcrawl controller.
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:3c3f4bcf46738c05
+ * Design hash: sha256:0267545815a046f4
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
@@ -81,7 +81,7 @@ extern "C" {
 #define QUADCRAWL_INPUT_USE_CONTACT 19  /* [flag] 1: obstacle and hole handling on */
 #define QUADCRAWL_INPUT_USE_ATTITUDE 20  /* [flag] 1: attitude law (eqs 37-44) on */
 
-#define QUADCRAWL_N_OUTPUT 29
+#define QUADCRAWL_N_OUTPUT 33
 #define QUADCRAWL_OUTPUT_LF_CY_UP_CMD 0  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_DN_CMD 1  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_SW_CMD 2  /* [m] cylinder length command */
@@ -111,6 +111,10 @@ extern "C" {
 #define QUADCRAWL_OUTPUT_RF_DL 26  /* [m] leg-length change of the attitude law (positive: longer) */
 #define QUADCRAWL_OUTPUT_LB_DL 27  /* [m] leg-length change of the attitude law (positive: longer) */
 #define QUADCRAWL_OUTPUT_RB_DL 28  /* [m] leg-length change of the attitude law (positive: longer) */
+#define QUADCRAWL_OUTPUT_LF_FORCE_SCALE 29  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
+#define QUADCRAWL_OUTPUT_RF_FORCE_SCALE 30  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
+#define QUADCRAWL_OUTPUT_LB_FORCE_SCALE 31  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
+#define QUADCRAWL_OUTPUT_RB_FORCE_SCALE 32  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
 
 /* Leg kinematics of the paper (eqs 1-25), the same for all four legs. Positions are in
  * the paper's leg frame: origin at the hip, x forward, z toward the ground, y to the

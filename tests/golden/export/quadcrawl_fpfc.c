@@ -3,7 +3,7 @@
  * CasADi 3.8.2 C99 code of: fpfc_initial_state, fpfc_step.
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:3c3f4bcf46738c05
+ * Design hash: sha256:0267545815a046f4
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
@@ -77,7 +77,7 @@ CASADI_SYMBOL_EXPORT int quadcrawl_fpfc__casadi_real_size(void) { return (int) s
 static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {35, 1, 1};
 static const casadi_int casadi_s2[3] = {21, 1, 1};
-static const casadi_int casadi_s3[3] = {29, 1, 1};
+static const casadi_int casadi_s3[3] = {33, 1, 1};
 
 /* qc_fpfc_initial_state:(t)->(state[35]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -236,7 +236,7 @@ CASADI_SYMBOL_EXPORT int qc_fpfc_initial_state_work_bytes(casadi_int *sz_arg, ca
   return 0;
 }
 
-/* qc_fpfc_step:(state[35],inputs[21])->(new_state[35],outputs[29]) */
+/* qc_fpfc_step:(state[35],inputs[21])->(new_state[35],outputs[33]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -2232,8 +2232,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(!a131);
   a025=(a001<a002);
   a006=(a006*a062);
-  a009=(a009?a006:0);
-  a052=(a052?a009:0);
+  a006=(a009?a006:0);
+  a052=(a052?a006:0);
   a015=(a015?a052:0);
   a015=(a057-a015);
   a052=(a043*a019);
@@ -2382,8 +2382,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=(!a120);
   a144=(a001<a002);
   a053=(a053*a087);
-  a068=(a068?a053:0);
-  a079=(a079?a068:0);
+  a053=(a068?a053:0);
+  a079=(a079?a053:0);
   a073=(a073?a079:0);
   a073=(a085-a073);
   a079=(a043*a077);
@@ -2532,8 +2532,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a160=(!a160);
   a158=(a001<a002);
   a078=(a078*a108);
-  a090=(a090?a078:0);
-  a101=(a101?a090:0);
+  a078=(a090?a078:0);
+  a101=(a101?a078:0);
   a095=(a095?a101:0);
   a095=(a106-a095);
   a101=(a043*a099);
@@ -2682,8 +2682,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a175=(!a175);
   a002=(a001<a002);
   a100=(a100*a060);
-  a111=(a111?a100:0);
-  a034=(a034?a111:0);
+  a100=(a111?a100:0);
+  a034=(a034?a100:0);
   a014=(a014?a034:0);
   a014=(a056-a014);
   a034=(a043*a119);
@@ -2755,6 +2755,19 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][26]=a150;
   if (res[1]!=0) res[1][27]=a161;
   if (res[1]!=0) res[1][28]=a030;
+  a030=6.9999999999999996e-01;
+  a009=(a009?a030:0);
+  a009=(a003-a009);
+  if (res[1]!=0) res[1][29]=a009;
+  a068=(a068?a030:0);
+  a068=(a003-a068);
+  if (res[1]!=0) res[1][30]=a068;
+  a090=(a090?a030:0);
+  a090=(a003-a090);
+  if (res[1]!=0) res[1][31]=a090;
+  a111=(a111?a030:0);
+  a003=(a003-a111);
+  if (res[1]!=0) res[1][32]=a003;
   return 0;
 }
 

@@ -2,7 +2,7 @@
 # Dependency-free NumPy module of the exported functions (needs only numpy).
 # Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
 # Source: <reference>
-# Design hash: sha256:3c3f4bcf46738c05
+# Design hash: sha256:0267545815a046f4
 # FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
 #   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
 #   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
@@ -975,7 +975,7 @@ def _fpfc_step(x0, x1):
     arg1 = _vector(x1, 21, 'inputs')
     shape = np.broadcast_shapes(arg0.shape[:-1], arg1.shape[:-1])
     res0 = np.empty(shape + (35,))
-    res1 = np.empty(shape + (29,))
+    res1 = np.empty(shape + (33,))
     with np.errstate(all='ignore'):
         w0 = arg1[..., 0]
         res0[..., 0] = w0
@@ -2955,8 +2955,8 @@ def _fpfc_step(x0, x1):
         w131 = (w131 == 0) * 1.0
         w25 = (w1 < w2) * 1.0
         w6 = w6 * w62
-        w9 = np.where(w9 != 0, w6, 0.0)
-        w52 = np.where(w52 != 0, w9, 0.0)
+        w6 = np.where(w9 != 0, w6, 0.0)
+        w52 = np.where(w52 != 0, w6, 0.0)
         w15 = np.where(w15 != 0, w52, 0.0)
         w15 = w57 - w15
         w52 = w43 * w19
@@ -3105,8 +3105,8 @@ def _fpfc_step(x0, x1):
         w120 = (w120 == 0) * 1.0
         w144 = (w1 < w2) * 1.0
         w53 = w53 * w87
-        w68 = np.where(w68 != 0, w53, 0.0)
-        w79 = np.where(w79 != 0, w68, 0.0)
+        w53 = np.where(w68 != 0, w53, 0.0)
+        w79 = np.where(w79 != 0, w53, 0.0)
         w73 = np.where(w73 != 0, w79, 0.0)
         w73 = w85 - w73
         w79 = w43 * w77
@@ -3255,8 +3255,8 @@ def _fpfc_step(x0, x1):
         w160 = (w160 == 0) * 1.0
         w158 = (w1 < w2) * 1.0
         w78 = w78 * w108
-        w90 = np.where(w90 != 0, w78, 0.0)
-        w101 = np.where(w101 != 0, w90, 0.0)
+        w78 = np.where(w90 != 0, w78, 0.0)
+        w101 = np.where(w101 != 0, w78, 0.0)
         w95 = np.where(w95 != 0, w101, 0.0)
         w95 = w106 - w95
         w101 = w43 * w99
@@ -3405,8 +3405,8 @@ def _fpfc_step(x0, x1):
         w175 = (w175 == 0) * 1.0
         w2 = (w1 < w2) * 1.0
         w100 = w100 * w60
-        w111 = np.where(w111 != 0, w100, 0.0)
-        w34 = np.where(w34 != 0, w111, 0.0)
+        w100 = np.where(w111 != 0, w100, 0.0)
+        w34 = np.where(w34 != 0, w100, 0.0)
         w14 = np.where(w14 != 0, w34, 0.0)
         w14 = w56 - w14
         w34 = w43 * w119
@@ -3478,13 +3478,26 @@ def _fpfc_step(x0, x1):
         res1[..., 26] = w150
         res1[..., 27] = w161
         res1[..., 28] = w30
+        w30 = np.float64(0.7)
+        w9 = np.where(w9 != 0, w30, 0.0)
+        w9 = w3 - w9
+        res1[..., 29] = w9
+        w68 = np.where(w68 != 0, w30, 0.0)
+        w68 = w3 - w68
+        res1[..., 30] = w68
+        w90 = np.where(w90 != 0, w30, 0.0)
+        w90 = w3 - w90
+        res1[..., 31] = w90
+        w111 = np.where(w111 != 0, w30, 0.0)
+        w3 = w3 - w111
+        res1[..., 32] = w3
     return (res0, res1,)
 
 
 STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_unloaded', 'LF_climb', 'LF_hold', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_unloaded', 'RF_climb', 'RF_hold', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_unloaded', 'LB_climb', 'LB_hold', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_unloaded', 'RB_climb', 'RB_hold', 'RB_swing', 'level_roll', 'level_pitch')
 INPUT_NAMES = ('t', 'roll', 'pitch', 'LF_force', 'RF_force', 'LB_force', 'RB_force', 'LF_cy_up', 'LF_cy_dn', 'LF_cy_sw', 'RF_cy_up', 'RF_cy_dn', 'RF_cy_sw', 'LB_cy_up', 'LB_cy_dn', 'LB_cy_sw', 'RB_cy_up', 'RB_cy_dn', 'RB_cy_sw', 'use_contact', 'use_attitude')
-OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl')
-DESIGN_HASH = 'sha256:3c3f4bcf46738c05'
+OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl', 'LF_force_scale', 'RF_force_scale', 'LB_force_scale', 'RB_force_scale')
+DESIGN_HASH = 'sha256:0267545815a046f4'
 
 
 def leg_ik(p):
