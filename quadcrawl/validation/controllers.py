@@ -80,15 +80,15 @@ class Controller:
         name: Its name in :data:`CONTROLLERS`.
         backend: What computes the commands: ``"plan"``, ``"c"``, ``"casadi"``.
         attitude_active: 1.0 while the attitude law acts (the last tick), else 0.0.
-        force_scale: Share of each joint motor's torque limit the controller allows (the
-            last tick; 16 entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's
-            ``<leg>_force_scale`` on the three cylinder joints, 1 on the ankle.
     """
 
     name = ""
     backend = ""
     attitude_active = 0.0
-    force_scale: Array = np.ones(N_JOINTS)
+    #: Share of each joint motor's torque limit the controller allows (the last tick; 16
+    #: entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's ``<leg>_force_scale``
+    #: on the three cylinder joints, 1 on the ankle. The plan runs at full force.
+    force_scale = np.ones(N_JOINTS)
 
     def start(self) -> None:
         """Reset the controller's state to the start of the gait (t = 0)."""
