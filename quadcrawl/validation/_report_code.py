@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import functools
 import tempfile
 import time
 from pathlib import Path
@@ -25,7 +24,6 @@ from quadcrawl.validation.margins import design_gait
 EXPORT_TOLERANCE = 1e-12
 
 
-@functools.lru_cache(maxsize=4)
 # --- Stage 1: derive ------------------------------------------------------------------
 
 
