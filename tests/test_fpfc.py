@@ -335,7 +335,7 @@ def test_a_swing_foot_held_by_an_obstacle_face_climbs(design, controller, gait):
     blend = float(_blend(progress)[0])
     assert lift[0] - lift[1] == pytest.approx(s.climb_speed * 0.001 * (1 - blend), abs=1e-9)
     # held: the foot stops advancing over the ground (the body still walks on)
-    advance = gait.foot("LF", t, "body")[1][0] + gait.step_length / gait.period
+    advance = gait.foot("LF", t, "body")[1][0] + gait.body_speed
     assert advance > 0.1
     assert feet[0][0] - feet[1][0] == pytest.approx(-advance * 0.001, abs=1e-9)
     assert held[SI["LF_hold"]] * (1 - blend) == pytest.approx(advance * 0.001)

@@ -305,7 +305,7 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
 
 def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
              inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
-             progress: Any, ground_z: Any, advance: Any) -> dict[str, Any]:
+             progress: Any, ground_z: Any, advance: Any, blend: Any) -> dict[str, Any]:
     """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
     s = model.settings
     lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
@@ -333,7 +333,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
         "climb": select(m, swing, climb, 0.0 * climb),
         "hold": select(m, swing, select(m, lift, 0.0 * dt, old["hold"])
                        + snag * dt * advance
-                       / larger(m, 1.0 - _blend(progress)[0], 0.05), 0.0 * dt),
+                       / larger(m, 1.0 - blend, 0.05), 0.0 * dt),
         "snag": snag,
         "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
         "liftoff_ground": liftoff_ground,
@@ -342,7 +342,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
     }
 
 
-def _height(m: MathBackend, model: FpfcModel, swing: Any, progress: Any,
+def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
             nominal: tuple[Any, Any], ground: tuple[Any, Any],
             new: dict[str, Any]) -> tuple[Any, Any]:
     """Return the commanded body-frame foot height [m] and its rate [m/s] (contact logic).
@@ -351,15 +351,15 @@ def _height(m: MathBackend, model: FpfcModel, swing: Any, progress: Any,
         m: The math backend.
         model: The controller's constants.
         swing: Flag: the leg swings.
-        progress: Progress through the current phase, 0 to 1.
+        profile: The swing profile of eq 31 at this tick and its rate [1/s]
+            (:func:`_blend`, the slope divided by the swing duration).
         nominal: Planned foot height and its rate.
         ground: Nominal ground height in the body frame and its rate.
         new: The leg's new contact state.
     """
     s = model.settings
     (pz, vz), (ground_z, ground_vz) = nominal, ground
-    blend, slope = _blend(progress)
-    slope = slope / model.gait.swing_duration
+    blend, slope = profile
     lifted = new["liftoff_ground"]
     climb = new["climb"]
     free = (pz + (lifted + climb) * (1.0 - blend) - s.touchdown_depth * blend,
@@ -396,13 +396,14 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
     ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
-    advance = vx + gait.step_length / gait.period  # world-frame foot speed [m/s]
-    new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance)
-    z, z_rate = _height(m, model, swing, progress, (pz, vz), ground, new)
+    advance = vx + gait.body_speed  # the foot's speed over the ground [m/s]
     blend, slope = _blend(progress)
+    profile = (blend, slope / gait.swing_duration)
+    new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance,
+                   blend)
+    z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new)
     x = select(m, use_contact, px - new["hold"] * (1.0 - blend), px)
-    x_rate = select(m, use_contact, vx - new["snag"] * advance
-                    + new["hold"] * slope / gait.swing_duration, vx)
+    x_rate = select(m, use_contact, vx - new["snag"] * advance + new["hold"] * profile[1], vx)
     z = select(m, use_contact, z, pz) - change
     z_rate = select(m, use_contact, z_rate, vz)
     commands, rates = _cylinders(m, model, leg, (x, py, z), (x_rate, vy, z_rate))
