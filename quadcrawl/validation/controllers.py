@@ -165,6 +165,8 @@ class FpfcLoop(Controller):
         self._active = out["attitude_active"]
         self._scales = slice(out[f"{LEGS[0]}_force_scale"], out[f"{LEGS[-1]}_force_scale"] + 1)
         self.force_scale = np.ones(N_JOINTS)
+        # the cylinder joints of each leg, a view into force_scale written every tick
+        self._cylinder_scales = self.force_scale.reshape(len(LEGS), -1)[:, :_CYLINDER_JOINTS]
         self._state = self._functions.fpfc_initial_state(0.0)
 
     def start(self) -> None:  # noqa: D102
@@ -184,8 +186,7 @@ class FpfcLoop(Controller):
         u[self._lengths] = lengths
         self._state, out = self._functions.fpfc_step(self._state, u)
         self.attitude_active = float(out[self._active])
-        scale = self.force_scale.reshape(len(LEGS), -1)
-        scale[:, :_CYLINDER_JOINTS] = np.asarray(out[self._scales])[:, None]
+        self._cylinder_scales[:] = np.asarray(out[self._scales])[:, None]
         return out[self._commands], out[self._rates]
 
 

@@ -364,8 +364,8 @@ class _Run:
             t3 = clock()
             servo.actuate()
             t4 = clock()
-            robot.apply(targets.tolist(), (limits * control.force_scale).tolist(),
-                        reactions.tolist())
+            limits *= control.force_scale  # the servo rewrites limits every tick
+            robot.apply(targets.tolist(), limits.tolist(), reactions.tolist())
             t5 = clock()
             rec.roll[k] = roll
             rec.pitch[k] = pitch
