@@ -29,7 +29,7 @@ import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from quadcrawl.design import PAPER_SEQUENCE, load_design
+from quadcrawl.design import PAPER_ATTITUDE_LAW, PAPER_SEQUENCE, load_design
 from quadcrawl.validation import simulation
 from quadcrawl.validation.controllers import with_sequence
 from quadcrawl.validation.simulation import simulate
@@ -38,9 +38,8 @@ from quadcrawl.validation.simulation import simulate
 DURATION = 38.0
 
 
-#: Design changes of the command-line flags.
+#: Design change of --fixed-body (--paper-law: PAPER_ATTITUDE_LAW).
 FIXED_BODY = {"stability.sway": False}
-PAPER_LAW = {"fpfc.theta1_deg": 5.0, "fpfc.theta2_deg": 5.0, "fpfc.level_rate": 0.0}
 
 
 def _design(overrides: dict, sequence: tuple[str, ...] | None = None):
@@ -111,8 +110,8 @@ def paper(overrides: dict, iterations: int, workers: int, controllers: tuple[str
 
 def unstable(workers: int) -> None:
     jobs = [(f"paper order, no sway, {controller}", FIXED_BODY, PAPER_SEQUENCE, terrain,
-             controller,
-             None, 0) for terrain in ("flat", "paper-humps")
+             controller, None, 0)
+            for terrain in ("flat", "paper-humps")
             for controller in ("none", "contact", "attitude", "fpfc")]
     for label, result in _run_all(jobs, workers):
         print(_row(label + " " + result.info["terrain"]["name"], result), flush=True)
@@ -150,7 +149,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=0)
     args = parser.parse_args()
     overrides = {**(FIXED_BODY if args.fixed_body else {}),
-                 **(PAPER_LAW if args.paper_law else {})}
+                 **(dict(PAPER_ATTITUDE_LAW) if args.paper_law else {})}
     if args.what in ("rtf", "all"):
         rtf(args.repeat)
     if args.what in ("paper", "all"):

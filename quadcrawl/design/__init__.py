@@ -3,6 +3,7 @@
 from quadcrawl.design.design import (
     LEGS,
     MCGHEE_FRANK_SEQUENCE,
+    PAPER_ATTITUDE_LAW,
     PAPER_SEQUENCE,
     Body,
     Cylinder,
@@ -22,6 +23,7 @@ from quadcrawl.design.loader import load_design, reference_toml
 __all__ = [
     "LEGS",
     "MCGHEE_FRANK_SEQUENCE",
+    "PAPER_ATTITUDE_LAW",
     "PAPER_SEQUENCE",
     "Body",
     "Cylinder",

@@ -26,6 +26,11 @@ PAPER_SEQUENCE: tuple[str, ...] = ("LF", "LB", "RF", "RB")
 #: LB, LF, RB, RF (hind before fore on each side).
 MCGHEE_FRANK_SEQUENCE: tuple[str, ...] = ("LF", "RB", "RF", "LB")
 
+#: Overrides (dotted keys, for ``load_design``) that give the paper's attitude law alone:
+#: its 5 deg thresholds and no levelling integral (the reference uses 2 deg and 1 1/s).
+PAPER_ATTITUDE_LAW: tuple[tuple[str, float], ...] = (
+    ("fpfc.theta1_deg", 5.0), ("fpfc.theta2_deg", 5.0), ("fpfc.level_rate", 0.0))
+
 
 def _meta(toml: str | None = None, unit: str = "", check: str = "finite") -> dict[str, Any]:
     """Field metadata: TOML key (if it differs), unit as written in TOML, check name."""
