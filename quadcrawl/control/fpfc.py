@@ -66,7 +66,7 @@ positive up [m], in the level (yaw-only) frame of the body centre.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from math import cos, isfinite
 from typing import Any
@@ -164,6 +164,11 @@ def describe(name: str) -> tuple[str, str]:
     raise KeyError(name)
 
 
+def _setting(default: float, unit: str, progress: bool = False) -> Any:
+    """A field of :class:`FpfcSettings` with its unit (``progress``: a value in [0, 1])."""
+    return field(default=default, metadata={"unit": unit, "progress": progress})
+
+
 @dataclass(frozen=True)
 class FpfcSettings:
     """Constants of the step that the design file does not hold.
@@ -183,29 +188,31 @@ class FpfcSettings:
         level_limit: Largest levelling integral [rad].
     """
 
-    touchdown_depth: float = 0.01
-    hole_speed: float = 0.15
-    hole_depth: float = 0.08
-    latch_progress: float = 0.5
-    max_dt: float = 0.05
-    seek_speed: float = 0.1
-    seek_delay: float = 0.15
-    snag_progress: float = 0.1
-    climb_speed: float = 0.6
-    level_limit: float = 0.1
+    touchdown_depth: float = _setting(0.01, "m")
+    hole_speed: float = _setting(0.15, "m/s")
+    hole_depth: float = _setting(0.08, "m")
+    latch_progress: float = _setting(0.5, "", progress=True)
+    max_dt: float = _setting(0.05, "s")
+    seek_speed: float = _setting(0.1, "m/s")
+    seek_delay: float = _setting(0.15, "s")
+    snag_progress: float = _setting(0.1, "", progress=True)
+    climb_speed: float = _setting(0.6, "m/s")
+    level_limit: float = _setting(0.1, "rad")
 
     def __post_init__(self) -> None:
-        for name in ("touchdown_depth", "hole_speed", "hole_depth", "max_dt", "seek_speed",
-                     "seek_delay", "climb_speed", "level_limit"):
-            value = getattr(self, name)
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.metadata["progress"] and not 0.0 <= value <= 1.0:
+                raise DesignError(f"expected a value in [0, 1], got {value!r}",
+                                  "<fpfc settings>", item.name)
             if not (isfinite(value) and value >= 0.0):
                 raise DesignError(f"expected a finite value >= 0, got {value!r}",
-                                  "<fpfc settings>", name)
-        for name in ("latch_progress", "snag_progress"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise DesignError(f"expected a value in [0, 1], got {value!r}",
-                                  "<fpfc settings>", name)
+                                  "<fpfc settings>", item.name)
+
+    def described(self) -> list[str]:
+        """Every setting as ``"name value unit"`` (for the generated files' headers)."""
+        return [" ".join(filter(None, (item.name, f"{getattr(self, item.name):g}",
+                                       item.metadata["unit"]))) for item in fields(self)]
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import hashlib
 import json
 import re
 import tempfile
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -102,19 +103,14 @@ class Provenance:
 
     def lines(self, what: str) -> list[str]:
         """Header lines: the marker, what the file is, the design, the settings."""
-        s = self.settings
+        settings = "FPFC settings: " + ", ".join(self.settings.described()) + "."
         return [
             f"{MARKER} (quadcrawl export): do not edit, regenerate instead.",
             what,
             f"Design: {self.name}",
             f"Source: {self.source}",
             f"Design hash: {self.digest}",
-            f"FPFC settings: touchdown_depth {s.touchdown_depth:g} m, hole_speed "
-            f"{s.hole_speed:g} m/s, hole_depth {s.hole_depth:g} m,",
-            f"  latch_progress {s.latch_progress:g}, max_dt {s.max_dt:g} s, seek_speed "
-            f"{s.seek_speed:g} m/s, seek_delay {s.seek_delay:g} s,",
-            f"  snag_progress {s.snag_progress:g}, climb_speed {s.climb_speed:g} m/s, "
-            f"level_limit {s.level_limit:g} rad.",
+            *textwrap.wrap(settings, 84, subsequent_indent="  "),
             f"Gait: {self.gait}.",
         ]
 
