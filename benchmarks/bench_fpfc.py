@@ -70,7 +70,9 @@ int main(int argc, char** argv) {{
     inputs[QUADCRAWL_INPUT_PITCH] = -0.7e-3 * (double)(i % 300 - 150);
     for (leg = 0; leg < 4; ++leg) {{
       inputs[QUADCRAWL_INPUT_LF_FORCE + leg] =
-          state[QUADCRAWL_STATE_LF_SWING + 5 * leg] > 0.5 ? 0.0 : 800.0;
+          state[QUADCRAWL_STATE_LF_SWING + leg * (QUADCRAWL_STATE_RF_SWING -
+                                                  QUADCRAWL_STATE_LF_SWING)]
+              > 0.5 ? 0.0 : 800.0;
       for (k = 0; k < 3; ++k)
         inputs[QUADCRAWL_INPUT_LF_CY_UP + 3 * leg + k] =
             outputs[QUADCRAWL_OUTPUT_LF_CY_UP_CMD + 3 * leg + k];
