@@ -88,13 +88,33 @@ class Cylinder:
         min: Fully retracted pin-to-pin length [m].
         max: Fully extended pin-to-pin length [m].
         max_speed: Largest rod speed [m/s].
-        max_force: Largest rod force, either direction [N].
+        max_force: Largest rod force, either direction [N]; in TOML it may be left out,
+            then it is the piston area times ``hydraulics.supply_pressure``.
+        bore: Piston (bore) diameter [m].
+        rod: Rod diameter [m], smaller than the bore.
     """
 
     min: float = _length()
     max: float = _length()
     max_speed: float = field(metadata=_meta(None, "m/s", "positive"))
     max_force: float = field(metadata=_meta(None, "N", "positive"))
+    bore: float = _length()
+    rod: float = _length()
+
+    @property
+    def stroke(self) -> float:
+        """Stroke, extended minus retracted pin-to-pin length [m]."""
+        return self.max - self.min
+
+    @property
+    def piston_area(self) -> float:
+        """Area the oil pushes on when the rod extends [m^2]: pi bore^2 / 4."""
+        return math.pi * self.bore**2 / 4
+
+    @property
+    def annulus_area(self) -> float:
+        """Area the oil pushes on when the rod retracts [m^2]: pi (bore^2 - rod^2) / 4."""
+        return math.pi * (self.bore**2 - self.rod**2) / 4
 
 
 @dataclass(frozen=True)
@@ -250,16 +270,22 @@ class Stability:
 
 @dataclass(frozen=True)
 class Hydraulics:
-    """Servo model of the cylinders for simulation.
+    """The hydraulic supply and the servo model of the cylinders for simulation.
 
     Attributes:
         bandwidth: First-order tracking bandwidth of a cylinder position servo [1/s].
         swing_force_fraction: Share of the cylinders' force limits a swinging leg may use
             (a pressure-reducing valve the controller switches in swing; 1: off).
+        supply_pressure: Pump (supply) pressure [Pa]; with the bores it gives the default
+            force limits and the hydraulic power.
+        dead_length: Length of a cylinder that is not stroke (gland, piston, pin eyes) [m]:
+            a retracted length must hold the stroke plus this.
     """
 
     bandwidth: float = field(metadata=_meta("bandwidth_per_s", "1/s", "positive"))
     swing_force_fraction: float = field(metadata=_meta(None, "", "fraction"))
+    supply_pressure: float = field(metadata=_meta(None, "Pa", "positive"))
+    dead_length: float = _length()
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,10 @@ else:  # pragma: no cover
 
 REFERENCE_SOURCE = "<reference>"
 FPFC_MODES = ("derived", "paper")
+#: Keys a file may give although the reference leaves them out (their default is derived).
+OPTIONAL_KEYS = frozenset(f"cylinders.{name}.max_force" for name in ("up", "dn", "sw"))
+#: Slack [m] of the retracted-length check (float rounding of min + stroke).
+LENGTH_TOLERANCE = 1e-9
 
 
 def reference_toml() -> dict[str, Any]:
@@ -97,7 +101,9 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
     """Merge ``update`` into ``base`` in place; every key must already exist in ``base``."""
     for key, value in update.items():
         dotted = f"{prefix}{key}"
-        if key not in base:
+        if key not in base and dotted in OPTIONAL_KEYS:
+            base[key] = copy.deepcopy(value)
+        elif key not in base:
             known = ", ".join(sorted(base))
             raise DesignError(f"unknown key (expected one of: {known})", source, dotted)
         if isinstance(base[key], dict):
@@ -110,6 +116,7 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
 
 def design_from_dict(data: dict[str, Any], source: str) -> Design:
     """Build and validate a Design from a complete TOML dictionary."""
+    _default_max_forces(data, source)
     design = _build(Design, data, source, "")
     design = dataclasses.replace(design, source=source)
     _check_cylinders(design, source)
@@ -224,8 +231,33 @@ def _sequence(value: Any, source: str, key: str) -> tuple[str, ...]:
     return tuple(value)
 
 
+def _default_max_forces(data: dict[str, Any], source: str) -> None:
+    """Fill a cylinder's missing ``max_force`` with piston area x supply pressure [N]."""
+    tables = data.get("cylinders")
+    if not isinstance(tables, dict):
+        return
+    for name, table in tables.items():
+        if not isinstance(table, dict) or "max_force" in table:
+            continue
+        key = f"cylinders.{name}"
+        hydraulics = data.get("hydraulics")
+        if "bore" not in table:
+            raise DesignError("missing key (needed for the default max_force)", source,
+                              f"{key}.bore")
+        if not isinstance(hydraulics, dict) or "supply_pressure" not in hydraulics:
+            raise DesignError(f"missing key (needed for the default {key}.max_force)",
+                              source, "hydraulics.supply_pressure")
+        bore = _number(table["bore"], source, f"{key}.bore", "m")
+        pressure = _number(hydraulics["supply_pressure"], source,
+                           "hydraulics.supply_pressure", "Pa")
+        bore = _check_number(bore, "positive", "m", source, f"{key}.bore")
+        pressure = _check_number(pressure, "positive", "Pa", source,
+                                 "hydraulics.supply_pressure")
+        table["max_force"] = math.pi * bore**2 / 4 * pressure
+
+
 def _check_cylinders(design: Design, source: str) -> None:
-    """Strokes must be ordered and reachable by the triangle of their mounts."""
+    """Strokes ordered, reachable by the mount triangles, held by the body; rod < bore."""
     leg = design.leg
     sides = {"up": (leg.D_up, leg.D_h), "dn": (leg.D_dn, leg.D_h),
              "sw": (leg.D_dn_s, leg.D_up_s)}
@@ -242,3 +274,14 @@ def _check_cylinders(design: Design, source: str) -> None:
                 f"stroke [{cylinder.min}, {cylinder.max}] m must lie strictly inside "
                 f"({lowest:.6g}, {highest:.6g}) m, the lengths the mount triangle can take "
                 "(law of cosines, eqs 12-14)", source, key)
+        if cylinder.rod >= cylinder.bore:
+            raise DesignError(
+                f"expected rod < bore, got rod = {cylinder.rod} m, bore = {cylinder.bore} m",
+                source, f"{key}.rod")
+        dead = design.hydraulics.dead_length
+        if cylinder.min + LENGTH_TOLERANCE < cylinder.stroke + dead:
+            raise DesignError(
+                f"retracted length min = {cylinder.min} m cannot hold the stroke "
+                f"{cylinder.stroke:.6g} m plus the dead length {dead} m "
+                f"(hydraulics.dead_length): expected min >= {cylinder.stroke + dead:.6g} m",
+                source, f"{key}.min")
