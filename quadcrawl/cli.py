@@ -26,6 +26,8 @@ COMMANDS: dict[str, str] = {
     "export": "generate C (and NumPy) code of the leg kinematics, foot plan and FPFC step",
     "trajectory": "plan the crawl gait: CSV, figures (Figs 4-6), cylinder plan, feasibility",
     "margins": "static stability margins (Pinocchio COM), body sway, crawl sequence study",
+    "hydraulics": "cylinder forces, oil flow and pump power along the design's gait",
+    "optimize": "cylinder mounts, strokes and bores by IPOPT over the leg equations",
     "simulate": "crawl over humps and holes in PyBullet with and without FPFC (Figs 8-10)",
     "report": "run the whole pipeline on a design and write one self-contained HTML page",
     "sweep": "run a study over gains, payloads, terrains and controllers; report it",

@@ -77,3 +77,7 @@ class StudyError(LocatedError):
     """A study (parameter sweep) description is invalid, e.g. ``parameters.fpfc.delta1``."""
 
     default_source = "<study>"
+
+
+class OptimisationError(QuadcrawlError):
+    """A design optimisation has no feasible answer or its answer failed the recheck."""

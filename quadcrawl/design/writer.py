@@ -1,0 +1,68 @@
+"""A design as a complete, commented TOML file that :func:`~quadcrawl.design.load_design` reads.
+
+Every table and key of :class:`~quadcrawl.design.design.Design` is written, in the
+dataclasses' order, with the unit of each value as a comment (angles back in degrees,
+the ``_deg`` keys). ``notes`` adds a comment to chosen dotted keys (e.g. what an
+optimiser changed). The first line carries :data:`quadcrawl.output.MARKER`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from typing import Any
+
+from quadcrawl.design.design import Design
+from quadcrawl.output import MARKER
+
+_DEGREES = ("angle", "positive_angle")
+
+
+def _value(value: Any, check: str) -> str:
+    if check in _DEGREES:
+        return repr(round(math.degrees(value), 12))
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_value(v, "") for v in value) + "]"
+    return repr(float(value))
+
+
+def _lines(obj: Any, prefix: str, notes: dict[str, str]) -> list[str]:
+    lines: list[str] = []
+    tables: list[tuple[str, Any]] = []
+    for f in dataclasses.fields(obj):
+        meta = f.metadata
+        if meta.get("check") == "internal":
+            continue
+        key = meta.get("toml") or f.name
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            tables.append((key, value))
+            continue
+        comment = [meta.get("unit", "")] if meta.get("unit") else []
+        if prefix + key in notes:
+            comment.append(notes[prefix + key])
+        tail = f"   # {'; '.join(comment)}" if comment else ""
+        lines.append(f"{key} = {_value(value, meta.get('check', ''))}{tail}")
+    for key, value in tables:
+        lines += ["", f"[{prefix}{key}]"]
+        lines += _lines(value, f"{prefix}{key}.", notes)
+    return lines
+
+
+def design_toml(design: Design, command: str, notes: dict[str, str] | None = None) -> str:
+    """The whole design as TOML text (SI units, degrees for ``_deg`` keys).
+
+    Args:
+        design: The design.
+        command: What wrote it, for the header (e.g. ``"quadcrawl optimize"``).
+        notes: Comments for dotted keys (``"leg.D_h"``), appended to the unit comment.
+    """
+    head = [f"# {MARKER} ({command}) from {design.source}.",
+            "# A complete design: every key is given; units as commented (SI, angles in deg).",
+            "# Load it with --design; keys this file leaves out come from the reference robot."]
+    return "\n".join([*head, "", *_lines(design, "", notes or {})]) + "\n"

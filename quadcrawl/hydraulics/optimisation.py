@@ -1,0 +1,644 @@
+r"""Cylinder mounts, strokes and bores by IPOPT over the paper's leg equations.
+
+The decision variables are design keys (:data:`MOUNT_KEYS`, :data:`STROKE_KEYS`,
+:data:`BORE_KEYS`): the mount distances and angles of eqs 9-14, the strokes, and for
+``peak_flow`` the bores (each rod scaled with its bore). The gait, the masses and the
+link lengths stay, so the foot motion and the quasi-static foot loads
+(:mod:`quadcrawl.hydraulics.loads`) are data; what changes is how the mechanism turns
+them into cylinder lengths, speeds (:math:`\dot{cy} = J v`) and rod forces
+(:math:`f = J^{-T} F`). Both come from the equations of
+:mod:`quadcrawl.kinematics.equations` evaluated with the CasADi backend, the geometry
+as symbols, so IPOPT gets exact first and second derivatives (no finite differences,
+no second copy of the kinematics).
+
+Objectives (scaled by the starting design's value):
+
+* ``peak_force``: the largest |rod force| over the stance samples (an epigraph
+  variable, plus 1 % of the per-cylinder peaks so no cylinder is left worse for free);
+* ``peak_flow``: the largest pump flow :math:`Q(t)` (smoothed :math:`\max(v, 0)`);
+* ``energy``: the mean pump flow, proportional to the energy per metre at a constant
+  supply pressure.
+
+Constraints, at the plan's samples (:data:`OPTIMISATION_RATE`) and on the workspace
+grid (:func:`workspace_points`: the gait's feet, a grid over their bounding box, and
+:data:`FPFC_ALLOWANCE` of leg-length correction up and down):
+
+* every workspace point inside the strokes with :data:`STROKE_MARGIN` to spare;
+* the beta angles of eqs 9-11 within [:data:`BETA_MARGIN`, pi - :data:`BETA_MARGIN`];
+* strokes realisable: ``min >= max - min + dead_length``, and inside the mount triangle;
+* rod forces within ``max_force`` (scaled with the bore area), speeds within ``max_speed``;
+* each variable within :data:`BOUNDS` of its starting value, and the link pins of the
+  up and dn cylinders on their links (:data:`LINK_PIN_SHARE` of 2 L at most).
+
+Several starts (the design and seeded perturbations of it); the best converged one is
+rechecked (:func:`recheck`) on a grid :data:`RECHECK_DENSITY` times denser, at every
+support event, and by the loader, the trajectory feasibility and the margins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi
+import numpy as np
+from numpy.typing import NDArray
+
+from quadcrawl.design.design import LEGS, Cylinder, Design, LegGeometry
+from quadcrawl.errors import OptimisationError, WorkspaceError
+from quadcrawl.hydraulics.flow import smooth_flow
+from quadcrawl.hydraulics.sizing import NAMES, HydraulicSizing, size_hydraulics
+from quadcrawl.kinematics.backend import CASADI
+from quadcrawl.kinematics.equations import INVERSE, evaluate
+from quadcrawl.kinematics.frames import vector_body_to_leg
+from quadcrawl.kinematics.leg import inverse_solution
+from quadcrawl.trajectory.gait import CrawlGait
+
+Array = NDArray[np.float64]
+
+#: The objectives of :func:`optimise_design`.
+OBJECTIVES: tuple[str, ...] = ("peak_force", "peak_flow", "energy")
+#: Mount geometry keys (TOML names; angles in degrees in TOML, radians inside).
+MOUNT_KEYS: tuple[str, ...] = (
+    "leg.D_h", "leg.D_up", "leg.D_dn", "leg.D_up_s", "leg.D_dn_s",
+    "leg.lambda_l_deg", "leg.lambda_s_deg", "leg.lambda_up_deg", "leg.lambda_dn_deg",
+    "leg.lambda_up_s_deg", "leg.lambda_dn_s_deg")
+#: Stroke keys.
+STROKE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.{end}" for n in NAMES
+                                     for end in ("min", "max"))
+#: Bore keys (varied by default only for ``peak_flow``).
+BORE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.bore" for n in NAMES)
+#: Names ``--vary`` accepts for groups of keys.
+GROUPS: dict[str, tuple[str, ...]] = {"mounts": MOUNT_KEYS, "strokes": STROKE_KEYS,
+                                      "bores": BORE_KEYS}
+#: Bounds of a variable: lengths in [1 - b, 1 + b] times their start, angles +- b [deg].
+BOUNDS = {"length": 0.5, "angle_deg": 30.0, "bore": 0.5}
+#: The link pins of the up and dn cylinders lie on the links (length 2 L): at most this
+#: share of 2 L from the hip.
+LINK_PIN_SHARE = 0.9
+#: Stroke left free at both ends of every workspace point [m].
+STROKE_MARGIN = 0.005
+#: Closest a beta angle may come to 0 or pi [rad] (the lever arm D sin(beta) / cy).
+BETA_MARGIN = math.radians(25.0)
+#: Leg-length correction the FPFC may add or remove on top of the gait [m].
+FPFC_ALLOWANCE = 0.07
+#: Smallest distance of a stroke end from a flat mount triangle [m].
+TRIANGLE_MARGIN = 0.01
+#: Sampling rate of the optimisation's constraints [Hz].
+OPTIMISATION_RATE = 25.0
+#: The recheck samples this many times as densely.
+RECHECK_DENSITY = 8
+#: Smoothing of |v| in the flow [m/s].
+FLOW_SMOOTHING = 1e-3
+#: Grid of the workspace box per axis (x, y, z).
+WORKSPACE_GRID = (7, 5, 7)
+#: Force scale of the constraints [N].
+FORCE_SCALE = 1e4
+
+_GEOMETRY = tuple(f.name for f in dataclasses.fields(LegGeometry))
+_IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+          "ipopt.max_iter": 300, "ipopt.tol": 1e-8}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One decision variable: a design key, its start and bounds (SI units, radians).
+
+    Attributes:
+        key: Dotted TOML key, e.g. ``"leg.D_h"`` or ``"cylinders.up.min"``.
+        start: Its value in the starting design.
+        lower: Lower bound.
+        upper: Upper bound.
+    """
+
+    key: str
+    start: float
+    lower: float
+    upper: float
+
+    @property
+    def is_angle(self) -> bool:
+        """Whether the key is an angle (degrees in TOML)."""
+        return self.key.endswith("_deg")
+
+    @property
+    def name(self) -> str:
+        """The dataclass field: ``D_h``, ``lambda_l``, ``up.min``, ``up.bore``."""
+        parts = self.key.split(".")
+        return parts[1].removesuffix("_deg") if parts[0] == "leg" else ".".join(parts[1:])
+
+
+@dataclass(frozen=True, eq=False)
+class Optimisation:
+    """The outcome of :func:`optimise_design`.
+
+    Attributes:
+        objective: The objective optimised.
+        before: The starting design.
+        after: The optimised design (loaded back from its TOML text, so fully validated).
+        toml: The optimised design as a complete, commented TOML file.
+        varied: The keys varied.
+        values: Their optimised values (TOML units: metres, degrees).
+        before_sizing: Sizing of ``before`` on the recheck grid.
+        after_sizing: Sizing of ``after`` on the recheck grid.
+        checks: The recheck's findings by name (``True``: passed), e.g. ``"feasibility"``.
+        starts: Per start: IPOPT's status and the objective reached (scaled).
+        elapsed: Wall time [s].
+    """
+
+    objective: str
+    before: Design
+    after: Design
+    toml: str
+    varied: tuple[str, ...]
+    values: dict[str, float]
+    before_sizing: HydraulicSizing
+    after_sizing: HydraulicSizing
+    checks: dict[str, Any]
+    starts: tuple[dict[str, Any], ...]
+    elapsed: float
+
+    def summary(self) -> dict[str, Any]:
+        """JSON: ``objective``, ``before``, ``after`` (figures of merit), ``varied``, ..."""
+        return {"objective": self.objective, "before": figures_of_merit(self.before_sizing),
+                "after": figures_of_merit(self.after_sizing), "varied": list(self.varied),
+                "values": self.values, "checks": self.checks, "starts": list(self.starts),
+                "elapsed_s": self.elapsed}
+
+
+def figures_of_merit(sizing: HydraulicSizing) -> dict[str, float]:
+    """The numbers a before/after table compares."""
+    s = sizing.summary()
+    out = {k: s[k] for k in ("peak_cylinder_force_n", "peak_flow_l_min", "mean_flow_l_min",
+                             "peak_power_w", "mean_power_w", "energy_per_metre_j",
+                             "cost_of_transport")}
+    for name, c in s["cylinders"].items():
+        out[f"{name}_peak_force_n"] = c["peak_force_n"]
+        out[f"{name}_peak_speed_m_s"] = c["peak_speed_m_s"]
+    return out
+
+
+# --- the decision variables ------------------------------------------------------------
+
+
+def default_keys(objective: str) -> tuple[str, ...]:
+    """Every mount and stroke key, and the bores for ``peak_flow``."""
+    return MOUNT_KEYS + STROKE_KEYS + (BORE_KEYS if objective == "peak_flow" else ())
+
+
+def resolve_keys(names: Sequence[str]) -> tuple[str, ...]:
+    """Expand group names (``mounts``, ``strokes``, ``bores``) and check every key.
+
+    Raises:
+        OptimisationError: An unknown key, naming the keys that may vary.
+    """
+    known = MOUNT_KEYS + STROKE_KEYS + BORE_KEYS
+    out: list[str] = []
+    for name in names:
+        for key in GROUPS.get(name, (name,)):
+            if key not in known:
+                raise OptimisationError(
+                    f"cannot vary {name!r}: expected a group ({', '.join(GROUPS)}) or one of "
+                    f"{', '.join(known)}")
+            if key not in out:
+                out.append(key)
+    if not out:
+        raise OptimisationError("nothing to vary: give at least one key or group")
+    return tuple(out)
+
+
+def _start_value(design: Design, key: str) -> float:
+    section, *rest = key.split(".")
+    if section == "leg":
+        return float(getattr(design.leg, rest[0].removesuffix("_deg")))
+    return float(getattr(getattr(design.cylinders, rest[0]), rest[1]))
+
+
+def variables(design: Design, keys: Sequence[str]) -> tuple[Variable, ...]:
+    """The decision variables with their bounds (:data:`BOUNDS`)."""
+    out = []
+    for key in keys:
+        start = _start_value(design, key)
+        if key.endswith("_deg"):
+            half = math.radians(BOUNDS["angle_deg"])
+            out.append(Variable(key, start, start - half, start + half))
+        else:
+            share = BOUNDS["bore" if key.endswith(".bore") else "length"]
+            upper = start * (1 + share)
+            if key in ("leg.D_up", "leg.D_dn"):
+                upper = min(upper, LINK_PIN_SHARE * 2 * design.leg.L)
+            out.append(Variable(key, start, start * (1 - share), upper))
+    return tuple(out)
+
+
+def apply_values(design: Design, values: dict[str, float]) -> Design:
+    """``design`` with the variables (field name -> SI value) set; rods follow bores."""
+    leg = dataclasses.replace(design.leg, **{k: v for k, v in values.items() if "." not in k})
+    cylinders = {}
+    for name, cylinder in zip(NAMES, design.cylinders.as_tuple(), strict=True):
+        changes = {k.split(".")[1]: v for k, v in values.items() if k.startswith(name + ".")}
+        if "bore" in changes:
+            ratio = changes["bore"] / cylinder.bore
+            changes["rod"] = cylinder.rod * ratio
+            changes["max_force"] = cylinder.max_force * ratio**2
+        cylinders[name] = dataclasses.replace(cylinder, **changes)
+    return dataclasses.replace(design, leg=leg,
+                               cylinders=dataclasses.replace(design.cylinders, **cylinders))
+
+
+# --- the problem data ------------------------------------------------------------------
+
+
+def workspace_points(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
+                     grid: tuple[int, int, int] = WORKSPACE_GRID) -> Array:
+    """Foot tips [m] (leg frame) that must stay reachable, (N, 3).
+
+    The plan's feet of all four legs (all share the leg frame) and a grid over their
+    bounding box, its z range widened by ``allowance`` both ways for the FPFC's
+    leg-length corrections.
+    """
+    feet = sizing.plan.foot_leg.position.reshape(-1, 3)
+    low, high = feet.min(axis=0), feet.max(axis=0)
+    low[2] -= allowance
+    high[2] += allowance
+    axes = [np.linspace(lo, hi, n) for lo, hi, n in zip(low, high, grid, strict=True)]
+    box = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return np.vstack([feet, box])
+
+
+def _foot_pushes(sizing: HydraulicSizing) -> Array:
+    """Force the leg pushes the ground with [N], leg axes, (T, 4, 3)."""
+    push = np.zeros((*sizing.reactions.shape, 3))
+    push[..., 2] = -sizing.reactions
+    return vector_body_to_leg(push)
+
+
+@dataclass(frozen=True, eq=False)
+class _Data:
+    stance_p: Array      # (3, S) stance foot tips [m]
+    stance_f: Array      # (3, S) pushes [N]
+    moving_p: Array      # (3, T*4) every foot tip, time-major
+    moving_v: Array      # (3, T*4) foot velocities [m/s]
+    samples: int         # T
+    workspace: Array     # (3, W)
+
+
+def problem_data(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE) -> _Data:
+    """Arrays of the optimisation, from a sizing of the starting design."""
+    plan = sizing.plan
+    contact = plan.contact
+    pushes = _foot_pushes(sizing)
+    return _Data(stance_p=plan.foot_leg.position[contact].T,
+                 stance_f=pushes[contact].T,
+                 moving_p=plan.foot_leg.position.reshape(-1, 3).T,
+                 moving_v=plan.foot_leg.velocity.reshape(-1, 3).T,
+                 samples=plan.times.size,
+                 workspace=workspace_points(sizing, allowance).T)
+
+
+# --- the CasADi model ------------------------------------------------------------------
+
+
+def point_function() -> casadi.Function:
+    """``leg_point(p, v, F, geometry) -> (cy, cy_dot, f, beta)`` from eqs 1-14.
+
+    ``geometry`` holds the :class:`LegGeometry` fields in their order; ``cy_dot = J v``
+    and ``f = J^{-T} F`` with ``J = d cy / d p`` by CasADi's automatic differentiation.
+    """
+    p, v, push = (casadi.SX.sym(n, 3) for n in ("p", "v", "F"))
+    geometry = casadi.SX.sym("geometry", len(_GEOMETRY))
+    known = {name: geometry[i] for i, name in enumerate(_GEOMETRY)}
+    known.update({"x_p": p[0], "y_p": p[1], "z_p": p[2]})
+    values = evaluate(INVERSE, CASADI, known)
+    cy = casadi.vertcat(values["cy_up"], values["cy_dn"], values["cy_sw"])
+    jac = casadi.jacobian(cy, p)
+    beta = casadi.vertcat(values["beta_up"], values["beta_dn"], values["beta_sw"])
+    return casadi.Function("leg_point", [p, v, push, geometry],
+                           [cy, jac @ v, casadi.solve(jac.T, push), beta],
+                           ["p", "v", "F", "geometry"], ["cy", "cy_dot", "f", "beta"])
+
+
+@dataclass
+class _Problem:
+    """The NLP in CasADi MX: variables, constraints by group, objective."""
+
+    design: Design
+    objective: str
+    variables: tuple[Variable, ...]
+    x: Any = None
+    extra: int = 0
+    groups: list[tuple[str, Any, float, float]] = field(default_factory=list)
+    f: Any = None
+
+    def value(self, name: str, default: float) -> Any:
+        for k, var in enumerate(self.variables):
+            if var.name == name:
+                return self.x[k]
+        return default
+
+    def constrain(self, name: str, expression: Any, lower: float = 0.0,
+                  upper: float = math.inf) -> None:
+        self.groups.append((name, casadi.vec(expression), lower, upper))
+
+
+def _cylinder_symbols(problem: _Problem, j: int) -> dict[str, Any]:
+    name = NAMES[j]
+    c: Cylinder = problem.design.cylinders.as_tuple()[j]
+    bore = problem.value(f"{name}.bore", c.bore)
+    ratio = bore / c.bore
+    return {"min": problem.value(f"{name}.min", c.min), "max": problem.value(f"{name}.max", c.max),
+            "piston": c.piston_area * ratio**2, "annulus": c.annulus_area * ratio**2,
+            "max_force": c.max_force * ratio**2, "cylinder": c}
+
+
+def build_problem(design: Design, objective: str, variables_: tuple[Variable, ...],
+                  data: _Data) -> _Problem:
+    """Assemble the NLP (see the module docstring)."""
+    problem = _Problem(design, objective, variables_)
+    extra = 4 if objective == "peak_force" else (1 if objective == "peak_flow" else 0)
+    problem.extra = extra
+    problem.x = casadi.MX.sym("x", len(variables_) + extra)
+    geometry = casadi.vertcat(*(problem.value(n, getattr(design.leg, n)) for n in _GEOMETRY))
+    point = point_function()
+    zeros = np.zeros_like(data.workspace)
+    cy_w, _, _, beta_w = point.map(data.workspace.shape[1])(data.workspace, zeros, zeros,
+                                                            geometry)
+    _, _, force, _ = point.map(data.stance_p.shape[1])(
+        data.stance_p, np.zeros_like(data.stance_p), data.stance_f, geometry)
+    _, speed, _, _ = point.map(data.moving_p.shape[1])(data.moving_p, data.moving_v,
+                                                       np.zeros_like(data.moving_p), geometry)
+    leg = {n: problem.value(n, getattr(design.leg, n)) for n in _GEOMETRY}
+    triangles = (("D_up", "D_h"), ("D_dn", "D_h"), ("D_dn_s", "D_up_s"))
+    dead = design.hydraulics.dead_length
+    flows = 0
+    for j, name in enumerate(NAMES):
+        c = _cylinder_symbols(problem, j)
+        a, b = (leg[n] for n in triangles[j])
+        problem.constrain(f"cylinders.{name}: workspace >= min + margin",
+                          cy_w[j, :] - c["min"] - STROKE_MARGIN)
+        problem.constrain(f"cylinders.{name}: workspace <= max - margin",
+                          c["max"] - STROKE_MARGIN - cy_w[j, :])
+        problem.constrain(f"beta_{name} >= {math.degrees(BETA_MARGIN):g} deg",
+                          beta_w[j, :] - BETA_MARGIN)
+        problem.constrain(f"beta_{name} <= {180 - math.degrees(BETA_MARGIN):g} deg",
+                          math.pi - BETA_MARGIN - beta_w[j, :])
+        problem.constrain(f"cylinders.{name}: min >= stroke + dead length",
+                          2 * c["min"] - c["max"] - dead)
+        problem.constrain(f"cylinders.{name}: min above the flat mount triangle",
+                          casadi.vertcat(c["min"] - (a - b), c["min"] - (b - a)) - TRIANGLE_MARGIN)
+        problem.constrain(f"cylinders.{name}: max below the flat mount triangle",
+                          a + b - c["max"] - TRIANGLE_MARGIN)
+        problem.constrain(f"cylinders.{name}: |force| <= max_force",
+                          casadi.vertcat(c["max_force"] - force[j, :],
+                                         c["max_force"] + force[j, :]) / FORCE_SCALE)
+        problem.constrain(f"cylinders.{name}: |speed| <= max_speed",
+                          casadi.vertcat(c["cylinder"].max_speed - speed[j, :],
+                                         c["cylinder"].max_speed + speed[j, :]))
+        flows = flows + smooth_flow(CASADI, speed[j, :], c["piston"], c["annulus"],
+                                    FLOW_SMOOTHING)
+    per_time = casadi.sum1(casadi.reshape(flows, len(LEGS), data.samples))
+    n = len(variables_)
+    if objective == "peak_force":
+        peaks = problem.x[n:n + 3]
+        top = problem.x[n + 3]
+        for j in range(3):
+            problem.constrain("epigraph", casadi.vertcat(peaks[j] - force[j, :] / FORCE_SCALE,
+                                                         peaks[j] + force[j, :] / FORCE_SCALE))
+        problem.constrain("epigraph", top - peaks)
+        problem.f = top + 0.01 * casadi.sum1(peaks)
+    elif objective == "peak_flow":
+        top = problem.x[n]
+        problem.constrain("epigraph", top - per_time * 6e4)
+        problem.f = top
+    else:
+        problem.f = casadi.sum2(per_time) / data.samples * 6e4
+    return problem
+
+
+# --- solving ---------------------------------------------------------------------------
+
+
+def _violations(problem: _Problem, g: Array) -> list[tuple[str, float]]:
+    out, offset = [], 0
+    for name, expression, lower, upper in problem.groups:
+        size = expression.numel()
+        values = g[offset:offset + size]
+        offset += size
+        worst = float(max(np.max(lower - values, initial=0.0), np.max(values - upper, initial=0.0)))
+        if worst > 1e-6 and name != "epigraph":
+            out.append((name, worst))
+    return sorted(out, key=lambda item: -item[1])
+
+
+def _starts(problem: _Problem, count: int, seed: int) -> list[Array]:
+    start = np.array([v.start for v in problem.variables])
+    lower = np.array([v.lower for v in problem.variables])
+    upper = np.array([v.upper for v in problem.variables])
+    rng = np.random.default_rng(seed)
+    out = [start]
+    for _ in range(count - 1):
+        step = rng.uniform(-0.1, 0.1, start.size) * (upper - lower)
+        out.append(np.clip(start + step, lower, upper))
+    return out
+
+
+def solve(problem: _Problem, starts: int = 3, seed: int = 0) -> tuple[Array, list[dict]]:
+    """Run IPOPT from several starts; return the best converged point and each start's log.
+
+    Raises:
+        OptimisationError: No start converged; the message names the constraint group
+            violated most at the last iterate.
+    """
+    constraints = casadi.vertcat(*(e for _, e, _, _ in problem.groups))
+    lbg = np.concatenate([np.full(e.numel(), lo) for _, e, lo, _ in problem.groups])
+    ubg = np.concatenate([np.full(e.numel(), hi) for _, e, _, hi in problem.groups])
+    n = len(problem.variables)
+    lbx = np.concatenate([[v.lower for v in problem.variables], np.zeros(problem.extra)])
+    ubx = np.concatenate([[v.upper for v in problem.variables], np.full(problem.extra, np.inf)])
+    solver = casadi.nlpsol("hydraulics", "ipopt",
+                           {"x": problem.x, "f": problem.f, "g": constraints}, _IPOPT)
+    g_function = casadi.Function("g", [problem.x], [constraints])
+    log, best, worst_reason = [], None, ""
+    for k, start in enumerate(_starts(problem, starts, seed)):
+        x0 = np.concatenate([start, np.zeros(problem.extra)])
+        if problem.extra:
+            x0 = _initial_epigraph(problem, x0, g_function)
+        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        status = solver.stats()["return_status"]
+        x = np.asarray(result["x"]).ravel()
+        violations = _violations(problem, np.asarray(g_function(x)).ravel())
+        ok = solver.stats()["success"] and not violations
+        log.append({"start": k, "status": status, "objective": float(result["f"]),
+                    "feasible": ok})
+        if ok and (best is None or float(result["f"]) < best[1]):
+            best = (x[:n], float(result["f"]))
+        elif violations and not worst_reason:
+            name, amount = violations[0]
+            worst_reason = f"{name} (violated by {amount:.3g}; IPOPT: {status})"
+    if best is None:
+        raise OptimisationError(
+            f"no feasible design from {starts} starts: {worst_reason or log[-1]['status']}")
+    return best[0], log
+
+
+def _initial_epigraph(problem: _Problem, x0: Array, g_function: casadi.Function) -> Array:
+    """Epigraph variables just above the peaks at the start (a feasible epigraph)."""
+    n = len(problem.variables)
+    big = np.concatenate([x0[:n], np.full(problem.extra, 1e9)])
+    g = np.asarray(g_function(big)).ravel()
+    offset, slacks = 0, []
+    for name, expression, _, _ in problem.groups:
+        size = expression.numel()
+        if name == "epigraph":
+            slacks.append(g[offset:offset + size])
+        offset += size
+    x = x0.copy()
+    if problem.objective == "peak_force":
+        # three groups (peak_j - f, peak_j + f), then (top - peaks): slack = 1e9 -|f|
+        peaks = [1e9 - s.min() for s in slacks[:3]]
+        x[n:n + 3] = np.array(peaks) * 1.001 + 1e-6
+        x[n + 3] = max(peaks) * 1.002 + 2e-6
+    else:
+        x[n] = (1e9 - slacks[0].min()) * 1.001 + 1e-6
+    return x
+
+
+def _value_dict(variables_: Sequence[Variable], x: Array) -> dict[str, float]:
+    return {v.name: float(value) for v, value in zip(variables_, x, strict=True)}
+
+
+def toml_values(variables_: Sequence[Variable], x: Array) -> dict[str, float]:
+    """The optimised values by TOML key, in TOML units (metres, degrees)."""
+    return {v.key: float(math.degrees(value) if v.is_angle else value)
+            for v, value in zip(variables_, x, strict=True)}
+
+
+# --- the recheck -----------------------------------------------------------------------
+
+
+def _event_points(design: Design, gait: CrawlGait) -> Array:
+    """Leg-frame foot tips of all legs at every lift-off and touch-down [m]."""
+    times = np.array([t for leg in LEGS for t in (gait.lift_off(leg), gait.touch_down(leg))])
+    times = np.concatenate([times - 1e-9, times + 1e-9]) % gait.period
+    return np.concatenate([gait.foot(leg, times, "leg")[0] for leg in LEGS])
+
+
+def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE) -> dict:
+    """Check a design on a dense grid, at the support events and by the other layers.
+
+    Returns:
+        Findings by name: ``workspace`` (strokes and betas on the dense grid and the
+        events), ``forces`` and ``speeds`` (within limits), ``feasibility`` (the
+        trajectory check of :mod:`quadcrawl.trajectory.feasibility` at 1 kHz),
+        ``margins`` (the sway met the required static margin), each ``True`` or a reason.
+    """
+    from quadcrawl.trajectory.feasibility import check_plan
+    from quadcrawl.trajectory.plan import plan_gait
+
+    gait = sizing.plan.gait
+    points = np.vstack([workspace_points(sizing, allowance, (13, 9, 13)),
+                        _event_points(design, gait)])
+    out: dict[str, Any] = {}
+    try:
+        solution = inverse_solution(design.leg, points, design.cylinders)
+        betas = np.stack([solution[f"beta_{n}"] for n in NAMES])
+        worst = float(np.minimum(betas, np.pi - betas).min())
+        out["workspace"] = True if worst >= BETA_MARGIN - 1e-6 else (
+            f"a beta angle comes {math.degrees(worst):.1f} deg from a singularity")
+    except WorkspaceError as error:
+        out["workspace"] = str(error)
+    s = sizing.summary()["cylinders"]
+    out["forces"] = all(c["force_ratio"] <= 1 + 1e-6 for c in s.values()) or "force over a limit"
+    out["speeds"] = all(c["speed_ratio"] <= 1 + 1e-6 for c in s.values()) or "speed over a limit"
+    report = check_plan(design, plan_gait(design, gait, rate=1000.0))
+    out["feasibility"] = True if report.feasible else report.text()
+    from quadcrawl.validation.margins import gait_margins
+
+    margin = float(gait_margins(design, gait).static.min())
+    required = design.stability.required_margin if design.stability.sway else 0.0
+    out["margins"] = True if margin >= required - 1e-6 else (
+        f"static margin {margin:.4g} m below {required:.4g} m")
+    out["min_static_margin_m"] = margin
+    return out
+
+
+# --- the entry point -------------------------------------------------------------------
+
+
+def optimise_design(design: Design, objective: str = "peak_force",
+                    vary: Sequence[str] | None = None, *, starts: int = 3, seed: int = 0,
+                    allowance: float = FPFC_ALLOWANCE, rate: float = OPTIMISATION_RATE
+                    ) -> Optimisation:
+    """Optimise cylinder mounts, strokes (and bores) of ``design`` for ``objective``.
+
+    Args:
+        design: The starting design (its gait, masses and links stay).
+        objective: One of :data:`OBJECTIVES`.
+        vary: Keys or groups to vary (default :func:`default_keys`).
+        starts: IPOPT starts (the design, then seeded perturbations).
+        seed: Seed of the perturbations.
+        allowance: FPFC leg-length allowance of the workspace [m].
+        rate: Sampling rate of the constraints [Hz]; the recheck is
+            :data:`RECHECK_DENSITY` times denser.
+
+    Raises:
+        OptimisationError: Unknown objective or key, no feasible design (with the reason),
+            or the optimised design failed its recheck.
+    """
+    from quadcrawl.design.writer import design_toml
+    from quadcrawl.validation.margins import design_gait
+
+    started = time.perf_counter()
+    if objective not in OBJECTIVES:
+        raise OptimisationError(f"unknown objective {objective!r}: expected one of "
+                                f"{', '.join(OBJECTIVES)}")
+    keys = resolve_keys(vary) if vary else default_keys(objective)
+    gait = design_gait(design)
+    coarse = size_hydraulics(design, gait, rate=rate)
+    variables_ = variables(design, keys)
+    problem = build_problem(design, objective, variables_, problem_data(coarse, allowance))
+    x, log = solve(problem, starts, seed)
+    values = toml_values(variables_, x)
+    candidate = apply_values(design, _value_dict(variables_, x))
+    notes = {key: f"optimised for {objective} (was {_toml_start(v)})"
+             for key, v in zip(keys, variables_, strict=True)}
+    text = design_toml(candidate, f"quadcrawl optimize --objective {objective}", notes)
+    after = _load_text(text, design.source)
+    dense = rate * RECHECK_DENSITY
+    after_gait = dataclasses.replace(gait)  # same gait: masses, links and plan unchanged
+    before_sizing = size_hydraulics(design, gait, rate=dense)
+    after_sizing = size_hydraulics(after, after_gait, rate=dense)
+    checks = recheck(after, after_sizing, allowance)
+    failed = {k: v for k, v in checks.items() if v is not True and k != "min_static_margin_m"}
+    if failed:
+        name, reason = next(iter(failed.items()))
+        raise OptimisationError(f"the optimised design failed the recheck ({name}): {reason}")
+    return Optimisation(objective, design, after, text, keys, values, before_sizing,
+                        after_sizing, checks, tuple(log), time.perf_counter() - started)
+
+
+def _toml_start(v: Variable) -> str:
+    return f"{math.degrees(v.start):.6g}" if v.is_angle else f"{v.start:.6g}"
+
+
+def _load_text(text: str, source: str) -> Design:
+    """Load a design TOML text through the loader (every check) and the mechanism check."""
+    import sys
+
+    from quadcrawl.design.loader import design_from_dict, merge, reference_toml
+    from quadcrawl.kinematics.workspace import check_design
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    data = reference_toml()
+    where = f"<optimised from {source}>"
+    merge(data, tomllib.loads(text), where)
+    design = design_from_dict(data, where)
+    check_design(design)
+    return design

@@ -1,0 +1,174 @@
+"""Hydraulic sizing along the design's gait: rod forces, speeds, oil flow, pump power.
+
+:func:`size_hydraulics` samples one period of the gait the design walks (with its body
+sway: :func:`quadcrawl.validation.margins.design_gait`, the plan ``export`` and
+``simulate`` use), puts the weight on the stance feet (:mod:`quadcrawl.hydraulics.loads`)
+and sums the oil flow (:mod:`quadcrawl.hydraulics.flow`). The result,
+:class:`HydraulicSizing`, holds the arrays (read-only) and a JSON summary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quadcrawl.design.design import LEGS, Design
+from quadcrawl.hydraulics.flow import (
+    L_MIN_PER_M3_S,
+    cost_of_transport,
+    cylinder_flow,
+    energy_per_metre,
+    envelope_ratio,
+    total_flow,
+)
+from quadcrawl.hydraulics.loads import GRAVITY, foot_loads, rod_forces
+from quadcrawl.trajectory.gait import CrawlGait
+from quadcrawl.trajectory.plan import GaitPlan, plan_gait
+
+Array = NDArray[np.float64]
+
+#: Default sampling rate of the sizing [Hz].
+DEFAULT_RATE = 200.0
+#: The cylinders by short name, in array order.
+NAMES: tuple[str, str, str] = ("up", "dn", "sw")
+#: How the load is shared when four feet stand (see :mod:`quadcrawl.hydraulics.loads`).
+DISTRIBUTION = ("vertical reactions only; 3 feet: statically determinate; 4 feet: minimum "
+                "norm (least sum of squares) of the reactions that balance force and moments")
+
+
+def _read_only(array: Any) -> Array:
+    out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class HydraulicSizing:
+    """Quasi-static loads and the oil flow of one gait period (arrays read-only, SI).
+
+    Attributes:
+        design: The robot.
+        plan: The gait plan sampled (one period, with its cylinder plan).
+        reactions: Vertical ground reactions [N], (T, 4).
+        forces: Rod forces [N], (T, 4, 3) (up, dn, sw), positive pushing.
+        flow: Pump flow [m^3/s], (T,).
+        power: Hydraulic power, supply pressure times flow [W], (T,).
+        mechanical: Mechanical power of each cylinder, rod force times speed [W], (T, 4, 3).
+    """
+
+    design: Design
+    plan: GaitPlan
+    reactions: Array
+    forces: Array
+    flow: Array
+    power: Array
+    mechanical: Array
+
+    def __post_init__(self) -> None:
+        for name in ("reactions", "forces", "flow", "power", "mechanical"):
+            object.__setattr__(self, name, _read_only(getattr(self, name)))
+
+    @property
+    def times(self) -> Array:
+        """Sample times [s]."""
+        return self.plan.times
+
+    @property
+    def speeds(self) -> Array:
+        """Rod speeds [m/s], (T, 4, 3)."""
+        return self.plan.cylinder_speeds
+
+    @property
+    def lengths(self) -> Array:
+        """Cylinder lengths [m], (T, 4, 3)."""
+        return self.plan.cylinder_lengths
+
+    @property
+    def distance(self) -> float:
+        """Body travel over the period [m]."""
+        return self.plan.gait.body_speed * self.plan.gait.period
+
+    def cylinder_summary(self, j: int) -> dict[str, Any]:
+        """Peaks and limits of cylinder ``j`` (0 up, 1 dn, 2 sw) over the four legs."""
+        c = self.design.cylinders.as_tuple()[j]
+        force, speed = self.forces[..., j], self.speeds[..., j]
+        flow = cylinder_flow(speed, c)
+        return {
+            "peak_force_n": float(np.abs(force).max()),
+            "mean_stance_force_n": float(np.abs(force[self.plan.contact]).mean()),
+            "peak_speed_m_s": float(np.abs(speed).max()),
+            "peak_flow_l_min": float(flow.max() * L_MIN_PER_M3_S),
+            "peak_mechanical_power_w": float(np.abs(self.mechanical[..., j]).max()),
+            "stroke_used_m": [float(self.lengths[..., j].min()),
+                              float(self.lengths[..., j].max())],
+            "stroke_m": [c.min, c.max],
+            "bore_m": c.bore, "rod_m": c.rod,
+            "max_force_n": c.max_force, "max_speed_m_s": c.max_speed,
+            "force_ratio": float(np.abs(force).max() / c.max_force),
+            "speed_ratio": float(np.abs(speed).max() / c.max_speed),
+            "envelope_ratio": float(envelope_ratio(force, speed, c).max()),
+        }
+
+    @property
+    def peak_force(self) -> float:
+        """Largest |rod force| of the twelve cylinders [N]."""
+        return float(np.abs(self.forces).max())
+
+    def summary(self) -> dict[str, Any]:
+        """The figures of merit, JSON-ready (the keys of ``quadcrawl hydraulics --json``)."""
+        energy = energy_per_metre(self.power, self.plan.gait.period, self.distance)
+        gait = self.plan.gait
+        return {
+            "design": self.design.name,
+            "source": self.design.source,
+            "peak_flow_l_min": float(self.flow.max() * L_MIN_PER_M3_S),
+            "mean_flow_l_min": float(self.flow.mean() * L_MIN_PER_M3_S),
+            "peak_power_w": float(self.power.max()),
+            "mean_power_w": float(self.power.mean()),
+            "mean_mechanical_power_w": float(self.mechanical.sum(axis=(1, 2)).mean()),
+            "energy_per_metre_j": energy,
+            "cost_of_transport": cost_of_transport(energy, self.design.total_mass, GRAVITY),
+            "peak_cylinder_force_n": self.peak_force,
+            "supply_pressure_pa": self.design.hydraulics.supply_pressure,
+            "mass_kg": self.design.total_mass,
+            "body_speed_m_s": gait.body_speed,
+            "period_s": gait.period,
+            "rate_hz": self.plan.rate,
+            "distribution": DISTRIBUTION,
+            "cylinders": {name: self.cylinder_summary(j) for j, name in enumerate(NAMES)},
+        }
+
+
+def size_hydraulics(design: Design, gait: CrawlGait | None = None, *,
+                    rate: float = DEFAULT_RATE) -> HydraulicSizing:
+    """Quasi-static rod forces, speeds, flow and power over one period of the gait.
+
+    Args:
+        design: The robot.
+        gait: The gait; ``None``: the one the design walks
+            (:func:`~quadcrawl.validation.margins.design_gait`, with its sway).
+        rate: Sampling rate [Hz].
+
+    Raises:
+        WorkspaceError: A foot leaves the leg's workspace.
+        TrajectoryError: The design asks for a sway and none exists, or fewer than three
+            feet stand at some sample.
+    """
+    if gait is None:
+        from quadcrawl.validation.margins import design_gait
+
+        gait = design_gait(design)
+    plan = plan_gait(design, gait, rate=rate)
+    reactions = foot_loads(design, plan)
+    forces = rod_forces(design, plan, reactions)
+    speeds = plan.cylinder_speeds
+    flow = total_flow(speeds, design.cylinders.as_tuple())
+    power = design.hydraulics.supply_pressure * flow
+    return HydraulicSizing(design, plan, reactions, forces, flow, power, forces * speeds)
+
+
+__all__ = ["DEFAULT_RATE", "DISTRIBUTION", "LEGS", "NAMES", "HydraulicSizing",
+           "size_hydraulics"]

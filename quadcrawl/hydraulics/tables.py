@@ -1,0 +1,170 @@
+"""The files of ``quadcrawl hydraulics`` and ``quadcrawl optimize``: Markdown, CSV, JSON.
+
+:func:`sizing_files` and :func:`optimisation_files` return ``{file name: content}``
+(text or PNG bytes, each carrying :data:`quadcrawl.output.MARKER`), so a command checks
+every target first and then writes a complete folder.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from typing import Any
+
+import numpy as np
+
+from quadcrawl.design.design import LEGS
+from quadcrawl.hydraulics.flow import L_MIN_PER_M3_S
+from quadcrawl.hydraulics.optimisation import Optimisation, figures_of_merit
+from quadcrawl.hydraulics.sizing import NAMES, HydraulicSizing
+from quadcrawl.output import MARKER
+
+#: Rows of the before/after table: key, label, scale, format.
+MERIT_ROWS: tuple[tuple[str, str, float, str], ...] = (
+    ("peak_cylinder_force_n", "peak rod force [kN]", 1e-3, ".3f"),
+    ("up_peak_force_n", "up peak force [kN]", 1e-3, ".3f"),
+    ("dn_peak_force_n", "dn peak force [kN]", 1e-3, ".3f"),
+    ("sw_peak_force_n", "sw peak force [kN]", 1e-3, ".3f"),
+    ("peak_flow_l_min", "peak flow [L/min]", 1.0, ".2f"),
+    ("mean_flow_l_min", "mean flow [L/min]", 1.0, ".2f"),
+    ("peak_power_w", "peak hydraulic power [kW]", 1e-3, ".2f"),
+    ("mean_power_w", "mean hydraulic power [kW]", 1e-3, ".2f"),
+    ("energy_per_metre_j", "energy per metre [kJ/m]", 1e-3, ".1f"),
+    ("cost_of_transport", "cost of transport [-]", 1.0, ".2f"),
+    ("up_peak_speed_m_s", "up peak speed [m/s]", 1.0, ".3f"),
+    ("sw_peak_speed_m_s", "sw peak speed [m/s]", 1.0, ".3f"),
+)
+
+
+def cylinder_table(sizing: HydraulicSizing) -> str:
+    """Markdown table of the three cylinders (peaks over the four legs, limits)."""
+    s = sizing.summary()["cylinders"]
+    lines = ["| cylinder | bore / rod [mm] | peak force [kN] | limit [kN] | peak speed [m/s] "
+             "| limit [m/s] | envelope | stroke used [m] | stroke [m] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name in NAMES:
+        c = s[name]
+        lines.append(
+            f"| {name} | {1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f} | "
+            f"{c['peak_force_n'] / 1e3:.2f} | {c['max_force_n'] / 1e3:.2f} | "
+            f"{c['peak_speed_m_s']:.3f} | {c['max_speed_m_s']:.2f} | {c['envelope_ratio']:.2f} | "
+            f"{c['stroke_used_m'][0]:.3f}-{c['stroke_used_m'][1]:.3f} | "
+            f"{c['stroke_m'][0]:.3f}-{c['stroke_m'][1]:.3f} |")
+    return "\n".join(lines)
+
+
+def totals_table(sizing: HydraulicSizing) -> str:
+    """Markdown table of the pump figures."""
+    s = sizing.summary()
+    rows = (("peak flow", f"{s['peak_flow_l_min']:.2f} L/min"),
+            ("mean flow", f"{s['mean_flow_l_min']:.2f} L/min"),
+            ("supply pressure", f"{s['supply_pressure_pa'] / 1e6:g} MPa"),
+            ("peak hydraulic power", f"{s['peak_power_w'] / 1e3:.2f} kW"),
+            ("mean hydraulic power", f"{s['mean_power_w'] / 1e3:.2f} kW"),
+            ("energy per metre", f"{s['energy_per_metre_j'] / 1e3:.1f} kJ/m"),
+            ("cost of transport", f"{s['cost_of_transport']:.2f}"),
+            ("peak rod force", f"{s['peak_cylinder_force_n'] / 1e3:.2f} kN"))
+    return "\n".join(["| quantity | value |", "|---|---|"]
+                     + [f"| {a} | {b} |" for a, b in rows])
+
+
+def sizing_markdown(sizing: HydraulicSizing) -> str:
+    """The report of ``quadcrawl hydraulics``."""
+    s = sizing.summary()
+    return "\n".join([
+        f"<!-- {MARKER} (quadcrawl hydraulics) -->",
+        f"# Hydraulic sizing: {s['design']}", "",
+        f"One period ({s['period_s']:g} s, body speed {s['body_speed_m_s']:.4g} m/s) of the "
+        f"design's gait with its body sway, sampled at {s['rate_hz']:g} Hz; "
+        f"{s['mass_kg']:.1f} kg. Loads: {s['distribution']}; rod forces through the leg "
+        "Jacobian's transpose. Envelope: |f| / max_force + (v / max_speed)^2 (at most 1 "
+        "inside the valve's load parabola).", "",
+        "## Pump", "", totals_table(sizing), "",
+        "## Cylinders (peaks over the four legs)", "", cylinder_table(sizing), "",
+        "![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""])
+
+
+def sizing_csv(sizing: HydraulicSizing) -> str:
+    """Time series: t, flow [L/min], power [W], per leg and cylinder force [N] and speed."""
+    names, columns = ["t", "flow_l_min", "power_w"], [sizing.times,
+                                                       sizing.flow * L_MIN_PER_M3_S, sizing.power]
+    for i, leg in enumerate(LEGS):
+        names.append(f"{leg}_reaction")
+        columns.append(sizing.reactions[:, i])
+        for j, name in enumerate(NAMES):
+            names += [f"{leg}_cy_{name}_force", f"{leg}_cy_{name}_speed"]
+            columns += [sizing.forces[:, i, j], sizing.speeds[:, i, j]]
+    buffer = io.StringIO()
+    buffer.write(f"# {MARKER} (quadcrawl hydraulics; SI units, flow in L/min)\n")
+    np.savetxt(buffer, np.column_stack(columns), fmt="%.10g", delimiter=",",
+               header=",".join(names), comments="")
+    return buffer.getvalue()
+
+
+def _json(data: dict[str, Any], command: str) -> str:
+    body = {"generated_by": f"{MARKER} ({command})", **data}
+    return json.dumps(body, indent=2, allow_nan=False) + "\n"
+
+
+def sizing_files(sizing: HydraulicSizing, figures: bool = True) -> dict[str, str | bytes]:
+    """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures."""
+    files: dict[str, str | bytes] = {
+        "hydraulics.md": sizing_markdown(sizing),
+        "hydraulics.json": _json(sizing.summary(), "quadcrawl hydraulics"),
+        "hydraulics.csv": sizing_csv(sizing)}
+    if figures:
+        from quadcrawl.hydraulics.figures import flow_figure, force_stroke_figure
+
+        files["flow.png"] = flow_figure(sizing)
+        files["force_stroke.png"] = force_stroke_figure(sizing)
+    return files
+
+
+def merit_table(before: dict[str, float], after: dict[str, float]) -> str:
+    """Markdown before/after table of :func:`figures_of_merit`."""
+    lines = ["| quantity | before | after | change |", "|---|---|---|---|"]
+    for key, label, scale, fmt in MERIT_ROWS:
+        a, b = before[key], after[key]
+        change = f"{100 * (b - a) / a:+.1f} %" if a else "-"
+        lines.append(f"| {label} | {a * scale:{fmt}} | {b * scale:{fmt}} | {change} |")
+    return "\n".join(lines)
+
+
+def optimisation_markdown(result: Optimisation) -> str:
+    """The before/after report of ``quadcrawl optimize``."""
+    before, after = (figures_of_merit(s) for s in (result.before_sizing, result.after_sizing))
+    values = "\n".join(f"| `{k}` | {v:.6g} |" for k, v in result.values.items())
+    checks = "\n".join(f"| {k} | {'passed' if v is True else v} |"
+                       for k, v in result.checks.items())
+    starts = ", ".join(f"{s['status']} ({s['objective']:.4g})" for s in result.starts)
+    return "\n".join([
+        f"<!-- {MARKER} (quadcrawl optimize) -->",
+        f"# Optimised for {result.objective}: {result.before.name}", "",
+        f"IPOPT (CasADi, exact derivatives of the leg equations) from {len(result.starts)} "
+        f"starts: {starts}; {result.elapsed:.1f} s. The optimised design is "
+        "`optimized.toml`.", "",
+        "## Before and after", "", merit_table(before, after), "",
+        "## Values", "", "| key | value (m, deg) |", "|---|---|", values, "",
+        "## Recheck (dense grid, support events, feasibility, margins)", "",
+        "| check | result |", "|---|---|", checks, "",
+        "### Before", "", cylinder_table(result.before_sizing), "",
+        "### After", "", cylinder_table(result.after_sizing), "",
+        "![flow before and after](flow_before_after.png)", "",
+        "![force against stroke, after](force_stroke_after.png)", ""])
+
+
+def optimisation_files(result: Optimisation, design_file: str,
+                       figures: bool = True) -> dict[str, str | bytes]:
+    """``optimized.toml``, ``optimize.md``, ``optimize.json`` and the figures."""
+    summary = {**result.summary(), "design_file": design_file}
+    files: dict[str, str | bytes] = {
+        "optimized.toml": result.toml,
+        "optimize.md": optimisation_markdown(result),
+        "optimize.json": _json(summary, "quadcrawl optimize")}
+    if figures:
+        from quadcrawl.hydraulics.figures import before_after_figure, force_stroke_figure
+
+        files["flow_before_after.png"] = before_after_figure(result.before_sizing,
+                                                             result.after_sizing)
+        files["force_stroke_after.png"] = force_stroke_figure(result.after_sizing)
+    return files
