@@ -21,6 +21,7 @@ from quadcrawl._commands._common import (
     design_of,
     integer_at_least,
     output_dir,
+    positive_float,
     print_json,
 )
 
@@ -46,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "for peak_flow)")
     parser.add_argument("--starts", type=integer_at_least(1), default=3, metavar="N",
                         help="IPOPT starts (default 3)")
+    parser.add_argument("--headroom", type=positive_float("force headroom"), default=3.0,
+                        metavar="K", help="quasi-static rod forces stay below max_force / K "
+                                          "(default 3: room for transients and corrections)")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="leave out the PNG figures")
     add_json_argument(parser)
@@ -61,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     out = output_dir(args.out)
     names = FILES[:3] if args.no_figures else FILES
     check_writable([out / n for n in names])
-    result = optimise_design(design, args.objective, args.vary, starts=args.starts)
+    result = optimise_design(design, args.objective, args.vary, starts=args.starts,
+                             headroom=args.headroom)
     design_file = str(out / "optimized.toml")
     files = optimisation_files(result, design_file, figures=not args.no_figures)
     for name, content in files.items():

@@ -26,7 +26,8 @@ grid (:func:`workspace_points`: the gait's feet, a grid over their bounding box,
 * every workspace point inside the strokes with :data:`STROKE_MARGIN` to spare;
 * the beta angles of eqs 9-11 within [:data:`BETA_MARGIN`, pi - :data:`BETA_MARGIN`];
 * strokes realisable: ``min >= max - min + dead_length``, and inside the mount triangle;
-* rod forces within ``max_force`` (scaled with the bore area), speeds within ``max_speed``;
+* quasi-static rod forces within ``max_force / headroom`` (:data:`FORCE_HEADROOM`;
+  ``max_force`` scales with the bore area), speeds within ``max_speed``;
 * each variable within :data:`BOUNDS` of its starting value, and the link pins of the
   up and dn cylinders on their links (:data:`LINK_PIN_SHARE` of 2 L at most).
 
@@ -84,6 +85,12 @@ LINK_PIN_SHARE = 0.9
 STROKE_MARGIN = 0.005
 #: Closest a beta angle may come to 0 or pi [rad] (the lever arm D sin(beta) / cy).
 BETA_MARGIN = math.radians(25.0)
+#: The optimiser keeps the beta angles this much further from 0 and pi than the recheck
+#: [rad], so a point between its samples still passes the recheck's denser grid.
+BETA_TIGHTENING = math.radians(2.0)
+#: Likewise the quasi-static forces keep this share below their limit in the optimiser
+#: (the force jumps where the support changes, between the optimiser's samples).
+FORCE_TIGHTENING = 0.05
 #: Leg-length correction the FPFC may add or remove on top of the gait [m].
 FPFC_ALLOWANCE = 0.07
 #: Smallest distance of a stroke end from a flat mount triangle [m].
@@ -96,12 +103,18 @@ RECHECK_DENSITY = 8
 FLOW_SMOOTHING = 1e-3
 #: Grid of the workspace box per axis (x, y, z).
 WORKSPACE_GRID = (7, 5, 7)
+#: Quasi-static rod forces may use at most 1 / this of ``max_force``: the rest is for
+#: what the quasi-static model leaves out (touch-down transients, the swinging leg's
+#: reduced force limit, internal forces of four stance feet, FPFC corrections). In the
+#: simulation the reference robot's peak rod force on ``paper-humps`` is 3.3 times its
+#: quasi-static peak.
+FORCE_HEADROOM = 3.0
 #: Force scale of the constraints [N].
 FORCE_SCALE = 1e4
 
 _GEOMETRY = tuple(f.name for f in dataclasses.fields(LegGeometry))
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-          "ipopt.max_iter": 300, "ipopt.tol": 1e-8}
+          "ipopt.max_iter": 300, "ipopt.tol": 1e-8, "expand": True}
 
 
 @dataclass(frozen=True)
@@ -356,7 +369,7 @@ def _cylinder_symbols(problem: _Problem, j: int) -> dict[str, Any]:
 
 
 def build_problem(design: Design, objective: str, variables_: tuple[Variable, ...],
-                  data: _Data) -> _Problem:
+                  data: _Data, headroom: float = FORCE_HEADROOM) -> _Problem:
     """Assemble the NLP (see the module docstring)."""
     problem = _Problem(design, objective, variables_)
     extra = 4 if objective == "peak_force" else (1 if objective == "peak_flow" else 0)
@@ -382,19 +395,20 @@ def build_problem(design: Design, objective: str, variables_: tuple[Variable, ..
                           cy_w[j, :] - c["min"] - STROKE_MARGIN)
         problem.constrain(f"cylinders.{name}: workspace <= max - margin",
                           c["max"] - STROKE_MARGIN - cy_w[j, :])
-        problem.constrain(f"beta_{name} >= {math.degrees(BETA_MARGIN):g} deg",
-                          beta_w[j, :] - BETA_MARGIN)
-        problem.constrain(f"beta_{name} <= {180 - math.degrees(BETA_MARGIN):g} deg",
-                          math.pi - BETA_MARGIN - beta_w[j, :])
+        beta_margin = BETA_MARGIN + BETA_TIGHTENING
+        problem.constrain(f"beta_{name} >= {math.degrees(beta_margin):g} deg",
+                          beta_w[j, :] - beta_margin)
+        problem.constrain(f"beta_{name} <= {180 - math.degrees(beta_margin):g} deg",
+                          math.pi - beta_margin - beta_w[j, :])
         problem.constrain(f"cylinders.{name}: min >= stroke + dead length",
                           2 * c["min"] - c["max"] - dead)
         problem.constrain(f"cylinders.{name}: min above the flat mount triangle",
                           casadi.vertcat(c["min"] - (a - b), c["min"] - (b - a)) - TRIANGLE_MARGIN)
         problem.constrain(f"cylinders.{name}: max below the flat mount triangle",
                           a + b - c["max"] - TRIANGLE_MARGIN)
-        problem.constrain(f"cylinders.{name}: |force| <= max_force",
-                          casadi.vertcat(c["max_force"] - force[j, :],
-                                         c["max_force"] + force[j, :]) / FORCE_SCALE)
+        limit = c["max_force"] / headroom * (1 - FORCE_TIGHTENING)
+        problem.constrain(f"cylinders.{name}: |quasi-static force| <= max_force / {headroom:g}",
+                          casadi.vertcat(limit - force[j, :], limit + force[j, :]) / FORCE_SCALE)
         problem.constrain(f"cylinders.{name}: |speed| <= max_speed",
                           casadi.vertcat(c["cylinder"].max_speed - speed[j, :],
                                          c["cylinder"].max_speed + speed[j, :]))
@@ -527,7 +541,8 @@ def _event_points(design: Design, gait: CrawlGait) -> Array:
     return np.concatenate([gait.foot(leg, times, "leg")[0] for leg in LEGS])
 
 
-def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE) -> dict:
+def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
+            headroom: float = FORCE_HEADROOM) -> dict:
     """Check a design on a dense grid, at the support events and by the other layers.
 
     Returns:
@@ -552,7 +567,8 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
     except WorkspaceError as error:
         out["workspace"] = str(error)
     s = sizing.summary()["cylinders"]
-    out["forces"] = all(c["force_ratio"] <= 1 + 1e-6 for c in s.values()) or "force over a limit"
+    out["forces"] = all(c["force_ratio"] * headroom <= 1 + 1e-4 for c in s.values()) or (
+        f"a quasi-static rod force above max_force / {headroom:g}")
     out["speeds"] = all(c["speed_ratio"] <= 1 + 1e-6 for c in s.values()) or "speed over a limit"
     report = check_plan(design, plan_gait(design, gait, rate=1000.0))
     out["feasibility"] = True if report.feasible else report.text()
@@ -571,8 +587,8 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
 
 def optimise_design(design: Design, objective: str = "peak_force",
                     vary: Sequence[str] | None = None, *, starts: int = 3, seed: int = 0,
-                    allowance: float = FPFC_ALLOWANCE, rate: float = OPTIMISATION_RATE
-                    ) -> Optimisation:
+                    allowance: float = FPFC_ALLOWANCE, rate: float = OPTIMISATION_RATE,
+                    headroom: float = FORCE_HEADROOM) -> Optimisation:
     """Optimise cylinder mounts, strokes (and bores) of ``design`` for ``objective``.
 
     Args:
@@ -582,6 +598,7 @@ def optimise_design(design: Design, objective: str = "peak_force",
         starts: IPOPT starts (the design, then seeded perturbations).
         seed: Seed of the perturbations.
         allowance: FPFC leg-length allowance of the workspace [m].
+        headroom: Quasi-static forces stay below ``max_force / headroom`` (>= 1).
         rate: Sampling rate of the constraints [Hz]; the recheck is
             :data:`RECHECK_DENSITY` times denser.
 
@@ -596,11 +613,14 @@ def optimise_design(design: Design, objective: str = "peak_force",
     if objective not in OBJECTIVES:
         raise OptimisationError(f"unknown objective {objective!r}: expected one of "
                                 f"{', '.join(OBJECTIVES)}")
+    if not (math.isfinite(headroom) and headroom >= 1.0):
+        raise OptimisationError(f"force headroom must be a finite number >= 1, got {headroom!r}")
     keys = resolve_keys(vary) if vary else default_keys(objective)
     gait = design_gait(design)
     coarse = size_hydraulics(design, gait, rate=rate)
     variables_ = variables(design, keys)
-    problem = build_problem(design, objective, variables_, problem_data(coarse, allowance))
+    problem = build_problem(design, objective, variables_, problem_data(coarse, allowance),
+                            headroom)
     x, log = solve(problem, starts, seed)
     values = toml_values(variables_, x)
     candidate = apply_values(design, _value_dict(variables_, x))
@@ -612,7 +632,7 @@ def optimise_design(design: Design, objective: str = "peak_force",
     after_gait = dataclasses.replace(gait)  # same gait: masses, links and plan unchanged
     before_sizing = size_hydraulics(design, gait, rate=dense)
     after_sizing = size_hydraulics(after, after_gait, rate=dense)
-    checks = recheck(after, after_sizing, allowance)
+    checks = recheck(after, after_sizing, allowance, headroom)
     failed = {k: v for k, v in checks.items() if v is not True and k != "min_static_margin_m"}
     if failed:
         name, reason = next(iter(failed.items()))

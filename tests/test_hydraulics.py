@@ -1,0 +1,212 @@
+"""Hydraulic sizing: design keys, quasi-static loads, oil flow, the ``hydraulics`` command."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from quadcrawl.cli import main
+from quadcrawl.design import LEGS, load_design
+from quadcrawl.errors import DesignError
+from quadcrawl.hydraulics.flow import L_MIN_PER_M3_S
+from quadcrawl.hydraulics.loads import GRAVITY, support_forces
+from quadcrawl.hydraulics.sizing import NAMES, size_hydraulics
+from quadcrawl.kinematics.leg import foot_force
+from quadcrawl.output import is_generated
+from quadcrawl.trajectory.plan import plan_gait
+from quadcrawl.validation.margins import design_gait
+
+RATE = 200.0
+
+
+@pytest.fixture(scope="module")
+def sizing(design):
+    return size_hydraulics(design, rate=RATE)
+
+
+# --- design keys ----------------------------------------------------------------------
+
+
+def test_max_force_defaults_to_piston_area_times_supply_pressure(design):
+    p = design.hydraulics.supply_pressure
+    for c in design.cylinders.as_tuple():
+        assert c.max_force == pytest.approx(math.pi * c.bore**2 / 4 * p, rel=1e-12)
+        assert c.annulus_area == pytest.approx(math.pi * (c.bore**2 - c.rod**2) / 4)
+    given = load_design(overrides={"cylinders.up.max_force": 20000.0})
+    assert given.cylinders.up.max_force == 20000.0
+    assert given.cylinders.dn.max_force == design.cylinders.dn.max_force
+    higher = load_design(overrides={"hydraulics.supply_pressure": 25e6})
+    assert higher.cylinders.sw.max_force == pytest.approx(design.cylinders.sw.max_force * 25 / 21)
+
+
+@pytest.mark.parametrize("overrides,key,words", [
+    ({"cylinders.up.rod": 0.04}, "cylinders.up.rod", "expected rod < bore"),
+    ({"cylinders.sw.bore": -0.03}, "cylinders.sw.bore", "positive"),
+    ({"cylinders.dn.bore": float("nan")}, "cylinders.dn.bore", "finite"),
+    ({"cylinders.dn.rod": "big"}, "cylinders.dn.rod", "expected a number"),
+    ({"hydraulics.supply_pressure": 0.0}, "hydraulics.supply_pressure", "positive"),
+    ({"hydraulics.supply_pressure": float("inf")}, "hydraulics.supply_pressure", "finite"),
+    ({"hydraulics.dead_length": 0.2}, "cylinders.up.min", "dead length"),
+    ({"cylinders.up.max": 0.47}, "cylinders.up.min", "cannot hold the stroke"),
+    ({"cylinders.up.bored": 0.04}, "cylinders.up.bored", "unknown key"),
+])
+def test_bad_hydraulic_keys_are_located(overrides, key, words):
+    with pytest.raises(DesignError) as error:
+        load_design(overrides=overrides)
+    assert error.value.key == key and words in str(error.value)
+
+
+def test_a_bad_key_in_a_file_exits_2_with_one_line(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text("[cylinders]\nup = { rod = 0.05 }\n")
+    assert main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"{path}: cylinders.up.rod: expected rod < bore" in err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+# --- loads ----------------------------------------------------------------------------
+
+
+def test_support_forces_balance_and_three_feet_are_determinate():
+    rng = np.random.default_rng(3)
+    feet = np.array([[0.6, 0.3], [0.6, -0.3], [-0.6, 0.3], [-0.6, -0.3]])
+    for _ in range(20):
+        stance = np.ones(4, bool)
+        stance[rng.integers(0, 5) % 4] = rng.random() < 0.5
+        com = rng.uniform(-0.1, 0.1, 2)
+        f = support_forces(feet[None], stance[None], com[None], 1000.0)[0]
+        assert f[~stance] == pytest.approx(0.0)
+        assert f.sum() == pytest.approx(1000.0)
+        np.testing.assert_allclose(f @ (feet - com), 0.0, atol=1e-9)
+        if stance.sum() == 3:  # the only solution of three equations in three unknowns
+            legs = np.flatnonzero(stance)
+            a = np.vstack([np.ones(3), (feet[legs] - com).T])
+            np.testing.assert_allclose(f[legs], np.linalg.solve(a, [1000.0, 0, 0]))
+    square = support_forces(feet[None], np.ones((1, 4), bool), np.zeros((1, 2)), 1000.0)
+    np.testing.assert_allclose(square, 250.0)  # minimum norm: equal shares
+
+
+def test_rod_forces_hold_the_reaction_by_virtual_work(design, sizing):
+    assert sizing.reactions.sum(axis=1) == pytest.approx(design.total_mass * GRAVITY)
+    plan = sizing.plan
+    for i in range(len(LEGS)):
+        stance = plan.contact[:, i]
+        push = foot_force(design.leg, plan.foot_leg.position[stance, i],
+                          sizing.forces[stance, i])
+        # leg frame z points down: the leg pushes the ground with +reaction along z
+        np.testing.assert_allclose(push[:, 2], sizing.reactions[stance, i], rtol=1e-9)
+        np.testing.assert_allclose(push[:, :2], 0.0, atol=1e-6)
+        assert np.all(sizing.forces[~stance, i] == 0.0)
+
+
+def test_quasi_static_forces_match_the_simulated_mean_stance_forces(design, sizing):
+    """Flat ground, the plan alone, the second gait period (the first settles).
+
+    The up and dn cylinders of the four legs agree on average within 10 %. The swing
+    cylinders do not: in PyBullet the four stance feet push against each other sideways
+    (friction closes the loop), which a vertical-reaction model leaves out; their
+    quasi-static force is a tenth of the simulated one (documented on the theory page).
+    """
+    from quadcrawl.validation.simulation import simulate
+
+    result = simulate(design, "flat", "none", 2 * design.gait.period)
+    t = result.series["t"]
+    gait = design_gait(design)
+    for j, name in enumerate(NAMES[:2]):
+        simulated, planned = [], []
+        for i, leg in enumerate(LEGS):
+            swing, _ = gait.phase_of(leg, t)
+            chosen = ~swing & (t >= design.gait.period)
+            simulated.append(result.series[f"{leg}_cy_{name}_force"][chosen].mean())
+            planned.append(sizing.forces[sizing.plan.contact[:, i], i, j].mean())
+        assert np.mean(planned) == pytest.approx(np.mean(simulated), rel=0.10), name
+
+
+# --- flow -----------------------------------------------------------------------------
+
+
+def _csv_flow(text: str, design) -> np.ndarray:
+    lines = text.splitlines()
+    names = lines[1].split(",")
+    data = np.loadtxt(io.StringIO("\n".join(lines[2:])), delimiter=",", ndmin=2)
+    flow = np.zeros(data.shape[0])
+    for leg in LEGS:
+        for name, c in zip(NAMES, design.cylinders.as_tuple(), strict=True):
+            v = data[:, names.index(f"{leg}_cy_{name}_speed")]
+            piston, annulus = math.pi * c.bore**2 / 4, math.pi * (c.bore**2 - c.rod**2) / 4
+            flow += np.where(v > 0, piston * v, -annulus * v)
+    return flow * L_MIN_PER_M3_S
+
+
+def test_flow_equals_the_flow_of_the_cylinder_plan_csv(design, sizing):
+    """The cylinders.csv of the same (swayed) plan and the bores give the same flow."""
+    plan = plan_gait(design, design_gait(design), rate=RATE)
+    flow = _csv_flow(plan.cylinders_csv(), design)
+    np.testing.assert_allclose(sizing.flow * L_MIN_PER_M3_S, flow, rtol=0.01,
+                               atol=0.01 * flow.max())
+    summary = sizing.summary()
+    assert summary["peak_flow_l_min"] == pytest.approx(flow.max(), rel=0.01)
+    assert summary["mean_flow_l_min"] == pytest.approx(flow.mean(), rel=0.01)
+
+
+def test_flow_equals_the_trajectory_commands_csv(tmp_path, capsys):
+    """Without body sway ``trajectory`` plans the same gait: its CSV against the JSON."""
+    path = tmp_path / "nosway.toml"
+    path.write_text("[stability]\nsway = false\n")
+    assert main(["trajectory", "--design", str(path), "--out", str(tmp_path / "t"),
+                 "--rate", str(RATE), "--no-figures"]) == 0
+    capsys.readouterr()
+    assert main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "h"),
+                 "--rate", str(RATE), "--no-figures", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    flow = _csv_flow((tmp_path / "t" / "cylinders.csv").read_text(), load_design(path))
+    assert summary["peak_flow_l_min"] == pytest.approx(flow.max(), rel=0.01)
+    assert summary["mean_flow_l_min"] == pytest.approx(flow.mean(), rel=0.01)
+
+
+def test_power_energy_and_cost_of_transport_follow_the_flow(design, sizing):
+    s = sizing.summary()
+    p = design.hydraulics.supply_pressure
+    assert s["peak_power_w"] == pytest.approx(p * s["peak_flow_l_min"] / L_MIN_PER_M3_S)
+    assert s["mean_power_w"] == pytest.approx(p * s["mean_flow_l_min"] / L_MIN_PER_M3_S)
+    energy = s["mean_power_w"] * design.gait.period / design.gait.step_length
+    assert s["energy_per_metre_j"] == pytest.approx(energy)
+    assert s["cost_of_transport"] == pytest.approx(energy / (design.total_mass * GRAVITY))
+    larger = size_hydraulics(load_design(overrides={"cylinders.up.bore": 0.05,
+                                                    "cylinders.up.rod": 0.025}), rate=RATE)
+    assert larger.summary()["mean_flow_l_min"] > s["mean_flow_l_min"]
+
+
+# --- the command ----------------------------------------------------------------------
+
+KEYS = ("peak_flow_l_min", "mean_flow_l_min", "peak_power_w", "mean_power_w",
+        "energy_per_metre_j", "cost_of_transport", "peak_cylinder_force_n")
+
+
+def test_command_writes_report_json_and_figures(tmp_path, capsys):
+    assert main(["hydraulics", "--out", str(tmp_path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in KEYS:
+        assert math.isfinite(summary[key]) and summary[key] > 0, key
+    for name in NAMES:
+        c = summary["cylinders"][name]
+        assert {"peak_force_n", "peak_speed_m_s", "bore_m", "rod_m"} <= set(c)
+        assert 0 < c["force_ratio"] < 1 and 0 < c["speed_ratio"] < 1
+    for name in ("hydraulics.md", "hydraulics.json", "hydraulics.csv", "flow.png",
+                 "force_stroke.png"):
+        assert is_generated(tmp_path / name), name
+    assert json.loads((tmp_path / "hydraulics.json").read_text())["peak_flow_l_min"] == \
+        summary["peak_flow_l_min"]
+
+
+def test_command_refuses_to_overwrite_a_foreign_file(tmp_path, capsys):
+    foreign = tmp_path / "flow.png"
+    foreign.write_bytes(b"mine")
+    assert main(["hydraulics", "--out", str(tmp_path)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+    assert foreign.read_bytes() == b"mine" and not (tmp_path / "hydraulics.md").exists()
