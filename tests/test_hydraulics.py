@@ -210,3 +210,18 @@ def test_command_refuses_to_overwrite_a_foreign_file(tmp_path, capsys):
     assert main(["hydraulics", "--out", str(tmp_path)]) == 2
     assert "refusing to overwrite" in capsys.readouterr().err
     assert foreign.read_bytes() == b"mine" and not (tmp_path / "hydraulics.md").exists()
+
+
+def test_report_has_a_hydraulics_section(design):
+    from quadcrawl.validation.report import Status, run_report
+
+    report = run_report(design, stages=("hydraulics",))
+    (stage,) = report.stages
+    assert stage.name == "hydraulics" and stage.status is Status.PASSED, stage.verdict
+    assert stage.summary["peak_flow_l_min"] > 0
+    assert any(s.title == "Hydraulics" for s in report.sections())
+    assert {"figures/hydraulics_flow.png", "figures/hydraulics_force_stroke.png"} <= set(
+        report.files())
+    over = load_design(overrides={"cylinders.up.max_force": 1000.0})
+    (failed,) = run_report(over, stages=("hydraulics",)).stages
+    assert failed.status is Status.FAILED and "up" in failed.verdict

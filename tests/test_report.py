@@ -187,7 +187,8 @@ def test_the_whole_report_from_the_command_line(tmp_path, capsys) -> None:
     captured = capsys.readouterr()
     summary = json.loads((tmp_path / "report.json").read_text())
     statuses = {k: v["status"] for k, v in summary["stages"].items()}
-    assert list(statuses) == ["derive", "gait", "margins", "export", "simulation"]
+    assert list(statuses) == ["derive", "gait", "margins", "hydraulics", "export",
+                             "simulation"]
     assert code == (0 if all(s == "passed" for s in statuses.values()) else 1)
     assert "[5/5] simulation" in captured.err
     assert (tmp_path / "derive" / "equations.tex").is_file()

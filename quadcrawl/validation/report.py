@@ -1,6 +1,6 @@
 """The whole pipeline on one design, as one page: what ``quadcrawl report`` runs.
 
-Five stages, each a function ``design -> StageResult`` that never raises (a failure
+Six stages, each a function ``design -> StageResult`` that never raises (a failure
 becomes a stage with status ``"error"`` and its message):
 
 1. ``derive``: the paper's eqs 1-36 and the Jacobians with SymPy, checked against the
@@ -9,9 +9,11 @@ becomes a stage with status ``"error"`` and its message):
    against strokes, speeds and foot acceleration (the paper's own gait alongside).
 3. ``margins``: static stability margins (Pinocchio centre of mass) of the paper's order
    and of the recommended one, with and without a body sway, and the sequence study.
-4. ``export``: the C99 and NumPy code of the leg kinematics, foot plan and FPFC step,
+4. ``hydraulics``: quasi-static rod forces, oil flow and pump power along the gait,
+   judged against the cylinders' force, speed and valve limits.
+5. ``export``: the C99 and NumPy code of the leg kinematics, foot plan and FPFC step,
    compiled with the system C compiler and checked against the NumPy reference.
-5. ``simulation``: the paper's two-hump validation in PyBullet, without and with FPFC.
+6. ``simulation``: the paper's two-hump validation in PyBullet, without and with FPFC.
 
 :func:`run_report` runs them and :func:`write_report` writes ``index.html`` (one
 self-contained page, figures embedded), ``report.md`` (its Markdown source, figures in
@@ -69,6 +71,7 @@ from quadcrawl.validation._report_code import (
     export_stage,
     gait_stage,
 )
+from quadcrawl.validation._report_hydraulics import hydraulics_stage
 from quadcrawl.validation._report_stage import Progress, StageResult, Status, json_bytes
 
 __all__ = [
@@ -88,6 +91,7 @@ __all__ = [
     "derive_stage",
     "export_stage",
     "gait_stage",
+    "hydraulics_stage",
     "margins_stage",
     "report_targets",
     "run_report",
@@ -201,6 +205,7 @@ STAGES: tuple[tuple[str, str], ...] = (
     ("derive", "Equations (paper sections 2-3)"),
     ("gait", "Crawl gait and cylinder plan (paper section 3)"),
     ("margins", "Static stability margins"),
+    ("hydraulics", "Hydraulics"),
     ("export", "Generated controller (paper section 4)"),
     ("simulation", "Two-hump validation (paper section 5)"),
 )
@@ -237,6 +242,7 @@ def run_report(design: Design, *, progress: Progress | None = None,
         "export": lambda: export_stage(design),
         "gait": lambda: gait_stage(design),
         "margins": lambda: margins_stage(design),
+        "hydraulics": lambda: hydraulics_stage(design),
         "simulation": lambda: simulation_stage(design, simulation_duration, progress),
     }
     chosen = [(n, t) for n, t in STAGES if stages is None or n in stages]

@@ -1,0 +1,67 @@
+"""The "Hydraulics" stage of ``quadcrawl report``: rod forces, oil flow and pump power.
+
+It sizes the design's hydraulics along its gait (:func:`quadcrawl.hydraulics.size_hydraulics`)
+and passes when every cylinder stays within its force and speed limits and inside the
+valve's load envelope; the pump figures (flow, power, energy per metre, cost of
+transport) are reported, not judged.
+"""
+
+from __future__ import annotations
+
+import time
+
+from quadcrawl.design.design import Design
+from quadcrawl.validation._page import Block, Figure, Paragraph, Table
+from quadcrawl.validation._report_stage import StageResult, Status, json_ready
+
+TITLE = "Hydraulics"
+
+
+def _cylinder_rows(summary: dict) -> tuple[tuple[str, ...], ...]:
+    rows = []
+    for name, c in summary["cylinders"].items():
+        rows.append((name, f"{1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f}",
+                     f"{c['peak_force_n'] / 1e3:.2f}", f"{c['max_force_n'] / 1e3:.2f}",
+                     f"{c['peak_speed_m_s']:.3f}", f"{c['max_speed_m_s']:.2f}",
+                     f"{c['envelope_ratio']:.2f}"))
+    return tuple(rows)
+
+
+def hydraulics_stage(design: Design) -> StageResult:
+    """Size the hydraulics of the design's gait; pass if every cylinder is within limits."""
+    from quadcrawl.hydraulics.figures import flow_figure, force_stroke_figure
+    from quadcrawl.hydraulics.sizing import size_hydraulics
+
+    start = time.perf_counter()
+    sizing = size_hydraulics(design)
+    s = sizing.summary()
+    over = [name for name, c in s["cylinders"].items()
+            if max(c["force_ratio"], c["speed_ratio"], c["envelope_ratio"]) > 1.0]
+    verdict = (f"every cylinder within its force, speed and valve limits; pump "
+               f"{s['peak_flow_l_min']:.1f} L/min peak at {s['supply_pressure_pa'] / 1e6:g} MPa"
+               if not over else f"cylinder(s) {', '.join(over)} beyond a force, speed or "
+                                "valve-envelope limit")
+    blocks: list[Block] = [
+        Paragraph(f"Quasi-static rod forces along one period of the design's gait: the "
+                  f"weight ({s['mass_kg']:.1f} kg) on the stance feet ({s['distribution']}), "
+                  "through the leg Jacobian's transpose; the oil flow Q(t) from the cylinder "
+                  "speeds and the piston and annulus areas. Envelope: |f| / max_force + "
+                  "(v / max_speed)^2, at most 1 inside the servo valve's load parabola."),
+        Table(("cylinder", "bore / rod [mm]", "peak force [kN]", "limit [kN]",
+               "peak speed [m/s]", "limit [m/s]", "envelope"), _cylinder_rows(s),
+              numeric=(2, 3, 4, 5, 6)),
+        Table(("pump", "value"), (
+            ("peak / mean flow", f"{s['peak_flow_l_min']:.2f} / {s['mean_flow_l_min']:.2f} L/min"),
+            ("peak / mean hydraulic power",
+             f"{s['peak_power_w'] / 1e3:.2f} / {s['mean_power_w'] / 1e3:.2f} kW"),
+            ("energy per metre", f"{s['energy_per_metre_j'] / 1e3:.1f} kJ/m"),
+            ("cost of transport", f"{s['cost_of_transport']:.2f}"))),
+        Figure("hydraulics_flow.png", flow_figure(sizing), "Pump flow and hydraulic power over "
+               "one period."),
+        Figure("hydraulics_force_stroke.png", force_stroke_figure(sizing), "Rod force against "
+               "cylinder length, one line per leg; force limits and stroke ends dashed."),
+        Paragraph("`quadcrawl optimize --objective peak_force|peak_flow|energy` places the "
+                  "mounts, strokes and bores by IPOPT over the same equations."),
+    ]
+    return StageResult("hydraulics", TITLE, Status.FAILED if over else Status.PASSED, verdict,
+                       time.perf_counter() - start, json_ready(s), tuple(blocks))

@@ -1,0 +1,151 @@
+"""``quadcrawl optimize``: IPOPT over the leg equations, the recheck, the design it writes."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import casadi
+import numpy as np
+import pytest
+
+from quadcrawl.cli import main
+from quadcrawl.design import load_design
+from quadcrawl.errors import OptimisationError
+from quadcrawl.hydraulics.optimisation import (
+    _GEOMETRY,
+    BETA_MARGIN,
+    MOUNT_KEYS,
+    STROKE_KEYS,
+    optimise_design,
+    point_function,
+    resolve_keys,
+    workspace_points,
+)
+from quadcrawl.kinematics.leg import cylinder_forces, cylinder_speeds, inverse_solution
+from quadcrawl.output import is_generated
+from quadcrawl.trajectory.feasibility import check_plan
+from quadcrawl.trajectory.plan import plan_gait
+from quadcrawl.validation.margins import design_gait, gait_margins
+
+
+@pytest.fixture(scope="module")
+def optimised(design):
+    return optimise_design(design, "peak_force")
+
+
+def test_the_casadi_point_function_is_the_numeric_kinematics(design):
+    """One equation code: the symbolic-geometry graph equals the NumPy path."""
+    rng = np.random.default_rng(1)
+    feet = np.column_stack([rng.uniform(-0.15, 0.15, 20), rng.uniform(-0.05, 0.05, 20),
+                            rng.uniform(0.72, 0.9, 20)])
+    velocity = rng.normal(size=(20, 3))
+    push = rng.normal(size=(20, 3)) * 1000.0
+    geometry = [getattr(design.leg, n) for n in _GEOMETRY]
+    cy, cy_dot, force, _ = point_function().map(20)(feet.T, velocity.T, push.T, geometry)
+    expected = inverse_solution(design.leg, feet)
+    np.testing.assert_allclose(np.asarray(cy)[0], expected["cy_up"], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(cy_dot).T, cylinder_speeds(design.leg, feet, velocity),
+                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(force).T, cylinder_forces(design.leg, feet, push),
+                               rtol=1e-9, atol=1e-6)
+
+
+def test_its_geometry_derivatives_match_finite_differences(design):
+    """The exact derivatives IPOPT gets, checked once against central differences."""
+    p, geometry = casadi.SX.sym("p", 3), casadi.SX.sym("g", len(_GEOMETRY))
+    _, _, force, _ = point_function()(p, casadi.DM.zeros(3), casadi.DM([0, 0, 1000.0]),
+                                      geometry)
+    jac = casadi.Function("j", [p, geometry], [casadi.jacobian(force, geometry)])
+    f = casadi.Function("f", [p, geometry], [force])
+    g0 = np.array([getattr(design.leg, n) for n in _GEOMETRY])
+    foot = [0.05, 0.02, 0.82]
+    exact = np.asarray(jac(foot, g0))
+    h = 1e-6
+    for k in range(len(g0)):
+        step = np.zeros_like(g0)
+        step[k] = h
+        difference = np.asarray(f(foot, g0 + step)) - np.asarray(f(foot, g0 - step))
+        numeric = difference.ravel() / (2 * h)
+        np.testing.assert_allclose(exact[:, k], numeric, rtol=1e-5, atol=1e-3)
+
+
+def test_peak_force_falls_by_at_least_15_percent(optimised):
+    before = optimised.summary()["before"]["peak_cylinder_force_n"]
+    after = optimised.summary()["after"]["peak_cylinder_force_n"]
+    assert after <= 0.85 * before
+    assert set(optimised.varied) == set(MOUNT_KEYS + STROKE_KEYS)
+    assert any(s["feasible"] for s in optimised.starts)
+
+
+def test_the_workspace_is_kept(design, optimised):
+    """Every foot tip the starting design had to reach, the optimised one reaches too."""
+    points = workspace_points(optimised.before_sizing)
+    solution = inverse_solution(optimised.after.leg, points, optimised.after.cylinders)
+    for name in ("up", "dn", "sw"):
+        beta = solution[f"beta_{name}"]
+        assert np.all((beta >= BETA_MARGIN - 1e-6) & (beta <= math.pi - BETA_MARGIN + 1e-6))
+    inverse_solution(design.leg, points, design.cylinders)  # the start reached them as well
+
+
+def test_the_optimised_design_passes_feasibility_and_margins(optimised):
+    after = optimised.after
+    gait = design_gait(after)
+    assert check_plan(after, plan_gait(after, gait)).feasible
+    margins = gait_margins(after, gait)
+    assert margins.static.min() >= after.stability.required_margin - 1e-6
+    assert all(v is True for k, v in optimised.checks.items() if k != "min_static_margin_m")
+
+
+def test_command_writes_a_design_that_loads(tmp_path, capsys, optimised):
+    out = tmp_path / "opt"
+    assert main(["optimize", "--objective", "peak_force", "--vary", "leg.D_h,strokes",
+                 "--starts", "1", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) >= {"objective", "before", "after", "design_file", "varied"}
+    assert summary["varied"] == ["leg.D_h", *STROKE_KEYS]
+    for name in ("optimized.toml", "optimize.md", "optimize.json", "flow_before_after.png",
+                 "force_stroke_after.png"):
+        assert is_generated(out / name), name
+    loaded = load_design(summary["design_file"])
+    reference = load_design()
+    assert loaded.leg.D_up == reference.leg.D_up  # not varied
+    assert loaded.leg.D_h == pytest.approx(summary["values"]["leg.D_h"])
+    assert summary["after"]["peak_cylinder_force_n"] <= summary["before"]["peak_cylinder_force_n"]
+    assert main(["trajectory", "--design", summary["design_file"], "--out",
+                 str(tmp_path / "t"), "--no-figures"]) == 0
+    text = (out / "optimized.toml").read_text()
+    assert "optimised for peak_force (was 0.15)" in text
+
+
+def test_unknown_keys_and_objectives_are_refused(tmp_path, capsys):
+    with pytest.raises(OptimisationError, match=r"cannot vary 'leg\.L'"):
+        resolve_keys(["leg.L"])
+    assert resolve_keys(["bores"]) == ("cylinders.up.bore", "cylinders.dn.bore",
+                                       "cylinders.sw.bore")
+    with pytest.raises(OptimisationError, match="unknown objective"):
+        optimise_design(load_design(), "weight")
+    assert main(["optimize", "--vary", "leg.mass", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot vary 'leg.mass'" in err
+    assert not (tmp_path / "o" / "optimized.toml").exists()
+
+
+def test_an_infeasible_problem_gives_the_reason_not_a_solver_dump(tmp_path, capfd):
+    """Quasi-static forces below a hundredth of the limits cannot be had by the strokes."""
+    assert main(["optimize", "--vary", "strokes", "--headroom", "100", "--starts", "1",
+                 "--out", str(tmp_path)]) == 2
+    captured = capfd.readouterr()
+    assert "quasi-static force" in captured.err and "max_force / 100" in captured.err
+    assert "Ipopt" not in captured.out + captured.err and "EXIT" not in captured.out
+    assert not (tmp_path / "optimized.toml").exists()
+
+
+@pytest.mark.slow
+def test_the_optimised_design_crawls_paper_humps_with_fpfc(design, optimised):
+    """Within the reference's tilt bound of the paper scenario (1.5 deg, test_simulation)."""
+    from quadcrawl.validation.simulation import simulate
+
+    m = simulate(optimised.after, "paper-humps", "fpfc", 38.0).metrics
+    assert not m["fell"]
+    assert max(m["peak_pitch_deg"], m["peak_roll_deg"]) <= 1.5
