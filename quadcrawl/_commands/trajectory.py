@@ -1,5 +1,11 @@
 """``quadcrawl trajectory``: plan the crawl gait, write CSV and figures, judge feasibility.
 
+The plan is the gait the design walks, the one that ``report``, ``export`` and ``simulate``
+use: with the body sway of ``quadcrawl margins --sway`` when the design sets
+``stability.sway`` (the reference robot does). ``--no-sway`` keeps the body on its nominal
+path. Gait options (``--paper``, ``--period``, ...) change the gait first; its sway is then
+planned for the changed gait.
+
 Writes into ``--out``: ``feet.csv`` (body and foot motion), ``cylinders.csv`` (cylinder
 plan), ``feasibility.txt`` and the PNG figures of :mod:`quadcrawl.trajectory.figures`
 (the paper's Figs 4-6, body-frame feet, cylinder lengths and speeds). Nothing is
@@ -23,7 +29,7 @@ from quadcrawl._commands._common import (
     leg_sequence,
     output_dir,
 )
-from quadcrawl.design.design import PAPER_SEQUENCE
+from quadcrawl.design.design import PAPER_SEQUENCE, Design
 from quadcrawl.errors import QuadcrawlError, WorkspaceError
 
 #: Exit code of a plan that exceeds a limit.
@@ -54,6 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stride per swing [m]")
     parser.add_argument("--step-height", type=finite_float, metavar="M",
                         help="swing height [m]")
+    parser.add_argument("--no-sway", action="store_true",
+                        help="keep the body on its nominal path (default: the design's "
+                             "stability.sway, as report, export and simulate use it)")
     parser.add_argument("--no-figures", action="store_true", help="write the CSV files only")
 
 
@@ -64,6 +73,15 @@ def _changes(args: argparse.Namespace) -> dict[str, object]:
         if value is not None:
             changes[name] = value
     return changes
+
+
+def _sway_note(design: Design, no_sway: bool) -> str:
+    """How the body moves sideways: the design's sway, or why there is none."""
+    if no_sway:
+        return "none (--no-sway)"
+    if not design.stability.sway:
+        return "none (the design sets stability.sway = false)"
+    return "the design's (stability.sway)"
 
 
 def _check_targets(out: Path, names: list[str]) -> None:
@@ -88,6 +106,14 @@ def run(args: argparse.Namespace) -> int:
     if not args.cycles > 0:
         raise QuadcrawlError(f"--cycles must be > 0, got {args.cycles!r}")
     gait = CrawlGait.from_design(design, **_changes(args))
+    sway = _sway_note(design, args.no_sway)
+    if sway == "the design's (stability.sway)":
+        from quadcrawl.validation.margins import plan_sway
+
+        try:
+            gait = plan_sway(design, gait).gait
+        except WorkspaceError:  # the findings below say where the feet leave the workspace
+            sway = "none: the feet leave the leg's workspace, so no sway can be planned"
     plan = plan_motion(gait, rate=args.rate, duration=args.cycles * gait.period)
     with contextlib.suppress(WorkspaceError):  # else no cylinder plan: the report says why
         plan = with_cylinders(design, plan)
@@ -105,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     for name, content in files.items():
         write_generated(out / name, content)
     print(report.text())
+    print(f"body sway: {sway}")
     if plan.cylinders is None:
         print("no cylinder plan (cylinders.csv and the cylinder figures): the feet leave the "
               "leg's workspace")
