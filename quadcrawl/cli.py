@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "fk": "foot tip of three cylinder lengths (forward kinematics, eqs 15-25)",
     "derive": "write the derived equations (LaTeX, Markdown) and a workspace summary",
     "bezier": "Bezier swing trajectories of the paper (eqs 26-36)",
+    "urdf": "write the robot's URDF (mimic ankles, stroke limits) and a standing pose",
     "export": "generate C (and NumPy) code of the leg kinematics, foot plan and FPFC step",
     "trajectory": "plan the crawl gait: CSV, figures (Figs 4-6), cylinder plan, feasibility",
     "margins": "static stability margins (Pinocchio COM), body sway, crawl sequence study",

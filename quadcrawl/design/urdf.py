@@ -15,8 +15,10 @@ Links and joints (``X`` is a leg name of :data:`~quadcrawl.design.design.LEGS`):
 
 This is the serial equivalent of the paper's leg (see :mod:`quadcrawl.kinematics.joints`):
 the ankle is a joint of its own whose angle is always ``-knee / 2`` (the pantograph's
-constraint); a simulator must drive it (stiff motor or gear constraint), Pinocchio just
-gets ``q`` from the closed form. The leg links carry the design's link masses as rods;
+constraint), declared as a ``<mimic>`` of the knee so that tools which read it see 12
+independent joints; a simulator that ignores ``<mimic>`` must drive it (stiff motor or
+gear constraint), Pinocchio (which ignores it by default) just gets ``q`` from the closed
+form. The leg links carry the design's link masses as rods;
 the thigh's centre of mass is placed so that the leg's centre of mass is that of the
 mechanism, where links l and s both pivot at the hip (:func:`thigh_com_x`). Joint limits
 are the images of the cylinder strokes
@@ -48,6 +50,8 @@ LINK_RADIUS = 0.04
 #: Length and radius [m] of the abduction (hip) link drawn along body x.
 HIP_LINK_LENGTH = 0.2
 HIP_LINK_RADIUS = 0.08
+#: The pantograph's coupling, ankle = ANKLE_PER_KNEE * knee (a ``<mimic>`` in the URDF).
+ANKLE_PER_KNEE = -0.5
 #: Name of the root link.
 BODY_LINK = "body"
 #: Name of the payload link.
@@ -121,7 +125,8 @@ def _rod_link(name: str, mass: float, length: float, radius: float,
 
 def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
            axis: tuple[float, float, float] | None = None,
-           limit: tuple[float, float, float, float] | None = None) -> str:
+           limit: tuple[float, float, float, float] | None = None,
+           mimic: tuple[str, float] | None = None) -> str:
     text = (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n'
             f'    <child link="{child}"/>\n    <origin xyz="{_v(xyz)}" rpy="0 0 0"/>\n')
     if axis is not None:
@@ -130,6 +135,9 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, floa
         lower, upper, effort, velocity = limit
         text += (f'    <limit lower="{lower:.12g}" upper="{upper:.12g}" '
                  f'effort="{effort:.12g}" velocity="{velocity:.12g}"/>\n')
+    if mimic is not None:
+        leader, multiplier = mimic
+        text += f'    <mimic joint="{leader}" multiplier="{multiplier:.12g}" offset="0"/>\n'
     return text + "  </joint>\n"
 
 
@@ -158,8 +166,9 @@ def _leg(design: Design, leg: str, limits: Sequence[Limit]) -> str:
     parent = BODY_LINK
     text = f"  <!-- leg {leg} -->\n"
     for i, joint in enumerate(JOINTS):
+        mimic = (joint_name(leg, "knee"), ANKLE_PER_KNEE) if joint == "ankle" else None
         text += _joint(joint_name(leg, joint), "revolute", parent, links[joint],
-                       origins[joint], axes.get(joint, (0.0, 1.0, 0.0)), limits[i])
+                       origins[joint], axes.get(joint, (0.0, 1.0, 0.0)), limits[i], mimic)
         parent = links[joint]
     hip_geometry = (f'<cylinder radius="{HIP_LINK_RADIUS:.12g}" '
                     f'length="{HIP_LINK_LENGTH:.12g}"/>')
