@@ -55,6 +55,13 @@ def flaky_runner(spec):
     return metrics
 
 
+def flaky_until_fixed_runner(spec):
+    """Raises on the 'none' controller until $QUADCRAWL_TEST_FIXED is set (a bug fixed)."""
+    if spec.controller == "none" and not os.environ.get("QUADCRAWL_TEST_FIXED"):
+        raise ValueError("not fixed yet")
+    return synthetic_runner(spec)
+
+
 def crash_runner(spec):
     """Kills its worker process on terrain seed 2 (a segfault in the physics, say)."""
     if spec.terrain_seed == 2:
@@ -366,16 +373,18 @@ def test_scheduler_without_dask_says_how_to_install(tmp_path, monkeypatch):
                   runner="synthetic")
 
 
-def test_retry_errors_reruns_only_the_failed_runs(tmp_path):
+def test_retry_errors_reruns_only_the_failed_runs(tmp_path, monkeypatch):
     study = _study(tmp_path)
     out = tmp_path / "out"
-    run_sweep(study, out, workers=1, runner=f"{HERE}:flaky_runner")  # 'none' runs fail
+    runner = f"{HERE}:flaky_until_fixed_runner"
+    run_sweep(study, out, workers=1, runner=runner)  # 'none' runs fail
     lines = (out / RESULTS).read_text().splitlines(keepends=True)
     good = [line for line in lines[1:] if ",error," not in line]
     assert len(good) == 6
     with pytest.raises(QuadcrawlError, match="add --resume"):
-        run_sweep(study, out, workers=1, runner="synthetic", retry_errors=True)
-    summary = run_sweep(study, out, workers=1, runner="synthetic", resume=True,
+        run_sweep(study, out, workers=1, runner=runner, retry_errors=True)
+    monkeypatch.setenv("QUADCRAWL_TEST_FIXED", "1")  # the spawned workers inherit it
+    summary = run_sweep(study, out, workers=1, runner=runner, resume=True,
                         retry_errors=True)
     assert summary.new == 6 and summary.errors == 0
     after = (out / RESULTS).read_text().splitlines(keepends=True)

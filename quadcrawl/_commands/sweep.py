@@ -49,8 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="validate the study and list its runs; run nothing")
     parser.add_argument("--runner", default="simulation", metavar="NAME",
                         help="what a run does: 'simulation' (default), 'synthetic' (a "
-                             "cheap stand-in that exercises the sweep machinery) or "
-                             "'module:function'")
+                             "cheap stand-in that exercises the sweep machinery; its made-up "
+                             "numbers are labelled so in the results and the report) or "
+                             "'module:function'; --resume needs the runner the sweep began "
+                             "with")
     add_json_argument(parser)
 
 

@@ -33,7 +33,9 @@ A *runner* turns a :class:`~quadcrawl.validation.study.RunSpec` into its metrics
 deterministic stand-in that exercises the machinery without physics) or any
 ``"module:function"`` importable on the workers. A runner returns a dict holding at least
 the study's metrics; optional ``fall_time_s`` and ``fall_reason`` become the message of a
-run that fell.
+run that fell. Each row of ``results.csv`` names its runner, and a sweep resumed with
+another runner than the one of its recorded runs is refused: numbers of a stand-in are
+never taken for simulated ones (:data:`MEASURED_RUNNERS` says which runners simulate).
 """
 
 from __future__ import annotations
@@ -66,8 +68,8 @@ STUDY = "study.json"
 _RUNNING = ".running"
 
 #: Columns every results table has, before the parameters and after them.
-LEAD_COLUMNS: tuple[str, ...] = ("run_id", "index", "status", "message", "controller",
-                                 "terrain", "terrain_seed", "seed", "sample")
+LEAD_COLUMNS: tuple[str, ...] = ("run_id", "index", "status", "message", "runner",
+                                 "controller", "terrain", "terrain_seed", "seed", "sample")
 TAIL_COLUMNS: tuple[str, ...] = ("elapsed_s", "cpu_s")
 STATUSES: tuple[str, ...] = ("ok", "fell", "error")
 #: How long to wait for a Dask scheduler to answer [s].
@@ -124,6 +126,8 @@ def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
 
 #: Built-in runners by name.
 RUNNERS: dict[str, Runner] = {"simulation": simulation_runner, "synthetic": synthetic_runner}
+#: Runners whose numbers come from the simulation; any other runner's are labelled so.
+MEASURED_RUNNERS: frozenset[str] = frozenset({"simulation"})
 
 
 def resolve_runner(name: str) -> Runner:
@@ -268,7 +272,7 @@ class ResultsTable:
     """``results.csv``, append-only: one row per finished run, durable at once."""
 
     def __init__(self, path: Path, header: tuple[str, ...], resume: bool,
-                 retry_errors: bool = False):
+                 retry_errors: bool = False, runner: str = "simulation"):
         """Open (or create) the table.
 
         Args:
@@ -277,18 +281,22 @@ class ResultsTable:
             resume: Continue an existing table (else it must not exist).
             retry_errors: With ``resume``, drop the rows of failed runs (status
                 ``error``) so that they run again; the other rows stay as they are.
+            runner: The runner of the new rows; recorded rows must have the same.
 
         Raises:
-            QuadcrawlError: The file exists without ``resume``, or its columns differ.
+            QuadcrawlError: The file exists without ``resume``, its columns differ, or
+                its rows were made by another runner.
         """
         self.path = path
         self.header = header
+        self.runner = runner
         self.rows: list[dict[str, str]] = []
         if path.exists() and not resume:
             raise QuadcrawlError(f"{path}: exists; add --resume to continue this sweep, or "
                                  "choose another --out")
         if path.exists():
             self.rows = self._read_existing()
+            _check_runner(path, self.rows, runner)
         if retry_errors and any(row["status"] == "error" for row in self.rows):
             self._drop_errors()
         fresh = not path.exists() or path.stat().st_size == 0
@@ -336,7 +344,8 @@ class ResultsTable:
     def append(self, spec: RunSpec, result: RunResult) -> None:
         """Append one run's row and make it durable (flush and fsync)."""
         values = {"run_id": spec.run_id, "index": spec.index, "status": result.status,
-                  "message": result.message, "controller": spec.controller,
+                  "message": result.message, "runner": self.runner,
+                  "controller": spec.controller,
                   "terrain": spec.terrain_label, "terrain_seed": spec.terrain_seed,
                   "seed": spec.seed, "sample": spec.sample, "elapsed_s": result.elapsed_s,
                   "cpu_s": result.cpu_s,
@@ -353,6 +362,15 @@ class ResultsTable:
     def close(self) -> None:
         """Close the file."""
         self._handle.close()
+
+
+def _check_runner(path: Path, rows: list[dict[str, str]], runner: str) -> None:
+    """Refuse to mix runners in one table: a resumed sweep keeps the runner it began with."""
+    found = sorted({row["runner"] for row in rows} - {runner})
+    if found:
+        raise QuadcrawlError(
+            f"{path}: its runs were made by the runner {found[0]!r}, not {runner!r}; "
+            f"resume with --runner {found[0]}, or choose another --out for the {runner!r} runs")
 
 
 def read_results(path: str | Path) -> list[dict[str, str]]:
@@ -478,12 +496,13 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
         raise QuadcrawlError("retrying the failed runs continues a sweep: add --resume")
-    table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
+    table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors, runner)
     try:
         recorder = _Recorder(study, out, table, progress)
         todo = [spec for spec in study.runs if spec.run_id not in recorder.done_ids]
         _check_run_files(out, todo)
-        write_json(out / STUDY, _study_json(study), "sweep")
+        write_json(out / STUDY, {**_study_json(study), "runner": runner,
+                                 "simulated": runner in MEASURED_RUNNERS}, "sweep")
         recorder.report(None, None)
         if todo and scheduler is not None:
             _run_dask(todo, runner, scheduler, recorder.record)

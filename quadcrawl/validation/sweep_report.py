@@ -34,7 +34,7 @@ from quadcrawl.design.loader import expand_dotted, read_toml
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER, is_generated, write_generated
 from quadcrawl.validation.study import RunSpec, Study
-from quadcrawl.validation.sweep import RESULTS, read_results
+from quadcrawl.validation.sweep import MEASURED_RUNNERS, RESULTS, read_results
 
 REPORT = "report.md"
 SUMMARY = "summary.json"
@@ -56,6 +56,7 @@ class Run:
         spec: The run's spec.
         status: ``"ok"``, ``"fell"`` or ``"error"``.
         message: The error message (``"error"`` only).
+        runner: The runner that made it (``"synthetic"`` numbers are not simulated).
         metrics: Kept metrics, parsed (empty on error).
     """
 
@@ -63,6 +64,7 @@ class Run:
     status: str
     message: str
     metrics: dict[str, Any]
+    runner: str = "simulation"
 
     @property
     def tilt(self) -> float | None:
@@ -102,7 +104,8 @@ def load_runs(study: Study, out: str | Path) -> list[Run]:
     for run_id, row in rows.items():
         metrics = {} if row["status"] == "error" else {
             name: _parse(name, row[name]) for name in study.metrics}
-        runs.append(Run(specs[run_id], row["status"], row["message"], metrics))
+        runs.append(Run(specs[run_id], row["status"], row["message"], metrics,
+                        row["runner"]))
     return sorted(runs, key=lambda r: r.spec.index)
 
 
@@ -219,12 +222,19 @@ def _json_value(value: Any) -> Any:
     return [_json_value(v) for v in value] if isinstance(value, tuple) else value
 
 
+def simulated(runs: list[Run]) -> bool:
+    """Whether every recorded run's numbers come from the simulation (not a stand-in)."""
+    return all(run.runner in MEASURED_RUNNERS for run in runs)
+
+
 def _summary(study: Study, runs: list[Run], worst: list[Run],
              commands: dict[str, str]) -> dict[str, Any]:
     limit = study.tilt_limit_deg
     return {
         "study": study.name,
         "source": study.source,
+        "runners": sorted({run.runner for run in runs}),
+        "simulated": simulated(runs),
         "runs_total": len(study.runs),
         "runs_recorded": len(runs),
         "tilt_limit_deg": limit,
@@ -489,8 +499,13 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
     limit = study.tilt_limit_deg
     lines = [
         f"<!-- {MARKER} (quadcrawl sweep) -->",
-        f"# Sweep report: {study.name}",
+        f"# Sweep report: {study.name}" + ("" if simulated(runs) else
+                                            " (SYNTHETIC numbers, not simulated)"),
         "",
+        *([] if simulated(runs) else [
+            f"**The runs were made by the runner(s) {', '.join(summary['runners'])}, a "
+            "stand-in that exercises the sweep without physics: no number below is a "
+            "measurement of the robot.**", ""]),
         f"Study `{study.source}`: base design `{study.design or 'reference robot'}`, "
         f"{study.duration:g} s of simulated time per run, controllers "
         f"{', '.join(study.controllers)}, {len(study.terrains)} terrain(s), seed "

@@ -1,0 +1,58 @@
+"""Issue 16.4: a sweep's numbers say which runner made them; resuming with another refuses."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from quadcrawl.cli import main
+from quadcrawl.errors import QuadcrawlError
+from quadcrawl.validation.study import load_study
+from quadcrawl.validation.sweep import RESULTS, read_results, run_sweep
+
+STUDY = """\
+duration_s = 1.0
+controllers = ["fpfc", "none"]
+terrain = { random = 2, seed = 1 }
+"""
+
+
+@pytest.fixture
+def study(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY)
+    return path
+
+
+def test_synthetic_numbers_are_labelled_everywhere(study, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", str(study), "--out", str(out), "--runner", "synthetic",
+                 "--workers", "1"]) == 0
+    rows = read_results(out / RESULTS)
+    assert rows and {row["runner"] for row in rows} == {"synthetic"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runners"] == ["synthetic"] and summary["simulated"] is False
+    title = (out / "report.md").read_text().splitlines()[1]
+    assert title.startswith("# Sweep report") and "SYNTHETIC" in title
+    assert json.loads((out / "study.json").read_text())["runner"] == "synthetic"
+
+
+def test_resume_with_another_runner_is_refused_and_nothing_runs(study, tmp_path):
+    out = tmp_path / "out"
+    run_sweep(load_study(study), out, workers=1, runner="synthetic")
+    before = (out / RESULTS).read_bytes()
+    with pytest.raises(QuadcrawlError, match="runner 'synthetic', not 'simulation'"):
+        run_sweep(load_study(study), out, workers=1, runner="simulation", resume=True)
+    assert (out / RESULTS).read_bytes() == before
+
+
+def test_simulated_sweep_report_has_no_label(study, tmp_path):
+    from quadcrawl.validation.sweep_report import Run, _markdown, simulated
+
+    spec = load_study(study).runs[0]
+    runs = [Run(spec, "ok", "", {}, "simulation")]
+    assert simulated(runs) and not simulated([*runs, Run(spec, "ok", "", {}, "synthetic")])
+    text = _markdown(load_study(study), runs, {"runners": ["simulation"], "controllers": {},
+                                               "best": [], "worst": [], "errors": []}, [])
+    assert "SYNTHETIC" not in text
