@@ -15,6 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from quadcrawl import __version__
 from quadcrawl.errors import QuadcrawlError
 
 #: Subcommand name -> one-line help. The module is ``quadcrawl._commands.<name>``.
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="quadcrawl",
         description="Crawl gaits for hydraulic quadrupeds: derive, export, report, validate.",
     )
+    parser.add_argument("--version", action="version", version=f"quadcrawl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, help_text in COMMANDS.items():

@@ -6,7 +6,13 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from quadcrawl._commands._common import add_design_argument, design_of, output_dir
+from quadcrawl._commands._common import (
+    add_design_argument,
+    add_json_argument,
+    design_of,
+    output_dir,
+    print_json,
+)
 from quadcrawl.kinematics.derivation import DerivedEquation
 
 
@@ -14,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl derive``."""
     add_design_argument(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    add_json_argument(parser)
 
 
 def all_equations() -> list[DerivedEquation]:
@@ -73,5 +80,9 @@ def run(args: argparse.Namespace) -> int:
     write_json(out / "equations.json",
                {"equations": [dataclasses.asdict(e) for e in entries]}, "quadcrawl derive")
     write_json(out / "workspace.json", workspace_summary(design), "quadcrawl derive")
-    print(f"wrote {len(entries)} equations and the workspace summary to {out}")
+    if args.json:
+        print_json({"command": "derive", "out": str(out), "files": list(OUTPUTS),
+                    "equations": len(entries)})
+    else:
+        print(f"wrote {len(entries)} equations and the workspace summary to {out}")
     return 0

@@ -20,9 +20,11 @@ import time
 
 from quadcrawl._commands._common import (
     add_design_argument,
+    add_json_argument,
     design_of,
     output_dir,
     positive_float,
+    print_json,
 )
 
 
@@ -38,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stages", metavar="LIST", default=None,
                         help="comma-separated subset of derive,gait,margins,export,simulation "
                              "(default: all)")
+    add_json_argument(parser)
 
 
 def _progress(line: str) -> None:
@@ -57,6 +60,14 @@ def run(args: argparse.Namespace) -> int:
     report = run_report(design, progress=_progress, simulation_duration=args.duration,
                         stages=stages)
     written = write_report(report, out)
+    if args.json:
+        print_json({"command": "report", "out": str(out), "index": str(out / "index.html"),
+                    "files": [str(path.relative_to(out)) for path in written],
+                    "stages": [{"name": s.name, "status": s.status.value, "verdict": s.verdict}
+                               for s in report.stages],
+                    "exit_code": report.exit_code,
+                    "elapsed_s": time.perf_counter() - start})
+        return report.exit_code
     for stage in report.stages:
         print(f"{stage.status.value.upper():8s} {stage.name:10s} {stage.verdict}")
     print(f"wrote {len(written)} files to {out}; open {out / 'index.html'} "

@@ -20,14 +20,17 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 from pathlib import Path
 
 from quadcrawl._commands._common import (
     add_design_argument,
+    add_json_argument,
     design_of,
     finite_float,
     leg_sequence,
     output_dir,
+    print_json,
 )
 from quadcrawl.design.design import PAPER_SEQUENCE, Design
 from quadcrawl.errors import QuadcrawlError, WorkspaceError
@@ -64,6 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep the body on its nominal path (default: the design's "
                              "stability.sway, as report, export and simulate use it)")
     parser.add_argument("--no-figures", action="store_true", help="write the CSV files only")
+    add_json_argument(parser)
 
 
 def _changes(args: argparse.Namespace) -> dict[str, object]:
@@ -130,6 +134,12 @@ def run(args: argparse.Namespace) -> int:
     _check_targets(out, list(files))
     for name, content in files.items():
         write_generated(out / name, content)
+    if args.json:
+        print_json({"command": "trajectory", "out": str(out), "files": list(files),
+                    "feasible": report.feasible, "title": report.title, "body_sway": sway,
+                    "cylinder_plan": plan.cylinders is not None,
+                    "findings": [dataclasses.asdict(f) for f in report.findings]})
+        return 0 if report.feasible else EXIT_INFEASIBLE
     print(report.text())
     print(f"body sway: {sway}")
     if plan.cylinders is None:
