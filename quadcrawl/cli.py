@@ -4,7 +4,7 @@ A thin dispatcher: each subcommand lives in ``quadcrawl/_commands/<name>.py`` wi
 functions, ``add_arguments(parser)`` and ``run(args) -> int``, imported only when that
 subcommand runs so that ``quadcrawl ik`` does not pay for PyBullet. Errors derived from
 :class:`~quadcrawl.errors.QuadcrawlError` are printed as one line on stderr and exit with
-code 2, never as a traceback.
+code 2, never as a traceback; so are argument errors, with a hint to ``--help``.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from quadcrawl import __version__
 from quadcrawl.errors import QuadcrawlError
@@ -36,13 +37,21 @@ COMMANDS: dict[str, str] = {
 EXIT_USAGE = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line with a hint, not the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on stderr; exit with 2."""
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def _module_name(command: str) -> str:
     return "quadcrawl._commands." + command
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="quadcrawl",
         description="Crawl gaits for hydraulic quadrupeds: derive, export, report, validate.",
     )

@@ -25,12 +25,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.design.urdf import BODY_LINK, JOINTS, foot_frame, joint_name
 from quadcrawl.errors import SimulationError
+from quadcrawl.validation._pybullet import pybullet
 from quadcrawl.validation.model import robot_urdf
 
 Array = NDArray[np.float64]

@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pybullet
 from numpy.typing import NDArray
 
 from quadcrawl.design.design import LEGS, Design
@@ -46,6 +45,7 @@ from quadcrawl.kinematics.joints import joints_from_foot
 from quadcrawl.kinematics.leg import inverse_kinematics
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.support import static_margin, support_polygon
+from quadcrawl.validation._pybullet import check_display, pybullet
 from quadcrawl.validation.controllers import check_controller, make_controller
 from quadcrawl.validation.margins import design_gait
 from quadcrawl.validation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
@@ -123,6 +123,8 @@ def _initial_pose(design: Design, gait: CrawlGait) -> tuple[Array, Array, Array]
 
 
 def _connect(gui: bool) -> int:
+    if gui:
+        check_display()
     client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
     if client < 0:
         raise SimulationError("PyBullet could not open a " + ("GUI" if gui else "DIRECT")

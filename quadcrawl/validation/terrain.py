@@ -64,10 +64,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.errors import SimulationError
+from quadcrawl.validation._pybullet import pybullet
 
 if sys.version_info >= (3, 11):
     import tomllib
