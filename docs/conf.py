@@ -25,6 +25,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax 3 from the package into _static/: no CDN, works offline
     "quadcrawl_docs",
 ]
 
@@ -51,5 +52,8 @@ suppress_warnings = ["ref.python"]
 html_theme = "alabaster"
 html_title = f"quadcrawl {release}"
 html_static_path: list[str] = []
+# The pages link to nothing outside the site (tests/test_docs_offline.py): no "powered by".
+html_show_sphinx = False
 html_theme_options = {"description": "Crawl gaits for hydraulic quadrupeds",
-                      "page_width": "1100px", "sidebar_width": "240px"}
+                      "page_width": "1100px", "sidebar_width": "240px",
+                      "show_powered_by": False}

@@ -101,3 +101,6 @@ def test_docs_build_with_warnings_as_errors(tmp_path: Path) -> None:
     assert {"swing.png", "gait_sequence.png", "margins_paper_cycle.png"} <= images
     assert "K5. Eq 23" in (out / "errata.html").read_text()
     assert (out / "api" / "kinematics.html").read_text().count("inverse_kinematics") > 0
+    from test_docs_offline import check_offline_site
+
+    check_offline_site(out)  # MathJax from the package, no CDN, no link leaves the site
