@@ -2,7 +2,21 @@
 
 The package follows the data flow design -> kinematics -> trajectory -> control -> export
 -> validation; no subpackage imports from one later in that chain.
+
+The calls below are the Python form of the commands, one each (``quadcrawl.gait`` plans
+what ``quadcrawl trajectory`` plans, and so on). They load lazily: ``import quadcrawl``
+costs only the error classes, and PyBullet or Pinocchio load with the first call that
+needs them::
+
+    import quadcrawl
+    robot = quadcrawl.load_design()                    # --design FILE (None: reference)
+    plan = quadcrawl.plan_gait(robot)                  # quadcrawl trajectory
+    print(quadcrawl.check_plan(robot, plan).text())
 """
+
+from __future__ import annotations
+
+from typing import Any
 
 from quadcrawl.errors import (
     DesignError,
@@ -18,6 +32,25 @@ from quadcrawl.errors import (
 
 __version__ = "0.1.0"
 
+#: The public calls, each loaded from ``quadcrawl._api`` on first use.
+_API = ("check_plan", "export_controller", "forward_kinematics", "gait", "inverse_kinematics",
+        "load_design", "margins", "plan_gait", "report", "simulate", "write_urdf")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        from quadcrawl import _api
+
+        value = getattr(_api, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'quadcrawl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_API})
+
+
 __all__ = [
     "DesignError",
     "ExportError",
@@ -29,4 +62,15 @@ __all__ = [
     "TrajectoryError",
     "WorkspaceError",
     "__version__",
+    "check_plan",
+    "export_controller",
+    "forward_kinematics",
+    "gait",
+    "inverse_kinematics",
+    "load_design",
+    "margins",
+    "plan_gait",
+    "report",
+    "simulate",
+    "write_urdf",
 ]
