@@ -178,13 +178,15 @@ def crossing_duration(design: Design, terrain: Any) -> float:
 
 
 def _simulation_rows(results: dict[str, Any]) -> tuple[tuple[str, ...], ...]:
+    from quadcrawl.validation._report_wording import margin_cell
+
     rows = []
     for name, r in results.items():
         m = r.metrics
         rows.append((name, f"{m['peak_pitch_deg']:.2f}", f"{m['peak_roll_deg']:.2f}",
                      f"{m['rms_pitch_deg']:.2f}", f"{m['rms_roll_deg']:.2f}",
                      "**yes**" if m["fell"] else "no", f"{m['distance_m']:.2f}",
-                     f"{1e3 * m['min_static_margin_m']:.0f}",
+                     margin_cell(r),
                      f"{m['peak_cylinder_force_n'] / 1e3:.1f}",
                      f"{m['p99_cylinder_force_n'] / 1e3:.1f}", f"{r.real_time_factor:.1f}"))
     for name, peaks in PAPER_PEAKS_DEG.items():
@@ -199,6 +201,7 @@ def simulation_stage(design: Design, duration: float | None = None,
     start = time.perf_counter()
     title = "Two-hump validation (paper section 5)"
     try:
+        from quadcrawl.validation._report_wording import attitude_fraction, fpfc_parts
         from quadcrawl.validation.simulation import simulate
         from quadcrawl.validation.simulation_report import attitude_figure, frame_strip
         from quadcrawl.validation.terrain import load_terrain
@@ -226,6 +229,12 @@ def simulation_stage(design: Design, duration: float | None = None,
             progress(f"    simulation {name}: done, peak pitch {m['peak_pitch_deg']:.2f} deg, "
                      f"roll {m['peak_roll_deg']:.2f} deg, {fell}")
     runs = list(results.values())
+    contact = None  # the contact handling alone, needed only if the attitude law acted
+    if attitude_fraction(results["fpfc"]) > 0.0:
+        if progress is not None:
+            progress("    simulation contact (FPFC's contact handling alone)")
+        contact = simulate(design, terrain, "contact", seconds)
+    parts, parts_data = fpfc_parts(terrain.name, results["none"], results["fpfc"], contact)
     fpfc = results["fpfc"].metrics
     worst = max(fpfc["peak_pitch_deg"], fpfc["peak_roll_deg"])
     ok = not fpfc["fell"] and worst <= TILT_LIMIT_DEG
@@ -252,7 +261,10 @@ def simulation_stage(design: Design, duration: float | None = None,
                   "paper reports 4.8 and 9.5 deg without and 2.3 and 5.7 deg with its FPFC. "
                   "`min margin` is the static margin of the measured centre of mass over the "
                   "loaded feet (negative while a foot is unloaded at the start of its "
-                  "swing)."),
+                  "swing); \"no foot loaded\" marks an instant without any foot on the "
+                  "ground, where no margin exists, and the number before it is the smallest "
+                  "margin while feet were loaded."),
+        Paragraph(parts),
         Figure("simulation_pitch.png", attitude_figure(runs, "pitch"),
                "Body pitch over time without and with FPFC (the paper's Fig 9)."),
         Figure("simulation_roll.png", attitude_figure(runs, "roll"),
@@ -265,6 +277,6 @@ def simulation_stage(design: Design, duration: float | None = None,
     summary = {"terrain": terrain.summary(), "duration_s": seconds,
                "runs": {name: {**r.metrics, "real_time_factor": r.real_time_factor}
                         for name, r in results.items()},
-               "paper_peaks_deg": PAPER_PEAKS_DEG}
+               "paper_peaks_deg": PAPER_PEAKS_DEG, "fpfc_parts": parts_data}
     return StageResult("simulation", title, Status.PASSED if ok else Status.FAILED, verdict,
                        time.perf_counter() - start, json_ready(summary), blocks)

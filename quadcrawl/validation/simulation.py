@@ -139,13 +139,24 @@ def _setup_physics(client: int) -> None:
                                        physicsClientId=client)
 
 
+#: Camera of the rendered frames: distance to the target [m] and vertical field of view [deg].
+CAMERA_DISTANCE = 3.4
+CAMERA_FOV_DEG = 50.0
+
+
+def frame_scale(height: int) -> float:
+    """Pixels per metre of a rendered frame ``height`` px tall, at the camera's target."""
+    return height / (2.0 * CAMERA_DISTANCE * math.tan(math.radians(CAMERA_FOV_DEG) / 2.0))
+
+
 def render_frame(client: int, target: Array, width: int = 480, height: int = 300
                  ) -> NDArray[np.uint8]:
     """Render the scene around ``target`` [m] with the TinyRenderer (works in DIRECT)."""
     view = pybullet.computeViewMatrixFromYawPitchRoll(
-        cameraTargetPosition=[float(target[0]), float(target[1]), 0.35], distance=3.4,
+        cameraTargetPosition=[float(target[0]), float(target[1]), 0.35],
+        distance=CAMERA_DISTANCE,
         yaw=150.0, pitch=-18.0, roll=0.0, upAxisIndex=2, physicsClientId=client)
-    projection = pybullet.computeProjectionMatrixFOV(fov=50.0, aspect=width / height,
+    projection = pybullet.computeProjectionMatrixFOV(fov=CAMERA_FOV_DEG, aspect=width / height,
                                                      nearVal=0.1, farVal=20.0,
                                                      physicsClientId=client)
     image = pybullet.getCameraImage(width, height, view, projection,

@@ -26,7 +26,7 @@ import numpy as np
 from quadcrawl.errors import SimulationError
 from quadcrawl.output import MARKER, write_generated
 from quadcrawl.trajectory.figures import png_bytes
-from quadcrawl.validation.simulation import METRIC_KEYS, SimulationResult
+from quadcrawl.validation.simulation import METRIC_KEYS, SimulationResult, frame_scale
 
 #: Line style per controller on the attitude figures.
 STYLES: dict[str, tuple[str, str]] = {
@@ -105,8 +105,19 @@ def attitude_figure(results: Sequence[SimulationResult], angle: str) -> bytes:
     return png_bytes(figure, f"body {angle} over time on {terrain}")
 
 
+def _scale_bar(axis: Any, shape: tuple[int, ...], metres: float = 1.0) -> None:
+    """Draw a bar of ``metres`` at the camera's target depth in a frame's lower left."""
+    height, width = shape[:2]
+    length = metres * frame_scale(height)
+    x0, y0 = 0.05 * width, 0.92 * height
+    axis.plot([x0, x0 + length], [y0, y0], color="black", lw=3, solid_capstyle="butt")
+    axis.text(x0 + length / 2, y0 - 0.03 * height, f"{metres:g} m at the robot",
+              ha="center", va="bottom", fontsize=7)
+    axis.set(xlim=(-0.5, width - 0.5), ylim=(height - 0.5, -0.5))
+
+
 def frame_strip(result: SimulationResult) -> bytes:
-    """Draw the run's rendered frames side by side with their times (cf. the paper's Fig 8).
+    """Draw the run's rendered frames side by side with their times and a 1 m scale bar.
 
     Raises:
         SimulationError: The run has no frames.
@@ -125,6 +136,7 @@ def frame_strip(result: SimulationResult) -> bytes:
         axis.axis("off")
         if index < count:
             axis.imshow(result.frames[index])
+            _scale_bar(axis, result.frames[index].shape)
             if index < len(times):
                 axis.set_title(f"t = {times[index]:.1f} s", fontsize=9)
     figure.suptitle(f"{LABELS.get(result.controller, result.controller)} on "
