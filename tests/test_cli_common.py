@@ -75,3 +75,21 @@ def test_report_json(tmp_path, capsys):
     assert [s["name"] for s in data["stages"]][:1] == ["derive"]
     assert "index.html" in data["files"]
     assert all((tmp_path / name).is_file() for name in data["files"])
+
+
+def test_margins_json_lists_its_files(tmp_path, capsys):
+    code, data = _json_of(capsys, ["margins", "--out", str(tmp_path), "--json", "--no-study",
+                                   "--no-sway", "--rate", "25"])
+    assert code == 0 and "min_static_margin_m" in data and "margins.md" in data["files"]
+    assert all((tmp_path / name).is_file() for name in data["files"])
+
+
+def test_sweep_json_lists_its_files_and_runner(tmp_path, capsys):
+    study = tmp_path / "study.toml"
+    study.write_text('duration_s = 1.0\ncontrollers = ["none"]\nterrain = "flat"\n')
+    out = tmp_path / "out"
+    code, data = _json_of(capsys, ["sweep", str(study), "--out", str(out), "--json",
+                                   "--runner", "synthetic", "--workers", "1"])
+    assert code == 0 and data["runner"] == "synthetic" and data["simulated"] is False
+    assert {"results.csv", "report.md", "summary.json"} <= set(data["files"])
+    assert all((out / name).exists() for name in data["files"])

@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     written = write_margins_report(report, out)
     summary = report.summary
     if args.json:
-        print_json(summary)
+        print_json({**summary, "out": str(out),
+                    "files": [str(path.relative_to(out)) for path in written]})
     else:
         print(f"sequence {','.join(summary['sequence'])}, "
               f"{'with' if summary['sway'] else 'without'} body sway: smallest static margin "

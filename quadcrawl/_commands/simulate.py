@@ -108,10 +108,11 @@ def run(args: argparse.Namespace) -> int:
     for controller in args.controller:
         results.append(simulate(design, terrain, controller, args.duration, seed=args.seed,
                                 gui=args.gui, progress=_bar(controller), frames=args.frames))
-    write_report(report_files(results), out)
+    written = write_report(report_files(results), out)
     data = summary(results)
     if args.json:
-        print_json({"runs": data["runs"], "real_time_factor": data["real_time_factor"]})
+        print_json({"runs": data["runs"], "real_time_factor": data["real_time_factor"],
+                    "out": str(out), "files": [path.name for path in written]})
     else:
         for result in results:
             m = result.metrics

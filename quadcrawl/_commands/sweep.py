@@ -73,17 +73,21 @@ def run(args: argparse.Namespace) -> int:
                         runner=args.runner, progress=printer)
     printer.finish()
     report: dict[str, Any] = {}
+    files = ["results.csv", "study.json", "runs/"]
     if not args.no_report:
         from quadcrawl.validation.sweep_report import sweep_report, write_sweep_report
 
         computed = sweep_report(study, args.out)
         write_sweep_report(computed, args.out)
         report = computed.summary
+        files += list(computed.files)
     data = {"runs_total": summary.total, "runs_skipped": summary.skipped,
             "runs_new": summary.new, "ok": summary.ok, "fell": summary.fell,
             "errors": summary.errors, "elapsed_s": summary.elapsed_s,
             "runs_per_minute": summary.runs_per_minute, "workers": summary.workers,
-            "controllers": report.get("controllers", {})}
+            "controllers": report.get("controllers", {}), "runner": args.runner,
+            "simulated": report.get("simulated", args.runner == "simulation"),
+            "out": str(args.out), "files": files}
     if args.json:
         print_json(data)
     else:
