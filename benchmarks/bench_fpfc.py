@@ -161,8 +161,8 @@ def pybullet_ik(design, feet: np.ndarray, leg: str = "RF", iterations: int = 100
     """
     import pybullet
 
-    from quadcrawl.design.urdf import foot_frame, urdf_text
     from quadcrawl.kinematics.joints import joint_limits
+    from quadcrawl.model.urdf import foot_frame, urdf_text
 
     text = urdf_text(design, joint_limits(design.leg, design.cylinders).rows())
     client = pybullet.connect(pybullet.DIRECT)
@@ -202,8 +202,8 @@ def pinocchio_ik(design, feet: np.ndarray, leg: str = "RF", tolerance: float = 1
     iterations. The ankle follows -knee/2 (the robot's pantograph) through a 4x3 map."""
     import pinocchio as pin
 
-    from quadcrawl.design.urdf import JOINTS, foot_frame, joint_name, urdf_text
     from quadcrawl.kinematics.joints import joint_limits, joints_from_foot
+    from quadcrawl.model.urdf import JOINTS, foot_frame, joint_name, urdf_text
 
     model = pin.buildModelFromXML(urdf_text(design, joint_limits(design.leg,
                                                                  design.cylinders).rows()))

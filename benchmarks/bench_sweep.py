@@ -26,8 +26,8 @@ import time
 from pathlib import Path
 
 from quadcrawl.output import write_json
-from quadcrawl.validation.study import study_from_dict
-from quadcrawl.validation.sweep import (
+from quadcrawl.studies.spec import study_from_dict
+from quadcrawl.studies.sweep import (
     ResultsTable,
     columns,
     execute_run,

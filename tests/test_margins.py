@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from quadcrawl.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE
+from quadcrawl.model.mass_model import robot_model
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.plan import plan_motion
 from quadcrawl.trajectory.support import half_planes
-from quadcrawl.validation.margins import gait_margins, plan_margins
-from quadcrawl.validation.model import robot_model
-from quadcrawl.validation.sequence_study import (
+from quadcrawl.validation.margins.plan import gait_margins, plan_margins
+from quadcrawl.validation.margins.sequence_study import (
     canonical,
     distinct_sequences,
     mirror,

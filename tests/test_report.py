@@ -11,8 +11,8 @@ from quadcrawl import cli
 from quadcrawl.design import PAPER_SEQUENCE, load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER
-from quadcrawl.validation import _page, _report_checks, report
-from quadcrawl.validation.report import Status, run_report, write_report
+from quadcrawl.reports import check_stages, page, pipeline
+from quadcrawl.reports.pipeline import Status, run_report, write_report
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_a_foreign_file_stops_the_report_before_any_work(tmp_path, monkeypatch) 
     foreign = tmp_path / "export" / "Makefile"
     foreign.parent.mkdir()
     foreign.write_text("all:\n\techo mine\n")
-    monkeypatch.setattr(report, "run_report", lambda *a, **k: pytest.fail("pipeline ran"))
+    monkeypatch.setattr(pipeline, "run_report", lambda *a, **k: pytest.fail("pipeline ran"))
     assert cli.main(["report", "--out", str(tmp_path)]) == 2
     assert foreign.read_text() == "all:\n\techo mine\n"
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["Makefile", "export"]
@@ -63,14 +63,14 @@ def test_a_foreign_figure_is_refused(tmp_path) -> None:
     (tmp_path / "figures").mkdir()
     (tmp_path / "figures" / "holiday.png").write_bytes(b"\x89PNG not quadcrawl's")
     with pytest.raises(QuadcrawlError, match=r"holiday\.png"):
-        report.check_targets(tmp_path, [])
+        pipeline.check_targets(tmp_path, [])
 
 
 def test_a_crashing_stage_is_reported_with_its_error(design, monkeypatch) -> None:
     def broken(_design):
         raise ValueError("the planner broke")
 
-    monkeypatch.setattr(report, "gait_stage", broken)
+    monkeypatch.setattr(pipeline, "gait_stage", broken)
     lines: list[str] = []
     result = run_report(design, stages=("gait",), progress=lines.append)
     (stage,) = result.stages
@@ -128,28 +128,29 @@ class _Study:
 ])
 def test_margins_verdict_is_on_the_design_as_configured(monkeypatch, sway, no_sway, with_sway,
                                                         status) -> None:
-    from quadcrawl.validation import sequence_study
+    from quadcrawl.reports import margins as margins_report
+    from quadcrawl.validation.margins import sequence_study
 
-    monkeypatch.setattr(_report_checks, "_order_margins", _fake_margins(no_sway, with_sway))
+    monkeypatch.setattr(check_stages, "_order_margins", _fake_margins(no_sway, with_sway))
     monkeypatch.setattr(sequence_study, "sequence_study", lambda design, rate: _Study())
-    monkeypatch.setattr(sequence_study, "study_figure", lambda study, required: b"png")
+    monkeypatch.setattr(margins_report, "study_figure", lambda study, required: b"png")
     design = load_design(None, overrides={"stability.sway": sway})
-    result = report.margins_stage(design)
+    result = pipeline.margins_stage(design)
     assert result.status is status, result.verdict
 
 
 def test_margins_compare_the_paper_order_with_the_recommended_one(design) -> None:
-    assert _report_checks._orders(design)[0][2] == PAPER_SEQUENCE
-    assert _report_checks._orders(design)[1][2] == tuple(design.gait.sequence)
+    assert check_stages._orders(design)[0][2] == PAPER_SEQUENCE
+    assert check_stages._orders(design)[1][2] == tuple(design.gait.sequence)
     paper_walker = load_design(None, overrides={"gait.sequence": list(PAPER_SEQUENCE)})
-    assert _report_checks._orders(paper_walker)[1][1] == "McGhee-Frank"
+    assert check_stages._orders(paper_walker)[1][1] == "McGhee-Frank"
 
 
 def test_crossing_duration_takes_the_hind_feet_past_the_last_hump(design) -> None:
-    from quadcrawl.validation.terrain import load_terrain
+    from quadcrawl.validation.simulation.terrain import load_terrain
 
-    terrain = load_terrain(report.TERRAIN)
-    seconds = report.crossing_duration(design, terrain)
+    terrain = load_terrain(pipeline.TERRAIN)
+    seconds = pipeline.crossing_duration(design, terrain)
     hind = min(design.hips.of(leg)[0] for leg in ("LB", "RB")) + design.gait.foot_x
     travelled = seconds * design.gait.body_speed
     assert hind + travelled >= terrain.extent()[1] + design.gait.step_length - 1e-9
@@ -157,27 +158,27 @@ def test_crossing_duration_takes_the_hind_feet_past_the_last_hump(design) -> Non
 
 
 def test_inline_markup_is_escaped() -> None:
-    text = _page.inline_html("a <script>x</script> `<b>` **bold** [link](report.json)")
+    text = page.inline_html("a <script>x</script> `<b>` **bold** [link](report.json)")
     assert "<script>" not in text and "&lt;script&gt;" in text
     assert "<code>&lt;b&gt;</code>" in text and "<strong>bold</strong>" in text
     assert '<a href="report.json">link</a>' in text
 
 
 def test_markdown_and_html_render_the_same_table() -> None:
-    sections = [_page.Section("S", (_page.Table(("a", "b|c"), (("1", "2"),), numeric=(1,)),),
+    sections = [page.Section("S", (page.Table(("a", "b|c"), (("1", "2"),), numeric=(1,)),),
                               "passed", "s")]
-    markdown = _page.markdown("T", sections, "<!-- h -->")
+    markdown = page.markdown("T", sections, "<!-- h -->")
     assert "| a | b\\|c |" in markdown and "|---|---:|" in markdown and "[PASSED]" in markdown
-    html = _page.html("T", sections, "<!-- h -->")
+    html = page.html("T", sections, "<!-- h -->")
     assert "<td class=num>2</td>" in html and 'href="#s"' in html
 
 
 @pytest.mark.slow
 def test_simulation_stage_runs_both_controllers(design) -> None:
-    result = report.simulation_stage(design, duration=2.0)
+    result = pipeline.simulation_stage(design, duration=2.0)
     assert result.status in (Status.PASSED, Status.FAILED), result.verdict
     assert set(result.summary["runs"]) == {"none", "fpfc"}
-    names = [b.name for b in result.blocks if isinstance(b, _page.Figure)]
+    names = [b.name for b in result.blocks if isinstance(b, page.Figure)]
     assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png"]
 
 

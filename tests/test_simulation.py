@@ -19,32 +19,32 @@ import pytest
 from quadcrawl import cli
 from quadcrawl.control.fpfc import INPUT_NAMES
 from quadcrawl.design import LEGS, PAPER_SEQUENCE, load_design
-from quadcrawl.design.urdf import JOINTS, joint_name
 from quadcrawl.errors import SimulationError
 from quadcrawl.export.compiler import CompilerNotFoundWarning
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.kinematics.frames import body_to_leg, vector_body_to_leg
 from quadcrawl.kinematics.joints import joints_from_lengths
 from quadcrawl.kinematics.leg import cylinder_forces
-from quadcrawl.validation import servo as servo_module
-from quadcrawl.validation.controllers import (
+from quadcrawl.model.urdf import JOINTS, joint_name
+from quadcrawl.reports.simulation import report_files
+from quadcrawl.trajectory.design_gait import design_gait
+from quadcrawl.validation.simulation import servo as servo_module
+from quadcrawl.validation.simulation.controllers import (
     CONTROLLERS,
     FpfcLoop,
     PlanController,
     with_sequence,
 )
-from quadcrawl.validation.margins import design_gait
-from quadcrawl.validation.robot import SimRobot, euler_roll_pitch, tilt_of
-from quadcrawl.validation.servo import (
+from quadcrawl.validation.simulation.loop import METRIC_KEYS, simulate
+from quadcrawl.validation.simulation.robot import SimRobot, euler_roll_pitch, tilt_of
+from quadcrawl.validation.simulation.servo import (
     N_CYLINDERS,
     N_JOINTS,
     ServoModel,
     evaluate_numpy,
     servo_functions,
 )
-from quadcrawl.validation.simulation import METRIC_KEYS, simulate
-from quadcrawl.validation.simulation_report import report_files
-from quadcrawl.validation.terrain import Hole, Terrain, load_terrain
+from quadcrawl.validation.simulation.terrain import Hole, Terrain, load_terrain
 
 STANCE = np.tile([0.0, 0.55, 1.3, -0.65], 4)
 
@@ -188,8 +188,8 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
     balance only as well as its iterations converge (about 6 % off at 20 iterations, 3 % at
     40, 2 % from 50 on).
     """
-    import quadcrawl.validation.simulation as simulation
-    from quadcrawl.validation.terrain import build_terrain
+    import quadcrawl.validation.simulation.loop as simulation
+    from quadcrawl.validation.simulation.terrain import build_terrain
 
     monkeypatch.setattr(simulation, "SOLVER_ITERATIONS", 200)
     design = load_design(overrides={"leg_masses.thigh": 0.05, "leg_masses.shank": 0.03,

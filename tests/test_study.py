@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from quadcrawl.design import load_design
 from quadcrawl.errors import StudyError
-from quadcrawl.validation.study import METRICS, RunSpec, load_study, study_from_dict
+from quadcrawl.studies.spec import METRICS, RunSpec, load_study, study_from_dict
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -193,8 +193,8 @@ def test_shipped_examples():
 
 
 def test_terrain_names_match_the_simulation():
-    terrain = pytest.importorskip("quadcrawl.validation.terrain")
-    from quadcrawl.validation.study import SEEDED_TERRAINS, TERRAINS
+    terrain = pytest.importorskip("quadcrawl.validation.simulation.terrain")
+    from quadcrawl.studies.spec import SEEDED_TERRAINS, TERRAINS
 
     assert set(TERRAINS) == set(terrain.NAMED)
     for name in SEEDED_TERRAINS:  # a seeded terrain changes with its seed ...

@@ -21,8 +21,9 @@ from quadcrawl import cli
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER
-from quadcrawl.validation.study import load_study, study_from_dict
-from quadcrawl.validation.sweep import (
+from quadcrawl.reports.sweep import replay_design, sweep_report, write_sweep_report
+from quadcrawl.studies.spec import load_study, study_from_dict
+from quadcrawl.studies.sweep import (
     RESULTS,
     columns,
     execute_run,
@@ -30,7 +31,6 @@ from quadcrawl.validation.sweep import (
     run_sweep,
     synthetic_runner,
 )
-from quadcrawl.validation.sweep_report import replay_design, sweep_report, write_sweep_report
 
 TESTS = Path(__file__).resolve().parent
 HERE = "test_sweep"  # this module, importable by the workers (spawn passes sys.path on)
@@ -253,7 +253,7 @@ def test_dask_and_pool_agree_synthetic(tmp_path):
 
 def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("quadcrawl.validation.sweep.CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("quadcrawl.studies.sweep.CONNECT_TIMEOUT_S", 1.0)
     study = _study(tmp_path)
     with pytest.raises(QuadcrawlError, match="cannot connect"):
         run_sweep(study, tmp_path / "out", scheduler="tcp://127.0.0.1:9", runner="synthetic")
@@ -261,7 +261,7 @@ def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
 
 
 def _tiny_simulation_study(tmp_path):
-    pytest.importorskip("quadcrawl.validation.simulation")
+    pytest.importorskip("quadcrawl.validation.simulation.loop")
     return _study(tmp_path, duration_s=1.0, controllers=["none", "fpfc"],
                   terrain=["paper-humps", {"random": 1, "seed": 3}], parameters={})
 

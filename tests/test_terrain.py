@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from quadcrawl.errors import QuadcrawlError, SimulationError
-from quadcrawl.validation.terrain import (
+from quadcrawl.validation.simulation.terrain import (
     NAMED,
     RANDOM_HOLE_DEPTH,
     RANDOM_HUMP_HEIGHT,

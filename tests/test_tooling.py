@@ -13,8 +13,8 @@ ruff = shutil.which("ruff")
 
 @pytest.mark.skipif(ruff is None, reason="ruff is in the dev extra")
 def test_ruff_uses_the_project_settings():
-    settings = subprocess.run([ruff, "check", "--show-settings", "quadcrawl/cli.py"], cwd=ROOT,
-                              capture_output=True, text=True, check=True).stdout
+    settings = subprocess.run([ruff, "check", "--show-settings", "quadcrawl/cli/__init__.py"],
+                              cwd=ROOT, capture_output=True, text=True, check=True).stdout
     enabled = settings.split("linter.rules.enabled = [", 1)[1].split("]", 1)[0]
     assert "(D417)" in enabled  # pydocstyle is on
     assert "(D401)" not in enabled  # and our ignores apply

@@ -12,13 +12,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quadcrawl.design import LEGS
-from quadcrawl.design.urdf import JOINTS, foot_frame, joint_name, urdf_text
 from quadcrawl.errors import DesignError, WorkspaceError
 from quadcrawl.kinematics import forward_kinematics, leg_to_body
 from quadcrawl.kinematics.joints import joint_limits, joints_from_foot, joints_from_lengths
 from quadcrawl.kinematics.workspace import gait_box
+from quadcrawl.model.mass_model import robot_model, robot_urdf
+from quadcrawl.model.urdf import JOINTS, foot_frame, joint_name, urdf_text
 from quadcrawl.output import MARKER
-from quadcrawl.validation.model import robot_model, robot_urdf
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ At ``builder-inited`` it writes into ``<srcdir>/generated/``:
 
 * ``equations-kinematics.md`` and ``equations-trajectory.md``: every
   :class:`~quadcrawl.kinematics.derivation.DerivedEquation` that ``quadcrawl derive`` writes
-  (:func:`quadcrawl._commands.derive.all_equations`), in the paper's numbering, with the
+  (:func:`quadcrawl.reports.equations.all_equations`), in the paper's numbering, with the
   paper's printed form and the reason wherever the two differ;
 * ``figures/*.png``: the swing curves of eqs 31 and 36, the reference robot's gait plan
   (the paper's Figs 4-6 and the cylinder plan) and its stability margins.
@@ -106,7 +106,7 @@ def pages(kinematics: Sequence[DerivedEquation] | None = None,
           trajectory: Sequence[DerivedEquation] | None = None) -> dict[str, str]:
     """Both equation pages, file name -> Markdown; entries default to the derivation."""
     if kinematics is None or trajectory is None:
-        from quadcrawl._commands.derive import all_equations
+        from quadcrawl.reports.equations import all_equations
 
         entries = all_equations()
         first = next(i for i, e in enumerate(entries) if e.number == "26")
@@ -175,7 +175,7 @@ def swing_figure() -> bytes:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from quadcrawl.trajectory.figures import png_bytes
+    from quadcrawl.reports.figures import png_bytes
     from quadcrawl.trajectory.swing import swing_x, swing_z
 
     tau = 0.15 * 0.65
@@ -201,9 +201,9 @@ def swing_figure() -> bytes:
 def figures() -> dict[str, bytes]:
     """Every figure of the documentation, file name -> PNG bytes (reference robot)."""
     from quadcrawl.design import MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE, load_design
+    from quadcrawl.reports.margins import margins_report
     from quadcrawl.trajectory import figures as plan_figures  # the module
     from quadcrawl.trajectory.plan import plan_gait
-    from quadcrawl.validation.margins_report import margins_report
 
     design = load_design()
     out = {"swing.png": swing_figure()}

@@ -22,6 +22,11 @@ LEGS: tuple[str, ...] = ("LF", "RF", "LB", "RB")
 #: The paper's crawl order (section 3.1): left front, left back, right front, right back.
 PAPER_SEQUENCE: tuple[str, ...] = ("LF", "LB", "RF", "RB")
 
+#: The paper's gait (section 3), as ``CrawlGait.from_design`` overrides: its order,
+#: duty factor 0.85, T = 0.65 s [s], step 0.33 m [m], step height 0.2 m [m].
+PAPER_GAIT: dict[str, Any] = {"sequence": PAPER_SEQUENCE, "duty_factor": 0.85, "period": 0.65,
+                              "step_length": 0.33, "step_height": 0.2}
+
 #: McGhee and Frank's optimal crawl (wave) order for a quadruped, a cyclic rotation of
 #: LB, LF, RB, RF (hind before fore on each side).
 MCGHEE_FRANK_SEQUENCE: tuple[str, ...] = ("LF", "RB", "RF", "LB")

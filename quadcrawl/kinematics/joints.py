@@ -42,13 +42,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.design.design import Cylinders, LegGeometry
-from quadcrawl.design.urdf import JOINTS
 from quadcrawl.errors import WorkspaceError
 from quadcrawl.kinematics.backend import CASADI
 from quadcrawl.kinematics.equations import CYLINDERS, FORWARD, evaluate
 from quadcrawl.kinematics.leg import forward_solution, inverse_solution
 
 Array = NDArray[np.float64]
+
+#: Joint names of one leg's serial equivalent, in ``q`` order along the chain.
+JOINTS: tuple[str, str, str, str] = ("abduction", "hip", "knee", "ankle")
 
 __all__ = ["JOINTS", "JointLimits", "joint_limits", "joints_from_foot", "joints_from_lengths"]
 

@@ -21,27 +21,25 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import FeasibilityError, WorkspaceError
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.plan import DEFAULT_RATE, GaitPlan, leg_cylinders, plan_motion
 
-#: Standard gravity [m/s^2].
-G = 9.80665
-
 #: Default limit of the ground-relative foot acceleration [m/s^2]: 2 g. quadcrawl's choice
 #: (the paper and the design give none): the reaction of a swinging leg on the body,
 #: leg mass times foot acceleration, then stays within a few tenths of the robot's
 #: weight share of that leg for a leg of about a tenth of the robot's mass.
-FOOT_ACCELERATION_LIMIT = 2.0 * G
+FOOT_ACCELERATION_LIMIT = 2.0 * GRAVITY
 
 _NAMES = {"cy_up": "up", "cy_dn": "dn", "cy_sw": "sw"}
 
 
 def _in_g(value: float, unit: str) -> str:
     """`` (52 g)`` for an acceleration in m/s^2, else empty."""
-    return f" ({value / G:.3g} g)" if unit == "m/s^2" else ""
+    return f" ({value / GRAVITY:.3g} g)" if unit == "m/s^2" else ""
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ polygons do not depend on the sway, and the projected centre of mass is
 
 with :math:`o_k` the centre of mass relative to the body origin at sample :math:`k` (the
 body-fixed offset plus the moving legs' contribution, computed with Pinocchio by
-:mod:`quadcrawl.validation.margins` and passed in as data). The margin constraint at each
+:mod:`quadcrawl.validation.margins.plan` and passed in as data). The margin constraint at each
 sample is then linear: for every edge :math:`i` of the support polygon (inward unit normal
 :math:`n_i`, a vertex :math:`a_i`), :math:`n_i \cdot (c(t_k) - a_i) \ge m_{req}`.
 

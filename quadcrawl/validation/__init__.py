@@ -1,1 +1,1 @@
-"""quadcrawl.validation."""
+"""Validation of a plan: static margins along it (Pinocchio) and the PyBullet simulation."""

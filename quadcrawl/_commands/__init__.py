@@ -1,1 +1,0 @@
-"""Implementations of the ``quadcrawl`` subcommands, one module each (private)."""

@@ -1,0 +1,37 @@
+"""``quadcrawl derive``: the derived equations as LaTeX, Markdown and JSON."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from quadcrawl.cli.common import add_design_argument, design_of, output_dir
+from quadcrawl.reports.equations import all_equations, latex, markdown
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the arguments of ``quadcrawl derive``."""
+    add_design_argument(parser)
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+
+OUTPUTS = ("equations.md", "equations.tex", "equations.json", "workspace.json")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write equations.md, equations.tex, equations.json and workspace.json to --out."""
+    from quadcrawl.kinematics.workspace import workspace_summary
+    from quadcrawl.output import check_writable, write_generated, write_json
+
+    design = design_of(args)
+    out: Path = output_dir(args.out)
+    check_writable(out / name for name in OUTPUTS)
+    entries = all_equations()
+    write_generated(out / "equations.md", markdown(entries))
+    write_generated(out / "equations.tex", latex(entries))
+    write_json(out / "equations.json",
+               {"equations": [dataclasses.asdict(e) for e in entries]}, "quadcrawl derive")
+    write_json(out / "workspace.json", workspace_summary(design), "quadcrawl derive")
+    print(f"wrote {len(entries)} equations and the workspace summary to {out}")
+    return 0

@@ -1,0 +1,38 @@
+"""``quadcrawl export``: the controller and leg kinematics as C (and NumPy) for a robot."""
+
+from __future__ import annotations
+
+import argparse
+
+from quadcrawl.cli.common import add_design_argument, add_json_argument, design_of
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the arguments of ``quadcrawl export``."""
+    add_design_argument(parser)
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output folder; nothing is written outside it and no file "
+                             "quadcrawl did not generate is overwritten")
+    parser.add_argument("--compile", action="store_true",
+                        help="also build the shared library libquadcrawl.so")
+    parser.add_argument("--compiler", metavar="CC", default=None,
+                        help="C compiler for --compile (default: $CC, cc, gcc, clang)")
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
+    from quadcrawl.cli.common import print_json
+    from quadcrawl.export.library import build_library, export_files, write_files
+    from quadcrawl.trajectory.design_gait import design_gait
+
+    design = design_of(args)
+    paths = write_files(export_files(design, gait=design_gait(design)), args.out)
+    if args.compile:
+        paths.append(build_library(args.out, args.compiler))
+    if args.json:
+        print_json({"out": str(args.out), "files": [p.name for p in paths]})
+    else:
+        for path in paths:
+            print(path)
+    return 0

@@ -1,0 +1,124 @@
+"""``quadcrawl simulate``: the robot crawls over a terrain in PyBullet, with and without FPFC.
+
+Writes into ``--out``, per controller, ``<controller>.csv`` (time series) and
+``frames_<controller>.png`` (rendered frames, cf. the paper's Fig 8), and for all of them
+``pitch.png`` and ``roll.png`` (cf. Figs 9-10, every controller on one axis) and
+``simulate.json`` (the metrics). A progress bar goes to stderr; ``--json`` prints the
+metrics on stdout. Nothing is written over a file quadcrawl did not generate.
+
+Exit codes: 0 the runs finished (a fall is a result, not an error); 2 an error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable
+
+from quadcrawl.cli.common import (
+    add_design_argument,
+    add_json_argument,
+    design_of,
+    integer_at_least,
+    output_dir,
+    positive_float,
+    print_json,
+)
+
+#: The controllers ``both`` stands for.
+BOTH = ("none", "fpfc")
+#: Default simulated time [s]: long enough for the hind feet to cross ``paper-humps``.
+DEFAULT_DURATION = 38.0
+#: Default number of rendered frames per run.
+DEFAULT_FRAMES = 8
+
+
+def _controllers(text: str) -> tuple[str, ...]:
+    from quadcrawl.validation.simulation.controllers import CONTROLLERS
+
+    names: list[str] = []
+    for part in text.split(","):
+        name = part.strip()
+        for one in (BOTH if name == "both" else (name,)):
+            if one not in CONTROLLERS:
+                raise argparse.ArgumentTypeError(
+                    f"unknown controller {one!r}: expected 'both' or a comma-separated list "
+                    f"of {', '.join(CONTROLLERS)}")
+            if one not in names:
+                names.append(one)
+    return tuple(names)
+
+
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the arguments of ``quadcrawl simulate``."""
+    add_design_argument(parser)
+    parser.add_argument("--terrain", default="paper-humps", metavar="NAME|FILE",
+                        help="flat, paper-humps, paper-bumps, holes, rough, random or a "
+                             "terrain TOML file (default: paper-humps)")
+    parser.add_argument("--controller", type=_controllers, default=BOTH,
+                        metavar="LIST", help="comma-separated controllers: none, fpfc, "
+                                             "contact, attitude, or both (= none,fpfc; "
+                                             "default)")
+    parser.add_argument("--duration", type=positive_float("duration [s]"),
+                        default=DEFAULT_DURATION, metavar="S",
+                        help=f"simulated time per run [s] (default {DEFAULT_DURATION:g})")
+    parser.add_argument("--seed", type=integer_at_least(0), default=None, metavar="N",
+                        help="seed of the rough and random terrains (default 0)")
+    parser.add_argument("--frames", type=integer_at_least(0), default=DEFAULT_FRAMES, metavar="N",
+                        help=f"rendered frames per run (default {DEFAULT_FRAMES}; 0: none)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    add_json_argument(parser)
+    parser.add_argument("--gui", action="store_true",
+                        help="watch in PyBullet's GUI (paced to real time)")
+
+
+def _bar(label: str) -> Callable[[float], None]:
+    """A progress bar on stderr (a carriage-return line when stderr is a terminal)."""
+    interactive = sys.stderr.isatty()
+    state = {"last": -1}
+
+    def show(fraction: float) -> None:
+        percent = int(100 * min(max(fraction, 0.0), 1.0))
+        if percent == state["last"] or (not interactive and percent % 10 and percent < 100):
+            return
+        state["last"] = percent
+        filled = percent * 30 // 100
+        line = f"{label:>10s} [{'#' * filled}{'.' * (30 - filled)}] {percent:3d}%"
+        end = "\n" if percent >= 100 or not interactive else "\r"
+        sys.stderr.write("\r" + line + end if interactive else line + end)
+        sys.stderr.flush()
+
+    return show
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``quadcrawl simulate``; return the exit code."""
+    from quadcrawl.reports.simulation import report_files, summary, write_report
+    from quadcrawl.validation.simulation.loop import simulate
+    from quadcrawl.validation.simulation.terrain import load_terrain
+
+    design = design_of(args)
+    terrain = load_terrain(args.terrain, args.seed)
+    out = output_dir(args.out)
+    results = []
+    started = time.perf_counter()
+    for controller in args.controller:
+        results.append(simulate(design, terrain, controller, args.duration, seed=args.seed,
+                                gui=args.gui, progress=_bar(controller), frames=args.frames))
+    write_report(report_files(results), out)
+    data = summary(results)
+    if args.json:
+        print_json({"runs": data["runs"], "real_time_factor": data["real_time_factor"]})
+    else:
+        for result in results:
+            m = result.metrics
+            fell = f", fell at {result.info['fall_time_s']:.1f} s" if m["fell"] else ""
+            print(f"{result.controller:>9s}: peak |pitch| {m['peak_pitch_deg']:.2f} deg, "
+                  f"peak |roll| {m['peak_roll_deg']:.2f} deg, distance {m['distance_m']:.2f} m, "
+                  f"peak cylinder force {m['peak_cylinder_force_n'] / 1000:.1f} kN{fell}")
+        print(f"real-time factor {data['real_time_factor']:.1f} "
+              f"({time.perf_counter() - started:.1f} s in all); files in {out}")
+    return 0

@@ -1,0 +1,158 @@
+"""``quadcrawl sweep``: run a study (gains, payloads, terrains, controllers) and report it.
+
+``quadcrawl sweep STUDY.toml --out DIR [--workers N] [--scheduler ADDRESS] [--resume]``
+checks the whole study first (nothing runs if an entry is invalid), then runs it on a
+local process pool (``--workers``, default: the usable cores) or on an existing Dask
+distributed cluster (``--scheduler tcp://host:8786``; needs ``pip install
+'quadcrawl[cluster]'``). Each finished run is appended to ``DIR/results.csv`` and written
+to ``DIR/runs/<run_id>.json`` at once; ``--resume`` continues an interrupted sweep and runs
+only what is missing (``--retry-errors`` also runs the failed runs again). Progress (runs
+done, falls, errors, time left) goes to stderr. At the end the report is written:
+``report.md``, ``summary.json``, figures and replay designs (see
+:mod:`quadcrawl.reports.sweep`). ``--check`` validates the study and lists its
+runs without running anything.
+
+Exit codes: 0 every run was recorded (falls and failed runs are results, counted in the
+summary); 2 the study, the output folder or the cluster is unusable (nothing ran);
+130 interrupted (every finished run is kept; ``--resume`` continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from quadcrawl.cli.common import add_json_argument, integer_at_least, print_json
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the arguments of ``quadcrawl sweep``."""
+    parser.add_argument("study", metavar="STUDY.toml", help="the study file")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (results.csv, runs/, report.md, figures); "
+                             "required unless --check")
+    parser.add_argument("--workers", type=integer_at_least(1), metavar="N", default=None,
+                        help="local worker processes (default: the usable cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "
+                             "instead of local processes")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep in --out: run only the missing runs")
+    parser.add_argument("--retry-errors", action="store_true",
+                        help="with --resume: also run again the runs that failed (status "
+                             "error), e.g. after fixing their cause")
+    parser.add_argument("--no-report", action="store_true",
+                        help="record the runs only; write no report")
+    parser.add_argument("--check", action="store_true",
+                        help="validate the study and list its runs; run nothing")
+    parser.add_argument("--runner", default="simulation", metavar="NAME",
+                        help="what a run does: 'simulation' (default), 'synthetic' (a "
+                             "cheap stand-in that exercises the sweep machinery) or "
+                             "'module:function'")
+    add_json_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) the sweep, then write its report."""
+    from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.studies.spec import load_study
+    from quadcrawl.studies.sweep import run_sweep
+
+    study = load_study(args.study)
+    if args.check:
+        return _check(study, args.json)
+    if args.out is None:
+        raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
+    printer = _Progress(sys.stderr)
+    summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
+                        resume=args.resume, retry_errors=args.retry_errors,
+                        runner=args.runner, progress=printer)
+    printer.finish()
+    report: dict[str, Any] = {}
+    if not args.no_report:
+        from quadcrawl.reports.sweep import sweep_report, write_sweep_report
+
+        computed = sweep_report(study, args.out)
+        write_sweep_report(computed, args.out)
+        report = computed.summary
+    data = {"runs_total": summary.total, "runs_skipped": summary.skipped,
+            "runs_new": summary.new, "ok": summary.ok, "fell": summary.fell,
+            "errors": summary.errors, "elapsed_s": summary.elapsed_s,
+            "runs_per_minute": summary.runs_per_minute, "workers": summary.workers,
+            "controllers": report.get("controllers", {})}
+    if args.json:
+        print_json(data)
+    else:
+        where = f"{summary.workers} worker(s)" if summary.workers else args.scheduler
+        print(f"{study.name}: {summary.new} run(s) done now ({summary.skipped} before) on "
+              f"{where} in {summary.elapsed_s:.1f} s, {summary.runs_per_minute:.1f} runs/min; "
+              f"of {summary.total}: {summary.ok} ok, {summary.fell} fell, {summary.errors} "
+              f"error(s)")
+        if report:
+            print(f"report: {args.out}/report.md")
+    return 0
+
+
+def _check(study: Any, as_json: bool) -> int:
+    if as_json:
+        print_json({"runs": [spec.to_json() for spec in study.runs]})
+        return 0
+    print(f"{study.source}: valid; {len(study.runs)} run(s) of {study.duration:g} s: "
+          f"{len(study.controllers)} controller(s) x {len(study.terrains)} terrain(s) x "
+          f"{len(study.runs) // max(len(study.controllers) * len(study.terrains), 1)} design "
+          "variant(s)")
+    for spec in study.runs[:20]:
+        values = ", ".join(f"{k}={v}" for k, v in spec.overrides_dict().items())
+        print(f"  {spec.run_id}  {spec.controller:8s} {spec.terrain_label:14s} seed "
+              f"{spec.seed:<5d} {values}")
+    if len(study.runs) > 20:
+        print(f"  ... and {len(study.runs) - 20} more")
+    return 0
+
+
+class _Progress:
+    """Progress on stderr: one rewritten line on a terminal, a line every few s otherwise."""
+
+    def __init__(self, stream: Any, every: float = 5.0):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.every = every
+        self.last = -float("inf")
+        self.line = ""
+
+    def __call__(self, state: Any) -> None:
+        result, spec = state.last, state.last_spec
+        if result is not None and result.status == "error":
+            self._print(f"sweep: run {spec.run_id} ({spec.controller}, {spec.terrain_label}) "
+                        f"failed: {result.message}", keep=True)
+        eta = "" if state.eta_s is None else f", about {_duration(state.eta_s)} left"
+        rate = f", {state.runs_per_minute:.1f} runs/min" if state.new else ""
+        line = (f"sweep: {state.done}/{state.total} runs ({state.fell} fell, {state.errors} "
+                f"error(s)){rate}{eta}")
+        now = time.monotonic()
+        if self.tty or now - self.last >= self.every or state.done == state.total:
+            self._print(line, keep=not self.tty)
+            self.last = now
+
+    def _print(self, text: str, keep: bool) -> None:
+        if self.tty:
+            self.stream.write("\r\x1b[K" + text + ("\n" if keep else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+        self.line = "" if keep else text
+
+    def finish(self) -> None:
+        if self.tty and self.line:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"

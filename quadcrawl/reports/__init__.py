@@ -1,0 +1,1 @@
+"""Reports: the page model, the figures, and the stages of ``quadcrawl report``."""

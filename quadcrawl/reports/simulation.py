@@ -1,0 +1,189 @@
+"""Files of a simulation: time series (CSV), the paper's Figs 9-10, a strip of frames (Fig 8).
+
+* :func:`series_csv`: one run's time series, one row per sample (SI units, angles also in
+  degrees), a ``#`` header line carrying :data:`~quadcrawl.output.MARKER`;
+* :func:`attitude_figure`: pitch (Fig 9) or roll (Fig 10) over time, every run on one
+  axis (the paper's with and without FPFC), the terrain's features marked where the
+  feet met them;
+* :func:`frame_strip`: rendered frames side by side with their times (Fig 8);
+* :func:`summary`: the JSON of ``quadcrawl simulate --json``.
+
+:func:`write_report` writes them into a folder with
+:func:`~quadcrawl.output.write_generated`, which never replaces a file quadcrawl did not
+write. PNGs carry the marker in a text chunk (:func:`quadcrawl.reports.figures.png_bytes`).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcrawl.errors import SimulationError
+from quadcrawl.output import MARKER, write_generated
+from quadcrawl.reports.figures import png_bytes
+from quadcrawl.validation.simulation.loop import METRIC_KEYS, SimulationResult
+
+#: Line style per controller on the attitude figures.
+STYLES: dict[str, tuple[str, str]] = {
+    "none": ("tab:blue", "--"), "fpfc": ("tab:red", "-"), "contact": ("tab:green", "-."),
+    "attitude": ("tab:purple", ":"),
+}
+#: Drawing order of the controllers (FPFC on top, so it stays visible where lines coincide).
+LAYERS = {"none": 1, "attitude": 2, "contact": 3, "fpfc": 4}
+#: Labels of the controllers in legends.
+LABELS = {"none": "without FPFC (open-loop plan)", "fpfc": "with FPFC",
+          "contact": "contact logic only", "attitude": "attitude law only"}
+#: Info entries copied into the JSON summary.
+INFO_KEYS = ("controller_backend", "servo_backend", "simulated_s", "fall_time_s",
+             "fall_reason", "peak_tilt_deg", "peak_force_ratio", "force_saturation_fraction",
+             "loop_wall_s", "physics_wall_s", "setup_s")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def series_csv(result: SimulationResult) -> str:
+    """The run's time series as CSV text (columns of :attr:`SimulationResult.series`)."""
+    series = result.series
+    names = list(series)
+    columns = [series[n] for n in names]
+    for angle in ("roll", "pitch"):
+        names.append(f"{angle}_deg")
+        columns.append(np.degrees(series[angle]))
+    buffer = io.StringIO()
+    buffer.write(f"# {MARKER} (quadcrawl simulate): controller {result.controller}, terrain "
+                 f"{result.terrain}; SI units (m, N, s, rad; *_deg in degrees)\n")
+    np.savetxt(buffer, np.column_stack(columns) if columns[0].size else np.zeros((0, len(names))),
+               fmt="%.8g", delimiter=",", header=",".join(names), comments="")
+    return buffer.getvalue()
+
+
+def attitude_figure(results: Sequence[SimulationResult], angle: str) -> bytes:
+    """Draw ``angle`` (``"pitch"``: Fig 9, ``"roll"``: Fig 10) over time for every run.
+
+    Raises:
+        SimulationError: ``angle`` is neither, or there is no run.
+    """
+    if angle not in ("pitch", "roll") or not results:
+        raise SimulationError(f"attitude figure: expected 'pitch' or 'roll' and at least one "
+                              f"run, got {angle!r} and {len(results)} runs")
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(9, 3.8))
+    for result in results:
+        colour, style = STYLES.get(result.controller, ("black", "-"))
+        values = np.degrees(result.series[angle])
+        peak = result.metrics[f"peak_{angle}_deg"]
+        label = f"{LABELS.get(result.controller, result.controller)}: peak |{angle}| {peak:.2f} deg"
+        if result.metrics["fell"]:
+            label += f", fell at {result.info['fall_time_s']:.1f} s"
+        axis.plot(result.series["t"], values, style, color=colour, lw=1.4, label=label,
+                  zorder=2 + LAYERS.get(result.controller, 0))
+        if result.metrics["fell"]:
+            axis.plot(result.series["t"][-1:], values[-1:], "x", color=colour, ms=9, mew=2)
+    for bound in (-5.0, 5.0):
+        axis.axhline(bound, color="0.6", lw=0.8, ls=":")
+    axis.text(0.005, 0.97, "dotted: the paper's 5 deg threshold", transform=axis.transAxes,
+              va="top", fontsize=8, color="0.4")
+    number = "9" if angle == "pitch" else "10"
+    terrain = results[0].terrain
+    axis.set(xlabel="time [s]", ylabel=f"body {angle} [deg] (REP-103)",
+             title=f"Body {angle} on '{terrain}' (cf. the paper's Fig {number})")
+    axis.grid(alpha=0.3)
+    axis.legend(loc="best", fontsize=8, framealpha=0.85)
+    figure.tight_layout()
+    return png_bytes(figure, f"body {angle} over time on {terrain}")
+
+
+def frame_strip(result: SimulationResult) -> bytes:
+    """Draw the run's rendered frames side by side with their times (cf. the paper's Fig 8).
+
+    Raises:
+        SimulationError: The run has no frames.
+    """
+    if not result.frames:
+        raise SimulationError(f"run {result.controller} on {result.terrain} has no frames "
+                              "(simulate with frames > 0)")
+    plt = _pyplot()
+    count = len(result.frames)
+    columns = min(count, 4)
+    rows = -(-count // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.2 * rows + 0.4),
+                                squeeze=False)
+    times = result.info.get("frame_times", [])
+    for index, axis in enumerate(axes.ravel()):
+        axis.axis("off")
+        if index < count:
+            axis.imshow(result.frames[index])
+            if index < len(times):
+                axis.set_title(f"t = {times[index]:.1f} s", fontsize=9)
+    figure.suptitle(f"{LABELS.get(result.controller, result.controller)} on "
+                    f"'{result.terrain}' (cf. the paper's Fig 8)", fontsize=10)
+    figure.tight_layout()
+    return png_bytes(figure, f"frames of {result.controller} on {result.terrain}")
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def summary(results: Sequence[SimulationResult]) -> dict[str, Any]:
+    """The JSON summary: metrics per controller and the overall real-time factor."""
+    wall = sum(r.info["loop_wall_s"] for r in results)
+    simulated = sum(r.info["simulated_s"] for r in results)
+    runs = {r.controller: {k: r.metrics[k] for k in METRIC_KEYS} for r in results}
+    details = {r.controller: {k: r.info.get(k) for k in INFO_KEYS} for r in results}
+    terrain = results[0].info["terrain"] if results else None
+    return _json_ready({"runs": runs, "real_time_factor": simulated / wall if wall else 0.0,
+                        "details": details, "terrain": terrain})
+
+
+def report_files(results: Sequence[SimulationResult]) -> dict[str, str | bytes]:
+    """Every file of the report by name: CSVs, the two figures, frame strips, the JSON."""
+    files: dict[str, str | bytes] = {}
+    for result in results:
+        files[f"{result.controller}.csv"] = series_csv(result)
+        if result.frames:
+            files[f"frames_{result.controller}.png"] = frame_strip(result)
+    if results:
+        files["pitch.png"] = attitude_figure(results, "pitch")
+        files["roll.png"] = attitude_figure(results, "roll")
+    body = {"generated_by": f"{MARKER} (quadcrawl simulate)", **summary(results)}
+    files["simulate.json"] = json.dumps(body, indent=2, allow_nan=False) + "\n"
+    return files
+
+
+def write_report(files: Mapping[str, str | bytes], folder: str | Path) -> list[Path]:
+    """Write the report files into ``folder``; refuse to replace foreign files.
+
+    Every target is checked before anything is written.
+
+    Raises:
+        QuadcrawlError: A target exists that quadcrawl did not generate.
+    """
+    from quadcrawl.output import is_generated
+
+    root = Path(folder)
+    for name in files:
+        target = root / name
+        if target.exists() and not is_generated(target):
+            raise SimulationError(f"{target}: exists and was not generated by quadcrawl; "
+                                  "refusing to overwrite it (move it away or choose another "
+                                  "--out)")
+    return [write_generated(root / name, content) for name, content in files.items()]

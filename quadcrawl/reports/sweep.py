@@ -1,0 +1,569 @@
+"""The report of a sweep: Markdown, PNG figures and a JSON summary of ``results.csv``.
+
+:func:`sweep_report` reads the results of a study's runs and returns the files as bytes:
+
+* ``report.md``: runs and failures per controller, the pass count (no fall and peak tilt
+  below the study's ``tilt_limit_deg``), the best parameter values found, the worst cases
+  with the exact ``quadcrawl simulate`` command that replays each, and the errors;
+* ``metrics_by_controller.png``: the distribution of every kept metric per controller;
+* ``effect_<parameter>.png``: peak tilt and fall rate against each varied parameter;
+* ``terrains.png``: peak tilt on each terrain, per controller (several terrains only);
+* ``summary.json``: the same numbers for machines;
+* ``replay/<run_id>.toml``: the design of each worst case whose design differs from the
+  base (base design plus the run's overrides), for ``quadcrawl simulate --design``.
+
+*Peak tilt* is the larger of a run's ``peak_pitch_deg`` and ``peak_roll_deg`` (whichever
+of the two the study keeps). :func:`write_sweep_report` writes the files with
+:func:`quadcrawl.output.write_generated`; every target is checked before the first one is
+written, and a file quadcrawl did not generate is never replaced.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcrawl.design.loader import expand_dotted, read_toml
+from quadcrawl.errors import QuadcrawlError
+from quadcrawl.output import MARKER, is_generated, write_generated
+from quadcrawl.studies.spec import RunSpec, Study
+from quadcrawl.studies.sweep import RESULTS, read_results
+
+REPORT = "report.md"
+SUMMARY = "summary.json"
+METRICS_FIGURE = "metrics_by_controller.png"
+TERRAIN_FIGURE = "terrains.png"
+REPLAY = "replay"
+#: How many best variants and worst runs the report lists.
+TOP = 5
+_COLOURS = {"none": "tab:blue", "fpfc": "tab:red", "contact": "tab:green",
+            "attitude": "tab:purple"}
+_UNITS = {"deg": "deg", "m": "m", "n": "N"}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One recorded run joined with its spec.
+
+    Attributes:
+        spec: The run's spec.
+        status: ``"ok"``, ``"fell"`` or ``"error"``.
+        message: The error message (``"error"`` only).
+        metrics: Kept metrics, parsed (empty on error).
+    """
+
+    spec: RunSpec
+    status: str
+    message: str
+    metrics: dict[str, Any]
+
+    @property
+    def tilt(self) -> float | None:
+        """Peak tilt [deg]: the larger kept peak of pitch and roll, ``None`` if none."""
+        peaks = [self.metrics[k] for k in ("peak_pitch_deg", "peak_roll_deg")
+                 if k in self.metrics]
+        return max(peaks) if peaks else None
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    """A computed report.
+
+    Attributes:
+        summary: The JSON summary.
+        files: File name (relative to the output folder) -> content, in writing order.
+    """
+
+    summary: dict[str, Any]
+    files: dict[str, bytes]
+
+
+def load_runs(study: Study, out: str | Path) -> list[Run]:
+    """The study's recorded runs in ``out/results.csv``, in study order.
+
+    Rows of runs the study no longer has (it was edited) are left out.
+
+    Raises:
+        QuadcrawlError: There is no ``results.csv`` in ``out``.
+    """
+    path = Path(out) / RESULTS
+    if not path.exists():
+        raise QuadcrawlError(f"{path}: not found; run the sweep first")
+    specs = {spec.run_id: spec for spec in study.runs}
+    rows = {row["run_id"]: row for row in read_results(path) if row["run_id"] in specs}
+    runs = []
+    for run_id, row in rows.items():
+        metrics = {} if row["status"] == "error" else {
+            name: _parse(name, row[name]) for name in study.metrics}
+        runs.append(Run(specs[run_id], row["status"], row["message"], metrics))
+    return sorted(runs, key=lambda r: r.spec.index)
+
+
+def _parse(name: str, text: str) -> Any:
+    return text == "true" if name == "fell" else float(text)
+
+
+def sweep_report(study: Study, out: str | Path) -> SweepReport:
+    """Compute the report of a study's results in ``out`` (nothing is written).
+
+    Raises:
+        QuadcrawlError: There is no ``results.csv`` in ``out``.
+    """
+    out = Path(out).resolve()
+    runs = load_runs(study, out)
+    files: dict[str, bytes] = {}
+    figures: list[tuple[str, str]] = []
+    if any(r.metrics for r in runs):
+        files[METRICS_FIGURE] = metrics_figure(study, runs)
+        figures.append((METRICS_FIGURE, "metric distributions per controller"))
+    if len(study.terrains) > 1 and any(r.tilt is not None for r in runs):
+        files[TERRAIN_FIGURE] = terrain_figure(study, runs)
+        figures.append((TERRAIN_FIGURE, "peak tilt per terrain"))
+    for parameter in study.parameters:
+        name = effect_name(parameter.path)
+        files[name] = effect_figure(study, runs, parameter.path)
+        figures.append((name, f"effect of {parameter.path}"))
+    worst = worst_runs(runs)
+    replays = {run.spec.run_id: _replay(study, run.spec, out) for run in worst}
+    for _, design_file, text in replays.values():
+        if design_file is not None:
+            files[design_file] = text.encode()
+    summary = _summary(study, runs, worst, {k: v[0] for k, v in replays.items()})
+    text = _markdown(study, runs, summary, figures)
+    body = {"generated_by": f"{MARKER} (quadcrawl sweep)", **summary}
+    ordered = {REPORT: text.encode(),
+               SUMMARY: (json.dumps(body, indent=2, allow_nan=False) + "\n").encode(),
+               **files}
+    return SweepReport(summary, ordered)
+
+
+def write_sweep_report(report: SweepReport, out: str | Path) -> list[Path]:
+    """Write the report's files into ``out``; nothing is written if a target is foreign.
+
+    Raises:
+        QuadcrawlError: A target exists and was not generated by quadcrawl.
+    """
+    folder = Path(out)
+    for name in report.files:
+        path = folder / name
+        if path.exists() and not is_generated(path):
+            raise QuadcrawlError(f"{path}: exists and was not generated by quadcrawl; "
+                                 "refusing to overwrite it (move it away or choose another "
+                                 "--out)")
+    return [write_generated(folder / name, content) for name, content in report.files.items()]
+
+
+def effect_name(path: str) -> str:
+    """File name of a parameter's effect figure, e.g. ``effect_fpfc_delta1.png``."""
+    return "effect_" + re.sub(r"[^A-Za-z0-9]+", "_", path).strip("_") + ".png"
+
+
+# ----------------------------------------------------------------------------- numbers
+
+
+def _stats(runs: list[Run], limit: float) -> dict[str, Any]:
+    tilts = np.array([r.tilt for r in runs if r.tilt is not None])
+    finished = [r for r in runs if r.status != "error"]
+    passed = [r for r in finished if r.status == "ok" and r.tilt is not None
+              and r.tilt < limit]
+    out: dict[str, Any] = {
+        "runs": len(runs),
+        "ok": sum(r.status == "ok" for r in runs),
+        "fell": sum(r.status == "fell" for r in runs),
+        "error": sum(r.status == "error" for r in runs),
+        "passed": len(passed) if tilts.size else None,
+        "fall_rate": (sum(r.status == "fell" for r in finished) / len(finished)
+                      if finished else None),
+    }
+    for name, value in (("median", 50), ("p90", 90), ("max", 100)):
+        out[f"tilt_{name}_deg"] = float(np.percentile(tilts, value)) if tilts.size else None
+    out["tilt_mean_deg"] = float(tilts.mean()) if tilts.size else None
+    return out
+
+
+def _variants(runs: list[Run], limit: float) -> list[dict[str, Any]]:
+    """Per (design variant, controller): falls, errors and peak tilt over its runs."""
+    groups: dict[tuple[Any, ...], list[Run]] = {}
+    for run in runs:
+        groups.setdefault((run.spec.overrides, run.spec.controller), []).append(run)
+    rows = []
+    for (overrides, controller), members in groups.items():
+        stats = _stats(members, limit)
+        rows.append({"parameters": {k: _json_value(v) for k, v in overrides},
+                     "controller": controller, **stats})
+    return rows
+
+
+def best_variants(runs: list[Run], limit: float, top: int = TOP) -> list[dict[str, Any]]:
+    """The best design variants: fewest falls and errors, then the lowest mean peak tilt."""
+    rows = [v for v in _variants(runs, limit) if v["tilt_mean_deg"] is not None]
+    rows.sort(key=lambda v: (v["fell"] + v["error"], v["tilt_mean_deg"], v["tilt_max_deg"]))
+    return rows[:top]
+
+
+def worst_runs(runs: list[Run], top: int = TOP) -> list[Run]:
+    """The worst finished runs: falls first, then the largest peak tilt."""
+    finished = [r for r in runs if r.status != "error" and r.tilt is not None]
+    finished.sort(key=lambda r: (r.status != "fell", -(r.tilt or 0.0), r.spec.index))
+    return finished[:top]
+
+
+def _json_value(value: Any) -> Any:
+    return [_json_value(v) for v in value] if isinstance(value, tuple) else value
+
+
+def _summary(study: Study, runs: list[Run], worst: list[Run],
+             commands: dict[str, str]) -> dict[str, Any]:
+    limit = study.tilt_limit_deg
+    return {
+        "study": study.name,
+        "source": study.source,
+        "runs_total": len(study.runs),
+        "runs_recorded": len(runs),
+        "tilt_limit_deg": limit,
+        "controllers": {c: _stats([r for r in runs if r.spec.controller == c], limit)
+                        for c in study.controllers},
+        "best": best_variants(runs, limit) if study.parameters else [],
+        "worst": [{"run_id": r.spec.run_id, "controller": r.spec.controller,
+                   "terrain": r.spec.terrain_label, "seed": r.spec.seed,
+                   "status": r.status, "tilt_deg": r.tilt,
+                   "parameters": r.spec.overrides_dict(), "metrics": r.metrics,
+                   "replay": commands[r.spec.run_id]} for r in worst],
+        "errors": [{"run_id": r.spec.run_id, "message": r.message} for r in runs
+                   if r.status == "error"],
+    }
+
+
+# ----------------------------------------------------------------------------- replay
+
+
+def _replay(study: Study, spec: RunSpec, out: Path) -> tuple[str, str | None, str]:
+    """The ``quadcrawl simulate`` command of a run, and the design file it needs."""
+    argv = ["quadcrawl", "simulate"]
+    design_file = None
+    text = ""
+    if spec.overrides:
+        design_file = f"{REPLAY}/{spec.run_id}.toml"
+        text = replay_design(study, spec)
+        argv += ["--design", str(out / design_file)]
+    elif study.design is not None:
+        argv += ["--design", study.design]
+    argv += ["--terrain", spec.terrain, "--seed", str(spec.seed)]
+    argv += ["--controller", spec.controller, "--duration", repr(spec.duration),
+             "--out", str(out / REPLAY / spec.run_id)]
+    return shlex.join(argv), design_file, text
+
+
+def replay_design(study: Study, spec: RunSpec) -> str:
+    """A design TOML equal to the base design with the run's overrides applied."""
+    data = read_toml(Path(study.design)) if study.design is not None else {}
+    _merge(data, expand_dotted(spec.overrides_dict(), study.source))
+    head = (f"# {MARKER} (quadcrawl sweep): the design of run {spec.run_id} of study "
+            f"{study.name!r}\n# base: {study.design or 'the reference robot'}; overrides: "
+            f"{json.dumps(spec.overrides_dict())}\n")
+    return head + toml_text(data)
+
+
+def _merge(base: dict[str, Any], update: dict[str, Any]) -> None:
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
+
+
+def toml_text(data: dict[str, Any], prefix: str = "") -> str:
+    """TOML text of nested tables of numbers, strings, booleans and lists (no dates)."""
+    lines = [f"{_key(k)} = {_toml_value(v)}" for k, v in data.items()
+             if not isinstance(v, dict)]
+    text = "\n".join(lines) + ("\n" if lines else "")
+    for key, value in data.items():
+        if isinstance(value, dict):
+            name = f"{prefix}.{_key(key)}" if prefix else _key(key)
+            text += f"\n[{name}]\n" + toml_text(value, name)
+    return text
+
+
+def _key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        if not math.isfinite(value):
+            raise QuadcrawlError(f"cannot write the non-finite value {value!r} to TOML")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_toml_value(v)}" for k, v in value.items()) \
+            + " }"
+    raise QuadcrawlError(f"cannot write {type(value).__name__} {value!r} to TOML")
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _png(figure: Any, title: str) -> bytes:
+    from quadcrawl.reports.figures import png_bytes
+
+    return png_bytes(figure, title)
+
+
+def _label(metric: str) -> str:
+    unit = _UNITS.get(metric.rsplit("_", 1)[-1], "")
+    name = metric.rsplit("_", 1)[0] if unit else metric
+    return f"{name.replace('_', ' ')} [{unit}]" if unit else name.replace("_", " ")
+
+
+def metrics_figure(study: Study, runs: list[Run]) -> bytes:
+    """Box plots of every kept numeric metric, one box per controller; falls marked x."""
+    plt = _pyplot()
+    names = [m for m in study.metrics if m != "fell"]
+    columns = min(3, max(len(names), 1))
+    rows = max(1, math.ceil(len(names) / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.3 * rows + 0.6),
+                             squeeze=False)
+    rng = np.random.default_rng(0)
+    for ax, name in zip(axes.flat, names, strict=False):
+        for i, controller in enumerate(study.controllers):
+            members = [r for r in runs if r.spec.controller == controller and r.metrics]
+            values = np.array([r.metrics[name] for r in members])
+            if not values.size:
+                continue
+            ax.boxplot(values, positions=[i], widths=0.5, showfliers=False,
+                       medianprops={"color": "k"})
+            fell = np.array([r.status == "fell" for r in members])
+            jitter = i + rng.uniform(-0.15, 0.15, values.size)
+            colour = _COLOURS.get(controller, "tab:gray")
+            ax.plot(jitter[~fell], values[~fell], "o", ms=3, alpha=0.6, color=colour)
+            ax.plot(jitter[fell], values[fell], "x", ms=6, color="crimson")
+        ax.set_xticks(range(len(study.controllers)), study.controllers)
+        ax.set_title(_label(name), fontsize=9)
+        if name in ("peak_pitch_deg", "peak_roll_deg"):
+            ax.axhline(study.tilt_limit_deg, color="crimson", lw=0.8, ls=":")
+        ax.grid(alpha=0.3, axis="y")
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    failed = sum(r.status == "error" for r in runs)
+    fig.suptitle(f"{study.name}: metrics per controller ({len(runs) - failed} runs"
+                 + (f", {failed} failed not shown" if failed else "")
+                 + f"; x = fell; dotted = {study.tilt_limit_deg:g} deg)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig, "metric distributions per controller")
+
+
+def terrain_figure(study: Study, runs: list[Run]) -> bytes:
+    """Peak tilt on every terrain, one marker series per controller."""
+    plt = _pyplot()
+    labels = [case.label for case in study.terrains]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(labels) + 2.0), 3.8))
+    width = 0.6 / max(len(study.controllers), 1)
+    for k, controller in enumerate(study.controllers):
+        offset = (k - (len(study.controllers) - 1) / 2) * width
+        for fell, marker in ((False, "o"), (True, "x")):
+            members = [r for r in runs if r.spec.controller == controller and r.tilt is not None
+                       and (r.status == "fell") == fell]
+            x = [labels.index(r.spec.terrain_label) + offset for r in members]
+            ax.plot(x, [r.tilt for r in members], marker, ls="none", ms=5 if fell else 4,
+                    color=_COLOURS.get(controller, "tab:gray"), alpha=0.8,
+                    label=f"{controller}{' (fell)' if fell else ''}" if members else None)
+    ax.axhline(study.tilt_limit_deg, color="crimson", lw=0.8, ls=":",
+               label=f"{study.tilt_limit_deg:g} deg")
+    ax.set_xticks(range(len(labels)), labels, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("peak tilt [deg]")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=8)
+    failed = sum(r.status == "error" for r in runs)
+    ax.set_title(f"{study.name}: peak tilt per terrain (max of |pitch|, |roll| peaks)"
+                 + (f"; {failed} failed run(s) not shown" if failed else ""), fontsize=10)
+    fig.tight_layout()
+    return _png(fig, "peak tilt per terrain")
+
+
+def _positions(values: list[Any]) -> tuple[np.ndarray, list[str] | None]:
+    """Numeric x positions, and tick labels for categorical values (else ``None``)."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return np.array(values, dtype=float), None
+    categories: list[Any] = []
+    for value in values:
+        if value not in categories:
+            categories.append(value)
+    labels = [json.dumps(_json_value(c)) for c in categories]
+    return np.array([categories.index(v) for v in values], dtype=float), labels
+
+
+def _bins(x: np.ndarray, discrete: bool) -> list[tuple[float, np.ndarray]]:
+    """(centre, mask) per grid value, or per quantile bin of a continuous parameter."""
+    levels = np.unique(x)
+    if discrete or levels.size <= 6:
+        return [(float(v), x == v) for v in levels]
+    edges = np.quantile(x, np.linspace(0.0, 1.0, 6))
+    out = []
+    for k in range(5):
+        mask = (x >= edges[k]) & ((x <= edges[k + 1]) if k == 4 else (x < edges[k + 1]))
+        if mask.any():
+            out.append((float(x[mask].mean()), mask))
+    return out
+
+
+def effect_figure(study: Study, runs: list[Run], path: str) -> bytes:
+    """Peak tilt (points, mean line) and fall rate against one parameter, per controller."""
+    plt = _pyplot()
+    parameter = next(p for p in study.parameters if p.path == path)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    labels = None
+    for controller in study.controllers:
+        members = [r for r in runs if r.spec.controller == controller and r.status != "error"]
+        if not members:
+            continue
+        colour = _COLOURS.get(controller, "tab:gray")
+        x, labels = _positions([dict(r.spec.overrides)[path] for r in members])
+        tilt = np.array([np.nan if r.tilt is None else r.tilt for r in members])
+        fell = np.array([r.status == "fell" for r in members])
+        top.plot(x[~fell], tilt[~fell], "o", ms=3, alpha=0.5, color=colour)
+        top.plot(x[fell], tilt[fell], "x", ms=6, color=colour)
+        bins = _bins(x, labels is not None or not parameter.random)
+        centres = [c for c, _ in bins]
+        means = [np.nanmean(tilt[m]) if np.isfinite(tilt[m]).any() else np.nan
+                 for _, m in bins]
+        top.plot(centres, means, "-", color=colour, lw=1.5, label=f"{controller} (mean)")
+        bottom.plot(centres, [100.0 * fell[m].mean() for _, m in bins], "o-", color=colour,
+                    label=controller)
+    top.axhline(study.tilt_limit_deg, color="crimson", lw=0.8, ls=":")
+    top.set_ylabel("peak tilt [deg]")
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8)
+    bottom.set_ylabel("fall rate [%]")
+    bottom.set_ylim(-5, 105)
+    bottom.grid(alpha=0.3)
+    bottom.set_xlabel(f"{path} ({parameter.describe()})"
+                      + ("" if labels is None else "; categories"))
+    if labels is not None:
+        bottom.set_xticks(range(len(labels)), labels, fontsize=7, rotation=20)
+    top.set_title(f"{study.name}: effect of {path} (x = fell; random draws binned by "
+                  "quantile)" if parameter.random else f"{study.name}: effect of {path} "
+                  "(x = fell)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig, f"effect of {path}")
+
+
+# ----------------------------------------------------------------------------- markdown
+
+
+def _number(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return json.dumps(_json_value(value)) if isinstance(value, (list, tuple)) else str(value)
+
+
+def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
+              figures: list[tuple[str, str]]) -> str:
+    limit = study.tilt_limit_deg
+    lines = [
+        f"<!-- {MARKER} (quadcrawl sweep) -->",
+        f"# Sweep report: {study.name}",
+        "",
+        f"Study `{study.source}`: base design `{study.design or 'reference robot'}`, "
+        f"{study.duration:g} s of simulated time per run, controllers "
+        f"{', '.join(study.controllers)}, {len(study.terrains)} terrain(s), seed "
+        f"{study.seed}. Runs recorded: {len(runs)} of {len(study.runs)}"
+        + ("" if len(runs) == len(study.runs) else " (resume the sweep for the rest)") + ".",
+        "",
+    ]
+    if study.parameters:
+        lines += ["Parameters:", ""]
+        lines += [f"- `{p.path}`: {p.describe()}" for p in study.parameters]
+        if study.samples > 1:
+            lines.append(f"- {study.samples} joint draws of the random parameters")
+        lines.append("")
+    lines += [
+        "## Per controller",
+        "",
+        f"Peak tilt: the larger of the peak |pitch| and |roll| of a run. Passed: the robot "
+        f"did not fall and its peak tilt stayed below {limit:g} deg.",
+        "",
+        "| controller | runs | ok | fell | error | passed | peak tilt median / p90 / max "
+        "[deg] |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for controller, s in summary["controllers"].items():
+        passed = "-" if s["passed"] is None else f"{s['passed']}/{s['runs'] - s['error']}"
+        lines.append(f"| {controller} | {s['runs']} | {s['ok']} | {s['fell']} | {s['error']} "
+                     f"| {passed} | {_number(s['tilt_median_deg'])} / "
+                     f"{_number(s['tilt_p90_deg'])} / {_number(s['tilt_max_deg'])} |")
+    lines.append("")
+    for name, title in figures:
+        lines += [f"![{title}]({name})", ""]
+    if summary["best"]:
+        lines += _best_lines(study, summary["best"])
+    lines += _worst_lines(summary["worst"])
+    if summary["errors"]:
+        lines += ["## Errors", "", f"{len(summary['errors'])} run(s) raised or crashed "
+                  "(full tracebacks in `runs/<run_id>.json`):", ""]
+        lines += [f"- `{e['run_id']}`: {e['message']}" for e in summary["errors"][:20]]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _best_lines(study: Study, best: list[dict[str, Any]]) -> list[str]:
+    paths = [p.path for p in study.parameters]
+    lines = ["## Best parameters found", "",
+             "Design variants ranked by falls and errors, then by the mean peak tilt over "
+             "their runs (terrains, controllers apart).", "",
+             "| " + " | ".join(f"`{p}`" for p in paths) + " | controller | runs | fell | "
+             "mean / max peak tilt [deg] |",
+             "|" + "---|" * (len(paths) + 4)]
+    for row in best:
+        cells = [_format(row["parameters"][p]) for p in paths]
+        lines.append("| " + " | ".join(cells) + f" | {row['controller']} | {row['runs']} | "
+                     f"{row['fell']} | {_number(row['tilt_mean_deg'])} / "
+                     f"{_number(row['tilt_max_deg'])} |")
+    return [*lines, ""]
+
+
+def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
+    if not worst:
+        return []
+    lines = ["## Worst cases", "",
+             "Falls first, then the largest peak tilt. Each command replays the run "
+             "(same design, terrain, seed, controller and duration).", ""]
+    for k, row in enumerate(worst, 1):
+        parameters = ", ".join(f"`{key}` = {_format(v)}" for key, v in
+                               row["parameters"].items()) or "base design"
+        lines += [f"{k}. run `{row['run_id']}`: {row['controller']} on {row['terrain']} "
+                  f"(seed {row['seed']}), {parameters}: **{row['status']}**, peak tilt "
+                  f"{_number(row['tilt_deg'])} deg",
+                  "",
+                  "   ```sh",
+                  f"   {row['replay']}",
+                  "   ```",
+                  ""]
+    return lines

@@ -1,0 +1,679 @@
+"""Running a study: a local process pool by default, a Dask cluster when one is given.
+
+Every run is independent, so the study is a bag of tasks. :func:`run_sweep` sends the
+runs still missing to the workers and writes each result the moment it arrives, from
+this process only (one writer, no locks):
+
+* one row appended to ``results.csv`` (header once; flushed and ``fsync``-ed per row), and
+* ``runs/<run_id>.json`` with the full spec, all kept metrics and any traceback.
+
+So an interrupted sweep loses at most the runs in flight, and ``resume=True`` reads the
+run ids already in ``results.csv`` and runs only the others (a row cut by the kill is
+dropped and its run repeated). A run that raises or whose robot falls is a recorded result
+(``status`` ``error`` with the message, or ``fell``), never the end of the sweep.
+
+Workers: a :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` context
+(each run opens its own PyBullet ``DIRECT`` client in a fresh interpreter); if a worker
+process dies (a crash inside PyBullet, say), the runs it had started are repeated one at a
+time, and a run that kills its worker again is recorded as an error. With ``scheduler``
+the same task function goes to ``dask.distributed.Client(scheduler)``; Dask is imported
+only then. The runs of one process are serialised by a lock: the simulation caches its
+compiled controller and servo objects per design, and two runs using them at once from
+two threads corrupt each other's results (measured on a Dask worker with four threads).
+A threaded Dask worker is thus correct but runs one simulation at a time: start workers
+with ``--nthreads 1``, one process per core.
+
+Scaling: the runs share nothing and a result is a few hundred bytes, so throughput grows
+with the number of workers until the client's cost per run (dispatch, transport and the
+fsync-ed row and JSON, a few ms; ``benchmarks/bench_sweep.py``) times the run rate fills
+the client's time: with runs of seconds, hundreds of workers.
+
+A *runner* turns a :class:`~quadcrawl.studies.spec.RunSpec` into its metrics:
+``"simulation"`` (the default, :func:`simulation_runner`), ``"synthetic"`` (a cheap,
+deterministic stand-in that exercises the machinery without physics) or any
+``"module:function"`` importable on the workers. A runner returns a dict holding at least
+the study's metrics; optional ``fall_time_s`` and ``fall_reason`` become the message of a
+run that fell.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import math
+import os
+import shutil
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcrawl.design import load_design
+from quadcrawl.errors import QuadcrawlError, SimulationError
+from quadcrawl.output import is_generated, write_json
+from quadcrawl.studies.spec import RunSpec, Study
+
+#: File names inside the output folder.
+RESULTS = "results.csv"
+RUNS = "runs"
+STUDY = "study.json"
+_RUNNING = ".running"
+
+#: Columns every results table has, before the parameters and after them.
+LEAD_COLUMNS: tuple[str, ...] = ("run_id", "index", "status", "message", "controller",
+                                 "terrain", "terrain_seed", "seed", "sample")
+TAIL_COLUMNS: tuple[str, ...] = ("elapsed_s", "cpu_s")
+STATUSES: tuple[str, ...] = ("ok", "fell", "error")
+#: How long to wait for a Dask scheduler to answer [s].
+CONNECT_TIMEOUT_S = 10.0
+_MESSAGE_LENGTH = 300
+
+Runner = Callable[[RunSpec], dict[str, Any]]
+
+
+# ----------------------------------------------------------------------------- runners
+
+_SIMULATION_LOCK = threading.Lock()
+
+
+def simulation_runner(spec: RunSpec) -> dict[str, Any]:
+    """Simulate one run in PyBullet (``DIRECT``): its metrics, and when and why it fell."""
+    from quadcrawl.validation.simulation.loop import simulate
+    from quadcrawl.validation.simulation.terrain import load_terrain
+
+    design = load_design(spec.design, spec.overrides_dict())
+    terrain = load_terrain(spec.terrain, seed=spec.seed)
+    with _SIMULATION_LOCK:
+        result = simulate(design, terrain, spec.controller, spec.duration, seed=spec.seed)
+    return {**result.metrics, "fall_time_s": result.info.get("fall_time_s"),
+            "fall_reason": result.info.get("fall_reason")}
+
+
+#: Typical peak tilt of each controller in the synthetic runner [deg].
+_SYNTHETIC_TILT = {"none": 6.0, "contact": 4.0, "attitude": 3.0, "fpfc": 2.0}
+
+
+def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
+    """A deterministic stand-in for the simulation: no physics, microseconds per run.
+
+    The metrics are a smooth function of the numeric overrides plus noise seeded by the
+    run id, so that reports have effects to show; they mean nothing about the robot.
+    """
+    rng = np.random.default_rng(int(spec.run_id, 16))
+    numbers = [float(v) for _, v in spec.overrides
+               if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    shape = sum(math.log1p(abs(v)) for v in numbers) / max(len(numbers), 1)
+    tilt = _SYNTHETIC_TILT[spec.controller] * (0.7 + 0.3 * shape) * rng.lognormal(0.0, 0.25)
+    pitch, roll = tilt * rng.uniform(0.5, 1.0), tilt
+    fell = bool(tilt > 9.0)
+    force = 8000.0 * (1.0 + 0.1 * rng.standard_normal()) + 300.0 * tilt
+    return {
+        "peak_pitch_deg": pitch, "peak_roll_deg": roll,
+        "rms_pitch_deg": pitch / 3.0, "rms_roll_deg": roll / 3.0, "fell": fell,
+        "distance_m": 0.08 * spec.duration * (0.5 if fell else 1.0),
+        "min_static_margin_m": 0.08 - 0.004 * tilt,
+        "peak_cylinder_force_n": force, "p99_cylinder_force_n": 0.8 * force,
+    }
+
+
+#: Built-in runners by name.
+RUNNERS: dict[str, Runner] = {"simulation": simulation_runner, "synthetic": synthetic_runner}
+
+
+def resolve_runner(name: str) -> Runner:
+    """A runner by name: a key of :data:`RUNNERS` or ``"module:function"``.
+
+    Raises:
+        QuadcrawlError: Unknown name, or the module or function cannot be imported.
+    """
+    if name in RUNNERS:
+        return RUNNERS[name]
+    module_name, _, function = name.partition(":")
+    if not module_name or not function:
+        raise QuadcrawlError(f"unknown runner {name!r} (expected one of "
+                             f"{', '.join(RUNNERS)} or 'module:function')")
+    try:
+        module = importlib.import_module(module_name)
+        runner = getattr(module, function)
+    except (ImportError, AttributeError) as error:
+        raise QuadcrawlError(f"runner {name!r} cannot be imported: {error}") from error
+    if not callable(runner):
+        raise QuadcrawlError(f"runner {name!r} is not a function")
+    return runner
+
+
+# ----------------------------------------------------------------------------- one run
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of one run.
+
+    Attributes:
+        run_id: The run's id.
+        status: ``"ok"``, ``"fell"`` or ``"error"``.
+        message: One line: the error, or empty.
+        metrics: The kept metrics (empty on error); numbers finite, ``fell`` a bool.
+        elapsed_s: Wall time of the run on its worker [s].
+        cpu_s: CPU time of the run's thread [s] (the wall time minus waiting for a core).
+        where: ``host:pid`` of the worker.
+        traceback: The worker's traceback on error.
+    """
+
+    run_id: str
+    status: str
+    message: str = ""
+    metrics: dict[str, Any] = field(default_factory=dict)
+    elapsed_s: float = 0.0
+    cpu_s: float = 0.0
+    where: str = ""
+    traceback: str = ""
+
+
+def execute_run(spec: RunSpec, runner: str = "simulation",
+                running_dir: str | None = None) -> RunResult:
+    """Run one spec on this process; every failure becomes a result, none is raised.
+
+    Args:
+        spec: The run.
+        runner: Runner name (see :func:`resolve_runner`).
+        running_dir: If given, a marker file named by the run id is created there when
+            the run starts (so that a crashed worker's runs can be told apart).
+    """
+    where = f"{socket.gethostname()}:{os.getpid()}"
+    if running_dir is not None:
+        Path(running_dir, spec.run_id).touch()
+    start, cpu = time.perf_counter(), time.thread_time()
+    try:
+        raw = resolve_runner(runner)(spec)
+        metrics, fell = _kept_metrics(raw, spec.metrics)
+    except Exception as error:
+        return RunResult(spec.run_id, "error", _one_line(error), {},
+                         time.perf_counter() - start, time.thread_time() - cpu, where,
+                         traceback.format_exc())
+    return RunResult(spec.run_id, "fell" if fell else "ok", _fall(raw) if fell else "",
+                     metrics, time.perf_counter() - start, time.thread_time() - cpu, where)
+
+
+def _fall(raw: dict[str, Any]) -> str:
+    """``"fell at 12.34 s (reason)"`` from a runner's optional ``fall_time_s``/``fall_reason``."""
+    when, why = raw.get("fall_time_s"), raw.get("fall_reason")
+    text = "fell" + (f" at {float(when):.2f} s" if isinstance(when, (int, float)) else "")
+    return text + (f" ({why})" if why else "")
+
+
+def _kept_metrics(raw: Any, kept: tuple[str, ...]) -> tuple[dict[str, Any], bool]:
+    if not isinstance(raw, dict):
+        raise QuadcrawlError(f"the runner returned {type(raw).__name__}, not a dict of "
+                             "metrics")
+    out: dict[str, Any] = {}
+    for name in kept:
+        if name not in raw:
+            raise QuadcrawlError(f"the runner returned no metric {name!r}")
+        out[name] = _metric(name, raw[name])
+    return out, bool(_metric("fell", raw.get("fell", False)))
+
+
+def _metric(name: str, value: Any) -> Any:
+    if name == "fell":
+        if not isinstance(value, (bool, np.bool_)):
+            raise QuadcrawlError(f"metric 'fell' is {value!r}, not a boolean")
+        return bool(value)
+    number = float(value)
+    if not math.isfinite(number):
+        raise QuadcrawlError(f"metric {name!r} is {number!r}, not a finite number")
+    return number
+
+
+def _one_line(error: BaseException) -> str:
+    text = f"{type(error).__name__}: {error}".replace("\r", " ").replace("\n", " ")
+    return text if len(text) <= _MESSAGE_LENGTH else text[:_MESSAGE_LENGTH - 3] + "..."
+
+
+def _crash(spec: RunSpec, error: BaseException | str) -> RunResult:
+    message = error if isinstance(error, str) else _one_line(error)
+    return RunResult(spec.run_id, "error", message)
+
+
+# ----------------------------------------------------------------------------- results table
+
+
+def columns(study: Study) -> tuple[str, ...]:
+    """The columns of a study's ``results.csv``."""
+    return LEAD_COLUMNS + tuple(p.path for p in study.parameters) + study.metrics + \
+        TAIL_COLUMNS
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        import json
+
+        return json.dumps(value if isinstance(value, list) else list(value))
+    return str(value)
+
+
+class ResultsTable:
+    """``results.csv``, append-only: one row per finished run, durable at once."""
+
+    def __init__(self, path: Path, header: tuple[str, ...], resume: bool,
+                 retry_errors: bool = False):
+        """Open (or create) the table.
+
+        Args:
+            path: The CSV file.
+            header: The study's columns.
+            resume: Continue an existing table (else it must not exist).
+            retry_errors: With ``resume``, drop the rows of failed runs (status
+                ``error``) so that they run again; the other rows stay as they are.
+
+        Raises:
+            QuadcrawlError: The file exists without ``resume``, or its columns differ.
+        """
+        self.path = path
+        self.header = header
+        self.rows: list[dict[str, str]] = []
+        if path.exists() and not resume:
+            raise QuadcrawlError(f"{path}: exists; add --resume to continue this sweep, or "
+                                 "choose another --out")
+        if path.exists():
+            self.rows = self._read_existing()
+        if retry_errors and any(row["status"] == "error" for row in self.rows):
+            self._drop_errors()
+        fresh = not path.exists() or path.stat().st_size == 0
+        self._handle = path.open("a", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._handle, lineterminator="\n")
+        if fresh:
+            self._write(list(header))
+
+    def _read_existing(self) -> list[dict[str, str]]:
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):  # a row cut by a kill: drop it
+            with self.path.open("r+b") as handle:
+                handle.truncate(data.rfind(b"\n") + 1)
+            data = data[:data.rfind(b"\n") + 1]
+        if not data:
+            return []
+        reader = csv.reader(data.decode("utf-8").splitlines())
+        found = tuple(next(reader))
+        if found != self.header:
+            raise QuadcrawlError(
+                f"{self.path}: its columns ({', '.join(found)}) are not this study's "
+                f"({', '.join(self.header)}); the parameters or metrics changed: choose "
+                "another --out")
+        return [dict(zip(found, row, strict=True)) for row in reader if row]
+
+    def _drop_errors(self) -> None:
+        """Rewrite the table without its error rows (atomically: a new file, renamed)."""
+        lines = self.path.read_text("utf-8").splitlines(keepends=True)
+        status = self.header.index("status")
+        kept = [lines[0]] + [line for line in lines[1:]
+                             if next(csv.reader([line]))[status] != "error"]
+        temporary = self.path.with_name(f".{self.path.name}.tmp{os.getpid()}")
+        with temporary.open("w", encoding="utf-8", newline="") as handle:
+            handle.writelines(kept)
+            handle.flush()
+            os.fsync(handle.fileno())
+        temporary.replace(self.path)
+        self.rows = [row for row in self.rows if row["status"] != "error"]
+
+    @property
+    def run_ids(self) -> set[str]:
+        """Ids of the runs already in the table."""
+        return {row["run_id"] for row in self.rows}
+
+    def append(self, spec: RunSpec, result: RunResult) -> None:
+        """Append one run's row and make it durable (flush and fsync)."""
+        values = {"run_id": spec.run_id, "index": spec.index, "status": result.status,
+                  "message": result.message, "controller": spec.controller,
+                  "terrain": spec.terrain_label, "terrain_seed": spec.terrain_seed,
+                  "seed": spec.seed, "sample": spec.sample, "elapsed_s": result.elapsed_s,
+                  "cpu_s": result.cpu_s,
+                  **dict(spec.overrides), **result.metrics}
+        row = [_cell(values.get(name)) for name in self.header]
+        self._write(row)
+        self.rows.append(dict(zip(self.header, row, strict=True)))
+
+    def _write(self, row: list[str]) -> None:
+        self._writer.writerow(row)
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+
+    def close(self) -> None:
+        """Close the file."""
+        self._handle.close()
+
+
+def read_results(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a ``results.csv`` (strings, as written); a row cut by a kill is skipped."""
+    text = Path(path).read_text("utf-8")
+    if text and not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]
+    return list(csv.DictReader(text.splitlines()))
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+@dataclass(frozen=True)
+class SweepProgress:
+    """Where a sweep stands.
+
+    Attributes:
+        total: Runs in the study.
+        done: Runs finished, including those found when resuming.
+        new: Runs finished in this call.
+        fell: Finished runs whose robot fell.
+        errors: Finished runs that raised or crashed.
+        elapsed_s: Wall time of this call so far [s].
+        last: The result just recorded (``None`` for the initial report).
+        last_spec: Its spec.
+    """
+
+    total: int
+    done: int
+    new: int
+    fell: int
+    errors: int
+    elapsed_s: float
+    last: RunResult | None = None
+    last_spec: RunSpec | None = None
+
+    @property
+    def runs_per_minute(self) -> float:
+        """Throughput of this call [runs/min] (0 before the first run)."""
+        return 60.0 * self.new / self.elapsed_s if self.new and self.elapsed_s > 0 else 0.0
+
+    @property
+    def eta_s(self) -> float | None:
+        """Estimated time left [s], or ``None`` before the first run."""
+        if not self.new:
+            return None
+        return (self.total - self.done) * self.elapsed_s / self.new
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What :func:`run_sweep` did.
+
+    Attributes:
+        total: Runs in the study.
+        skipped: Runs already done (resume).
+        new: Runs done now.
+        ok: Runs (all, old and new) that finished with the robot standing.
+        fell: Runs whose robot fell.
+        errors: Runs that raised or crashed.
+        elapsed_s: Wall time [s].
+        workers: Worker count (``None`` for a Dask cluster).
+    """
+
+    total: int
+    skipped: int
+    new: int
+    ok: int
+    fell: int
+    errors: int
+    elapsed_s: float
+    workers: int | None
+
+    @property
+    def runs_per_minute(self) -> float:
+        """Throughput of this call [runs/min]."""
+        return 60.0 * self.new / self.elapsed_s if self.new and self.elapsed_s > 0 else 0.0
+
+
+# ----------------------------------------------------------------------------- the sweep
+
+
+def default_workers() -> int:
+    """The CPU cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False,
+              retry_errors: bool = False, runner: str = "simulation",
+              progress: Callable[[SweepProgress], None] | None = None) -> SweepSummary:
+    """Run the study's missing runs and record each result as it arrives.
+
+    Args:
+        study: The study (see :func:`~quadcrawl.studies.spec.load_study`).
+        out: Output folder (created if needed).
+        workers: Local worker processes (default: the usable cores). Ignored with
+            ``scheduler``.
+        scheduler: Address of a Dask distributed scheduler, e.g. ``"tcp://host:8786"``.
+        resume: Continue a sweep in ``out``: run only the ids not yet in ``results.csv``.
+        retry_errors: With ``resume``, also run again the runs recorded as errors (their
+            rows are replaced; the rows of the other runs are kept as they are).
+        runner: Runner name (see :func:`resolve_runner`).
+        progress: Called after every recorded run (and once at the start).
+
+    Raises:
+        QuadcrawlError: ``out`` holds a sweep and ``resume`` is false, the table belongs
+            to another study, the runner or the simulation cannot be loaded, or Dask is
+            missing or the scheduler cannot be reached. Nothing has run then.
+    """
+    resolve_runner(runner)
+    if runner == "simulation":
+        _check_simulation(study)
+    if workers is not None and workers < 1:
+        raise QuadcrawlError(f"--workers {workers}: expected at least 1")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise QuadcrawlError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    if retry_errors and not resume:
+        raise QuadcrawlError("retrying the failed runs continues a sweep: add --resume")
+    table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
+    try:
+        recorder = _Recorder(study, out, table, progress)
+        todo = [spec for spec in study.runs if spec.run_id not in recorder.done_ids]
+        _check_run_files(out, todo)
+        write_json(out / STUDY, _study_json(study), "sweep")
+        recorder.report(None, None)
+        if todo and scheduler is not None:
+            _run_dask(todo, runner, scheduler, recorder.record)
+        elif todo:
+            _run_pool(todo, runner, workers or default_workers(), out / _RUNNING,
+                      recorder.record)
+    finally:
+        table.close()
+    counts = recorder.counts()
+    return SweepSummary(
+        total=len(study.runs), skipped=len(study.runs) - len(todo), new=recorder.new,
+        ok=counts["ok"], fell=counts["fell"], errors=counts["error"],
+        elapsed_s=time.perf_counter() - recorder.start,
+        workers=None if scheduler else (workers or default_workers()))
+
+
+class _Recorder:
+    """Writes results as they come (the only writer) and reports progress."""
+
+    def __init__(self, study: Study, out: Path, table: ResultsTable,
+                 progress: Callable[[SweepProgress], None] | None):
+        self.study = study
+        self.out = out
+        self.table = table
+        self.progress = progress
+        self.ids = {spec.run_id for spec in study.runs}
+        self.specs = {spec.run_id: spec for spec in study.runs}
+        self.status = {row["run_id"]: row["status"] for row in table.rows
+                       if row["run_id"] in self.ids}
+        self.done_ids = set(self.status)
+        self.new = 0
+        self.start = time.perf_counter()
+
+    def record(self, result: RunResult) -> None:
+        spec = self.specs[result.run_id]
+        body = {"spec": spec.to_json(), "status": result.status, "message": result.message,
+                "metrics": result.metrics, "elapsed_s": result.elapsed_s,
+                "cpu_s": result.cpu_s, "where": result.where, "traceback": result.traceback}
+        write_json(self.out / RUNS / f"{spec.run_id}.json", body, "sweep")
+        self.table.append(spec, result)
+        self.status[spec.run_id] = result.status
+        self.new += 1
+        self.report(result, spec)
+
+    def counts(self) -> dict[str, int]:
+        values = list(self.status.values())
+        return {name: values.count(name) for name in STATUSES}
+
+    def report(self, result: RunResult | None, spec: RunSpec | None) -> None:
+        if self.progress is None:
+            return
+        counts = self.counts()
+        self.progress(SweepProgress(
+            total=len(self.ids), done=len(self.status), new=self.new, fell=counts["fell"],
+            errors=counts["error"], elapsed_s=time.perf_counter() - self.start,
+            last=result, last_spec=spec))
+
+
+def _check_simulation(study: Study) -> None:
+    """Import the simulation and load the terrain files before any run starts."""
+    try:
+        from quadcrawl.validation.simulation.terrain import load_terrain
+        importlib.import_module("quadcrawl.validation.simulation.loop")
+    except ImportError as error:
+        raise SimulationError(f"the simulation cannot be imported: {error}") from error
+    for case in study.terrains:
+        if case.digest is not None:
+            load_terrain(case.spec)
+
+
+def _check_run_files(out: Path, todo: Iterable[RunSpec]) -> None:
+    for spec in todo:
+        path = out / RUNS / f"{spec.run_id}.json"
+        if path.exists() and not is_generated(path):
+            raise QuadcrawlError(f"{path}: exists and was not generated by quadcrawl; "
+                                 "refusing to overwrite it (choose another --out)")
+
+
+def _study_json(study: Study) -> dict[str, Any]:
+    return {
+        "source": study.source, "name": study.name, "design": study.design,
+        "duration_s": study.duration, "controllers": list(study.controllers),
+        "metrics": list(study.metrics), "samples": study.samples, "seed": study.seed,
+        "terrains": [case.label for case in study.terrains],
+        "parameters": {p.path: p.describe() for p in study.parameters},
+        "runs": [spec.to_json() for spec in study.runs],
+    }
+
+
+# ----------------------------------------------------------------------------- process pool
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C stops the sweep in the parent, not the runs mid-step."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_pool(todo: list[RunSpec], runner: str, workers: int, running: Path,
+              record: Callable[[RunResult], None]) -> None:
+    """Run on local processes; repeat alone the runs a dying worker had started."""
+    queue = todo
+    try:
+        while queue:
+            _clear(running, queue)
+            broken = _pool_round(queue, runner, workers, running, record)
+            suspects = [s for s in broken if (running / s.run_id).exists()]
+            if broken and not suspects and len(broken) == len(queue):
+                raise QuadcrawlError("the worker processes died before any run started "
+                                     "(can they import quadcrawl?)")
+            for spec in suspects:
+                _clear(running, [spec])
+                if _pool_round([spec], runner, 1, running, record):
+                    record(_crash(spec, "the worker process died during this run (a crash "
+                                  "in the simulation?); it died again when run alone"))
+            queue = [s for s in broken if s not in suspects]
+    finally:
+        shutil.rmtree(running, ignore_errors=True)
+
+
+def _clear(running: Path, specs: Iterable[RunSpec]) -> None:
+    running.mkdir(parents=True, exist_ok=True)
+    for spec in specs:
+        (running / spec.run_id).unlink(missing_ok=True)
+
+
+def _pool_round(queue: list[RunSpec], runner: str, workers: int, running: Path,
+                record: Callable[[RunResult], None]) -> list[RunSpec]:
+    """One pool's life: record what finishes; return the runs lost to a broken pool."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    broken: list[RunSpec] = []
+    pool = ProcessPoolExecutor(min(workers, len(queue)),
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+    try:
+        futures = {pool.submit(execute_run, spec, runner, str(running)): spec
+                   for spec in queue}
+        for future in as_completed(futures):
+            spec = futures[future]
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                broken.append(spec)
+                continue
+            except (Exception, SystemExit) as error:  # raised outside the runner's guard
+                result = _crash(spec, error)
+            record(result)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return broken
+
+
+# ----------------------------------------------------------------------------- dask
+
+
+def _run_dask(todo: list[RunSpec], runner: str, address: str,
+              record: Callable[[RunResult], None]) -> None:
+    """Run on an existing Dask distributed cluster."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as error:
+        raise QuadcrawlError("--scheduler needs Dask: pip install 'quadcrawl[cluster]' "
+                             "(dask[distributed])") from error
+    try:
+        client = Client(address, set_as_default=False, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError) as error:
+        raise QuadcrawlError(f"--scheduler {address}: cannot connect ({error})") from error
+    with client:
+        specs = {}
+        futures = []
+        for spec in todo:
+            future = client.submit(execute_run, spec, runner, None, pure=False,
+                                   key=f"quadcrawl-run-{spec.run_id}")
+            specs[future.key] = spec
+            futures.append(future)
+        try:
+            for future in as_completed(futures, loop=client.loop):
+                spec = specs[future.key]
+                try:
+                    result = future.result()
+                except Exception as error:  # a killed worker, a lost connection
+                    result = _crash(spec, error)
+                record(result)
+                future.release()
+        except BaseException:
+            client.cancel(futures)
+            raise

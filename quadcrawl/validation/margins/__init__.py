@@ -1,0 +1,1 @@
+"""Static stability margins along a plan and the crawl-sequence study."""

@@ -1,0 +1,1 @@
+"""The PyBullet validation: terrain, robot, hydraulic servo, controllers and the tick loop."""

@@ -1,0 +1,81 @@
+"""The package keeps its layers (docs/architecture.md): checked by import-linter, not by review."""
+
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "quadcrawl"
+
+#: No package may hold more than this share of the library's lines.
+MAX_PACKAGE_SHARE = 0.30
+
+
+def test_the_layer_contract_is_kept() -> None:
+    from importlinter.cli import lint_imports
+
+    # lint_imports reads [tool.importlinter] from pyproject.toml in the working directory
+    # and returns 0 when every contract is kept.
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(ROOT)
+        patch.syspath_prepend(str(ROOT))
+        assert lint_imports(no_cache=True) == 0
+
+
+def test_the_contract_catches_a_back_import(tmp_path: Path, capsys) -> None:
+    """The contract can fail: a design module that imports the command line breaks it."""
+    from importlinter.cli import lint_imports
+
+    copy = tmp_path / "quadcrawl"
+    _copy_package(PACKAGE, copy)
+    (copy / "design" / "_back_import.py").write_text("from quadcrawl.cli import main\n")
+    (tmp_path / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(tmp_path)
+        patch.syspath_prepend(str(tmp_path))
+        for name in [m for m in sys.modules if m == "quadcrawl" or m.startswith("quadcrawl.")]:
+            patch.delitem(sys.modules, name)
+        assert lint_imports(no_cache=True) != 0
+    assert "quadcrawl.design._back_import -> quadcrawl.cli" in capsys.readouterr().out
+
+
+def _copy_package(source: Path, target: Path) -> None:
+    for path in source.rglob("*"):
+        if "__pycache__" in path.parts or path.is_dir():
+            continue
+        destination = target / path.relative_to(source)
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        destination.write_bytes(path.read_bytes())
+
+
+def _lines(path: Path) -> int:
+    return len(path.read_text().splitlines())
+
+
+def test_no_package_holds_more_than_its_share() -> None:
+    files = list(PACKAGE.rglob("*.py"))
+    total = sum(_lines(f) for f in files)
+    for package in (p for p in PACKAGE.iterdir() if (p / "__init__.py").exists()):
+        share = sum(_lines(f) for f in package.rglob("*.py")) / total
+        assert share <= MAX_PACKAGE_SHARE, f"{package.name} holds {share:.0%} of the library"
+
+
+def test_the_library_never_imports_the_command_line() -> None:
+    for path in PACKAGE.rglob("*.py"):
+        if path.is_relative_to(PACKAGE / "cli") or path.name == "__main__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([node.module or ""] if isinstance(node, ast.ImportFrom)
+                     else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+            assert not any(n == "quadcrawl.cli" or n.startswith("quadcrawl.cli.")
+                           for n in names), f"{path.relative_to(ROOT)} imports the CLI"
+
+
+def test_gravity_is_defined_once() -> None:
+    hits = [str(p.relative_to(ROOT)) for p in PACKAGE.rglob("*.py")
+            if any(g in p.read_text() for g in ("9.81", "9.80665"))]
+    assert hits == ["quadcrawl/constants.py"]
