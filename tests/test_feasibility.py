@@ -8,9 +8,10 @@ import re
 import numpy as np
 import pytest
 
+from quadcrawl.constants import GRAVITY as G
 from quadcrawl.design.design import LEGS, PAPER_SEQUENCE
 from quadcrawl.errors import FeasibilityError
-from quadcrawl.trajectory.feasibility import G, check_gait, check_plan
+from quadcrawl.trajectory.feasibility import check_gait, check_plan
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.plan import plan_gait, plan_motion
 
