@@ -73,6 +73,12 @@ class SimulationError(QuadcrawlError):
     """A simulation could not be set up (bad terrain file, missing model, ...)."""
 
 
+class TerrainError(LocatedError, SimulationError):
+    """A terrain file or entry is invalid, e.g. ``hump[1].height`` (a SimulationError)."""
+
+    default_source = "<terrain>"
+
+
 class StudyError(LocatedError):
     """A study (parameter sweep) description is invalid, e.g. ``parameters.fpfc.delta1``."""
 

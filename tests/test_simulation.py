@@ -189,7 +189,7 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
     40, 2 % from 50 on).
     """
     import quadcrawl.validation.simulation.loop as simulation
-    from quadcrawl.validation.simulation.terrain import build_terrain
+    from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
     monkeypatch.setattr(simulation, "SOLVER_ITERATIONS", 200)
     design = load_design(overrides={"leg_masses.thigh": 0.05, "leg_masses.shank": 0.03,

@@ -19,10 +19,10 @@ from quadcrawl.validation.simulation.terrain import (
     Hump,
     Roughness,
     Terrain,
-    build_terrain,
     load_terrain,
     random_terrain,
 )
+from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "terrain.toml"
 

@@ -1,8 +1,9 @@
 """The robot description: frozen dataclasses, SI units, angles in radians.
 
 The TOML file speaks degrees (keys ending in ``_deg``); these classes hold radians, and
-the conversion happens in one place, :mod:`quadcrawl.design.loader`. Field metadata
-tells the loader the TOML key, the unit and the check a value must pass.
+the conversion happens in one place, the fields' checks (:mod:`quadcrawl.schema`) that
+:mod:`quadcrawl.design.loader` applies. Field metadata tells the loader the TOML key and
+the check a value must pass (the check carries the unit as written in TOML).
 
 Frames (REP-103): the body frame has x forward, y left, z up, its origin at the body's
 geometric centre. Each leg's *paper frame* (the frame of the paper's eqs 1-25) has its
@@ -15,6 +16,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
+
+from quadcrawl.schema import (
+    Bool,
+    Check,
+    InRange,
+    Internal,
+    NonNegative,
+    Number,
+    OneOf,
+    Permutation,
+    Positive,
+    Text,
+    Vector,
+)
 
 #: Leg names in the canonical array order used everywhere (arrays of shape (4, ...)).
 LEGS: tuple[str, ...] = ("LF", "RF", "LB", "RB")
@@ -37,17 +52,32 @@ PAPER_ATTITUDE_LAW: tuple[tuple[str, float], ...] = (
     ("fpfc.theta1_deg", 5.0), ("fpfc.theta2_deg", 5.0), ("fpfc.level_rate", 0.0))
 
 
-def _meta(toml: str | None = None, unit: str = "", check: str = "finite") -> dict[str, Any]:
-    """Field metadata: TOML key (if it differs), unit as written in TOML, check name."""
-    return {"toml": toml, "unit": unit, "check": check}
+#: FPFC modes: the gains derived from the design, or the paper's.
+FPFC_MODES: tuple[str, ...] = ("derived", "paper")
+#: A crawl keeps at most one foot in the air: duty factor in [0.75, 1).
+DUTY_FACTOR = InRange(0.75, 1.0, "[)", what="a duty factor",
+                      note="for a crawl (at most one foot in the air)")
+#: A fraction in (0, 1].
+FRACTION = InRange(0.0, 1.0, "(]", what="a fraction")
+#: An angle of the mechanism, in degrees in the file, radians here.
+ANGLE = InRange(-360.0, 360.0, "()", what="an angle in degrees",
+                scale=math.pi / 180.0, unit="deg")
+#: An attitude threshold of the FPFC, in (0, 90) degrees in the file, radians here.
+THRESHOLD_ANGLE = InRange(0.0, 90.0, "()", what="an angle in degrees",
+                          scale=math.pi / 180.0, unit="deg")
+
+
+def _meta(toml: str | None, check: Check) -> dict[str, Any]:
+    """Field metadata: TOML key (if it differs from the field's name) and the value's check."""
+    return {"toml": toml, "check": check}
 
 
 def _length(toml: str | None = None) -> Any:
-    return field(metadata=_meta(toml, "m", "positive"))
+    return field(metadata=_meta(toml, Positive("m")))
 
 
 def _angle(toml: str) -> Any:
-    return field(metadata=_meta(toml, "deg", "angle"))
+    return field(metadata=_meta(toml, ANGLE))
 
 
 @dataclass(frozen=True)
@@ -98,8 +128,8 @@ class Cylinder:
 
     min: float = _length()
     max: float = _length()
-    max_speed: float = field(metadata=_meta(None, "m/s", "positive"))
-    max_force: float = field(metadata=_meta(None, "N", "positive"))
+    max_speed: float = field(metadata=_meta(None, Positive("m/s")))
+    max_force: float = field(metadata=_meta(None, Positive("N")))
 
 
 @dataclass(frozen=True)
@@ -119,10 +149,10 @@ class Cylinders:
 class Hips:
     """Hip (abduction axis) positions in the body frame [m], REP-103 axes."""
 
-    LF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    RF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    LB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    RB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    LF: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    RF: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    LB: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    RB: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
 
     def of(self, leg: str) -> tuple[float, float, float]:
         """Hip position of one leg [m]."""
@@ -140,11 +170,11 @@ class Body:
         com: Centre of mass in the body frame [m].
     """
 
-    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
-    mass: float = field(metadata=_meta(None, "kg", "positive"))
+    size: tuple[float, float, float] = field(metadata=_meta(None, Vector("m", positive=True)))
+    mass: float = field(metadata=_meta(None, Positive("kg")))
     inertia: tuple[float, float, float] = field(
-        metadata=_meta(None, "kg m^2", "positive_vector3"))
-    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+        metadata=_meta(None, Vector("kg m^2", positive=True)))
+    com: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
 
 
 @dataclass(frozen=True)
@@ -159,10 +189,10 @@ class LegMasses:
         foot_radius: Radius of the spherical foot whose centre is the foot tip [m].
     """
 
-    hip: float = field(metadata=_meta(None, "kg", "positive"))
-    thigh: float = field(metadata=_meta(None, "kg", "positive"))
-    shank: float = field(metadata=_meta(None, "kg", "positive"))
-    foot: float = field(metadata=_meta(None, "kg", "positive"))
+    hip: float = field(metadata=_meta(None, Positive("kg")))
+    thigh: float = field(metadata=_meta(None, Positive("kg")))
+    shank: float = field(metadata=_meta(None, Positive("kg")))
+    foot: float = field(metadata=_meta(None, Positive("kg")))
     foot_radius: float = _length()
 
 
@@ -176,9 +206,9 @@ class Payload:
         size: Box size for inertia and drawing [m].
     """
 
-    mass: float = field(metadata=_meta(None, "kg", "nonnegative"))
-    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
+    mass: float = field(metadata=_meta(None, NonNegative("kg")))
+    com: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    size: tuple[float, float, float] = field(metadata=_meta(None, Vector("m", positive=True)))
 
 
 @dataclass(frozen=True)
@@ -196,14 +226,14 @@ class Gait:
         foot_y: Outward foot offset from the hip, body y (positive = away from the body) [m].
     """
 
-    sequence: tuple[str, ...] = field(metadata=_meta(None, "", "sequence"))
-    duty_factor: float = field(metadata=_meta(None, "", "duty_factor"))
-    period: float = field(metadata=_meta("period_s", "s", "positive"))
+    sequence: tuple[str, ...] = field(metadata=_meta(None, Permutation(LEGS)))
+    duty_factor: float = field(metadata=_meta(None, DUTY_FACTOR))
+    period: float = field(metadata=_meta("period_s", Positive("s")))
     step_length: float = _length()
     step_height: float = _length()
     stance_height: float = _length()
-    foot_x: float = field(metadata=_meta(None, "m", "finite"))
-    foot_y: float = field(metadata=_meta(None, "m", "finite"))
+    foot_x: float = field(metadata=_meta(None, Number("m")))
+    foot_y: float = field(metadata=_meta(None, Number("m")))
 
     @property
     def swing_duration(self) -> float:
@@ -231,13 +261,13 @@ class Fpfc:
             thresholded law leaves (0: the paper's law alone).
     """
 
-    theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
-    theta2: float = field(metadata=_meta("theta2_deg", "deg", "positive_angle"))
-    delta1: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
-    delta2: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
-    mode: str = field(metadata=_meta(None, "", "fpfc_mode"))
-    contact_force: float = field(metadata=_meta(None, "N", "positive"))
-    level_rate: float = field(metadata=_meta(None, "1/s", "nonnegative"))
+    theta1: float = field(metadata=_meta("theta1_deg", THRESHOLD_ANGLE))
+    theta2: float = field(metadata=_meta("theta2_deg", THRESHOLD_ANGLE))
+    delta1: float = field(metadata=_meta(None, NonNegative("m/rad")))
+    delta2: float = field(metadata=_meta(None, NonNegative("m/rad")))
+    mode: str = field(metadata=_meta(None, OneOf(FPFC_MODES)))
+    contact_force: float = field(metadata=_meta(None, Positive("N")))
+    level_rate: float = field(metadata=_meta(None, NonNegative("1/s")))
 
 
 @dataclass(frozen=True)
@@ -249,8 +279,8 @@ class Stability:
         sway: Whether plans use a body-sway trajectory (see the margins tools).
     """
 
-    required_margin: float = field(metadata=_meta(None, "m", "nonnegative"))
-    sway: bool = field(metadata=_meta(None, "", "bool"))
+    required_margin: float = field(metadata=_meta(None, NonNegative("m")))
+    sway: bool = field(metadata=_meta(None, Bool()))
 
 
 @dataclass(frozen=True)
@@ -263,8 +293,8 @@ class Hydraulics:
             (a pressure-reducing valve the controller switches in swing; 1: off).
     """
 
-    bandwidth: float = field(metadata=_meta("bandwidth_per_s", "1/s", "positive"))
-    swing_force_fraction: float = field(metadata=_meta(None, "", "fraction"))
+    bandwidth: float = field(metadata=_meta("bandwidth_per_s", Positive("1/s")))
+    swing_force_fraction: float = field(metadata=_meta(None, FRACTION))
 
 
 @dataclass(frozen=True)
@@ -276,7 +306,7 @@ class Design:
         source: Where it was loaded from (file path or ``"<reference>"``).
     """
 
-    name: str = field(metadata=_meta(None, "", "text"))
+    name: str = field(metadata=_meta(None, Text()))
     leg: LegGeometry
     cylinders: Cylinders
     hips: Hips
@@ -287,7 +317,7 @@ class Design:
     fpfc: Fpfc
     stability: Stability
     hydraulics: Hydraulics
-    source: str = field(default="<reference>", metadata=_meta(None, "", "internal"))
+    source: str = field(default="<reference>", metadata=_meta(None, Internal()))
 
     @property
     def total_mass(self) -> float:

@@ -48,7 +48,6 @@ import hashlib
 import itertools
 import json
 import math
-import sys
 import zlib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -58,11 +57,16 @@ import numpy as np
 
 from quadcrawl.design import load_design
 from quadcrawl.errors import DesignError, StudyError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from quadcrawl.schema import (
+    Expect,
+    IntAtLeast,
+    Positive,
+    Text,
+    describe,
+    located,
+    read_toml,
+    unknown_key,
+)
 
 #: Controllers of the simulation (``quadcrawl simulate --controller``).
 CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude")
@@ -108,7 +112,7 @@ class Parameter:
     def describe(self) -> str:
         """A short description for reports, e.g. ``"uniform [0, 200]"``."""
         if not self.random:
-            return "grid " + ", ".join(_text(v) for v in self.values)
+            return "grid " + ", ".join(describe(v) for v in self.values)
         return f"{self.kind} {list(self.spec)}"
 
 
@@ -248,15 +252,7 @@ def load_study(path: str | Path) -> Study:
     """
     path = Path(path)
     source = str(path)
-    try:
-        with path.open("rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise StudyError("file not found", source) from error
-    except OSError as error:
-        raise StudyError(f"cannot read the file ({error.strerror})", source) from error
-    except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"not valid TOML: {error}", source) from error
+    data = read_toml(path, StudyError)
     return study_from_dict(data, source, path.resolve().parent)
 
 
@@ -275,7 +271,7 @@ def study_from_dict(data: dict[str, Any], source: str = "<study>",
     base = Path(base_dir).resolve()
     for key in data:
         if key not in _KEYS:
-            raise StudyError(f"unknown key{_suggest(key, _KEYS)}", source, key)
+            raise StudyError(unknown_key(key, _KEYS), source, key)
     design, digest = _design(data.get("design", REFERENCE), source, base)
     seed = _integer(data.get("seed", 0), source, "seed", minimum=0)
     parameters = _parameters(data.get("parameters", {}), source)
@@ -399,7 +395,7 @@ def _check_designs(study: Study) -> None:
             if key is None and len(values) == 1:
                 key = next(iter(values))
             where = "parameters." + key if key else "parameters"
-            raise StudyError(f"the design variant {_text(values)} is invalid: "
+            raise StudyError(f"the design variant {describe(values)} is invalid: "
                              f"{_reason(error)}", study.source, where) from error
 
 
@@ -407,7 +403,7 @@ def _design_message(error: DesignError, value: Any) -> str:
     reason = _reason(error)
     if "unknown key" in reason:
         return f"not a key of the design file: {reason}"
-    return f"value {_text(_thaw(value))} refused by the design: {reason}"
+    return f"value {describe(_thaw(value))} refused by the design: {reason}"
 
 
 def _reason(error: DesignError) -> str:
@@ -422,7 +418,7 @@ def _reason(error: DesignError) -> str:
 def _design(value: Any, source: str, base: Path) -> tuple[str | None, str]:
     if not isinstance(value, str) or not value:
         raise StudyError(f"expected \"{REFERENCE}\" or the path of a design TOML, got "
-                         f"{_text(value)}", source, "design")
+                         f"{describe(value)}", source, "design")
     if value == REFERENCE:
         return None, REFERENCE
     path = (base / value).resolve()
@@ -440,7 +436,7 @@ def _design(value: Any, source: str, base: Path) -> tuple[str | None, str]:
 
 def _parameters(table: Any, source: str) -> tuple[Parameter, ...]:
     if not isinstance(table, dict):
-        raise StudyError(f"expected a table of design keys, got {_text(table)}", source,
+        raise StudyError(f"expected a table of design keys, got {describe(table)}", source,
                          "parameters")
     out: list[Parameter] = []
     _walk(table, "", source, out)
@@ -468,8 +464,8 @@ def _walk(table: dict[str, Any], prefix: str, source: str, out: list[Parameter])
             raise StudyError(
                 f"expected a list of values (a grid, e.g. [0.1, 0.2]) or a random draw "
                 f"({{uniform = [lo, hi]}}, {{normal = [mean, std]}}, {{choice = [...]}}), got "
-                f"{_text(value)}; a value fixed for the whole study belongs in the design "
-                f"file (or write a one-value grid [{_text(value)}])", source, key_name)
+                f"{describe(value)}; a value fixed for the whole study belongs in the design "
+                f"file (or write a one-value grid [{describe(value)}])", source, key_name)
 
 
 def _grid(values: list[Any], source: str, key: str, path: str) -> Parameter:
@@ -478,10 +474,10 @@ def _grid(values: list[Any], source: str, key: str, path: str) -> Parameter:
     frozen = [_freeze(v) for v in values]
     for i, value in enumerate(frozen):
         if isinstance(value, dict) or (isinstance(value, float) and not math.isfinite(value)):
-            raise StudyError(f"grid value {i} is {_text(values[i])}: expected a finite "
+            raise StudyError(f"grid value {i} is {describe(values[i])}: expected a finite "
                              "number, a string, a boolean or a list", source, key)
         if value in frozen[:i]:
-            raise StudyError(f"grid value {_text(values[i])} is repeated", source, key)
+            raise StudyError(f"grid value {describe(values[i])} is repeated", source, key)
     return Parameter(path, "grid", tuple(frozen))
 
 
@@ -499,7 +495,7 @@ def _distribution(table: dict[str, Any], source: str, key: str, path: str) -> Pa
     if kind == "choice":
         if not isinstance(arguments, list) or not arguments:
             raise StudyError(f"choice: expected a non-empty list of values, got "
-                             f"{_text(arguments)}", source, key)
+                             f"{describe(arguments)}", source, key)
         grid = _grid(arguments, source, f"{key}.choice", path)
         return Parameter(path, kind, (), grid.values)
     lo, hi = _pair(arguments, source, f"{key}.{kind}")
@@ -522,7 +518,7 @@ def _distribution(table: dict[str, Any], source: str, key: str, path: str) -> Pa
 def _pair(value: Any, source: str, key: str) -> tuple[float, float]:
     if (not isinstance(value, list) or len(value) != 2
             or not all(_is_number(v) and math.isfinite(v) for v in value)):
-        raise StudyError(f"expected a list of two finite numbers, got {_text(value)}",
+        raise StudyError(f"expected a list of two finite numbers, got {describe(value)}",
                          source, key)
     return float(value[0]), float(value[1])
 
@@ -534,10 +530,10 @@ def _controllers(value: Any, source: str) -> tuple[str, ...]:
         value = [value]
     if not isinstance(value, list) or not value:
         raise StudyError(f"expected a non-empty list of {list(CONTROLLERS)} (or \"both\"), "
-                         f"got {_text(value)}", source, "controllers")
+                         f"got {describe(value)}", source, "controllers")
     for name in value:
         if name not in CONTROLLERS:
-            raise StudyError(f"unknown controller {_text(name)} (expected one of "
+            raise StudyError(f"unknown controller {describe(name)} (expected one of "
                              f"{', '.join(CONTROLLERS)})", source, "controllers")
         if value.count(name) > 1:
             raise StudyError(f"controller {name!r} given twice", source, "controllers")
@@ -546,11 +542,11 @@ def _controllers(value: Any, source: str) -> tuple[str, ...]:
 
 def _metrics(value: Any, source: str) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise StudyError(f"expected a non-empty list of metrics, got {_text(value)}", source,
+        raise StudyError(f"expected a non-empty list of metrics, got {describe(value)}", source,
                          "metrics")
     for name in value:
         if name not in METRICS:
-            raise StudyError(f"unknown metric {_text(name)}"
+            raise StudyError(f"unknown metric {describe(name)}"
                              f"{_suggest(str(name), METRICS)} (known: {', '.join(METRICS)})",
                              source, "metrics")
     return tuple(m for m in METRICS if m in value)
@@ -576,13 +572,13 @@ def _terrain(item: Any, source: str, key: str, base: Path, seed: int) -> list[Te
         if len(names) != 1 or names[0] not in SEEDED_TERRAINS:
             raise StudyError(f"expected a table like {{random = 20, seed = 1}} with one of "
                              f"{', '.join(SEEDED_TERRAINS)} and an optional seed, got "
-                             f"{_text(item)}", source, key)
+                             f"{describe(item)}", source, key)
         count = _integer(item[names[0]], source, f"{key}.{names[0]}", minimum=1)
         first = _integer(item.get("seed", seed), source, f"{key}.seed", minimum=0)
         return [TerrainCase(names[0], first + k) for k in range(count)]
     if not isinstance(item, str) or not item:
         raise StudyError(f"expected a terrain name ({', '.join(TERRAINS)}), a terrain TOML "
-                         f"file or a table like {{random = 20, seed = 1}}, got {_text(item)}",
+                         f"file or a table like {{random = 20, seed = 1}}, got {describe(item)}",
                          source, key)
     if item in TERRAINS:
         return [TerrainCase(item, seed if item in SEEDED_TERRAINS else None)]
@@ -606,22 +602,16 @@ def _is_number(value: Any) -> bool:
 
 
 def _integer(value: Any, source: str, key: str, minimum: int) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
-        raise StudyError(f"expected an integer >= {minimum}, got {_text(value)}", source, key)
-    return value
+    return located(IntAtLeast(minimum), value, StudyError, source, key)
 
 
 def _positive(value: Any, source: str, key: str, unit: str) -> float:
-    if not _is_number(value) or not math.isfinite(value) or value <= 0:
-        raise StudyError(f"expected a positive number in {unit}, got {_text(value)}", source,
-                         key)
-    return float(value)
+    return located(Expect(f"a positive number in {unit}", Positive(unit)), value, StudyError,
+                   source, key)
 
 
 def _text_value(value: Any, source: str, key: str) -> str:
-    if not isinstance(value, str):
-        raise StudyError(f"expected a string, got {_text(value)}", source, key)
-    return value
+    return located(Text(), value, StudyError, source, key)
 
 
 def _suggest(word: str, choices: tuple[str, ...]) -> str:
@@ -641,11 +631,3 @@ def _thaw(value: Any) -> Any:
     if isinstance(value, tuple):
         return [_thaw(v) for v in value]
     return value
-
-
-def _text(value: Any) -> str:
-    """A value as the user wrote it (TOML-like, JSON spelling)."""
-    try:
-        return json.dumps(_thaw(value), allow_nan=True)
-    except TypeError:
-        return repr(value)

@@ -51,7 +51,8 @@ from quadcrawl.trajectory.support import static_margin, support_polygon
 from quadcrawl.validation.simulation.controllers import check_controller, make_controller
 from quadcrawl.validation.simulation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
 from quadcrawl.validation.simulation.servo import ServoModel, servo_functions
-from quadcrawl.validation.simulation.terrain import Terrain, build_terrain, load_terrain
+from quadcrawl.validation.simulation.terrain import Terrain, load_terrain
+from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
 Array = NDArray[np.float64]
 

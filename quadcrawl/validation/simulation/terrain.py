@@ -42,57 +42,45 @@ A terrain file is TOML::
     end = 4.0                   # m
     seed = 1                    # optional; else the seed given to load_terrain
 
-A malformed file raises :class:`~quadcrawl.errors.SimulationError` naming the file and the
-entry, e.g. ``terrain.toml: hump[2].height: expected a positive number in m, got -1``.
+A malformed file raises :class:`~quadcrawl.errors.TerrainError` (a ``SimulationError``)
+naming the file and the entry, e.g.
+``terrain.toml: hump[2].height: expected a positive number in m, got -1``.
 
-In PyBullet (:func:`build_terrain`) the ground is an infinite plane, or without it boxes
-around the holes with a box floor in each; box humps are boxes; a bump is a small
-heightfield of :data:`BUMP_CELL` spacing over its footprint. Rough ground is one
-heightfield of :data:`ROUGH_CELL` spacing (holes and bumps carved in) surrounded by flat
-boxes. Heightfields cost far more physics time per touching foot than boxes (PyBullet tests
-the foot sphere against every triangle under it), so they cover only what needs them.
+This module is the pure model (heights, extents, the TOML) and imports no physics engine;
+:mod:`quadcrawl.validation.simulation.terrain_builder` builds it in PyBullet.
 """
 
 from __future__ import annotations
 
-import itertools
-import math
-import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.errors import SimulationError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from quadcrawl.errors import SimulationError, TerrainError
+from quadcrawl.schema import (
+    Check,
+    Expect,
+    IntAtLeast,
+    Number,
+    OneOf,
+    Positive,
+    Text,
+    describe,
+    located,
+    read_toml,
+    table_keys,
+)
 
 Array = NDArray[np.float64]
 
 #: Hump shapes.
 SHAPES: tuple[str, ...] = ("box", "bump")
-#: Heightfield spacing of a bump [m].
-BUMP_CELL = 0.015
-#: Heightfield spacing of rough ground [m].
-ROUGH_CELL = 0.025
-#: Flat margin [m] of the heightfield around its features.
-MARGIN = 1.0
-#: Lateral half-width [m] the heightfield covers at least (feet at +-0.3 m and sway).
-HALF_WIDTH = 1.2
-#: Depth [m] of the ground blocks around the heightfield and below box humps.
-BLOCK_DEPTH = 0.5
 #: Default ground friction coefficient (PyBullet multiplies it with the foot's).
 FRICTION = 1.0
-#: Colours of the drawn terrain (RGBA).
-GROUND_COLOUR = (0.62, 0.62, 0.58, 1.0)
-HUMP_COLOUR = (0.80, 0.52, 0.25, 1.0)
 
 
 @dataclass(frozen=True)
@@ -361,65 +349,35 @@ def load_terrain(spec: str, seed: int | None = None) -> Terrain:
 
 # --- TOML files ---------------------------------------------------------------------
 
-_FEATURE_KEYS = {
-    "hump": {"x": "m", "y": "m", "height": "m", "length": "m", "width": "m", "shape": ""},
-    "hole": {"x": "m", "y": "m", "depth": "m", "length": "m", "width": "m"},
+#: The checks of a terrain file's entries; every refusal states the whole expectation.
+_POSITION = Expect("a number in m", Number("m"))
+_SIZE = Expect("a positive number in m", Positive("m"))
+_FEATURE_KEYS: dict[str, dict[str, Check]] = {
+    "hump": {"x": _POSITION, "y": _POSITION, "height": _SIZE, "length": _SIZE, "width": _SIZE,
+             "shape": OneOf(SHAPES)},
+    "hole": {"x": _POSITION, "y": _POSITION, "depth": _SIZE, "length": _SIZE, "width": _SIZE},
 }
-_ROUGH_KEYS = {"amplitude": "m", "wavelength": "m", "start": "m", "end": "m", "seed": ""}
-_POSITIVE = {"height", "depth", "length", "width", "amplitude", "wavelength"}
+_ROUGH_KEYS: dict[str, Check] = {"amplitude": _SIZE, "wavelength": _SIZE, "start": _POSITION,
+                                 "end": _POSITION, "seed": IntAtLeast(0)}
+_FRICTION = Expect("a positive number in no unit", Positive("no unit"))
+_TOP_KEYS = ("friction", "hole", "hump", "name", "rough")
 
 
-def _error(source: str, key: str, message: str) -> SimulationError:
-    return SimulationError(f"{source}: {key}: {message}")
-
-
-def _describe(value: Any) -> str:
-    return f"{value!r}"
-
-
-def _number(value: Any, source: str, key: str, unit: str, positive: bool) -> float:
-    kind = "a positive number" if positive else "a number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _error(source, key, f"expected {kind} in {unit}, got {_describe(value)}")
-    number = float(value)
-    if not math.isfinite(number) or (positive and number <= 0.0):
-        raise _error(source, key, f"expected {kind} in {unit}, got {_describe(value)}")
-    return number
-
-
-def _table(entry: Any, source: str, key: str, known: dict[str, str],
+def _table(entry: Any, source: str, key: str, known: dict[str, Check],
            optional: frozenset[str] = frozenset()) -> dict[str, Any]:
     if not isinstance(entry, dict):
-        raise _error(source, key, f"expected a table, got {_describe(entry)}")
-    for name in entry:
-        if name not in known:
-            raise _error(source, f"{key}.{name}",
-                         f"unknown key (expected one of: {', '.join(known)})")
-    for name in known:
-        if name not in entry and name not in optional:
-            raise _error(source, f"{key}.{name}", "missing key")
-    values: dict[str, Any] = {}
-    for name, value in entry.items():
-        dotted = f"{key}.{name}"
-        if name == "shape":
-            if value not in SHAPES:
-                raise _error(source, dotted, f"expected one of {list(SHAPES)}, got "
-                                             f"{_describe(value)}")
-            values[name] = value
-        elif name == "seed":
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise _error(source, dotted, f"expected an integer >= 0, got {_describe(value)}")
-            values[name] = value
-        else:
-            values[name] = _number(value, source, dotted, known[name], name in _POSITIVE)
-    return values
+        raise TerrainError(f"expected a table, got {describe(entry)}", source, key)
+    table_keys(entry, known, TerrainError, source, f"{key}.",
+               required=[name for name in known if name not in optional])
+    return {name: located(known[name], value, TerrainError, source, f"{key}.{name}")
+            for name, value in entry.items()}
 
 
 def _features(data: dict[str, Any], kind: str, source: str) -> list[dict[str, Any]]:
     entries = data.get(kind, [])
     if not isinstance(entries, list):
-        raise _error(source, kind, f"expected an array of tables [[{kind}]], got "
-                                   f"{_describe(entries)}")
+        raise TerrainError(f"expected an array of tables [[{kind}]], got {describe(entries)}",
+                           source, kind)
     optional = frozenset({"shape"}) if kind == "hump" else frozenset()
     return [_table(entry, source, f"{kind}[{i}]", _FEATURE_KEYS[kind], optional)
             for i, entry in enumerate(entries)]
@@ -429,30 +387,26 @@ def terrain_from_dict(data: dict[str, Any], source: str, seed: int = 0) -> Terra
     """Build and check a terrain from a parsed TOML dictionary.
 
     Raises:
-        SimulationError: An entry is invalid (the message names it).
+        TerrainError: An entry is invalid (a SimulationError naming the file and the key).
     """
-    top = {"name", "friction", "hump", "hole", "rough"}
-    for key in data:
-        if key not in top:
-            raise _error(source, key, f"unknown key (expected one of: {', '.join(sorted(top))})")
-    name = data.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise _error(source, "name", f"expected a string, got {_describe(name)}")
-    friction = _number(data.get("friction", FRICTION), source, "friction", "no unit", True)
+    table_keys(data, _TOP_KEYS, TerrainError, source)
+    name = located(Text(), data.get("name", Path(source).stem), TerrainError, source, "name")
+    friction = located(_FRICTION, data.get("friction", FRICTION), TerrainError, source,
+                       "friction")
     humps = tuple(Hump(**v) for v in _features(data, "hump", source))
     holes = tuple(Hole(**v) for v in _features(data, "hole", source))
     rough = None
     if "rough" in data:
         values = _table(data["rough"], source, "rough", _ROUGH_KEYS, frozenset({"seed"}))
         if values["end"] <= values["start"]:
-            raise _error(source, "rough.end", f"expected a value > rough.start = "
-                                              f"{values['start']!r} m, got {values['end']!r}")
+            raise TerrainError(f"expected a value > rough.start = {values['start']!r} m, got "
+                               f"{values['end']!r}", source, "rough.end")
         rough = Roughness(**{"seed": seed, **values})
     for i, hump in enumerate(humps):
         for j, hole in enumerate(holes):
             if _overlap(hump, hole):
-                raise _error(source, f"hump[{i}]", f"overlaps hole[{j}] (a hump cannot stand "
-                                                   "in a hole; move one of them)")
+                raise TerrainError(f"overlaps hole[{j}] (a hump cannot stand in a hole; move "
+                                   "one of them)", source, f"hump[{i}]")
     return Terrain(name, humps, holes, rough, friction, source)
 
 
@@ -465,175 +419,8 @@ def terrain_from_file(path: str | Path, seed: int = 0) -> Terrain:
     """Read a terrain TOML file (format in the module docstring).
 
     Raises:
-        SimulationError: The file cannot be read, is not TOML, or an entry is invalid.
+        TerrainError: The file cannot be read, is not UTF-8 TOML, or an entry is invalid.
     """
-    file = Path(path)
-    source = str(file)
-    try:
-        with file.open("rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise SimulationError(f"{source}: file not found") from error
-    except OSError as error:
-        raise SimulationError(f"{source}: cannot read the file ({error.strerror})") from error
-    except tomllib.TOMLDecodeError as error:
-        raise SimulationError(f"{source}: not valid TOML: {error}") from error
+    data = read_toml(path, TerrainError)
+    source = str(Path(path))
     return terrain_from_dict(data, source, seed)
-
-
-# --- PyBullet -------------------------------------------------------------------------
-
-
-def _box(client: int, centre: tuple[float, float, float], half: tuple[float, float, float],
-         colour: tuple[float, float, float, float], friction: float) -> int:
-    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
-                                          physicsClientId=client)
-    visual = pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=colour,
-                                        physicsClientId=client)
-    body = pybullet.createMultiBody(0, shape, visual, basePosition=centre,
-                                    physicsClientId=client)
-    pybullet.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
-    return body
-
-
-def _slab(client: int, x: tuple[float, float], y: tuple[float, float], top: float,
-          colour: tuple[float, float, float, float], friction: float) -> int:
-    """A box of :data:`BLOCK_DEPTH` over ``x`` by ``y`` [m] with its top at ``top`` [m]."""
-    half = ((x[1] - x[0]) / 2, (y[1] - y[0]) / 2, BLOCK_DEPTH / 2)
-    centre = ((x[0] + x[1]) / 2, (y[0] + y[1]) / 2, top - BLOCK_DEPTH / 2)
-    return _box(client, centre, half, colour, friction)
-
-
-@dataclass(frozen=True)
-class Heightfield:
-    """A sampled patch of the ground.
-
-    Attributes:
-        x: Sample positions along x [m], (nx,).
-        y: Sample positions along y [m], (ny,).
-        heights: Ground heights [m], (ny, nx): x varies fastest, as PyBullet reads it.
-    """
-
-    x: Array
-    y: Array
-    heights: Array = field(repr=False)
-
-
-def _grid(low: float, high: float, cell: float) -> Array:
-    return np.arange(math.floor(low / cell), math.ceil(high / cell) + 1) * cell
-
-
-def sample(terrain: Terrain, x: tuple[float, float], y: tuple[float, float],
-           cell: float) -> Heightfield:
-    """Sample the terrain without its box humps over ``x`` by ``y`` [m] every ``cell`` [m]."""
-    xs, ys = _grid(*x, cell), _grid(*y, cell)
-    smooth = replace(terrain, humps=tuple(h for h in terrain.humps if h.shape != "box"))
-    return Heightfield(xs, ys, smooth.heights(xs[None, :], ys[:, None]))
-
-
-def _heightfield(client: int, field_: Heightfield, cell: float, friction: float,
-                 colour: tuple[float, float, float, float]) -> int:
-    heights = field_.heights
-    low, high = float(heights.min()), float(heights.max())
-    shape = pybullet.createCollisionShape(
-        pybullet.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0],
-        heightfieldData=heights.ravel().tolist(), numHeightfieldRows=field_.x.size,
-        numHeightfieldColumns=field_.y.size, physicsClientId=client)
-    # PyBullet centres a heightfield on its bounding box, heights included.
-    centre = (float(field_.x[0] + field_.x[-1]) / 2, float(field_.y[0] + field_.y[-1]) / 2,
-              (low + high) / 2)
-    body = pybullet.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
-    pybullet.changeVisualShape(body, -1, rgbaColor=colour, physicsClientId=client)
-    pybullet.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=client)
-    return body
-
-
-def _cells(edges: list[float]) -> list[tuple[float, float]]:
-    far = 50.0
-    points = sorted({-far, far, *edges})
-    return list(itertools.pairwise(points))
-
-
-def _ground_around(client: int, terrain: Terrain, holes: list[tuple[float, float, float, float]]
-                   ) -> list[int]:
-    """Flat ground (top at z = 0) everywhere but over ``holes`` (x0, x1, y0, y1) [m]."""
-    xs = _cells([v for h in holes for v in h[:2]])
-    ys = _cells([v for h in holes for v in h[2:]])
-    bodies = []
-    for y0, y1 in ys:
-        run: list[tuple[float, float]] = []
-        for x0, x1 in xs:
-            cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-            if any(h[0] < cx < h[1] and h[2] < cy < h[3] for h in holes):
-                if run:
-                    bodies.append(_slab(client, (run[0][0], run[-1][1]), (y0, y1), 0.0,
-                                        GROUND_COLOUR, terrain.friction))
-                run = []
-            else:
-                run.append((x0, x1))
-        if run:
-            bodies.append(_slab(client, (run[0][0], run[-1][1]), (y0, y1), 0.0,
-                                GROUND_COLOUR, terrain.friction))
-    return bodies
-
-
-def _plane(client: int, terrain: Terrain) -> int:
-    plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
-    visual = pybullet.createVisualShape(  # a plane has no default visual
-        pybullet.GEOM_BOX, halfExtents=(50.0, 50.0, 0.001), rgbaColor=GROUND_COLOUR,
-        visualFramePosition=(0.0, 0.0, -0.001), physicsClientId=client)
-    body = pybullet.createMultiBody(0, plane, visual, physicsClientId=client)
-    pybullet.changeDynamics(body, -1, lateralFriction=terrain.friction, physicsClientId=client)
-    return body
-
-
-def _rough_ground(client: int, terrain: Terrain) -> list[int]:
-    """One heightfield over the rough region and the features, flat boxes around it."""
-    low, high = terrain.extent()
-    half = max([HALF_WIDTH] + [abs(f.y) + f.width / 2 + MARGIN / 2
-                               for f in (*terrain.humps, *terrain.holes)])
-    field_ = sample(terrain, (min(low, 0.0) - MARGIN, high + MARGIN), (-half, half),
-                    ROUGH_CELL)
-    x0, x1 = float(field_.x[0]), float(field_.x[-1])
-    y0, y1 = float(field_.y[0]), float(field_.y[-1])
-    bodies = [_heightfield(client, field_, ROUGH_CELL, terrain.friction, GROUND_COLOUR)]
-    return bodies + _ground_around(client, terrain, [(x0, x1, y0, y1)])
-
-
-def build_terrain(terrain: Terrain, client: int) -> list[int]:
-    """Create the terrain's bodies in a PyBullet client; return their ids.
-
-    Raises:
-        SimulationError: PyBullet refused a shape.
-    """
-    bodies: list[int] = []
-    try:
-        if terrain.rough is not None:
-            bodies += _rough_ground(client, terrain)
-        else:
-            rectangles = [(h.x - h.length / 2, h.x + h.length / 2, h.y - h.width / 2,
-                           h.y + h.width / 2) for h in terrain.holes]
-            if rectangles:
-                bodies += _ground_around(client, terrain, rectangles)
-                for hole, (x0, x1, y0, y1) in zip(terrain.holes, rectangles, strict=True):
-                    bodies.append(_slab(client, (x0, x1), (y0, y1), -hole.depth,
-                                        GROUND_COLOUR, terrain.friction))
-            else:
-                bodies.append(_plane(client, terrain))
-            for hump in terrain.humps:
-                if hump.shape != "box":
-                    x = (hump.x - hump.length / 2, hump.x + hump.length / 2)
-                    y = (hump.y - hump.width / 2, hump.y + hump.width / 2)
-                    patch = Heightfield(_grid(*x, BUMP_CELL), _grid(*y, BUMP_CELL), np.zeros(0))
-                    heights = hump.heights(patch.x[None, :], patch.y[:, None])
-                    bodies.append(_heightfield(client, replace(patch, heights=heights),
-                                               BUMP_CELL, terrain.friction, HUMP_COLOUR))
-        for hump in terrain.humps:
-            if hump.shape == "box":
-                half = (hump.length / 2, hump.width / 2, (hump.height + BLOCK_DEPTH) / 2)
-                centre = (hump.x, hump.y, (hump.height - BLOCK_DEPTH) / 2)
-                bodies.append(_box(client, centre, half, HUMP_COLOUR, terrain.friction))
-    except pybullet.error as error:
-        raise SimulationError(f"terrain {terrain.name}: PyBullet could not build it: "
-                              f"{error}") from error
-    return bodies

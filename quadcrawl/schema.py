@@ -1,0 +1,387 @@
+"""The schema of quadcrawl's input files: checks as callables, one way to quote a value.
+
+Every TOML file quadcrawl reads (a design, a terrain, a study) is checked with the
+objects of this module. A check is a frozen dataclass called on a value: it returns the
+value converted (a float, radians, a tuple) or raises :class:`Invalid` saying what was
+expected. Since checks are objects, a misspelt check is a ``NameError`` when the module
+naming it is imported, never a value silently left unchecked.
+
+:func:`located` turns an :class:`Invalid` into the file's own
+:class:`~quadcrawl.errors.LocatedError` subclass, naming the file and the dotted key;
+:func:`read_toml` reads a file and reports an unreadable, undecodable or malformed one the
+same way. :func:`describe` quotes a value in TOML spelling (``"deep"``, ``true``, ``inf``,
+``[1, 2]``), the way the user wrote it.
+
+Bounds are data (``InRange(0.75, 1.0, "[)")``), so later limits (a memory budget for a
+sample count, a physical range for a length) are one more check, not a new if-chain.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+import sys
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quadcrawl.errors import LocatedError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "Bool",
+    "Check",
+    "Expect",
+    "InRange",
+    "IntAtLeast",
+    "Internal",
+    "Invalid",
+    "NonNegative",
+    "Number",
+    "OneOf",
+    "Permutation",
+    "Positive",
+    "Text",
+    "Vector",
+    "describe",
+    "located",
+    "read_toml",
+    "table_keys",
+    "unknown_key",
+]
+
+
+_BARE = re.compile(r"[A-Za-z0-9_-]+")
+
+
+class Invalid(Exception):  # noqa: N818 - a verdict, caught and re-raised as LocatedError
+    """A value refused by a check.
+
+    Attributes:
+        message: What was expected and what was got, e.g. ``expected a number, got "a"``.
+        suffix: Appended to the value's key to locate an element, e.g. ``"[1]"``.
+    """
+
+    def __init__(self, message: str, suffix: str = ""):
+        self.message = message
+        self.suffix = suffix
+        super().__init__(message)
+
+
+def describe(value: Any) -> str:
+    """A value in TOML spelling: ``"deep"``, ``true``, ``-1``, ``inf``, ``[1, 2]``, ``{a = 1}``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(describe(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{_key(str(k))} = {describe(v)}" for k, v in value.items()) + "}"
+    return repr(value)
+
+
+def _key(name: str) -> str:
+    """A TOML key: bare if it can be, else quoted."""
+    return name if _BARE.fullmatch(name) else json.dumps(name, ensure_ascii=False)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _bound(number: float) -> str:
+    return f"{number:g}"
+
+
+class Check:
+    """Base of the checks: ``check(value)`` returns the converted value or raises Invalid."""
+
+    def __call__(self, value: Any) -> Any:
+        """Check ``value`` and return it converted."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Internal(Check):
+    """Marks a field that no file sets (e.g. where a design came from); calling it refuses."""
+
+    def __call__(self, value: Any) -> Any:
+        """Refuse: an internal field has no value in a file."""
+        raise Invalid(f"not a key of the file, got {describe(value)}")
+
+
+@dataclass(frozen=True)
+class Text(Check):
+    """A string."""
+
+    def __call__(self, value: Any) -> str:
+        """The string itself."""
+        if not isinstance(value, str):
+            raise Invalid(f"expected a string, got {describe(value)}")
+        return value
+
+
+@dataclass(frozen=True)
+class Bool(Check):
+    """A boolean (``true`` or ``false``)."""
+
+    def __call__(self, value: Any) -> bool:
+        """The boolean itself."""
+        if not isinstance(value, bool):
+            raise Invalid(f"expected true or false, got {describe(value)}")
+        return value
+
+
+@dataclass(frozen=True)
+class OneOf(Check):
+    """One of a few values, e.g. ``OneOf(("box", "bump"))``."""
+
+    choices: tuple[Any, ...]
+
+    def __call__(self, value: Any) -> Any:
+        """The value itself."""
+        if isinstance(value, list | dict) or value not in self.choices:
+            raise Invalid(f"expected one of {list(self.choices)}, got {describe(value)}")
+        return value
+
+
+@dataclass(frozen=True)
+class Permutation(Check):
+    """A list holding each of ``items`` once (strings), returned as a tuple."""
+
+    items: tuple[str, ...]
+
+    def __call__(self, value: Any) -> tuple[str, ...]:
+        """The permutation as a tuple."""
+        if (not isinstance(value, list) or not all(isinstance(v, str) for v in value)
+                or sorted(value) != sorted(self.items)):
+            raise Invalid(f"expected a permutation of {list(self.items)}, got "
+                          f"{describe(value)}")
+        return tuple(value)
+
+
+@dataclass(frozen=True)
+class IntAtLeast(Check):
+    """An integer (not a boolean) of at least ``minimum``."""
+
+    minimum: int
+
+    def __call__(self, value: Any) -> int:
+        """The integer itself."""
+        if not isinstance(value, int) or isinstance(value, bool) or value < self.minimum:
+            raise Invalid(f"expected an integer >= {self.minimum}, got {describe(value)}")
+        return value
+
+
+def _finite(value: Any, unit: str) -> float:
+    """A finite number as a float, or Invalid naming ``unit``."""
+    if not _is_number(value):
+        raise Invalid(f"expected a number in {unit or 'no unit'}, got {describe(value)}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise Invalid(f"expected a finite number, got {describe(value)}")
+    return number
+
+
+@dataclass(frozen=True)
+class Number(Check):
+    """A finite number in ``unit`` (as written in the file), returned as a float."""
+
+    unit: str = ""
+
+    def __call__(self, value: Any) -> float:
+        """The number as a float."""
+        return self.bounded(_finite(value, self.unit))
+
+    def bounded(self, number: float) -> float:
+        """Check the finite ``number`` against the bounds (none here) and convert it."""
+        return number
+
+
+@dataclass(frozen=True)
+class Positive(Number):
+    """A finite number > 0."""
+
+    def bounded(self, number: float) -> float:
+        """The number, if positive."""
+        if number <= 0.0:
+            raise Invalid(f"expected a positive value in {self.unit}, got {describe(number)}")
+        return number
+
+
+@dataclass(frozen=True)
+class NonNegative(Number):
+    """A finite number >= 0."""
+
+    def bounded(self, number: float) -> float:
+        """The number, if not negative."""
+        if number < 0.0:
+            raise Invalid(f"expected a value >= 0 in {self.unit}, got {describe(number)}")
+        return number
+
+
+@dataclass(frozen=True)
+class InRange(Check):
+    """A finite number between ``low`` and ``high``; ``ends`` says which are included.
+
+    Attributes:
+        low: Lower bound, in the file's unit.
+        high: Upper bound, in the file's unit.
+        ends: ``"()"``, ``"(]"``, ``"[)"`` or ``"[]"``: open or closed at each end.
+        what: The noun of the message, e.g. ``"a fraction"``, ``"an angle in degrees"``.
+        note: Said after the range, e.g. ``"for a crawl (at most one foot in the air)"``.
+        scale: Factor applied to the checked number, e.g. ``math.pi / 180`` (deg -> rad).
+        unit: The unit of a value that is not a number at all.
+    """
+
+    low: float
+    high: float
+    ends: str = "()"
+    what: str = "a value"
+    note: str = ""
+    scale: float = 1.0
+    unit: str = ""
+
+    def __post_init__(self) -> None:
+        if self.ends not in ("()", "(]", "[)", "[]"):
+            raise ValueError(f"InRange.ends: expected (), (], [) or [], got {self.ends!r}")
+
+    def __call__(self, value: Any) -> float:
+        """The number times :attr:`scale`, if inside the range."""
+        number = _finite(value, self.unit)
+        above = number >= self.low if self.ends[0] == "[" else number > self.low
+        below = number <= self.high if self.ends[1] == "]" else number < self.high
+        if not (above and below):
+            note = f" {self.note}" if self.note else ""
+            raise Invalid(f"expected {self.what} in {self.ends[0]}{_bound(self.low)}, "
+                          f"{_bound(self.high)}{self.ends[1]}{note}, got {describe(number)}")
+        return number * self.scale
+
+
+@dataclass(frozen=True)
+class Vector(Check):
+    """A list of ``size`` numbers in ``unit``, each checked by Number; a tuple of floats.
+
+    Attributes:
+        unit: The unit of every element.
+        size: How many numbers.
+        positive: Whether every element must be > 0.
+    """
+
+    unit: str = ""
+    size: int = 3
+    positive: bool = False
+
+    def __call__(self, value: Any) -> tuple[float, ...]:
+        """The numbers as a tuple of floats."""
+        if not isinstance(value, list) or len(value) != self.size:
+            raise Invalid(f"expected a list of {self.size} numbers in {self.unit}, got "
+                          f"{describe(value)}")
+        element = Number(self.unit)
+        numbers = []
+        for i, item in enumerate(value):
+            try:
+                numbers.append(element(item))
+            except Invalid as error:
+                raise Invalid(error.message, f"[{i}]{error.suffix}") from None
+        if self.positive and min(numbers) <= 0.0:
+            raise Invalid(f"expected {self.size} positive numbers in {self.unit}, got "
+                          f"{describe(value)}")
+        return tuple(numbers)
+
+
+@dataclass(frozen=True)
+class Expect(Check):
+    """Another check whose every refusal states one expectation, ``expected <phrase>``.
+
+    ``Expect("a positive number in m", Positive("m"))`` says
+    ``expected a positive number in m, got "deep"`` whether the value was not a number,
+    not finite or not positive.
+    """
+
+    phrase: str
+    check: Check
+
+    def __call__(self, value: Any) -> Any:
+        """The value as the inner check converts it."""
+        try:
+            return self.check(value)
+        except Invalid as error:
+            raise Invalid(f"expected {self.phrase}, got {describe(value)}",
+                          error.suffix) from None
+
+
+def located(check: Check, value: Any, error: Callable[..., LocatedError], source: str,
+            key: str) -> Any:
+    """Apply ``check`` to ``value``; a refusal becomes ``error(message, source, key)``."""
+    try:
+        return check(value)
+    except Invalid as refusal:
+        raise error(refusal.message, source, key + refusal.suffix) from None
+
+
+def unknown_key(key: str, known: Iterable[str]) -> str:
+    """The message for an unknown key: a close match if any, and the keys expected."""
+    names = list(known)
+    close = difflib.get_close_matches(key, names, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return f"unknown key{hint} (expected one of: {', '.join(names)})"
+
+
+def table_keys(table: Mapping[str, Any], known: Iterable[str], error: Callable[..., LocatedError],
+               source: str, prefix: str = "", required: Iterable[str] = ()) -> None:
+    """Refuse the first unknown key of ``table``, then the first missing ``required`` key.
+
+    Keys are reported as ``prefix + key`` (``prefix`` such as ``"hump[0]."``).
+    """
+    names = list(known)
+    for key in table:
+        if key not in names:
+            raise error(unknown_key(key, names), source, prefix + key)
+    for key in required:
+        if key not in table:
+            raise error("missing key", source, prefix + key)
+
+
+def read_toml(path: str | Path, error: Callable[..., LocatedError]) -> dict[str, Any]:
+    """Parse one TOML file; a missing, unreadable, undecodable or malformed file is ``error``.
+
+    The error names the file, and where the parser or the decoder knows it, the line.
+
+    Raises:
+        LocatedError: Of the class ``error``, e.g. DesignError.
+    """
+    file = Path(path)
+    source = str(file)
+    try:
+        data = file.read_bytes()
+    except FileNotFoundError as failure:
+        raise error("file not found", source) from failure
+    except OSError as failure:
+        raise error(f"cannot read the file ({failure.strerror})", source) from failure
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as failure:
+        line = data[:failure.start].count(b"\n") + 1
+        raise error(f"not UTF-8 text (byte {data[failure.start]:#04x} at line {line}); "
+                    "save the file as UTF-8", source) from failure
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as failure:
+        raise error(f"not valid TOML: {failure}", source) from failure
