@@ -206,7 +206,7 @@ def test_resume_drops_a_cut_row_and_refuses_other_studies(tmp_path):
     assert summary.new == 2 and summary.skipped == 10
     assert sorted(r["run_id"] for r in _rows(out)) == sorted(s.run_id for s in study.runs)
     assert _without_time(_rows(out)) == _without_time(read_results_text(text))
-    with pytest.raises(QuadcrawlError, match="add --resume"):
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
         run_sweep(study, out, workers=1, runner="synthetic")
     other = _study(tmp_path, parameters={"fpfc.delta2": [0.3]})
     with pytest.raises(QuadcrawlError, match="columns"):
@@ -348,6 +348,10 @@ def test_cli_sweep_json_report_and_errors(tmp_path, capsys):
     code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic",
                      "--resume", "--json"])
     assert code == 0 and json.loads(capsys.readouterr().out)["runs_new"] == 0
+    code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic"])
+    err = capsys.readouterr().err  # the library names its parameters, the CLI its flags
+    assert code == 2 and "add --resume to continue this sweep, or choose another --out" in err
+    assert "`" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text('duration_s = 1.0\n[parameters]\n"fpfc.gain" = [1.0]\n')
     code = cli.main(["sweep", str(bad), "--out", str(tmp_path / "bad")])
@@ -373,7 +377,7 @@ def test_retry_errors_reruns_only_the_failed_runs(tmp_path):
     lines = (out / RESULTS).read_text().splitlines(keepends=True)
     good = [line for line in lines[1:] if ",error," not in line]
     assert len(good) == 6
-    with pytest.raises(QuadcrawlError, match="add --resume"):
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
         run_sweep(study, out, workers=1, runner="synthetic", retry_errors=True)
     summary = run_sweep(study, out, workers=1, runner="synthetic", resume=True,
                         retry_errors=True)

@@ -61,7 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args._module.run(args) or 0)
     except QuadcrawlError as error:
-        print(f"quadcrawl {args.command}: error: {error}", file=sys.stderr)
+        from quadcrawl.cli.common import flag_message
+
+        print(f"quadcrawl {args.command}: error: {flag_message(str(error))}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"quadcrawl {args.command}: interrupted", file=sys.stderr)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -12,6 +13,29 @@ from typing import Any
 
 from quadcrawl.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE, Design, load_design
 from quadcrawl.errors import QuadcrawlError
+
+#: Library parameters -> the flags that set them. A library message names a parameter in
+#: backticks, alone (`out`) or with its value (`workers=0`, `resume=True`).
+FLAGS: dict[str, str] = {"out": "--out", "resume": "--resume", "workers": "--workers",
+                         "scheduler": "--scheduler", "retry_errors": "--retry-errors"}
+_PARAMETER = re.compile(r"`(\w+)(?:=([^`]*))?`")
+
+
+def flag_message(message: str) -> str:
+    """A library message with its parameters spelled as this command line's flags.
+
+    ``"add `resume=True`, or choose another `out`"`` becomes
+    ``"add --resume, or choose another --out"``; ``"`workers=0`: ..."`` becomes
+    ``"--workers 0: ..."``. Names that are not in :data:`FLAGS` stay as they are.
+    """
+
+    def flag(match: re.Match[str]) -> str:
+        name, value = match.group(1), match.group(2)
+        if name not in FLAGS:
+            return match.group(0)
+        return FLAGS[name] if value in (None, "True") else f"{FLAGS[name]} {value}"
+
+    return _PARAMETER.sub(flag, message)
 
 
 def add_design_argument(parser: argparse.ArgumentParser) -> None:
