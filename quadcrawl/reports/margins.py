@@ -19,6 +19,7 @@ import numpy as np
 
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.trajectory.design_gait import SwayResult, plan_sway
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.stability import DEFAULT_RATE, MarginTrace
@@ -223,23 +224,27 @@ def _mm(value: float) -> str:
     return f"{1e3 * value:.1f} mm"
 
 
-def _summary_row(name: str, trace: MarginTrace) -> str:
+def _summary_row(name: str, trace: MarginTrace) -> tuple[str, ...]:
     s = trace.summary()
     event = s["critical_event"] or "between events"
-    return (f"| {name} | {_mm(s['min_static_margin_m'])} | "
-            f"{_mm(s['min_longitudinal_margin_m'])} | {1e3 * s['min_energy_margin_m']:.2f} mm "
-            f"| {_mm(s['min_zmp_margin_m'])} "
-            f"| {s['critical_time_s']:.3f} s ({event}; on {', '.join(s['critical_stance'])}) |")
+    return (name, _mm(s["min_static_margin_m"]), _mm(s["min_longitudinal_margin_m"]),
+            f"{1e3 * s['min_energy_margin_m']:.2f} mm", _mm(s["min_zmp_margin_m"]),
+            f"{s['critical_time_s']:.3f} s ({event}; on {', '.join(s['critical_stance'])})")
+
+
+def _summary_table(rows: tuple[tuple[str, ...], ...]) -> list[str]:
+    return markdown_table(Table(
+        ("case", "static", "longitudinal", "energy (NESM)", "ZMP", "critical instant (static)"),
+        rows, numeric=(1, 2, 3, 4)))
 
 
 def _events_table(trace: MarginTrace) -> str:
-    lines = ["| t [s] | event | static [mm] | longitudinal [mm] | energy [mm] |",
-             "|---:|---|---:|---:|---:|"]
-    for e in trace.event_margins():
-        lines.append(f"| {e['time_s']:.3f} | {e['leg']} {e['kind']} | "
-                     f"{1e3 * e['static_margin_m']:.1f} | {1e3 * e['longitudinal_margin_m']:.1f}"
-                     f" | {1e3 * e['energy_margin_m']:.2f} |")
-    return "\n".join(lines)
+    rows = tuple((f"{e['time_s']:.3f}", f"{e['leg']} {e['kind']}",
+                  f"{1e3 * e['static_margin_m']:.1f}", f"{1e3 * e['longitudinal_margin_m']:.1f}",
+                  f"{1e3 * e['energy_margin_m']:.2f}") for e in trace.event_margins())
+    return "\n".join(markdown_table(Table(
+        ("t [s]", "event", "static [mm]", "longitudinal [mm]", "energy [mm]"), rows,
+        numeric=(0, 2, 3, 4))))
 
 
 def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginTrace,
@@ -262,14 +267,14 @@ def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginT
         "",
         "## Smallest margins over one cycle",
         "",
-        "| case | static | longitudinal | energy (NESM) | ZMP | critical instant (static) |",
-        "|---|---:|---:|---:|---:|---|",
-        _summary_row("fixed body (no sway)", base),
     ]
+    rows = [_summary_row("fixed body (no sway)", base)]
+    if sway is not None:
+        rows.append(_summary_row("with body sway", trace))
+    lines += _summary_table(tuple(rows))
     if sway is not None:
         ax, ay = sway.sway.amplitude
         lines += [
-            _summary_row("with body sway", trace),
             "",
             f"Body sway: largest offset {1e3 * ax:.1f} mm along x and {1e3 * ay:.1f} mm along y"
             f" (workspace box +-{1e3 * sway.sway.bounds[0]:.0f} mm, "

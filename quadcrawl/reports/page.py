@@ -115,17 +115,21 @@ def _cell(text: str) -> str:
     return text.replace("|", r"\|").replace("\n", " ")
 
 
+def markdown_table(table: Table) -> list[str]:
+    """The table as Markdown lines: header, rule (``---:`` right-aligns a column), rows."""
+    rule = ["---:" if i in table.numeric else "---" for i in range(len(table.header))]
+    lines = ["| " + " | ".join(_cell(h) for h in table.header) + " |",
+             "|" + "|".join(rule) + "|"]
+    return lines + ["| " + " | ".join(_cell(c) for c in row) + " |" for row in table.rows]
+
+
 def _markdown_block(block: Block) -> list[str]:
     if isinstance(block, Paragraph):
         return [block.text, ""]
     if isinstance(block, Items):
         return [f"- {item}" for item in block.items] + [""]
     if isinstance(block, Table):
-        rule = ["---:" if i in block.numeric else "---" for i in range(len(block.header))]
-        lines = ["| " + " | ".join(_cell(h) for h in block.header) + " |",
-                 "|" + "|".join(rule) + "|"]
-        lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in block.rows]
-        return [*lines, ""]
+        return [*markdown_table(block), ""]
     if isinstance(block, Code):
         return ["```text", block.text.rstrip("\n"), "```", ""]
     return [f"![{block.caption}]({FIGURES}/{block.name})", "", f"*{block.caption}*", ""]

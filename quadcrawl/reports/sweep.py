@@ -33,6 +33,7 @@ import numpy as np
 from quadcrawl.design.loader import expand_dotted, read_toml
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep import RESULTS, read_results
 
@@ -505,15 +506,16 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
         f"Peak tilt: the larger of the peak |pitch| and |roll| of a run. Passed: the robot "
         f"did not fall and its peak tilt stayed below {limit:g} deg.",
         "",
-        "| controller | runs | ok | fell | error | passed | peak tilt median / p90 / max "
-        "[deg] |",
-        "|---|---:|---:|---:|---:|---:|---|",
     ]
+    rows = []
     for controller, s in summary["controllers"].items():
         passed = "-" if s["passed"] is None else f"{s['passed']}/{s['runs'] - s['error']}"
-        lines.append(f"| {controller} | {s['runs']} | {s['ok']} | {s['fell']} | {s['error']} "
-                     f"| {passed} | {_number(s['tilt_median_deg'])} / "
-                     f"{_number(s['tilt_p90_deg'])} / {_number(s['tilt_max_deg'])} |")
+        rows.append((controller, str(s["runs"]), str(s["ok"]), str(s["fell"]), str(s["error"]),
+                     passed, f"{_number(s['tilt_median_deg'])} / {_number(s['tilt_p90_deg'])} "
+                             f"/ {_number(s['tilt_max_deg'])}"))
+    lines += markdown_table(Table(
+        ("controller", "runs", "ok", "fell", "error", "passed",
+         "peak tilt median / p90 / max [deg]"), tuple(rows), numeric=(1, 2, 3, 4, 5)))
     lines.append("")
     for name, title in figures:
         lines += [f"![{title}]({name})", ""]
@@ -532,16 +534,14 @@ def _best_lines(study: Study, best: list[dict[str, Any]]) -> list[str]:
     paths = [p.path for p in study.parameters]
     lines = ["## Best parameters found", "",
              "Design variants ranked by falls and errors, then by the mean peak tilt over "
-             "their runs (terrains, controllers apart).", "",
-             "| " + " | ".join(f"`{p}`" for p in paths) + " | controller | runs | fell | "
-             "mean / max peak tilt [deg] |",
-             "|" + "---|" * (len(paths) + 4)]
-    for row in best:
-        cells = [_format(row["parameters"][p]) for p in paths]
-        lines.append("| " + " | ".join(cells) + f" | {row['controller']} | {row['runs']} | "
-                     f"{row['fell']} | {_number(row['tilt_mean_deg'])} / "
-                     f"{_number(row['tilt_max_deg'])} |")
-    return [*lines, ""]
+             "their runs (terrains, controllers apart).", ""]
+    rows = tuple((*(_format(row["parameters"][p]) for p in paths), row["controller"],
+                  str(row["runs"]), str(row["fell"]),
+                  f"{_number(row['tilt_mean_deg'])} / {_number(row['tilt_max_deg'])}")
+                 for row in best)
+    header = (*(f"`{p}`" for p in paths), "controller", "runs", "fell",
+              "mean / max peak tilt [deg]")
+    return [*lines, *markdown_table(Table(header, rows)), ""]
 
 
 def _worst_lines(worst: list[dict[str, Any]]) -> list[str]:
