@@ -12,9 +12,7 @@ Exit codes: 0 the runs finished (a fall is a result, not an error); 2 an error.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from collections.abc import Callable
 
 from quadcrawl.cli.common import (
     add_design_argument,
@@ -25,6 +23,7 @@ from quadcrawl.cli.common import (
     positive_float,
     print_json,
 )
+from quadcrawl.cli.progress import Progress
 
 #: The controllers ``both`` stands for.
 BOTH = ("none", "fpfc")
@@ -75,25 +74,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="watch in PyBullet's GUI (paced to real time)")
 
 
-def _bar(label: str) -> Callable[[float], None]:
-    """A progress bar on stderr (a carriage-return line when stderr is a terminal)."""
-    interactive = sys.stderr.isatty()
-    state = {"last": -1}
-
-    def show(fraction: float) -> None:
-        percent = int(100 * min(max(fraction, 0.0), 1.0))
-        if percent == state["last"] or (not interactive and percent % 10 and percent < 100):
-            return
-        state["last"] = percent
-        filled = percent * 30 // 100
-        line = f"{label:>10s} [{'#' * filled}{'.' * (30 - filled)}] {percent:3d}%"
-        end = "\n" if percent >= 100 or not interactive else "\r"
-        sys.stderr.write("\r" + line + end if interactive else line + end)
-        sys.stderr.flush()
-
-    return show
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``quadcrawl simulate``; return the exit code."""
     from quadcrawl.reports.simulation import report_files, summary, write_report
@@ -106,8 +86,12 @@ def run(args: argparse.Namespace) -> int:
     results = []
     started = time.perf_counter()
     for controller in args.controller:
-        results.append(simulate(design, terrain, controller, args.duration, seed=args.seed,
-                                gui=args.gui, progress=_bar(controller), frames=args.frames))
+        bar = Progress(controller, 100, "%")
+        try:
+            results.append(simulate(design, terrain, controller, args.duration, seed=args.seed,
+                                    gui=args.gui, progress=bar.fraction, frames=args.frames))
+        finally:
+            bar.close()
     write_report(report_files(results), out)
     data = summary(results)
     if args.json:

@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from typing import Any
 
 from quadcrawl.cli.common import add_json_argument, integer_at_least, print_json
+from quadcrawl.cli.progress import Progress
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -66,10 +66,12 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
     printer = _Progress(sys.stderr)
-    summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, retry_errors=args.retry_errors,
-                        runner=args.runner, progress=printer)
-    printer.finish()
+    try:
+        summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, retry_errors=args.retry_errors,
+                            runner=args.runner, progress=printer)
+    finally:
+        printer.finish()
     report: dict[str, Any] = {}
     if not args.no_report:
         from quadcrawl.reports.sweep import sweep_report, write_sweep_report
@@ -113,41 +115,28 @@ def _check(study: Any, as_json: bool) -> int:
 
 
 class _Progress:
-    """Progress on stderr: one rewritten line on a terminal, a line every few s otherwise."""
+    """The sweep's progress callback: a bar on a terminal, a line every few s in a log."""
 
     def __init__(self, stream: Any, every: float = 5.0):
         self.stream = stream
-        self.tty = stream.isatty()
         self.every = every
-        self.last = -float("inf")
-        self.line = ""
+        self.display: Progress | None = None
 
     def __call__(self, state: Any) -> None:
+        if self.display is None:
+            self.display = Progress("sweep", state.total, "runs", self.stream, self.every)
         result, spec = state.last, state.last_spec
         if result is not None and result.status == "error":
-            self._print(f"sweep: run {spec.run_id} ({spec.controller}, {spec.terrain_label}) "
-                        f"failed: {result.message}", keep=True)
+            self.display.message(f"sweep: run {spec.run_id} ({spec.controller}, "
+                                 f"{spec.terrain_label}) failed: {result.message}")
+        counts = f"{state.fell} fell, {state.errors} error(s)"
         eta = "" if state.eta_s is None else f", about {_duration(state.eta_s)} left"
         rate = f", {state.runs_per_minute:.1f} runs/min" if state.new else ""
-        line = (f"sweep: {state.done}/{state.total} runs ({state.fell} fell, {state.errors} "
-                f"error(s)){rate}{eta}")
-        now = time.monotonic()
-        if self.tty or now - self.last >= self.every or state.done == state.total:
-            self._print(line, keep=not self.tty)
-            self.last = now
-
-    def _print(self, text: str, keep: bool) -> None:
-        if self.tty:
-            self.stream.write("\r\x1b[K" + text + ("\n" if keep else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-        self.line = "" if keep else text
+        self.display.update(state.done, counts, log_detail=f" ({counts}){rate}{eta}")
 
     def finish(self) -> None:
-        if self.tty and self.line:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.display is not None:
+            self.display.close()
 
 
 def _duration(seconds: float) -> str:
