@@ -41,6 +41,7 @@ __all__ = [
     "Expect",
     "InRange",
     "IntAtLeast",
+    "IntInRange",
     "Internal",
     "Invalid",
     "NonNegative",
@@ -197,6 +198,30 @@ def _finite(value: Any, unit: str) -> float:
     if not math.isfinite(number):
         raise Invalid(f"expected a finite number, got {describe(value)}")
     return number
+
+
+@dataclass(frozen=True)
+class IntInRange(Check):
+    """An integer (not a boolean) in ``[minimum, maximum]``, e.g. a count a memory budget bounds.
+
+    Attributes:
+        minimum: Smallest value allowed.
+        maximum: Largest value allowed.
+        note: Why the bound, said after it, e.g. ``"(about 1 GB of samples)"``.
+    """
+
+    minimum: int
+    maximum: int
+    note: str = ""
+
+    def __call__(self, value: Any) -> int:
+        """The integer itself."""
+        if (not isinstance(value, int) or isinstance(value, bool)
+                or not self.minimum <= value <= self.maximum):
+            note = f" {self.note}" if self.note else ""
+            raise Invalid(f"expected an integer in [{self.minimum}, {self.maximum}]{note}, got "
+                          f"{describe(value)}")
+        return value
 
 
 @dataclass(frozen=True)
