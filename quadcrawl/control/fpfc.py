@@ -68,7 +68,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
-from math import cos, isfinite
+from math import isfinite
 from typing import Any
 
 import casadi
@@ -98,8 +98,9 @@ from quadcrawl.trajectory.swing import swing_x
 
 Array = NDArray[np.float64]
 
-#: Per-leg state entries: touched (flag), ground [m], liftoff_ground [m], hole [m],
-#: swing (flag of the previous tick).
+#: Per-leg state entries (units in :data:`DESCRIPTIONS`): touched (flag), ground [m],
+#: liftoff_ground [m], hole [m], unloaded [s], climb [m], hold [m], swing (flag of the
+#: previous tick).
 LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "unloaded",
                               "climb", "hold", "swing")
 #: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
@@ -152,6 +153,15 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
 ALPHA_MIN = 0.05
+#: A flag entry (state, input or internal, each 0.0 or 1.0) is on above this value.
+FLAG_ON = 0.5
+#: Smallest value of ``1 - blend`` (the share of the swing profile still to come) that the
+#: held-back motion of a snagged foot is divided by, so the hold stays finite when a snag
+#: comes at the very end of the profile [fraction].
+HOLD_FADE_FLOOR = 0.05
+#: The unit swing of eq 31 (start 0, length 1, duration 1 [normalised]) whose profile
+#: blends the contact offsets in and out over a swing.
+_UNIT_SWING = (0.0, 1.0, 1.0)
 
 
 def describe(name: str) -> tuple[str, str]:
@@ -251,7 +261,12 @@ class FpfcModel:
     @property
     def reach(self) -> float:
         """Largest hip-to-foot-tip distance a target may have [m] (reach guard)."""
-        return 4.0 * self.leg.L * cos(ALPHA_MIN) + self.leg.L_ft
+        known = {"alpha": ALPHA_MIN, **self.leg.as_dict()}
+        return float(evaluate(_REACH_CHAIN, NUMPY, known)["L_p"])
+
+
+#: Eq 23, the hip-to-foot-tip distance of a half-angle between the links (reach guard).
+_REACH_CHAIN = tuple(s for s in FORWARD if s.output == "L_p")
 
 
 # --- The step, over a math backend ----------------------------------------------------
@@ -259,7 +274,7 @@ class FpfcModel:
 
 def _blend(progress: Any) -> tuple[Any, Any]:
     """Evaluate the swing profile of eq 31 on [0, 1] (0 to 1 at rest at both ends) and its slope."""
-    c = [float(v) for v in swing_x(0.0, 1.0, 1.0).power_coefficients()]
+    c = [float(v) for v in swing_x(*_UNIT_SWING).power_coefficients()]
     value: Any = c[-1]
     for k in range(len(c) - 2, -1, -1):
         value = value * progress + c[k]
@@ -315,8 +330,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
              progress: Any, ground_z: Any, advance: Any, blend: Any) -> dict[str, Any]:
     """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
     s = model.settings
-    lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
-    touched = select(m, lift, 0.0, flag(m, old["touched"] > 0.5))
+    lift = both(swing, negation(flag(m, old["swing"] > FLAG_ON)))
+    touched = select(m, lift, 0.0, flag(m, old["touched"] > FLAG_ON))
     liftoff_ground = select(m, lift, old["ground"], old["liftoff_ground"])
     contact = flag(m, inputs[f"{leg}_force"] > model.contact_force)
     foot = _measured_foot(m, model, leg, [inputs[f"{leg}_{cy}"] for cy in CYLINDERS])
@@ -340,7 +355,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
         "climb": select(m, swing, climb, 0.0 * climb),
         "hold": select(m, swing, select(m, lift, 0.0 * dt, old["hold"])
                        + snag * dt * advance
-                       / larger(m, 1.0 - blend, 0.05), 0.0 * dt),
+                       / larger(m, 1.0 - blend, HOLD_FADE_FLOOR), 0.0 * dt),
         "snag": snag,
         "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
         "liftoff_ground": liftoff_ground,
@@ -399,7 +414,7 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     gait = model.gait
     old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
     swing_flag, progress = phase(m, gait, leg, t)
-    swing = flag(m, swing_flag > 0.5)
+    swing = flag(m, swing_flag > FLAG_ON)
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
     ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
@@ -442,8 +457,8 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     t, roll, pitch = u["t"], u["roll"], u["pitch"]
     dt = clip(m, t - s["t_prev"], 0.0, model.settings.max_dt)
     trig = (m.sin(roll), m.cos(roll), m.sin(pitch), m.cos(pitch))
-    use_contact = flag(m, u["use_contact"] > 0.5)
-    use_attitude = flag(m, u["use_attitude"] > 0.5)
+    use_contact = flag(m, u["use_contact"] > FLAG_ON)
+    use_attitude = flag(m, u["use_attitude"] > FLAG_ON)
     active, changes = model.attitude.evaluate(m, roll, pitch)
     active = both(active, use_attitude)
     level = _level(m, model, dt, s, (roll, pitch), use_attitude)
@@ -471,7 +486,7 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     """
     out: list[Any] = [t]
     for leg in LEGS:
-        swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
+        swing = flag(m, phase(m, model.gait, leg, t)[0] > FLAG_ON)
         out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
     return out + [0.0 * t for _ in LEVEL_STATE]
 
@@ -558,7 +573,8 @@ def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
     out = np.asarray(outputs, dtype=float)
     n = len(LEGS) * len(CYLINDERS)
     shape = out.shape[:-1]
-    return (out[..., :n].reshape((*shape, 4, 3)), out[..., n:2 * n].reshape((*shape, 4, 3)),
+    per_leg = (*shape, len(LEGS), len(CYLINDERS))
+    return (out[..., :n].reshape(per_leg), out[..., n:2 * n].reshape(per_leg),
             out[..., 2 * n], out[..., 2 * n + 1:2 * n + 1 + len(LEGS)])
 
 

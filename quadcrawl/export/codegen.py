@@ -10,7 +10,9 @@ argument with its unit. Every file starts with a header comment carrying
 CasADi's entry points have the signature
 ``name(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem)``;
 the wrapper calls them with static work arrays, so a step allocates nothing (and is not
-reentrant: one controller per process, or one copy of the library per thread).
+reentrant: one controller per process, or one copy of the library per thread). CasADi's
+own entry points keep no state: with caller-owned work arrays they are reentrant, which
+is how :class:`~quadcrawl.export.library.CompiledFunctions` calls them.
 """
 
 from __future__ import annotations
@@ -124,12 +126,8 @@ def design_digest(design: Design) -> str:
 
 
 def gait_digest(gait: CrawlGait) -> str:
-    """Hash of a gait's timing and trajectories: ``sha256:<16 hex>``."""
-    values = (gait.sequence, gait.duty_factor, gait.period, gait.step_length,
-              gait.step_height, gait.stance_feet, gait.hips, gait.body_height,
-              gait.phase_offsets, gait.apex.value, gait._swing_x, gait._swing_z, gait._sway,
-              gait._sway_origin)
-    return "sha256:" + hashlib.sha256(repr(values).encode("utf-8")).hexdigest()[:16]
+    """Hash of a gait's timing and trajectories: ``sha256:<16 hex>`` (:meth:`CrawlGait.digest`)."""
+    return gait.digest()
 
 
 def model_of(design: Design, settings: FpfcSettings | None = None,

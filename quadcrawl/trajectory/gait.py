@@ -35,6 +35,7 @@ stance the foot is fixed in the world.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -345,6 +346,18 @@ class CrawlGait:
     def touch_down(self, leg: str) -> float:
         """Touch-down time [s] ending the swing that starts at :meth:`lift_off`."""
         return self.lift_off(leg) + self.swing_duration
+
+    def digest(self) -> str:
+        """Hash of the gait's timing and trajectories: ``sha256:`` and 16 hex digits.
+
+        It covers every field and the polynomial pieces the trajectories are evaluated
+        from (swing and sway), so two gaits of one digest plan the same feet and body.
+        """
+        values = (self.sequence, self.duty_factor, self.period, self.step_length,
+                  self.step_height, self.stance_feet, self.hips, self.body_height,
+                  self.phase_offsets, self.apex.value, self._swing_x, self._swing_z,
+                  self._sway, self._sway_origin)
+        return "sha256:" + hashlib.sha256(repr(values).encode("utf-8")).hexdigest()[:16]
 
     def phase_of(self, leg: str, t: ArrayLike) -> tuple[NDArray[np.bool_], Array]:
         """NumPy :func:`phase`: whether ``leg`` swings at ``t`` [s], and the progress."""
