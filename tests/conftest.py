@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
+
 import pytest
 from hypothesis import settings
 
@@ -10,6 +13,18 @@ from quadcrawl.design import PAPER_ATTITUDE_LAW, Design, load_design
 settings.register_profile("ci", max_examples=200, deadline=None, derandomize=True)
 settings.register_profile("dev", max_examples=100, deadline=None)
 settings.load_profile("ci")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Compiled libraries go to a folder of this session, never to the user's cache.
+
+    The variable is inherited by worker processes (process pools, Dask clusters).
+    """
+    with pytest.MonkeyPatch.context() as patch:
+        folder = tmp_path_factory.mktemp("compiled")
+        patch.setenv("QUADCRAWL_CACHE_DIR", str(folder))
+        yield folder
 
 
 @pytest.fixture(scope="session")

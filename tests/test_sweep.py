@@ -269,9 +269,9 @@ def _tiny_simulation_study(tmp_path):
 def test_simulation_on_pool_and_dask_cluster_agree(tmp_path, capsys):
     """The real simulation, 4 runs of 1 s: pool, Dask worker processes and Dask threads.
 
-    Threads share one process, hence the compiled controller and servo objects its caches
-    hand out per design: once the caches are warm, runs in threads without the runner's
-    lock give other results (checked by removing the lock), with it they agree.
+    Threads share one process and its compiled libraries, but each run owns its compiled
+    controller and servo objects (their buffers), so runs in threads agree without a lock,
+    also once the libraries are loaded.
     """
     study = _tiny_simulation_study(tmp_path)
     summary = run_sweep(study, tmp_path / "pool", workers=2)

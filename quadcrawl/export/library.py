@@ -15,6 +15,7 @@ reference and the generated NumPy module are the batch paths.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import shutil
 import tempfile
@@ -31,8 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, FpfcModel, FpfcSettings
 from quadcrawl.design.design import Design
 from quadcrawl.errors import ExportError, QuadcrawlError
+from quadcrawl.export.cache import cache_key, cached_library
 from quadcrawl.export.codegen import (
     C_SOURCES,
+    CASADI_PREFIX,
     LIBRARY_NAME,
     Provenance,
     SourceFile,
@@ -165,6 +168,23 @@ class ControllerFunctions:
         """One FPFC tick: ``(new_state, outputs)``."""
         raise NotImplementedError
 
+    def fpfc_buffers(self) -> tuple[Array, Array, Array]:
+        """The set's own state, input and output vectors, read and written by :meth:`fpfc_tick`.
+
+        The arrays stay the same for the life of the set, so a control loop writes its
+        inputs and reads its outputs in place, without a conversion per tick.
+        """
+        if not hasattr(self, "_tick_buffers"):
+            self._tick_buffers = (np.zeros(N_STATE), np.zeros(N_INPUT), np.zeros(N_OUTPUT))
+        return self._tick_buffers
+
+    def fpfc_tick(self) -> None:
+        """One FPFC tick on :meth:`fpfc_buffers`: the state is advanced in place."""
+        state, inputs, outputs = self.fpfc_buffers()
+        new, out = self.fpfc_step(state, inputs)
+        state[:] = new
+        outputs[:] = out
+
 
 def _vector(values: ArrayLike, size: int, what: str) -> Array:
     array = np.ascontiguousarray(values, dtype=float).reshape(-1)
@@ -173,16 +193,68 @@ def _vector(values: ArrayLike, size: int, what: str) -> Array:
     return array
 
 
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+#: The exported functions' inputs and outputs: name -> (input sizes, output sizes); a
+#: scalar has size 0.
+_SIGNATURES: dict[str, tuple[tuple[int, ...], tuple[int, ...]]] = {
+    "leg_ik": ((3,), (3,)), "leg_fk": ((3,), (3,)),
+    "leg_ik_jacobian": ((3,), (9,)), "leg_fk_jacobian": ((3,), (9,)),
+    "foot_plan": ((0,), (12, 12, 12)),
+    "fpfc_initial_state": ((0,), (N_STATE,)),
+    "fpfc_step": ((N_STATE, N_INPUT), (N_STATE, N_OUTPUT)),
+}
+
+
+class _Entry:
+    """One CasADi entry point with its own argument, result and work buffers.
+
+    CasADi's ``qc_<name>(arg, res, iw, w, mem)`` keeps no state of its own, so entries of
+    one loaded library are independent: each object here may run in its own thread.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, name: str, inputs: Sequence[int],
+                 outputs: Sequence[int]):
+        self.name = CASADI_PREFIX + name
+        self.function = getattr(lib, self.name)
+        self.function.restype = ctypes.c_int
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, f"{self.name}_work")(*(ctypes.byref(s) for s in sizes))
+        self.inputs = [(ctypes.c_double * max(n, 1))() for n in inputs]
+        self.outputs = [(ctypes.c_double * max(n, 1))() for n in outputs]
+        self.arg = (ctypes.c_void_p * max(sizes[0].value, len(inputs)))(
+            *(ctypes.addressof(b) for b in self.inputs))
+        self.res = (ctypes.c_void_p * max(sizes[1].value, len(outputs)))(
+            *(ctypes.addressof(b) for b in self.outputs))
+        self.iw = (ctypes.c_longlong * max(sizes[2].value, 1))()
+        self.w = (ctypes.c_double * max(sizes[3].value, 1))()
+        self.input_views = [np.frombuffer(b, dtype=np.float64) for b in self.inputs]
+        self.output_views = [np.frombuffer(b, dtype=np.float64) for b in self.outputs]
+
+    def __call__(self) -> None:
+        status = self.function(self.arg, self.res, self.iw, self.w, 0)
+        if status != 0:
+            raise ExportError(f"{self.name} returned {status}")
+
+
+@functools.lru_cache(maxsize=32)
+def _shared(path: Path) -> ctypes.CDLL:
+    """One handle per process of an immutable library (a cache entry never changes)."""
+    return ctypes.CDLL(str(path))
 
 
 class CompiledFunctions(ControllerFunctions):
     """The compiled shared library, called through ctypes.
 
+    Each object owns its buffers (arguments, results and CasADi's work arrays) and calls
+    CasADi's reentrant entry points, so objects of one library run side by side, in
+    threads too; one object is for one caller at a time (one controller).
+
     Args:
         path: The library file.
         expected_digest: Design hash it must have been generated from, if given.
         keep: An object to keep alive as long as the library (its temporary folder).
+        shared: The file never changes (a cache entry): load it once per process.
+            Otherwise a private copy is loaded, since ``dlopen`` returns an already loaded
+            library of the same path even when the file was rebuilt since.
 
     Attributes:
         path: The library file.
@@ -192,88 +264,87 @@ class CompiledFunctions(ControllerFunctions):
     backend = "c"
 
     def __init__(self, path: str | Path, expected_digest: str | None = None,
-                 keep: Any = None):
+                 keep: Any = None, shared: bool = False):
         self.path = Path(path)
-        # dlopen returns an already loaded library of the same path even when the file was
-        # rebuilt since; a private copy per load avoids a stale handle.
-        self._copy = tempfile.TemporaryDirectory(prefix="quadcrawl-lib-")
         self._keep = keep
-        private = Path(self._copy.name, self.path.name)
         try:
-            shutil.copyfile(self.path, private)
-            self._lib = ctypes.CDLL(str(private))
+            if shared:
+                self._lib = _shared(self.path.resolve())
+            else:
+                self._copy = tempfile.TemporaryDirectory(prefix="quadcrawl-lib-")
+                private = Path(self._copy.name, self.path.name)
+                shutil.copyfile(self.path, private)
+                self._lib = ctypes.CDLL(str(private))
         except OSError as error:
             raise ExportError(f"{self.path}: cannot load the shared library: {error}") from error
-        self._declare()
+        self._check(expected_digest)
+        try:
+            self._entries = {name: _Entry(self._lib, name, *io)
+                             for name, io in _SIGNATURES.items()}
+        except AttributeError as error:
+            raise ExportError(f"{self.path}: lacks an entry point ({error}); regenerate "
+                              "it") from error
+        step = self._entries["fpfc_step"]
+        self._state, self._inputs = step.input_views
+        self._new_state, self._outputs = step.output_views
+        self._state_bytes = ctypes.sizeof(step.inputs[0])
+
+    def _check(self, expected_digest: str | None) -> None:
+        lib = self._lib
+        lib.quadcrawl_layout.restype = ctypes.c_int
+        lib.quadcrawl_design_hash.restype = ctypes.c_char_p
+        lib.quadcrawl_design_hash.argtypes = []
         sizes = [ctypes.c_int() for _ in range(3)]
-        self._lib.quadcrawl_layout(*(ctypes.byref(s) for s in sizes))
+        lib.quadcrawl_layout(*(ctypes.byref(s) for s in sizes))
         found = tuple(s.value for s in sizes)
         if found != (N_STATE, N_INPUT, N_OUTPUT):
             raise ExportError(f"{self.path}: state/input/output sizes {found} differ from this "
                               f"quadcrawl's {(N_STATE, N_INPUT, N_OUTPUT)}; regenerate it")
-        self.digest = self._lib.quadcrawl_design_hash().decode("ascii")
+        self.digest = lib.quadcrawl_design_hash().decode("ascii")
         if expected_digest is not None and self.digest != expected_digest:
             raise ExportError(f"{self.path}: generated from design {self.digest}, expected "
                               f"{expected_digest}; regenerate it")
-        self._buffers = {name: (ctypes.c_double * size)() for name, size in (
-            ("p", 3), ("q", 3), ("jac", 9), ("pp", 12), ("pv", 12), ("pa", 12),
-            ("x", N_STATE), ("u", N_INPUT), ("nx", N_STATE), ("y", N_OUTPUT))}
-        self._views = {name: np.frombuffer(b, dtype=np.float64)
-                       for name, b in self._buffers.items()}
 
-    def _declare(self) -> None:
-        lib = self._lib
-        for name, count in (("leg_ik", 2), ("leg_fk", 2), ("leg_ik_jacobian", 2),
-                            ("leg_fk_jacobian", 2), ("fpfc_step", 4)):
-            function = getattr(lib, f"quadcrawl_{name}")
-            function.argtypes = [_DOUBLE_P] * count
-            function.restype = ctypes.c_int
-        lib.quadcrawl_foot_plan.argtypes = [ctypes.c_double] + [_DOUBLE_P] * 3
-        lib.quadcrawl_foot_plan.restype = ctypes.c_int
-        lib.quadcrawl_fpfc_initial_state.argtypes = [ctypes.c_double, _DOUBLE_P]
-        lib.quadcrawl_fpfc_initial_state.restype = ctypes.c_int
-        lib.quadcrawl_layout.restype = ctypes.c_int
-        lib.quadcrawl_design_hash.restype = ctypes.c_char_p
-        lib.quadcrawl_design_hash.argtypes = []
+    def _eval(self, name: str, *values: Any) -> list[Array]:
+        entry = self._entries[name]
+        for view, value in zip(entry.input_views, values, strict=True):
+            view[:] = value
+        entry()
+        return [v.copy() for v in entry.output_views]
 
-    def _call(self, name: str, *buffers: Any) -> None:
-        status = getattr(self._lib, f"quadcrawl_{name}")(*buffers)
-        if status != 0:
-            raise ExportError(f"quadcrawl_{name} returned {status}")
-
-    def _three(self, name: str, values: ArrayLike, out: str) -> Array:
-        self._views["p"][:] = _vector(values, 3, name)
-        self._call(name, self._buffers["p"], self._buffers[out])
-        return self._views[out].copy()
+    def _three(self, name: str, values: ArrayLike) -> Array:
+        return self._eval(name, _vector(values, 3, name))[0]
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_ik", p, "q")
+        return self._three("leg_ik", p)
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_fk", cy, "q")
+        return self._three("leg_fk", cy)
 
     def leg_ik_jacobian(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_ik_jacobian", p, "jac").reshape(3, 3)
+        return self._three("leg_ik_jacobian", p).reshape(3, 3)
 
     def leg_fk_jacobian(self, cy: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_fk_jacobian", cy, "jac").reshape(3, 3)
+        return self._three("leg_fk_jacobian", cy).reshape(3, 3)
 
     def foot_plan(self, t: float) -> tuple[Array, Array, Array]:  # noqa: D102
-        b = self._buffers
-        self._call("foot_plan", float(t), b["pp"], b["pv"], b["pa"])
-        return tuple(self._views[k].copy().reshape(4, 3)  # type: ignore[return-value]
-                     for k in ("pp", "pv", "pa"))
+        return tuple(r.reshape(4, 3)  # type: ignore[return-value]
+                     for r in self._eval("foot_plan", float(t)))
 
     def fpfc_initial_state(self, t: float) -> Array:  # noqa: D102
-        self._call("fpfc_initial_state", float(t), self._buffers["x"])
-        return self._views["x"].copy()
+        return self._eval("fpfc_initial_state", float(t))[0]
 
     def fpfc_step(self, state: ArrayLike, inputs: ArrayLike) -> tuple[Array, Array]:  # noqa: D102
-        v, b = self._views, self._buffers
-        v["x"][:] = state
-        v["u"][:] = inputs
-        self._lib.quadcrawl_fpfc_step(b["x"], b["u"], b["nx"], b["y"])
-        return v["nx"].copy(), v["y"].copy()
+        new, out = self._eval("fpfc_step", state, inputs)
+        return new, out
+
+    def fpfc_buffers(self) -> tuple[Array, Array, Array]:  # noqa: D102
+        return self._state, self._inputs, self._outputs
+
+    def fpfc_tick(self) -> None:  # noqa: D102
+        step = self._entries["fpfc_step"]
+        step()
+        ctypes.memmove(step.inputs[0], step.outputs[0], self._state_bytes)
 
 
 class CasadiFunctions(ControllerFunctions):
@@ -367,15 +438,16 @@ def load_functions(design: Design, directory: str | Path | None = None,
 
     Args:
         design: The robot.
-        directory: Where to write and build; ``None``: a temporary folder kept for the
-            life of the returned object.
+        directory: Where to write and build; ``None``: the cache of compiled libraries
+            (:mod:`quadcrawl.export.cache`), so each design compiles once per machine.
         settings: FPFC settings (default :class:`FpfcSettings`).
         compiler: C compiler to use (default: ``$CC``, ``cc``, ``gcc``, ``clang``).
         gait: The nominal gait (default: the design's; pass one with a body sway).
 
     Returns:
         The compiled library, or, when no C compiler is found, the CasADi functions
-        (with a :class:`CompilerNotFoundWarning`).
+        (with a :class:`CompilerNotFoundWarning`); a new object with its own buffers at
+        every call.
 
     Raises:
         ExportError: Generation or compilation failed.
@@ -386,9 +458,13 @@ def load_functions(design: Design, directory: str | Path | None = None,
             "in-process CasADi function instead of compiled C (same results, slower); "
             "install a C compiler to use the generated code"), stacklevel=2)
         return CasadiFunctions(model_of(design, settings, gait))
-    keep = None
+    digest = design_digest(design)
     if directory is None:
-        keep = tempfile.TemporaryDirectory(prefix="quadcrawl-export-")
-        directory = keep.name
+        model = model_of(design, settings, gait)
+        key = cache_key("controller", f"{digest}\n{model.settings!r}\n{model.gait.digest()}",
+                        compiler)
+        path = cached_library(key, LIBRARY_NAME, lambda: c_sources(design, settings, gait),
+                              compiler)
+        return CompiledFunctions(path, digest, shared=True)
     write_files(c_sources(design, settings, gait), directory)
-    return CompiledFunctions(build_library(directory, compiler), design_digest(design), keep)
+    return CompiledFunctions(build_library(directory, compiler), digest)

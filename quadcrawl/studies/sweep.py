@@ -17,11 +17,11 @@ Workers: a :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` co
 process dies (a crash inside PyBullet, say), the runs it had started are repeated one at a
 time, and a run that kills its worker again is recorded as an error. With ``scheduler``
 the same task function goes to ``dask.distributed.Client(scheduler)``; Dask is imported
-only then. The runs of one process are serialised by a lock: the simulation caches its
-compiled controller and servo objects per design, and two runs using them at once from
-two threads corrupt each other's results (measured on a Dask worker with four threads).
-A threaded Dask worker is thus correct but runs one simulation at a time: start workers
-with ``--nthreads 1``, one process per core.
+only then. Every run builds its own compiled controller and servo objects (each with its
+own buffers, over a library compiled once per design and machine and cached on disk), so
+runs in the threads of one Dask worker need no lock and agree with runs in processes.
+Processes remain the measured setup (``benchmarks/bench_sweep.py``): start workers with
+``--nthreads 1``, one process per core.
 
 Scaling: the runs share nothing and a result is a few hundred bytes, so throughput grows
 with the number of workers until the client's cost per run (dispatch, transport and the
@@ -44,7 +44,6 @@ import math
 import os
 import shutil
 import socket
-import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -79,9 +78,6 @@ Runner = Callable[[RunSpec], dict[str, Any]]
 
 # ----------------------------------------------------------------------------- runners
 
-_SIMULATION_LOCK = threading.Lock()
-
-
 def simulation_runner(spec: RunSpec) -> dict[str, Any]:
     """Simulate one run in PyBullet (``DIRECT``): its metrics, and when and why it fell."""
     from quadcrawl.validation.simulation.loop import simulate
@@ -89,8 +85,7 @@ def simulation_runner(spec: RunSpec) -> dict[str, Any]:
 
     design = load_design(spec.design, spec.overrides_dict())
     terrain = load_terrain(spec.terrain, seed=spec.seed)
-    with _SIMULATION_LOCK:
-        result = simulate(design, terrain, spec.controller, spec.duration, seed=spec.seed)
+    result = simulate(design, terrain, spec.controller, spec.duration, seed=spec.seed)
     return {**result.metrics, "fall_time_s": result.info.get("fall_time_s"),
             "fall_reason": result.info.get("fall_reason")}
 
@@ -480,7 +475,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         raise QuadcrawlError("retrying the failed runs continues a sweep: add `resume=True`")
     table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
     try:
-        recorder = _Recorder(study, out, table, progress)
+        recorder = _ResultWriter(study, out, table, progress)
         todo = [spec for spec in study.runs if spec.run_id not in recorder.done_ids]
         _check_run_files(out, todo)
         write_json(out / STUDY, _study_json(study), "sweep")
@@ -500,7 +495,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         workers=None if scheduler else (workers or default_workers()))
 
 
-class _Recorder:
+class _ResultWriter:
     """Writes results as they come (the only writer) and reports progress."""
 
     def __init__(self, study: Study, out: Path, table: ResultsTable,

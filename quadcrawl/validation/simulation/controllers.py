@@ -18,7 +18,6 @@ buffers the next tick overwrites.
 
 from __future__ import annotations
 
-import functools
 import warnings
 from dataclasses import replace
 from typing import Any
@@ -62,8 +61,8 @@ def check_controller(name: str) -> str:
     return name
 
 
-@functools.lru_cache(maxsize=8)
 def _fpfc_functions(design: Design, compiled: bool) -> Any:
+    """A new FPFC function set of ``design`` with its own buffers (the C from the cache)."""
     from quadcrawl.export import CasadiFunctions, load_functions
     from quadcrawl.export.codegen import model_of
 
@@ -152,25 +151,28 @@ class FpfcLoop(Controller):
         if compiled and self.backend != "c":
             warnings.warn(f"the FPFC runs as {self.backend!r} functions, not as compiled C "
                           "(no C compiler found)", stacklevel=2)
+        # the function set's own vectors, written and read in place every tick
+        self._state, self._u, self._out = self._functions.fpfc_buffers()
         index = {n: i for i, n in enumerate(INPUT_NAMES)}
-        self._u = np.zeros(len(INPUT_NAMES))
+        self._u[:] = 0.0
         self._u[index["use_contact"]], self._u[index["use_attitude"]] = flags
         self._slots = (index["t"], index["roll"], index["pitch"])
-        self._forces = slice(index[f"{LEGS[0]}_force"], index[f"{LEGS[-1]}_force"] + 1)
+        self._forces = self._u[index[f"{LEGS[0]}_force"]:index[f"{LEGS[-1]}_force"] + 1]
         first, last = f"{LEGS[0]}_{CYLINDERS[0]}", f"{LEGS[-1]}_{CYLINDERS[-1]}"
-        self._lengths = slice(index[first], index[last] + 1)
+        self._lengths = self._u[index[first]:index[last] + 1]
         out = {n: i for i, n in enumerate(OUTPUT_NAMES)}
-        self._commands = slice(out[f"{first}_cmd"], out[f"{last}_cmd"] + 1)
-        self._rates = slice(out[f"{first}_rate"], out[f"{last}_rate"] + 1)
+        self._commands = self._out[out[f"{first}_cmd"]:out[f"{last}_cmd"] + 1]
+        self._rates = self._out[out[f"{first}_rate"]:out[f"{last}_rate"] + 1]
         self._active = out["attitude_active"]
-        self._scales = slice(out[f"{LEGS[0]}_force_scale"], out[f"{LEGS[-1]}_force_scale"] + 1)
+        self._scales = self._out[out[f"{LEGS[0]}_force_scale"]:
+                                 out[f"{LEGS[-1]}_force_scale"] + 1, None]
         self.force_scale = np.ones(N_JOINTS)
         # the cylinder joints of each leg, a view into force_scale written every tick
         self._cylinder_scales = self.force_scale.reshape(len(LEGS), -1)[:, :_CYLINDER_JOINTS]
-        self._state = self._functions.fpfc_initial_state(0.0)
+        self._state[:] = self._functions.fpfc_initial_state(0.0)
 
     def start(self) -> None:  # noqa: D102
-        self._state = self._functions.fpfc_initial_state(0.0)
+        self._state[:] = self._functions.fpfc_initial_state(0.0)
         self.attitude_active = 0.0
         self.force_scale[:] = 1.0
 
@@ -182,12 +184,12 @@ class FpfcLoop(Controller):
         u[i_t] = t
         u[i_roll] = roll
         u[i_pitch] = pitch
-        u[self._forces] = forces
-        u[self._lengths] = lengths
-        self._state, out = self._functions.fpfc_step(self._state, u)
-        self.attitude_active = float(out[self._active])
-        self._cylinder_scales[:] = np.asarray(out[self._scales])[:, None]
-        return out[self._commands], out[self._rates]
+        self._forces[:] = forces
+        self._lengths[:] = lengths
+        self._functions.fpfc_tick()
+        self.attitude_active = float(self._out[self._active])
+        self._cylinder_scales[:] = self._scales
+        return self._commands, self._rates
 
 
 def make_controller(design: Design, name: str, duration: float, rate: float,
