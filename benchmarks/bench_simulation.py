@@ -30,9 +30,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from quadcrawl.design import PAPER_ATTITUDE_LAW, PAPER_SEQUENCE, load_design
-from quadcrawl.validation.simulation import loop
 from quadcrawl.validation.simulation.controllers import with_sequence
 from quadcrawl.validation.simulation.loop import simulate
+from quadcrawl.validation.simulation.settings import DEFAULT_SETTINGS, SimSettings
 
 #: Simulated time of a paper or random run [s]: the hind feet cross every feature.
 DURATION = 38.0
@@ -61,9 +61,9 @@ def _row(label: str, result) -> str:
 
 def _one(job: tuple) -> tuple[str, dict, dict, float]:
     label, overrides, sequence, terrain, controller, seed, iterations = job
-    if iterations:
-        loop.SOLVER_ITERATIONS = iterations
-    result = simulate(_design(overrides, sequence), terrain, controller, DURATION, seed=seed)
+    settings = SimSettings(solver_iterations=iterations) if iterations else DEFAULT_SETTINGS
+    result = simulate(_design(overrides, sequence), terrain, controller, DURATION, seed=seed,
+                      settings=settings)
     return label, result.metrics, result.info, result.real_time_factor
 
 

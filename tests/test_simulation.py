@@ -181,7 +181,7 @@ def test_joints_are_mapped_by_name(design):
         pybullet.disconnect(client)
 
 
-def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
+def test_standing_rod_forces_balance_the_foot_forces():
     """With light legs the rod forces from the motors equal the statics of the contacts.
 
     Averaged over 0.3 s of standing, with a converged contact solver: PyBullet's impulses
@@ -189,19 +189,20 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
     40, 2 % from 50 on).
     """
     import quadcrawl.validation.simulation.loop as simulation
+    from quadcrawl.validation.simulation.settings import SimSettings
     from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
-    monkeypatch.setattr(simulation, "SOLVER_ITERATIONS", 200)
+    settings = SimSettings(solver_iterations=200)
     design = load_design(overrides={"leg_masses.thigh": 0.05, "leg_masses.shank": 0.03,
                                     "leg_masses.foot": 0.02, "leg_masses.hip": 0.05})
     body0, angles, lengths = simulation._initial_pose(design, design_gait(design))
     client = pybullet.connect(pybullet.DIRECT)
     try:
-        simulation._setup_physics(client)
+        simulation._setup_physics(client, settings)
         build_terrain(load_terrain("flat"), client)
         robot = SimRobot(client, design, body0, angles)
         servo = servo_functions(ServoModel.from_design(design))
-        simulation._settle(robot, servo, lengths, client)
+        simulation._settle(robot, servo, lengths, client, settings)
         rods, statics, weight = np.zeros((4, 3)), np.zeros((4, 3)), 0.0
         ticks = 300
         for _ in range(ticks):

@@ -5,7 +5,8 @@
 ``GUI`` to watch), uses that client id for every call and disconnects at the end, so many
 runs can follow each other in one process or run in parallel worker processes.
 
-One tick (:data:`RATE`, 1 kHz):
+One tick (:attr:`SimSettings.rate <quadcrawl.validation.simulation.settings.SimSettings.rate>`,
+1 kHz by default; every number of the loop is a field of :class:`SimSettings`):
 
 1. sensors: joint angles and the last motor torques (one ``getJointStates``), foot normal
    forces (one ``getContactPoints``), body roll and pitch (the base orientation);
@@ -16,14 +17,14 @@ One tick (:data:`RATE`, 1 kHz):
    applied with one velocity-motor and one torque ``setJointMotorControlArray``;
 5. one physics step.
 
-Before t = 0 the robot settles for :data:`SETTLE` s on the plan's first pose. A fall (body
-tilt past :data:`FALL_TILT_DEG`, the body touching the ground, or the body dropping by
-:data:`COLLAPSE_DROP`) ends the run and is reported in the metrics, never raised.
+Before t = 0 the robot settles for ``settle`` s on the plan's first pose. A fall (body
+tilt past ``fall_tilt_deg``, the body touching the ground, or the body dropping by
+``collapse_drop``) ends the run and is reported in the metrics, never raised.
 
 Metrics (:data:`METRIC_KEYS`, JSON-ready, never NaN): peak and RMS of |roll| and |pitch|
 [deg] over the run; ``fell``; ``distance_m``, the body's world x travel; the smallest
 static stability margin [m] of the measured centre of mass over the feet on the ground
-(loaded or not; sampled at :data:`SERIES_RATE`); the largest rod
+(loaded or not; sampled at ``series_rate``); the largest rod
 force [N] of the 12 cylinders and the 99th percentile over the ticks of the largest one.
 """
 
@@ -51,27 +52,11 @@ from quadcrawl.trajectory.support import static_margin, support_polygon
 from quadcrawl.validation.simulation.controllers import check_controller, make_controller
 from quadcrawl.validation.simulation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
 from quadcrawl.validation.simulation.servo import ServoModel, servo_functions
+from quadcrawl.validation.simulation.settings import DEFAULT_SETTINGS, Camera, SimSettings
 from quadcrawl.validation.simulation.terrain import Terrain, load_terrain
 from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
 Array = NDArray[np.float64]
-
-#: Physics and control rate [Hz].
-RATE = 1000.0
-#: Settling time before the gait starts [s].
-SETTLE = 0.3
-#: Rate of the recorded time series [Hz].
-SERIES_RATE = 50.0
-#: Body tilt that counts as a fall [deg].
-FALL_TILT_DEG = 30.0
-#: Body drop below its start height that counts as a collapse [m].
-COLLAPSE_DROP = 0.3
-#: Iterations of PyBullet's constraint solver per step.
-SOLVER_ITERATIONS = 40
-#: Static margin recorded when no foot carries load [m].
-NO_SUPPORT_MARGIN = -1.0
-#: Fraction of a cylinder's force limit that counts as saturated.
-SATURATION = 0.99
 
 #: Phases of a tick timed by the loop (``info["tick_us"]``): sensor reads, the servo
 #: model (measure and actuate), the controller, the actuator calls, recording (samples,
@@ -95,7 +80,7 @@ class SimulationResult:
         terrain: The terrain's name.
         duration: The requested duration [s] (the run is shorter after a fall).
         metrics: :data:`METRIC_KEYS` -> float or bool (degrees, metres, newtons).
-        series: Time series at :data:`SERIES_RATE` (read-only arrays, SI units, radians):
+        series: Time series at ``settings.series_rate`` (read-only arrays, SI units, radians):
             ``t``, ``roll``, ``pitch``, ``body_x/y/z``, ``<leg>_force``, the foot tip
             ``<leg>_x/y/z`` (world), ``<leg>_<cy>``
             (measured length), ``<leg>_<cy>_cmd``, ``<leg>_<cy>_force``,
@@ -132,21 +117,23 @@ def _connect(gui: bool) -> int:
     return client
 
 
-def _setup_physics(client: int) -> None:
+def _setup_physics(client: int, settings: SimSettings) -> None:
     pybullet.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=client)
-    pybullet.setPhysicsEngineParameter(fixedTimeStep=1.0 / RATE, numSubSteps=0,
-                                       numSolverIterations=SOLVER_ITERATIONS,
+    pybullet.setPhysicsEngineParameter(fixedTimeStep=1.0 / settings.rate, numSubSteps=0,
+                                       numSolverIterations=settings.solver_iterations,
                                        physicsClientId=client)
 
 
-def render_frame(client: int, target: Array, width: int = 480, height: int = 300
+def render_frame(client: int, target: Array, camera: Camera = DEFAULT_SETTINGS.camera
                  ) -> NDArray[np.uint8]:
     """Render the scene around ``target`` [m] with the TinyRenderer (works in DIRECT)."""
+    width, height = camera.width, camera.height
     view = pybullet.computeViewMatrixFromYawPitchRoll(
-        cameraTargetPosition=[float(target[0]), float(target[1]), 0.35], distance=3.4,
-        yaw=150.0, pitch=-18.0, roll=0.0, upAxisIndex=2, physicsClientId=client)
-    projection = pybullet.computeProjectionMatrixFOV(fov=50.0, aspect=width / height,
-                                                     nearVal=0.1, farVal=20.0,
+        cameraTargetPosition=[float(target[0]), float(target[1]), camera.target_z],
+        distance=camera.distance, yaw=camera.yaw, pitch=camera.pitch, roll=0.0, upAxisIndex=2,
+        physicsClientId=client)
+    projection = pybullet.computeProjectionMatrixFOV(fov=camera.fov, aspect=width / height,
+                                                     nearVal=camera.near, farVal=camera.far,
                                                      physicsClientId=client)
     image = pybullet.getCameraImage(width, height, view, projection,
                                     renderer=pybullet.ER_TINY_RENDERER,
@@ -155,10 +142,15 @@ def render_frame(client: int, target: Array, width: int = 480, height: int = 300
     return np.ascontiguousarray(rgba[:, :, :3])
 
 
-class _Recorder:
-    """Preallocated arrays of one run: every tick for the metrics, decimated for series."""
+class _SeriesRecorder:
+    """Preallocated arrays of one run: every tick for the metrics, decimated for series.
 
-    def __init__(self, ticks: int, every: int):
+    A sample holds raw readings only (the base pose, the centres of mass of the links, the
+    foot tips and contacts); :meth:`ground_truth` turns them into the body origin and the
+    static margin after the loop, so a tick does no geometry beyond its sensors.
+    """
+
+    def __init__(self, ticks: int, every: int, links: int):
         self.every = every
         samples = ticks // every + 1
         self.roll = np.zeros(ticks)
@@ -167,11 +159,28 @@ class _Recorder:
         self.sample = {name: np.zeros(samples) for name in (
             "t", "roll", "pitch", "body_x", "body_y", "body_z", "attitude_active",
             "support_feet", "static_margin")}
+        self.pose = np.zeros((samples, 7))  # base centre of mass [m], quaternion (x, y, z, w)
+        self.centres = np.zeros((samples, 1 + links, 3))
+        self.touching = np.zeros((samples, len(LEGS)), dtype=bool)
         self.feet = np.zeros((samples, len(LEGS)))
         self.tips = np.zeros((samples, len(LEGS), 3))
         self.lengths = np.zeros((samples, len(_CYLINDER_NAMES)))
         self.commands = np.zeros((samples, len(_CYLINDER_NAMES)))
         self.count = 0
+
+    def ground_truth(self, robot: SimRobot, terrain: Terrain, highest: float,
+                     no_support: float) -> None:
+        """Fill in the body origin, the support feet and the static margin of each sample."""
+        radius = robot.design.leg_masses.foot_radius
+        sample = self.sample
+        for s in range(self.count):
+            origin = robot.origin_of(tuple(self.pose[s, :3]), tuple(self.pose[s, 3:]))
+            com = robot.mass_centre_of(self.centres[s])[:2]
+            margin, support = _margin(self.touching[s].tolist(), self.tips[s], com, radius,
+                                      terrain, highest, no_support)
+            sample["body_x"][s], sample["body_y"][s], sample["body_z"][s] = origin
+            sample["support_feet"][s] = support
+            sample["static_margin"][s] = margin
 
     def series(self, ticks: int) -> dict[str, Array]:
         n = self.count
@@ -198,35 +207,45 @@ class _Recorder:
         return series
 
 
-def _margin(robot: SimRobot, tips: Array, terrain: Terrain, highest: float
-            ) -> tuple[float, int]:
+def _margin(touching: list[bool], tips: Array, com: Array, radius: float, terrain: Terrain,
+            highest: float, no_support: float) -> tuple[float, int]:
     """Static margin [m] of the measured COM over the feet on the ground, and their count.
 
-    A foot is on the ground when PyBullet reports it touching, or when its sphere is
-    within :data:`~quadcrawl.validation.simulation.robot.TOUCH_DISTANCE` of the terrain below it
-    (a stance foot can carry no load for a tick while the rigid contacts redistribute it);
-    ``highest`` [m] bounds the terrain, so a foot clearly in the air needs no height query.
+    A foot is on the ground when PyBullet reports it touching, or when its sphere (of
+    ``radius`` [m]) is within :data:`~quadcrawl.validation.simulation.robot.TOUCH_DISTANCE`
+    of the terrain below it (a stance foot can carry no load for a tick while the rigid
+    contacts redistribute it); ``highest`` [m] bounds the terrain, so a foot clearly in
+    the air needs no height query; ``no_support`` [m] is the margin without any foot on
+    the ground.
+
+    Args:
+        touching: Per foot, whether PyBullet reported it touching.
+        tips: The foot tips (4, 3) [m].
+        com: The centre of mass's x, y [m].
+        radius: The foot sphere's radius [m].
+        terrain: The ground.
+        highest: Height bound of the terrain [m].
+        no_support: Margin without support [m].
     """
-    radius = robot.design.leg_masses.foot_radius
-    feet = [i for i, touching in enumerate(robot.touching) if touching]
-    unsure = [i for i, touching in enumerate(robot.touching)
-              if not touching and tips[i, 2] - radius < highest + TOUCH_DISTANCE]
+    feet = [i for i, on in enumerate(touching) if on]
+    unsure = [i for i, on in enumerate(touching)
+              if not on and tips[i, 2] - radius < highest + TOUCH_DISTANCE]
     if unsure:
         gap = tips[unsure, 2] - radius - terrain.heights(tips[unsure, 0], tips[unsure, 1])
         feet = sorted(feet + [i for i, g in zip(unsure, gap, strict=True)
                               if g < TOUCH_DISTANCE])
     if not feet:
-        return NO_SUPPORT_MARGIN, 0
+        return no_support, 0
     support = tips[feet, :2]
-    com = robot.center_of_mass()[:2]
     polygon = support_polygon(support) if len(feet) >= 3 else support
     return static_margin(polygon, com), len(feet)
 
 
-def _settle(robot: SimRobot, servo: Any, lengths: Array, client: int) -> None:
+def _settle(robot: SimRobot, servo: Any, lengths: Array, client: int,
+            settings: SimSettings) -> None:
     servo.inputs["commands"][:] = lengths
     servo.inputs["rates"][:] = 0.0
-    for _ in range(round(SETTLE * RATE)):
+    for _ in range(round(settings.settle * settings.rate)):
         robot.read_joints(servo.inputs["q"], servo.inputs["torques"])
         servo.measure()
         servo.actuate()
@@ -239,7 +258,8 @@ def _settle(robot: SimRobot, servo: Any, lengths: Array, client: int) -> None:
 def simulate(design: Design, terrain: Terrain | str, controller: str, duration: float, *,
              seed: int | None = None, gui: bool = False,
              progress: Callable[[float], None] | None = None, frames: int = 0,
-             compiled: bool = True) -> SimulationResult:
+             compiled: bool = True, settings: SimSettings = DEFAULT_SETTINGS
+             ) -> SimulationResult:
     """Run one controller on one terrain.
 
     Args:
@@ -254,6 +274,7 @@ def simulate(design: Design, terrain: Terrain | str, controller: str, duration: 
         frames: Number of frames to render, evenly over the run (TinyRenderer); a run
             that falls adds one at the fall.
         compiled: Run the FPFC and the servo model as compiled C (default).
+        settings: Rates, settling, fall detection, solver and camera of the loop.
 
     Returns:
         The metrics, time series, real-time factor and rendered frames.
@@ -269,20 +290,21 @@ def simulate(design: Design, terrain: Terrain | str, controller: str, duration: 
                               f"{duration!r}")
     if isinstance(terrain, str):
         terrain = load_terrain(terrain, seed)
-    ticks = max(1, round(duration * RATE))
+    rate = settings.rate
+    ticks = max(1, round(duration * rate))
     gait = design_gait(design)
     body0, angles, lengths0 = _initial_pose(design, gait)
-    control = make_controller(design, controller, duration, RATE, compiled)
+    control = make_controller(design, controller, duration, rate, compiled)
     servo = servo_functions(ServoModel.from_design(design), compiled)
     client = _connect(gui)
     try:
-        _setup_physics(client)
+        _setup_physics(client, settings)
         build_terrain(terrain, client)
         robot = SimRobot(client, design, body0, angles)
-        _settle(robot, servo, lengths0, client)
+        _settle(robot, servo, lengths0, client, settings)
         setup = time.perf_counter() - started
         run = _Run(design, terrain, robot, servo, control, client, ticks, gui, progress,
-                   frames)
+                   frames, settings)
         run.loop()
     finally:
         pybullet.disconnect(physicsClientId=client)
@@ -294,14 +316,16 @@ class _Run:
 
     def __init__(self, design: Design, terrain: Terrain, robot: SimRobot, servo: Any,
                  control: Any, client: int, ticks: int, gui: bool,
-                 progress: Callable[[float], None] | None, frames: int):
+                 progress: Callable[[float], None] | None, frames: int,
+                 settings: SimSettings):
         self.design, self.terrain, self.robot = design, terrain, robot
+        self.settings = settings
         self.highest = max([0.0, *(h.height for h in terrain.humps)]) + (
             terrain.rough.amplitude if terrain.rough is not None else 0.0)
         self.servo, self.control = servo, control
         self.client, self.ticks, self.gui, self.progress = client, ticks, gui, progress
-        every = max(1, round(RATE / SERIES_RATE))
-        self.recorder = _Recorder(ticks, every)
+        every = max(1, round(settings.rate / settings.series_rate))
+        self.recorder = _SeriesRecorder(ticks, every, robot.n_links)
         self.frame_ticks = [round((i + 0.5) * ticks / frames) for i in range(frames)]
         self.frames: list[NDArray[np.uint8]] = []
         self.frame_times: list[float] = []
@@ -310,19 +334,20 @@ class _Run:
         self.fall_reason = ""
         self.x0 = float(robot.body_origin()[0])
         self.x_end = self.x0
-        self.z_floor = float(robot.body_origin()[2]) - COLLAPSE_DROP
+        self.z_floor = float(robot.body_origin()[2]) - settings.collapse_drop
+        self.cos_fall = math.cos(math.radians(settings.fall_tilt_deg))
         self.wall = 0.0
         self.physics = 0.0
         self.phases = dict.fromkeys(PHASES, 0.0)
 
     def _fallen(self, position: Any, orientation: Any) -> bool:
         x, y = orientation[0], orientation[1]
-        if 1.0 - 2.0 * (x * x + y * y) < math.cos(math.radians(FALL_TILT_DEG)):
-            self.fall_reason = f"body tilt past {FALL_TILT_DEG:g} deg"
+        if 1.0 - 2.0 * (x * x + y * y) < self.cos_fall:
+            self.fall_reason = f"body tilt past {self.settings.fall_tilt_deg:g} deg"
         elif self.robot.body_contact:
             self.fall_reason = "the body touched the ground"
         elif position[2] < self.z_floor:
-            self.fall_reason = f"the body dropped by more than {COLLAPSE_DROP:g} m"
+            self.fall_reason = f"the body dropped by more than {self.settings.collapse_drop:g} m"
         else:
             return False
         return True
@@ -335,8 +360,12 @@ class _Run:
         out = servo.outputs
         lengths, forces_out = out["lengths"], out["forces"]
         targets, limits, reactions = out["targets"], out["limits"], out["reactions"]
-        client, every, dt = self.client, rec.every, 1.0 / RATE
+        client, every, dt = self.client, rec.every, 1.0 / self.settings.rate
+        camera = self.settings.camera
         report = max(1, self.ticks // 100)
+        progress, gui = self.progress, self.gui
+        cos_fall, z_floor = self.cos_fall, self.z_floor
+        force_scale = control.force_scale
         frame_ticks = set(self.frame_ticks)
         step = pybullet.stepSimulation
         clock = time.perf_counter
@@ -350,10 +379,12 @@ class _Run:
             robot.read_joints(q, torques)
             feet = robot.read_contacts()
             position, orientation = robot.base_pose()
-            if self._fallen(position, orientation):
+            x, y = orientation[0], orientation[1]
+            if (1.0 - 2.0 * (x * x + y * y) < cos_fall or robot.body_contact
+                    or position[2] < z_floor) and self._fallen(position, orientation):
                 self.fell = True
                 if self.frame_ticks:  # show the fall
-                    self.frames.append(render_frame(client, robot.body_origin()))
+                    self.frames.append(render_frame(client, robot.body_origin(), camera))
                     self.frame_times.append(t)
                 break
             roll, pitch = euler_roll_pitch(orientation)
@@ -366,19 +397,19 @@ class _Run:
             t3 = clock()
             servo.actuate()
             t4 = clock()
-            limits *= control.force_scale  # the servo rewrites limits every tick
+            limits *= force_scale  # the servo rewrites limits every tick
             robot.apply(targets.tolist(), limits.tolist(), reactions.tolist())
             t5 = clock()
             rec.roll[k] = roll
             rec.pitch[k] = pitch
             rec.force[k] = forces_out
             if k % every == 0:
-                self._sample(k, t, roll, pitch, feet, lengths, commands)
+                self._sample(t, roll, pitch, feet, lengths, commands, position, orientation)
             if k in frame_ticks:
-                self.frames.append(render_frame(client, robot.body_origin()))
+                self.frames.append(render_frame(client, robot.body_origin(), camera))
                 self.frame_times.append(t)
-            if self.progress is not None and k % report == 0:
-                self.progress(k / self.ticks)
+            if progress is not None and k % report == 0:
+                progress(k / self.ticks)
             t6 = clock()
             step(physicsClientId=client)
             t7 = clock()
@@ -388,7 +419,7 @@ class _Run:
             actuators += t5 - t4
             record += t6 - t5
             physics += t7 - t6
-            if self.gui:
+            if gui:
                 time.sleep(max(0.0, start + t + dt - clock()))
         else:
             k = self.ticks
@@ -401,20 +432,21 @@ class _Run:
         if self.progress is not None:
             self.progress(1.0)
 
-    def _sample(self, k: int, t: float, roll: float, pitch: float, feet: list[float],
-                lengths: Array, commands: Array) -> None:
+    def _sample(self, t: float, roll: float, pitch: float, feet: list[float],
+                lengths: Array, commands: Array, position: Any, orientation: Any) -> None:
+        """Record one sample of the series: readings only (see :class:`_SeriesRecorder`)."""
         rec = self.recorder
         s = rec.count
-        origin = self.robot.body_origin()
-        tips = self.robot.foot_tips()
-        margin, support = _margin(self.robot, tips, self.terrain, self.highest)
-        for name, value in (("t", t), ("roll", roll), ("pitch", pitch), ("body_x", origin[0]),
-                            ("body_y", origin[1]), ("body_z", origin[2]),
-                            ("attitude_active", self.control.attitude_active),
-                            ("support_feet", support), ("static_margin", margin)):
-            rec.sample[name][s] = value
+        sample = rec.sample
+        sample["t"][s] = t
+        sample["roll"][s] = roll
+        sample["pitch"][s] = pitch
+        sample["attitude_active"][s] = self.control.attitude_active
+        rec.pose[s, :3] = position
+        rec.pose[s, 3:] = orientation
+        self.robot.read_links(position, rec.centres[s], rec.tips[s])
+        rec.touching[s] = self.robot.touching
         rec.feet[s] = feet
-        rec.tips[s] = tips
         rec.lengths[s] = lengths
         rec.commands[s] = commands
         rec.count = s + 1
@@ -423,11 +455,13 @@ class _Run:
                seed: int | None) -> SimulationResult:
         """Assemble the result (metrics never NaN)."""
         n, rec = self.done, self.recorder
+        rec.ground_truth(self.robot, terrain, self.highest, self.settings.no_support_margin)
         roll, pitch = np.degrees(rec.roll[:n]), np.degrees(rec.pitch[:n])
         force = np.abs(rec.force[:n])
         peaks = force.max(axis=1) if n else np.zeros(1)
         margins = rec.sample["static_margin"][: rec.count]
-        simulated = n / RATE
+        settings = self.settings
+        simulated = n / settings.rate
 
         def peak(values: Array) -> float:
             return float(np.abs(values).max()) if values.size else 0.0
@@ -448,7 +482,8 @@ class _Run:
         ratio = force / limits if n else np.zeros((1, limits.size))
         info = {
             "controller_backend": self.control.backend, "servo_backend": self.servo.backend,
-            "simulated_s": simulated, "ticks": n, "rate_hz": RATE, "settle_s": SETTLE,
+            "simulated_s": simulated, "ticks": n, "rate_hz": settings.rate,
+            "settle_s": settings.settle,
             "setup_s": setup, "loop_wall_s": self.wall, "physics_wall_s": self.physics,
             "physics_fraction": self.physics / self.wall if self.wall > 0 else 0.0,
             "tick_us": {name: 1e6 * value / max(n, 1) for name, value in self.phases.items()},
@@ -457,7 +492,7 @@ class _Run:
             "fall_reason": self.fall_reason or None,
             "peak_tilt_deg": max(metrics["peak_pitch_deg"], metrics["peak_roll_deg"]),
             "peak_force_ratio": float(ratio.max()),
-            "force_saturation_fraction": float((ratio.max(axis=1) >= SATURATION).mean()),
+            "force_saturation_fraction": float((ratio.max(axis=1) >= settings.saturation).mean()),
             "frame_times": list(self.frame_times),
             "terrain": terrain.summary(), "seed": seed, "design": self.design.source,
         }

@@ -145,8 +145,9 @@ class SimRobot:
     def read_joints(self, angles: Array, torques: Array) -> None:
         """Write joint angles [rad] and last motor torques [N m] into two 16-arrays."""
         states = pybullet.getJointStates(self.body, self.joints, physicsClientId=self.client)
-        angles[:] = [s[0] for s in states]
-        torques[:] = [s[3] for s in states]
+        position, _, _, torque = zip(*states, strict=True)
+        angles[:] = position
+        torques[:] = torque
 
     def read_contacts(self) -> list[float]:
         """Normal force [N] on each foot (legs of ``LEGS``).
@@ -189,7 +190,10 @@ class SimRobot:
 
     def body_origin(self) -> Array:
         """World position [m] of the body frame's origin (the base link's, not its COM)."""
-        position, orientation = self.base_pose()
+        return self.origin_of(*self.base_pose())
+
+    def origin_of(self, position: Any, orientation: Any) -> Array:
+        """The body frame's origin [m] for a base pose (:meth:`base_pose`)."""
         rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
         return np.asarray(position) - rotation @ self._base_inertial
 
@@ -197,13 +201,35 @@ class SimRobot:
         """World position [m] of the whole robot's centre of mass."""
         base = np.asarray(self.base_pose()[0])
         states = pybullet.getLinkStates(self.body, self._links, physicsClientId=self.client)
-        points = np.array([base, *(s[0] for s in states)])
+        return self.mass_centre_of(np.array([base, *(s[0] for s in states)]))
+
+    def mass_centre_of(self, points: Array) -> Array:
+        """The centre of mass [m] of the base's and every link's centre ``points`` (n, 3)."""
         return self._masses @ points / self._masses.sum()
 
     def foot_tips(self) -> Array:
         """World positions [m] of the four foot tips (sphere centres), shape (4, 3)."""
         states = pybullet.getLinkStates(self.body, self.tips, physicsClientId=self.client)
         return np.array([s[4] for s in states])
+
+    @property
+    def n_links(self) -> int:
+        """Number of links besides the base."""
+        return len(self._links)
+
+    def read_links(self, base: Any, centres: Array, tips: Array) -> None:
+        """One ``getLinkStates`` for the ground truth of a sample, written in place.
+
+        Args:
+            base: Position [m] of the base's centre of mass (:meth:`base_pose`).
+            centres: Receives the base's and every link's centre of mass [m], shape
+                (1 + :attr:`n_links`, 3), the points of :meth:`mass_centre_of`.
+            tips: Receives the four foot tips [m] (:meth:`foot_tips`), shape (4, 3).
+        """
+        states = pybullet.getLinkStates(self.body, self._links, physicsClientId=self.client)
+        centres[0] = base
+        centres[1:] = [s[0] for s in states]
+        tips[:] = [states[link][4] for link in self.tips]
 
     @property
     def mass(self) -> float:
