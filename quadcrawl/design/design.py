@@ -324,8 +324,3 @@ class Design:
         """Body, payload and four legs [kg]."""
         m = self.leg_masses
         return self.body.mass + self.payload.mass + 4 * (m.hip + m.thigh + m.shank + m.foot)
-
-
-def deg(value_rad: float) -> float:
-    """Radians to degrees, for output at the edges."""
-    return math.degrees(value_rad)

@@ -65,5 +65,3 @@ SYMPY = MathBackend("sympy", sympy.sin, sympy.cos, sympy.acos, sympy.atan2, symp
 CASADI = MathBackend("casadi", casadi.sin, casadi.cos, casadi.acos, casadi.atan2,
                      casadi.sqrt, np.pi, where=_casadi_where, floor=casadi.floor,
                      fmod=casadi.fmod)
-
-BACKENDS: dict[str, MathBackend] = {b.name: b for b in (NUMPY, SYMPY, CASADI)}

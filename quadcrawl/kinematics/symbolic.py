@@ -86,17 +86,6 @@ def closed_form_ik() -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
     return tuple(sympy.simplify(values[n]) for n in CYLINDERS)  # type: ignore[return-value]
 
 
-@lru_cache(maxsize=1)
-def closed_form_fk() -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
-    """Foot tip (x_p, y_p, z_p) as closed-form functions of the cylinder lengths.
-
-    Left as composed (``sympy.simplify`` takes tens of seconds and gains little here).
-    """
-    known = {n: symbol(n) for n in (*GEOMETRY, *CYLINDERS)}
-    values = evaluate(FORWARD, SYMPY, known)
-    return tuple(values[n] for n in FOOT)  # type: ignore[return-value]
-
-
 #: The leg's joint-like coordinates: link angles and abduction angle.
 JOINTS: tuple[str, str, str] = ("gamma_l", "gamma_s", "theta_sw")
 

@@ -195,7 +195,6 @@ def _about(report: Report) -> Section:
 
 # --- The pipeline ---------------------------------------------------------------------
 
-Stage = Callable[[Design], StageResult]
 #: The stages in running order: name, title, function.
 STAGES: tuple[tuple[str, str], ...] = (
     ("derive", "Equations (paper sections 2-3)"),
