@@ -16,10 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
     from quadcrawl.design import Design
+    from quadcrawl.reports.pipeline import Report
     from quadcrawl.trajectory import CrawlGait, FeasibilityReport, GaitPlan
-    from quadcrawl.validation.margins import MarginTrace
-    from quadcrawl.validation.report import Report
-    from quadcrawl.validation.simulation import SimulationResult
+    from quadcrawl.trajectory.stability import MarginTrace
+    from quadcrawl.validation.simulation.loop import SimulationResult
 
 
 def load_design(path: str | Path | None = None,
@@ -56,7 +56,7 @@ def gait(design: Design, *, sway: bool | None = None, **changes: Any) -> CrawlGa
         WorkspaceError: The sway cannot be planned: the feet leave the workspace.
     """
     from quadcrawl.trajectory import CrawlGait
-    from quadcrawl.validation.margins import plan_sway
+    from quadcrawl.trajectory.design_gait import plan_sway
 
     planned = CrawlGait.from_design(design, **changes)
     if design.stability.sway if sway is None else sway:
@@ -136,7 +136,7 @@ def margins(design: Design, walk: CrawlGait | None = None, *,
         walk: The gait; ``None``: :func:`gait` of the design (with its sway).
         rate: Sampling rate [Hz] (the command's ``--rate``).
     """
-    from quadcrawl.validation.margins import gait_margins
+    from quadcrawl.validation.margins.plan import gait_margins
 
     return gait_margins(design, gait(design) if walk is None else walk, rate)
 
@@ -161,7 +161,7 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
     Raises:
         SimulationError: Bad terrain, controller or duration.
     """
-    from quadcrawl.validation.simulation import simulate as run
+    from quadcrawl.validation.simulation.loop import simulate as run
 
     return run(design, terrain, controller, duration, seed=seed, frames=frames)
 
@@ -181,7 +181,7 @@ def export_controller(design: Design, out: str | Path, *,
         ExportError: Compiling failed or no C compiler was found.
     """
     from quadcrawl.export.library import build_library, export_files, write_files
-    from quadcrawl.validation.margins import design_gait
+    from quadcrawl.trajectory.design_gait import design_gait
 
     paths = write_files(export_files(design, gait=design_gait(design)), out)
     if compile:
@@ -216,8 +216,8 @@ def report(design: Design, out: str | Path, *,
     Raises:
         QuadcrawlError: A file in ``out`` was not written by quadcrawl (nothing written).
     """
-    from quadcrawl.validation.report import check_targets, report_targets, run_report
-    from quadcrawl.validation.report import write_report as write
+    from quadcrawl.reports.pipeline import check_targets, report_targets, run_report
+    from quadcrawl.reports.pipeline import write_report as write
 
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)

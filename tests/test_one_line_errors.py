@@ -61,7 +61,7 @@ def test_gui_without_a_display_is_a_plain_message(tmp_path):
 @pytest.mark.skipif(ctypes.util.find_library("X11") is None, reason="no Xlib to ask")
 def test_gui_with_a_dead_display_is_a_plain_message(monkeypatch):
     from quadcrawl.errors import SimulationError
-    from quadcrawl.validation._pybullet import check_display
+    from quadcrawl.validation.simulation.pybullet_import import check_display
 
     monkeypatch.setenv("DISPLAY", ":97")
     with pytest.raises(SimulationError, match="cannot open the display ':97'"):

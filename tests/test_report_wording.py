@@ -6,14 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadcrawl.validation._pybullet import pybullet
-from quadcrawl.validation._report_wording import fpfc_parts, margin_cell
-from quadcrawl.validation.simulation import (
-    NO_SUPPORT_MARGIN,
-    SimulationResult,
-    frame_scale,
-    render_frame,
-)
+from quadcrawl.reports.wording import NO_SUPPORT_MARGIN, fpfc_parts, margin_cell
+from quadcrawl.validation.simulation.loop import SimulationResult, frame_scale, render_frame
+from quadcrawl.validation.simulation.pybullet_import import pybullet
 
 
 def _run(controller="fpfc", *, tilt=1.0, margin=0.05, feet=(4, 3, 3), attitude=(0, 0, 0)):

@@ -8,8 +8,8 @@ import pytest
 
 from quadcrawl.cli import main
 from quadcrawl.errors import QuadcrawlError
-from quadcrawl.validation.study import load_study
-from quadcrawl.validation.sweep import RESULTS, read_results, run_sweep
+from quadcrawl.studies.spec import load_study
+from quadcrawl.studies.sweep import RESULTS, read_results, run_sweep
 
 STUDY = """\
 duration_s = 1.0
@@ -48,7 +48,7 @@ def test_resume_with_another_runner_is_refused_and_nothing_runs(study, tmp_path)
 
 
 def test_simulated_sweep_report_has_no_label(study, tmp_path):
-    from quadcrawl.validation.sweep_report import Run, _markdown, simulated
+    from quadcrawl.reports.sweep import Run, _markdown, simulated
 
     spec = load_study(study).runs[0]
     runs = [Run(spec, "ok", "", {}, "simulation")]

@@ -2,7 +2,7 @@
 
 ``quadcrawl urdf --out DIR`` and :func:`write_urdf` write two files:
 
-* ``<robot>.urdf``: :func:`~quadcrawl.design.urdf.urdf_text` with the joint limits of the
+* ``<robot>.urdf``: :func:`~quadcrawl.model.urdf.urdf_text` with the joint limits of the
   cylinder strokes (:func:`~quadcrawl.kinematics.joints.joint_limits`); each ankle is a
   ``<mimic>`` of its knee (ankle = -knee / 2), so a tool sees 12 independent joints. The
   link masses add up to the design's total mass.
@@ -22,11 +22,11 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.design.design import LEGS, Design
-from quadcrawl.design.urdf import JOINTS, joint_name, urdf_text
 from quadcrawl.export.codegen import SourceFile
 from quadcrawl.export.library import write_files
 from quadcrawl.kinematics.frames import body_to_leg
 from quadcrawl.kinematics.joints import joint_limits, joints_from_foot
+from quadcrawl.model.urdf import JOINTS, joint_name, urdf_text
 from quadcrawl.output import MARKER
 from quadcrawl.trajectory.gait import CrawlGait
 
