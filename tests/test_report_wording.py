@@ -60,7 +60,7 @@ def test_the_frame_scale_is_what_the_camera_renders():
 
 
 def test_the_frame_strip_draws_its_scale_bar(monkeypatch):
-    from quadcrawl.validation import simulation_report
+    from quadcrawl.reports import simulation as simulation_report
 
     drawn = []
     monkeypatch.setattr(simulation_report, "_scale_bar",
@@ -74,7 +74,7 @@ def test_the_frame_strip_draws_its_scale_bar(monkeypatch):
 
 @pytest.mark.slow
 def test_the_simulation_stage_says_which_part_acted(design):
-    from quadcrawl.validation import report
+    from quadcrawl.reports import pipeline as report
 
     result = report.simulation_stage(design, duration=3.0)
     parts = result.summary["fpfc_parts"]
