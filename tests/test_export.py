@@ -2,13 +2,12 @@
 the compiler fallback; ``quadcrawl export``.
 
 Golden files of the reference robot live in ``tests/golden/export``. After an intended
-change, regenerate them with ``QUADCRAWL_UPDATE_GOLDEN=1 pytest tests/test_export.py``.
+change, regenerate them with ``python -m tests.update_golden`` (this test only compares).
 """
 
 from __future__ import annotations
 
 import difflib
-import os
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -26,7 +25,7 @@ from quadcrawl.control.fpfc import (
     FpfcSettings,
 )
 from quadcrawl.design.design import LEGS
-from quadcrawl.errors import ExportError
+from quadcrawl.errors import ExportError, QuadcrawlError
 from quadcrawl.export import codegen, library
 from quadcrawl.export.compiler import CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.kinematics import forward_kinematics, ik_jacobian, inverse_kinematics
@@ -35,7 +34,6 @@ from quadcrawl.output import MARKER
 from quadcrawl.trajectory.gait import CrawlGait
 
 GOLDEN = Path(__file__).parent / "golden" / "export"
-UPDATE = os.environ.get("QUADCRAWL_UPDATE_GOLDEN") == "1"
 SI = {name: i for i, name in enumerate(STATE_NAMES)}
 II = {name: i for i, name in enumerate(INPUT_NAMES)}
 ACTIVE = OUTPUT_NAMES.index("attitude_active")
@@ -322,19 +320,15 @@ def test_generated_files_match_the_golden_files(files):
     mismatches = []
     for f in files:
         path = GOLDEN / f.name
-        if UPDATE:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(f.text, encoding="utf-8")
-            continue
         assert path.exists(), (f"missing golden file {path}; create it with "
-                               "QUADCRAWL_UPDATE_GOLDEN=1 pytest tests/test_export.py")
+                               "python -m tests.update_golden")
         golden = path.read_text(encoding="utf-8")
         if golden != f.text:
             diff = difflib.unified_diff(golden.splitlines(), f.text.splitlines(),
                                         f"golden/{f.name}", f"generated/{f.name}", lineterm="")
             mismatches.append("\n".join(list(diff)[:80]))
-    assert not mismatches, ("generated code differs from tests/golden/export (rerun with "
-                            "QUADCRAWL_UPDATE_GOLDEN=1 if intended):\n" + "\n".join(mismatches))
+    assert not mismatches, ("generated code differs from tests/golden/export (run python -m "
+                            "tests.update_golden if intended):\n" + "\n".join(mismatches))
 
 
 def test_every_generated_file_says_it_is_generated_and_from_which_design(files, design):
@@ -444,7 +438,7 @@ def test_export_command_never_writes_outside_its_folder(tmp_path, capsys):
 def test_build_refuses_to_replace_a_foreign_library(tmp_path, files):
     library.write_files(files, tmp_path)
     (tmp_path / "libquadcrawl.so").write_bytes(b"\x7fELF not ours")
-    with pytest.raises(Exception, match="not built by quadcrawl"):
+    with pytest.raises(QuadcrawlError, match="not built by quadcrawl"):
         library.build_library(tmp_path)
     assert (tmp_path / "libquadcrawl.so").read_bytes() == b"\x7fELF not ours"
 
@@ -494,3 +488,14 @@ def test_generated_c_never_allocates(files):
     for f in files:
         if f.name.endswith(".c"):
             assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", f.text), f.name
+
+
+def test_the_golden_update_is_a_separate_command_that_finds_stale_files(tmp_path):
+    from update_golden import main, stale, update
+
+    assert len(update(tmp_path)) == len(list(tmp_path.iterdir())) > 0
+    assert stale(tmp_path) == []
+    (tmp_path / "quadcrawl.h").write_text("/* edited */\n", encoding="utf-8")
+    assert stale(tmp_path) == ["quadcrawl.h"]
+    assert update(tmp_path) == ["quadcrawl.h"] and stale(tmp_path) == []
+    assert main(["--check"]) == 0  # the checked-in goldens are current

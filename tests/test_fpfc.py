@@ -90,7 +90,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 33)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 34)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -275,12 +275,17 @@ def test_no_nan_leaves_the_step_and_commands_stay_in_the_strokes(design, control
         assert np.all((commands[..., j] >= c.min) & (commands[..., j] <= c.max))
 
 
-def test_non_finite_inputs_are_refused(controller):
+def test_non_finite_inputs_are_a_fault_and_a_non_finite_state_is_refused(controller):
     x = controller.initial_state(0.0)
     u = np.zeros(len(INPUT_NAMES))
     u[II["roll"]] = np.nan
+    new, out = controller.step(x, u)  # a sensor fault is the step's business: held state
+    np.testing.assert_array_equal(new, x)
+    assert out[OUTPUT_NAMES.index("fault")] == 1.0 and np.isfinite(out).all()
+    bad = x.copy()
+    bad[0] = np.nan
     with pytest.raises(QuadcrawlError, match="finite"):
-        controller.step(x, u)
+        controller.step(bad, np.zeros(len(INPUT_NAMES)))
     with pytest.raises(QuadcrawlError, match="shape"):
         controller.step(x[:-1], np.zeros(len(INPUT_NAMES)))
 

@@ -76,6 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.control.attitude import AttitudeLaw, derived_lengths
+from quadcrawl.control.guard import bounded_changes, leg_travel, sanitised
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -112,13 +113,13 @@ STATE_NAMES: tuple[str, ...] = (
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
     *(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS), "use_contact", "use_attitude")
-#: The output vector: commands, rates, the attitude flag, the four length changes and
-#: the four legs' force scales.
+#: The output vector: commands, rates, the attitude flag, the four length changes, the
+#: four legs' force scales and the input fault flag.
 OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
     *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
     "attitude_active", *(f"{leg}_dl" for leg in LEGS),
-    *(f"{leg}_force_scale" for leg in LEGS))
+    *(f"{leg}_force_scale" for leg in LEGS), "fault")
 
 #: Unit and meaning of every entry, by the name's suffix (or whole name).
 DESCRIPTIONS: dict[str, tuple[str, str]] = {
@@ -148,6 +149,8 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "dl": ("m", "leg-length change of the attitude law (positive: longer)"),
     "force_scale": ("fraction", "share of the cylinders' force limits the leg may use "
                     "(design.hydraulics.swing_force_fraction in swing, 1 in stance)"),
+    "fault": ("flag", "1: an input was non-finite or out of range; the state was held and "
+              "the rates are 0"),
 }
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
@@ -439,6 +442,7 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
                              f"{len(INPUT_NAMES)} input entries, got {len(state)} and "
                              f"{len(inputs)}")
     s, u = dict(zip(STATE_NAMES, state, strict=True)), dict(zip(INPUT_NAMES, inputs, strict=True))
+    u, fault = sanitised(m, model, u, s["t_prev"])
     t, roll, pitch = u["t"], u["roll"], u["pitch"]
     dt = clip(m, t - s["t_prev"], 0.0, model.settings.max_dt)
     trig = (m.sin(roll), m.cos(roll), m.sin(pitch), m.cos(pitch))
@@ -448,8 +452,9 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     active = both(active, use_attitude)
     level = _level(m, model, dt, s, (roll, pitch), use_attitude)
     levelling = derived_lengths(*level, model.attitude.delta1, model.attitude.delta2)
-    changes = [select(m, use_attitude, c + c_level, 0.0 * c)
-               for c, c_level in zip(changes, levelling, strict=True)]
+    changes = bounded_changes(m, leg_travel(model), [
+        select(m, use_attitude, c + c_level, 0.0 * c)
+        for c, c_level in zip(changes, levelling, strict=True)])
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
@@ -461,7 +466,9 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
         rates += rate
         scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
     new_state += level
-    return new_state, commands + rates + [active] + list(changes) + scales
+    new_state = [select(m, fault, old, new) for old, new in zip(state, new_state, strict=True)]
+    rates = [select(m, fault, 0.0 * r, r) for r in rates]
+    return new_state, commands + rates + [active] + list(changes) + scales + [fault]
 
 
 def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
@@ -479,11 +486,11 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------
 
 
-def _columns(values: ArrayLike, size: int, what: str) -> Array:
+def _columns(values: ArrayLike, size: int, what: str, finite: bool = True) -> Array:
     array = np.asarray(values, dtype=float)
     if array.shape[-1:] != (size,):
         raise QuadcrawlError(f"FPFC {what}: expected shape (..., {size}), got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if finite and not np.all(np.isfinite(array)):
         raise QuadcrawlError(f"FPFC {what}: every entry must be finite (no NaN or inf)")
     return array
 
@@ -519,15 +526,18 @@ class FpfcController:
     def step(self, state: ArrayLike, inputs: ArrayLike) -> tuple[Array, Array]:
         """One tick for a state and inputs of shapes ``(..., N)`` (broadcast together).
 
+        A non-finite or out-of-range input is a fault of the step, not an error: the
+        state is held and the ``fault`` output raised (:mod:`quadcrawl.control.guard`).
+
         Returns:
             ``(new_state, outputs)`` of shapes ``(..., len(STATE_NAMES))`` and
             ``(..., len(OUTPUT_NAMES))``.
 
         Raises:
-            QuadcrawlError: A vector has the wrong size or a non-finite entry.
+            QuadcrawlError: A vector has the wrong size, or the state a non-finite entry.
         """
         x = _columns(state, len(STATE_NAMES), "state")
-        u = _columns(inputs, len(INPUT_NAMES), "inputs")
+        u = _columns(inputs, len(INPUT_NAMES), "inputs", finite=False)
         shape = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
         with np.errstate(all="ignore"):
             new, out = fpfc_step(NUMPY, self.model, [x[..., k] for k in range(x.shape[-1])],
@@ -564,7 +574,8 @@ def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
 
 def force_scales(outputs: ArrayLike) -> Array:
     """The four legs' force scales (share of the cylinders' force limits), shape (..., 4)."""
-    return np.asarray(outputs, dtype=float)[..., -len(LEGS):]
+    first = OUTPUT_NAMES.index(f"{LEGS[0]}_force_scale")
+    return np.asarray(outputs, dtype=float)[..., first:first + len(LEGS)]
 
 
 @lru_cache(maxsize=16)

@@ -38,10 +38,12 @@ from quadcrawl.control.fpfc import (
     fpfc_function,
     initial_state_function,
 )
+from quadcrawl.control.guard import input_ranges, leg_travel
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import ExportError
 from quadcrawl.kinematics import casadi_functions
 from quadcrawl.kinematics.backend import CASADI
+from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
 from quadcrawl.output import MARKER
 from quadcrawl.trajectory.gait import CrawlGait, foot_body
 
@@ -180,7 +182,9 @@ def _plan_function(model: FpfcModel) -> casadi.Function:
 def exported_functions(model: FpfcModel) -> dict[str, casadi.Function]:
     """Build the exported CasADi functions by their short name (see :data:`UNITS`).
 
-    * ``leg_ik(p[3]) -> cy[3]``, ``leg_fk(cy[3]) -> p[3]`` (paper leg frame [m]);
+    * ``leg_ik(p[3]) -> (cy[3], code)`` (``code``: 0, or 1 + the index of the first
+      failed workspace condition, ``cy`` then NaN), ``leg_fk(cy[3]) -> p[3]`` (paper leg
+      frame [m]);
     * ``leg_ik_jacobian(p[3]) -> J[9]`` (row-major ``d cy / d p``),
       ``leg_fk_jacobian(cy[3]) -> J[9]`` (``d p / d cy``);
     * ``foot_plan(t) -> (p[12], v[12], a[12])``: nominal feet in the body frame;
@@ -189,7 +193,7 @@ def exported_functions(model: FpfcModel) -> dict[str, casadi.Function]:
     """
     leg = model.leg
     return {
-        "leg_ik": _renamed(casadi_functions.ik_function(leg), "leg_ik"),
+        "leg_ik": _renamed(casadi_functions.ik_checked_function(leg), "leg_ik"),
         "leg_fk": _renamed(casadi_functions.fk_function(leg), "leg_fk"),
         "leg_ik_jacobian": _row_major(casadi_functions.ik_jacobian_function(leg),
                                       "leg_ik_jacobian"),
@@ -264,7 +268,10 @@ _API = """\
  * robot's right. Cylinders are ordered (up, dn, sw). All return 0 on success. */
 
 /* Inverse kinematics (eqs 1-14). p[3]: foot tip [m] (leg frame) -> cy[3]: cylinder
- * lengths [m]. Outside the workspace the results are NaN: check before use. */
+ * lengths [m]. Returns 0 inside the workspace. Outside it (the conditions for which the
+ * Python IK raises WorkspaceError), or for a NaN or infinite p, it returns the code of
+ * the first condition that fails (QUADCRAWL_IK_* below, 1 to QUADCRAWL_IK_N_CODES) and
+ * cy is NaN: check the return value before use. The strokes are not checked here. */
 int quadcrawl_leg_ik(const double p[3], double cy[3]);
 
 /* Forward kinematics (eqs 15-25). cy[3]: cylinder lengths [m] -> p[3]: foot tip [m]. */
@@ -289,7 +296,14 @@ int quadcrawl_fpfc_initial_state(double t, double state[QUADCRAWL_N_STATE]);
 /* One FPFC control tick for the four legs. Entries of state, inputs and outputs are
  * listed above (QUADCRAWL_STATE_*, QUADCRAWL_INPUT_*, QUADCRAWL_OUTPUT_*) with their
  * units. new_state may be the same array as state (the inputs are copied first).
- * Inputs must be finite. No allocation; static work arrays, so not reentrant. */
+ * Faults: an input sample with any entry NaN, infinite or outside its range
+ * (QUADCRAWL_INPUT_*_MIN / _MAX above) is a fault: new_state is the state passed in
+ * (the last valid one, held), the rates are 0, the commands are those of the previous
+ * tick's time, and outputs[QUADCRAWL_OUTPUT_FAULT] is 1.0; the next valid sample
+ * recovers from the held state. The attitude law's length changes (OUTPUT_*_DL) are
+ * clipped to each leg's travel within the strokes (QUADCRAWL_TRAVEL_* above). The
+ * state itself must be one this library produced (finite). Returns 0. No allocation;
+ * static work arrays, so not reentrant. */
 int quadcrawl_fpfc_step(const double state[QUADCRAWL_N_STATE],
                         const double inputs[QUADCRAWL_N_INPUT],
                         double new_state[QUADCRAWL_N_STATE],
@@ -306,7 +320,37 @@ const char* quadcrawl_generator(void);
 """
 
 
-def public_header(provenance: Provenance) -> str:
+def _ik_codes_block() -> list[str]:
+    """``#define QUADCRAWL_IK_*``: the return codes of ``quadcrawl_leg_ik``, one per condition."""
+    lines = [f"#define QUADCRAWL_IK_N_CODES {len(INVERSE_CONDITIONS)}"]
+    for k, c in enumerate(INVERSE_CONDITIONS, start=1):
+        lines.append(f"#define QUADCRAWL_IK_{_condition_macro(c.name)} {k}  /* {c.name} */")
+    return lines
+
+
+def _condition_macro(name: str) -> str:
+    """``"L_p' < 4 L: ..."`` -> ``"L_PP_LT_4_L"`` (the relation before the colon or bracket)."""
+    relation = re.split(r"[:(]", name)[0].strip()
+    relation = relation.replace("'", "p").replace(" > ", " GT ").replace(" < ", " LT ")
+    return _macro(relation)
+
+
+def _ranges_block(model: FpfcModel) -> list[str]:
+    """``#define``: each input's accepted range and each leg's travel for the attitude law."""
+    lines = ["/* Accepted range of every input (closed, in the entry's unit); a sample",
+             " * with an entry outside its range (or NaN) is a fault. */"]
+    for name, (low, high) in input_ranges(model).items():
+        lines.append(f"#define QUADCRAWL_INPUT_{_macro(name)}_MIN {low!r}")
+        lines.append(f"#define QUADCRAWL_INPUT_{_macro(name)}_MAX {high!r}")
+    lines += ["/* Largest shortening and lengthening of each leg by the attitude law [m]:",
+              " * the travel its strokes allow from the mid-stance foothold. */"]
+    for leg, (shorten, lengthen) in zip(LEGS, leg_travel(model), strict=True):
+        lines.append(f"#define QUADCRAWL_TRAVEL_{leg}_SHORTEN {shorten!r}")
+        lines.append(f"#define QUADCRAWL_TRAVEL_{leg}_LENGTHEN {lengthen!r}")
+    return lines
+
+
+def public_header(provenance: Provenance, model: FpfcModel) -> str:
     """``quadcrawl.h``: the clean C API, with every argument's unit."""
     lines = [
         *provenance.lines("Public C API of the generated quadcrawl controller."),
@@ -321,6 +365,8 @@ def public_header(provenance: Provenance) -> str:
         *_layout_block("STATE", STATE_NAMES), "",
         *_layout_block("INPUT", INPUT_NAMES), "",
         *_layout_block("OUTPUT", OUTPUT_NAMES), "",
+        *_ranges_block(model), "",
+        *_ik_codes_block(), "",
         _API,
         "#ifdef __cplusplus", "}", "#endif", "", "#endif /* QUADCRAWL_H */", "",
     ]
@@ -328,12 +374,19 @@ def public_header(provenance: Provenance) -> str:
 
 
 def _wrapper_function(signature: str, casadi_name: str, inputs: Sequence[tuple[str, int]],
-                      outputs: Sequence[str]) -> str:
-    """Print a clean wrapper: inputs copied to static buffers, static work arrays."""
+                      outputs: Sequence[str], code: bool = False) -> str:
+    """Print a clean wrapper: inputs copied to static buffers, static work arrays.
+
+    With ``code``, the CasADi function has one more output, a status code (a whole
+    number), which the wrapper returns.
+    """
     sym = CASADI_PREFIX + casadi_name
     lines = [f"{signature} {{",
              f"  static casadi_int iw[{sym}_SZ_IW + 1];",
              f"  static casadi_real w[{sym}_SZ_W + 1];"]
+    if code:
+        lines.append("  static casadi_real code[1];")
+        lines.append("  int status;")
     for k, (_, size) in enumerate(inputs):
         if size:
             lines.append(f"  static casadi_real in{k}[{size}];")
@@ -348,7 +401,12 @@ def _wrapper_function(signature: str, casadi_name: str, inputs: Sequence[tuple[s
             lines.append(f"  arg[{k}] = &in_scalar{k};")
     for k, name in enumerate(outputs):
         lines.append(f"  res[{k}] = {name};")
-    lines += [f"  return {sym}(arg, res, iw, w, 0);", "}", ""]
+    if code:
+        lines += [f"  res[{len(outputs)}] = code;",
+                  f"  status = {sym}(arg, res, iw, w, 0);",
+                  "  return status ? status : (int)code[0];", "}", ""]
+    else:
+        lines += [f"  return {sym}(arg, res, iw, w, 0);", "}", ""]
     scalars = [f"  static casadi_real in_scalar{k};" for k, (_, size) in enumerate(inputs)
                if not size]
     return "\n".join(lines[:1] + scalars + lines[1:])
@@ -362,7 +420,7 @@ def wrapper_source(provenance: Provenance) -> str:
         header, '#include <string.h>\n\n#include "quadcrawl.h"',
         *(f'#include "{stem}.h"' for stem in UNITS), "",
         _wrapper_function("int quadcrawl_leg_ik(const double p[3], double cy[3])", "leg_ik",
-                          [("p", 3)], ["cy"]),
+                          [("p", 3)], ["cy"], code=True),
         _wrapper_function("int quadcrawl_leg_fk(const double cy[3], double p[3])", "leg_fk",
                           [("cy", 3)], ["p"]),
         _wrapper_function("int quadcrawl_leg_ik_jacobian(const double p[3], double jac[9])",
@@ -404,7 +462,7 @@ def c_sources(design: Design, settings: FpfcSettings | None = None,
     model = model_of(design, settings, gait)
     provenance = Provenance.of(design, model)
     functions = exported_functions(model)
-    files = [SourceFile("quadcrawl.h", public_header(provenance)),
+    files = [SourceFile("quadcrawl.h", public_header(provenance, model)),
              SourceFile("quadcrawl.c", wrapper_source(provenance))]
     for stem, names in UNITS.items():
         code, header = _casadi_unit(stem, [functions[n] for n in names])

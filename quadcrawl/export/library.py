@@ -15,6 +15,7 @@ reference and the generated NumPy module are the batch paths.
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 import shutil
 import tempfile
@@ -30,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, FpfcModel, FpfcSettings
 from quadcrawl.design.design import Design
-from quadcrawl.errors import ExportError, QuadcrawlError
+from quadcrawl.errors import ExportError, QuadcrawlError, WorkspaceError
 from quadcrawl.export.codegen import (
     C_SOURCES,
     LIBRARY_NAME,
@@ -45,6 +46,7 @@ from quadcrawl.export.codegen import (
 )
 from quadcrawl.export.compiler import CFLAGS, CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.export.python_module import MODULE_NAME, generated_module, load_module
+from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
 from quadcrawl.output import MARKER, is_generated, write_generated
 from quadcrawl.trajectory.gait import CrawlGait
 
@@ -144,7 +146,11 @@ class ControllerFunctions:
     backend = ""
 
     def leg_ik(self, p: ArrayLike) -> Array:
-        """Cylinder lengths (up, dn, sw) [m] of a foot tip ``p`` [m] in the leg frame."""
+        """Cylinder lengths (up, dn, sw) [m] of a foot tip ``p`` [m] in the leg frame.
+
+        Raises:
+            WorkspaceError: ``p`` is outside the workspace (the code of the generated IK).
+        """
         raise NotImplementedError
 
     def leg_fk(self, cy: ArrayLike) -> Array:
@@ -170,6 +176,18 @@ class ControllerFunctions:
     def fpfc_step(self, state: ArrayLike, inputs: ArrayLike) -> tuple[Array, Array]:
         """One FPFC tick: ``(new_state, outputs)``."""
         raise NotImplementedError
+
+
+def _checked_ik(lengths: Array, code: int) -> Array:
+    """The IK result, or :class:`WorkspaceError` for a nonzero code of the generated IK."""
+    if code == 0:
+        return lengths
+    if not 1 <= code <= len(INVERSE_CONDITIONS):
+        raise ExportError(f"quadcrawl_leg_ik returned {code}, not a workspace code")
+    condition = INVERSE_CONDITIONS[code - 1]
+    raise WorkspaceError(condition.name, math.inf, condition.unit,
+                         detail=f"code {code} of the generated IK, which does not report by "
+                                "how much")
 
 
 def _vector(values: ArrayLike, size: int, what: str) -> Array:
@@ -253,7 +271,9 @@ class CompiledFunctions(ControllerFunctions):
         return self._views[out].copy()
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_ik", p, "q")
+        self._views["p"][:] = _vector(p, 3, "leg_ik")
+        code = self._lib.quadcrawl_leg_ik(self._buffers["p"], self._buffers["q"])
+        return _checked_ik(self._views["q"].copy(), int(code))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self._three("leg_fk", cy, "q")
@@ -297,7 +317,8 @@ class CasadiFunctions(ControllerFunctions):
         return [np.asarray(r, dtype=float).reshape(-1) for r in results]
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._eval("leg_ik", _vector(p, 3, "leg_ik"))[0]
+        lengths, code = self._eval("leg_ik", _vector(p, 3, "leg_ik"))
+        return _checked_ik(lengths, int(code[0]))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self._eval("leg_fk", _vector(cy, 3, "leg_fk"))[0]
@@ -331,7 +352,8 @@ class ModuleFunctions(ControllerFunctions):
         self.module = module
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self.module.leg_ik(p)
+        lengths, code = self.module.leg_ik_checked(p)
+        return _checked_ik(np.asarray(lengths, dtype=float), int(np.max(code)))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self.module.leg_fk(cy)

@@ -22,6 +22,7 @@ from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, FpfcS
 from quadcrawl.design.design import Design
 from quadcrawl.errors import ExportError
 from quadcrawl.export.codegen import Provenance, exported_functions, hash_comment, model_of
+from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
 from quadcrawl.trajectory.gait import CrawlGait
 
 #: File name of the generated module.
@@ -190,7 +191,8 @@ def load_module(path: str | Path, name: str = "quadcrawl_generated") -> ModuleTy
 
 
 _DOCS: dict[str, str] = {
-    "leg_ik": "Leg IK (eqs 1-14): foot tip p [m] (leg frame) -> cylinders (up, dn, sw) [m].",
+    "leg_ik": "Leg IK (eqs 1-14): foot tip p [m] (leg frame) -> cylinders (up, dn, sw) [m], "
+              "code.",
     "leg_fk": "Leg FK (eqs 15-25): cylinders (up, dn, sw) [m] -> foot tip p [m] (leg frame).",
     "leg_ik_jacobian": "d cy / d p [m/m], 9 entries row-major.",
     "leg_fk_jacobian": "d p / d cy [m/m], 9 entries row-major.",
@@ -204,15 +206,22 @@ STATE_NAMES = {state!r}
 INPUT_NAMES = {inputs!r}
 OUTPUT_NAMES = {outputs!r}
 DESIGN_HASH = {digest!r}
+IK_CONDITIONS = {conditions!r}
 
 
 def leg_ik(p):
     """Cylinder lengths (up, dn, sw) [m], shape (..., 3), of foot tips p [m], shape (..., 3).
 
     p is in the paper's leg frame (origin at the hip, x forward, y right, z toward the
-    ground). Outside the workspace the result is NaN.
+    ground). Outside the workspace the result is NaN (leg_ik_checked gives the codes).
     """
     return _leg_ik(p)[0]
+
+
+def leg_ik_checked(p):
+    """(cy, code): leg_ik and its code, shape (..., 1): 0 inside the workspace, else the
+    1-based index of the first failed condition of IK_CONDITIONS (cy is then NaN)."""
+    return _leg_ik(p)
 
 
 def leg_fk(cy):
@@ -267,5 +276,6 @@ def generated_module(design: Design, settings: FpfcSettings | None = None,
            "Printed from the same CasADi SX algorithms as the generated C, operation by "
            "operation.\nEvery function is vectorised over leading axes.\n")
     extra = _PUBLIC.format(state=STATE_NAMES, inputs=INPUT_NAMES, outputs=OUTPUT_NAMES,
-                           digest=provenance.digest)
+                           digest=provenance.digest,
+                           conditions=tuple(c.name for c in INVERSE_CONDITIONS))
     return module_source(header, doc, [(n, f, _DOCS[n]) for n, f in functions.items()], extra)

@@ -7,13 +7,22 @@ generation (:mod:`quadcrawl.export`). Functions are cached per geometry.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi
 
 from quadcrawl.design.design import LegGeometry
 from quadcrawl.kinematics.backend import CASADI
-from quadcrawl.kinematics.equations import CYLINDERS, FOOT, FORWARD, INVERSE, evaluate
+from quadcrawl.kinematics.equations import (
+    CYLINDERS,
+    FOOT,
+    FORWARD,
+    INVERSE,
+    INVERSE_CONDITIONS,
+    evaluate,
+    slack,
+)
 
 
 def _chain_outputs(steps: tuple, inputs: tuple[str, ...], outputs: tuple[str, ...],
@@ -66,3 +75,24 @@ def ik_rates_function(leg: LegGeometry) -> casadi.Function:
     cy_ddot = casadi.jtimes(cy, p, a) + casadi.jtimes(cy_dot, p, v)
     return casadi.Function("leg_ik_rates", [p, v, a], [cy, cy_dot, cy_ddot],
                            ["p", "v", "a"], ["cy", "cy_dot", "cy_ddot"])
+
+
+@lru_cache(maxsize=32)
+def ik_checked_function(leg: LegGeometry) -> casadi.Function:
+    """``leg_ik(p[3]) -> (cy[3], code)``: the IK with its workspace conditions (for export).
+
+    ``code`` is 0 when every condition of
+    :data:`~quadcrawl.kinematics.equations.INVERSE_CONDITIONS` holds (the ones the NumPy
+    path raises :class:`~quadcrawl.errors.WorkspaceError` for), else ``k + 1`` for the
+    first condition ``k`` that fails (a NaN input fails one of them); ``cy`` is then NaN.
+    """
+    p = casadi.SX.sym("p", 3)
+    known = {**leg.as_dict(), **{name: p[i] for i, name in enumerate(FOOT)}}
+    values = evaluate(INVERSE, CASADI, known)
+    code = casadi.SX(0.0)
+    for k in reversed(range(len(INVERSE_CONDITIONS))):
+        code = casadi.if_else(slack(INVERSE_CONDITIONS[k], CASADI, values) > 0.0, code,
+                              float(k + 1))
+    lengths = [casadi.if_else(code == 0.0, values[name], math.nan) for name in CYLINDERS]
+    return casadi.Function("leg_ik", [p], [casadi.vertcat(*lengths), code], ["p"],
+                           ["cy", "code"])

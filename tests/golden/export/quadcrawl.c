@@ -20,13 +20,17 @@
 int quadcrawl_leg_ik(const double p[3], double cy[3]) {
   static casadi_int iw[qc_leg_ik_SZ_IW + 1];
   static casadi_real w[qc_leg_ik_SZ_W + 1];
+  static casadi_real code[1];
+  int status;
   static casadi_real in0[3];
   const casadi_real* arg[qc_leg_ik_SZ_ARG + 1];
   casadi_real* res[qc_leg_ik_SZ_RES + 1];
   memcpy(in0, p, sizeof in0);
   arg[0] = in0;
   res[0] = cy;
-  return qc_leg_ik(arg, res, iw, w, 0);
+  res[1] = code;
+  status = qc_leg_ik(arg, res, iw, w, 0);
+  return status ? status : (int)code[0];
 }
 
 int quadcrawl_leg_fk(const double cy[3], double p[3]) {

@@ -81,7 +81,7 @@ extern "C" {
 #define QUADCRAWL_INPUT_USE_CONTACT 19  /* [flag] 1: obstacle and hole handling on */
 #define QUADCRAWL_INPUT_USE_ATTITUDE 20  /* [flag] 1: attitude law (eqs 37-44) on */
 
-#define QUADCRAWL_N_OUTPUT 33
+#define QUADCRAWL_N_OUTPUT 34
 #define QUADCRAWL_OUTPUT_LF_CY_UP_CMD 0  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_DN_CMD 1  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_SW_CMD 2  /* [m] cylinder length command */
@@ -115,13 +115,83 @@ extern "C" {
 #define QUADCRAWL_OUTPUT_RF_FORCE_SCALE 30  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
 #define QUADCRAWL_OUTPUT_LB_FORCE_SCALE 31  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
 #define QUADCRAWL_OUTPUT_RB_FORCE_SCALE 32  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
+#define QUADCRAWL_OUTPUT_FAULT 33  /* [flag] 1: an input was non-finite or out of range; the state was held and the rates are 0 */
+
+/* Accepted range of every input (closed, in the entry's unit); a sample
+ * with an entry outside its range (or NaN) is a fault. */
+#define QUADCRAWL_INPUT_T_MIN -10000000.0
+#define QUADCRAWL_INPUT_T_MAX 10000000.0
+#define QUADCRAWL_INPUT_ROLL_MIN -1.5707963267948966
+#define QUADCRAWL_INPUT_ROLL_MAX 1.5707963267948966
+#define QUADCRAWL_INPUT_PITCH_MIN -1.5707963267948966
+#define QUADCRAWL_INPUT_PITCH_MAX 1.5707963267948966
+#define QUADCRAWL_INPUT_LF_FORCE_MIN -10000000.0
+#define QUADCRAWL_INPUT_LF_FORCE_MAX 10000000.0
+#define QUADCRAWL_INPUT_RF_FORCE_MIN -10000000.0
+#define QUADCRAWL_INPUT_RF_FORCE_MAX 10000000.0
+#define QUADCRAWL_INPUT_LB_FORCE_MIN -10000000.0
+#define QUADCRAWL_INPUT_LB_FORCE_MAX 10000000.0
+#define QUADCRAWL_INPUT_RB_FORCE_MIN -10000000.0
+#define QUADCRAWL_INPUT_RB_FORCE_MAX 10000000.0
+#define QUADCRAWL_INPUT_LF_CY_UP_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_LF_CY_UP_MAX 0.64
+#define QUADCRAWL_INPUT_LF_CY_DN_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_LF_CY_DN_MAX 0.64
+#define QUADCRAWL_INPUT_LF_CY_SW_MIN 0.13
+#define QUADCRAWL_INPUT_LF_CY_SW_MAX 0.4
+#define QUADCRAWL_INPUT_RF_CY_UP_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_RF_CY_UP_MAX 0.64
+#define QUADCRAWL_INPUT_RF_CY_DN_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_RF_CY_DN_MAX 0.64
+#define QUADCRAWL_INPUT_RF_CY_SW_MIN 0.13
+#define QUADCRAWL_INPUT_RF_CY_SW_MAX 0.4
+#define QUADCRAWL_INPUT_LB_CY_UP_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_LB_CY_UP_MAX 0.64
+#define QUADCRAWL_INPUT_LB_CY_DN_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_LB_CY_DN_MAX 0.64
+#define QUADCRAWL_INPUT_LB_CY_SW_MIN 0.13
+#define QUADCRAWL_INPUT_LB_CY_SW_MAX 0.4
+#define QUADCRAWL_INPUT_RB_CY_UP_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_RB_CY_UP_MAX 0.64
+#define QUADCRAWL_INPUT_RB_CY_DN_MIN 0.10000000000000003
+#define QUADCRAWL_INPUT_RB_CY_DN_MAX 0.64
+#define QUADCRAWL_INPUT_RB_CY_SW_MIN 0.13
+#define QUADCRAWL_INPUT_RB_CY_SW_MAX 0.4
+#define QUADCRAWL_INPUT_USE_CONTACT_MIN 0.0
+#define QUADCRAWL_INPUT_USE_CONTACT_MAX 1.0
+#define QUADCRAWL_INPUT_USE_ATTITUDE_MIN 0.0
+#define QUADCRAWL_INPUT_USE_ATTITUDE_MAX 1.0
+/* Largest shortening and lengthening of each leg by the attitude law [m]:
+ * the travel its strokes allow from the mid-stance foothold. */
+#define QUADCRAWL_TRAVEL_LF_SHORTEN 0.6154824218749999
+#define QUADCRAWL_TRAVEL_LF_LENGTHEN 0.19993847656250002
+#define QUADCRAWL_TRAVEL_RF_SHORTEN 0.6154824218749999
+#define QUADCRAWL_TRAVEL_RF_LENGTHEN 0.19993847656250002
+#define QUADCRAWL_TRAVEL_LB_SHORTEN 0.6154824218749999
+#define QUADCRAWL_TRAVEL_LB_LENGTHEN 0.19993847656250002
+#define QUADCRAWL_TRAVEL_RB_SHORTEN 0.6154824218749999
+#define QUADCRAWL_TRAVEL_RB_LENGTHEN 0.19993847656250002
+
+#define QUADCRAWL_IK_N_CODES 9
+#define QUADCRAWL_IK_Z_P_GT_0 1  /* z_p > 0: foot tip below the hip (eq 1) */
+#define QUADCRAWL_IK_L_PP_GT_0 2  /* L_p' > 0: ankle beyond the hip (eq 5) */
+#define QUADCRAWL_IK_L_PP_LT_4_L 3  /* L_p' < 4 L: leg not stretched past the acos domain (eq 7) */
+#define QUADCRAWL_IK_BETA_UP_GT_0 4  /* beta_up > 0 (eq 9) */
+#define QUADCRAWL_IK_BETA_UP_LT_PI 5  /* beta_up < pi (eq 9) */
+#define QUADCRAWL_IK_BETA_DN_GT_0 6  /* beta_dn > 0 (eq 10) */
+#define QUADCRAWL_IK_BETA_DN_LT_PI 7  /* beta_dn < pi (eq 10) */
+#define QUADCRAWL_IK_BETA_SW_GT_0 8  /* beta_sw > 0 (eq 11) */
+#define QUADCRAWL_IK_BETA_SW_LT_PI 9  /* beta_sw < pi (eq 11) */
 
 /* Leg kinematics of the paper (eqs 1-25), the same for all four legs. Positions are in
  * the paper's leg frame: origin at the hip, x forward, z toward the ground, y to the
  * robot's right. Cylinders are ordered (up, dn, sw). All return 0 on success. */
 
 /* Inverse kinematics (eqs 1-14). p[3]: foot tip [m] (leg frame) -> cy[3]: cylinder
- * lengths [m]. Outside the workspace the results are NaN: check before use. */
+ * lengths [m]. Returns 0 inside the workspace. Outside it (the conditions for which the
+ * Python IK raises WorkspaceError), or for a NaN or infinite p, it returns the code of
+ * the first condition that fails (QUADCRAWL_IK_* below, 1 to QUADCRAWL_IK_N_CODES) and
+ * cy is NaN: check the return value before use. The strokes are not checked here. */
 int quadcrawl_leg_ik(const double p[3], double cy[3]);
 
 /* Forward kinematics (eqs 15-25). cy[3]: cylinder lengths [m] -> p[3]: foot tip [m]. */
@@ -146,7 +216,14 @@ int quadcrawl_fpfc_initial_state(double t, double state[QUADCRAWL_N_STATE]);
 /* One FPFC control tick for the four legs. Entries of state, inputs and outputs are
  * listed above (QUADCRAWL_STATE_*, QUADCRAWL_INPUT_*, QUADCRAWL_OUTPUT_*) with their
  * units. new_state may be the same array as state (the inputs are copied first).
- * Inputs must be finite. No allocation; static work arrays, so not reentrant. */
+ * Faults: an input sample with any entry NaN, infinite or outside its range
+ * (QUADCRAWL_INPUT_*_MIN / _MAX above) is a fault: new_state is the state passed in
+ * (the last valid one, held), the rates are 0, the commands are those of the previous
+ * tick's time, and outputs[QUADCRAWL_OUTPUT_FAULT] is 1.0; the next valid sample
+ * recovers from the held state. The attitude law's length changes (OUTPUT_*_DL) are
+ * clipped to each leg's travel within the strokes (QUADCRAWL_TRAVEL_* above). The
+ * state itself must be one this library produced (finite). Returns 0. No allocation;
+ * static work arrays, so not reentrant. */
 int quadcrawl_fpfc_step(const double state[QUADCRAWL_N_STATE],
                         const double inputs[QUADCRAWL_N_INPUT],
                         double new_state[QUADCRAWL_N_STATE],

@@ -46,6 +46,7 @@ extern "C" {
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -65,6 +66,10 @@ extern "C" {
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
 
+#ifndef casadi_nan
+  #define casadi_nan NAN
+#endif
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void quadcrawl_kinematics__casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -75,62 +80,138 @@ CASADI_SYMBOL_EXPORT int quadcrawl_kinematics__casadi_int_size(void) { return (i
 CASADI_SYMBOL_EXPORT int quadcrawl_kinematics__casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
-static const casadi_int casadi_s1[3] = {9, 1, 1};
+static const casadi_int casadi_s1[3] = {1, 1, 1};
+static const casadi_int casadi_s2[3] = {9, 1, 1};
 
-/* qc_leg_ik:(p[3])->(cy[3]) */
+/* qc_leg_ik:(p[3])->(cy[3],code) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=1.4499999999999999e-01;
-  a1=1.0500000000000000e-01;
-  a2=3.1415926535897931e+00;
-  a3=1.7453292519943295e+00;
-  a4=arg[0]? arg[0][1] : 0;
-  a5=(-a4);
-  a6=arg[0]? arg[0][2] : 0;
-  a5=atan2(a5,a6);
-  a7=cos(a5);
-  a7=(a7*a6);
-  a6=sin(a5);
-  a6=(a6*a4);
-  a7=(a7-a6);
-  a6=arg[0]? arg[0][0] : 0;
-  a4=atan2(a7,a6);
-  a6=casadi_sq(a6);
-  a7=casadi_sq(a7);
-  a6=(a6+a7);
-  a6=sqrt(a6);
-  a7=5.0000000000000003e-02;
-  a6=(a6-a7);
-  a6=acos(a6);
-  a8=(a4-a6);
-  a3=(a3-a8);
-  a2=(a2-a3);
-  a3=6.9813170079773179e-01;
-  a2=(a2-a3);
-  a2=cos(a2);
-  a2=(a1*a2);
-  a2=(a0-a2);
-  a2=sqrt(a2);
-  if (res[0]!=0) res[0][0]=a2;
-  a2=3.4906585039886591e+00;
-  a4=(a4+a6);
-  a2=(a2-a4);
-  a4=3.4906585039886590e-01;
-  a2=(a2+a4);
-  a2=cos(a2);
-  a1=(a1*a2);
-  a0=(a0-a1);
-  a0=sqrt(a0);
-  if (res[0]!=0) res[0][1]=a0;
-  a0=7.2500000000000009e-02;
-  a1=1.5707963267948966e+00;
-  a1=(a1-a5);
-  a1=cos(a1);
-  a7=(a7*a1);
-  a0=(a0-a7);
-  a0=sqrt(a0);
-  if (res[0]!=0) res[0][2]=a0;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=0.;
+  a01=arg[0]? arg[0][2] : 0;
+  a02=(a00<a01);
+  a03=arg[0]? arg[0][0] : 0;
+  a04=casadi_sq(a03);
+  a05=arg[0]? arg[0][1] : 0;
+  a06=(-a05);
+  a06=atan2(a06,a01);
+  a07=cos(a06);
+  a07=(a07*a01);
+  a01=sin(a06);
+  a01=(a01*a05);
+  a07=(a07-a01);
+  a01=casadi_sq(a07);
+  a04=(a04+a01);
+  a04=sqrt(a04);
+  a01=5.0000000000000003e-02;
+  a04=(a04-a01);
+  a05=(a00<a04);
+  a08=1.;
+  a09=(a08-a04);
+  a09=(a00<a09);
+  a10=3.1415926535897931e+00;
+  a11=1.7453292519943295e+00;
+  a07=atan2(a07,a03);
+  a04=acos(a04);
+  a03=(a07-a04);
+  a11=(a11-a03);
+  a11=(a10-a11);
+  a03=6.9813170079773179e-01;
+  a11=(a11-a03);
+  a03=(a00<a11);
+  a12=(a10-a11);
+  a12=(a00<a12);
+  a13=3.4906585039886591e+00;
+  a07=(a07+a04);
+  a13=(a13-a07);
+  a07=3.4906585039886590e-01;
+  a13=(a13+a07);
+  a07=(a00<a13);
+  a04=(a10-a13);
+  a04=(a00<a04);
+  a14=1.5707963267948966e+00;
+  a14=(a14-a06);
+  a06=(a00<a14);
+  a10=(a10-a14);
+  a10=(a00<a10);
+  a10=(!a10);
+  a15=9.;
+  a10=(a10?a15:0);
+  a10=(a06?a10:0);
+  a06=(!a06);
+  a15=8.;
+  a06=(a06?a15:0);
+  a10=(a10+a06);
+  a10=(a04?a10:0);
+  a04=(!a04);
+  a06=7.;
+  a04=(a04?a06:0);
+  a10=(a10+a04);
+  a10=(a07?a10:0);
+  a07=(!a07);
+  a04=6.;
+  a07=(a07?a04:0);
+  a10=(a10+a07);
+  a10=(a12?a10:0);
+  a12=(!a12);
+  a07=5.;
+  a12=(a12?a07:0);
+  a10=(a10+a12);
+  a10=(a03?a10:0);
+  a03=(!a03);
+  a12=4.;
+  a03=(a03?a12:0);
+  a10=(a10+a03);
+  a10=(a09?a10:0);
+  a09=(!a09);
+  a03=3.;
+  a09=(a09?a03:0);
+  a10=(a10+a09);
+  a10=(a05?a10:0);
+  a05=(!a05);
+  a09=2.;
+  a05=(a05?a09:0);
+  a10=(a10+a05);
+  a10=(a02?a10:0);
+  a02=(!a02);
+  a02=(a02?a08:0);
+  a10=(a10+a02);
+  a02=(a10==a00);
+  a08=1.4499999999999999e-01;
+  a05=1.0500000000000000e-01;
+  a11=cos(a11);
+  a11=(a05*a11);
+  a11=(a08-a11);
+  a11=sqrt(a11);
+  a11=(a02?a11:0);
+  a02=(!a02);
+  a09=casadi_nan;
+  a02=(a02?a09:0);
+  a11=(a11+a02);
+  if (res[0]!=0) res[0][0]=a11;
+  a11=(a10==a00);
+  a13=cos(a13);
+  a05=(a05*a13);
+  a08=(a08-a05);
+  a08=sqrt(a08);
+  a08=(a11?a08:0);
+  a11=(!a11);
+  a11=(a11?a09:0);
+  a08=(a08+a11);
+  if (res[0]!=0) res[0][1]=a08;
+  a00=(a10==a00);
+  a08=7.2500000000000009e-02;
+  a14=cos(a14);
+  a01=(a01*a14);
+  a08=(a08-a01);
+  a08=sqrt(a08);
+  a08=(a00?a08:0);
+  a00=(!a00);
+  a00=(a00?a09:0);
+  a08=(a08+a00);
+  if (res[0]!=0) res[0][2]=a08;
+  if (res[1]!=0) res[1][0]=a10;
   return 0;
 }
 
@@ -154,7 +235,7 @@ CASADI_SYMBOL_EXPORT void qc_leg_ik_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int qc_leg_ik_n_in(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_int qc_leg_ik_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int qc_leg_ik_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real qc_leg_ik_default_in(casadi_int i) {
   switch (i) {
@@ -172,6 +253,7 @@ CASADI_SYMBOL_EXPORT const char* qc_leg_ik_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* qc_leg_ik_name_out(casadi_int i) {
   switch (i) {
     case 0: return "cy";
+    case 1: return "code";
     default: return 0;
   }
 }
@@ -186,13 +268,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_ik_sparsity_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_ik_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int qc_leg_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
+  if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -200,7 +283,7 @@ CASADI_SYMBOL_EXPORT int qc_leg_ik_work(casadi_int *sz_arg, casadi_int* sz_res, 
 
 CASADI_SYMBOL_EXPORT int qc_leg_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
@@ -527,7 +610,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_ik_jacobian_sparsity_in(casadi_int
 
 CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_ik_jacobian_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s1;
+    case 0: return casadi_s2;
     default: return 0;
   }
 }
@@ -715,7 +798,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_fk_jacobian_sparsity_in(casadi_int
 
 CASADI_SYMBOL_EXPORT const casadi_int* qc_leg_fk_jacobian_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s1;
+    case 0: return casadi_s2;
     default: return 0;
   }
 }

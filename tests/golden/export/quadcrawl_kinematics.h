@@ -43,7 +43,7 @@ const casadi_int* qc_leg_ik_sparsity_out(casadi_int i);
 int qc_leg_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int qc_leg_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define qc_leg_ik_SZ_ARG 1
-#define qc_leg_ik_SZ_RES 1
+#define qc_leg_ik_SZ_RES 2
 #define qc_leg_ik_SZ_IW 0
 #define qc_leg_ik_SZ_W 0
 int qc_leg_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
