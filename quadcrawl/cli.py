@@ -63,8 +63,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadcrawlError as error:
         print(f"quadcrawl {args.command}: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"quadcrawl {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM where a command maps it here
+        reason = f" ({error})" if str(error) else ""
+        print(f"quadcrawl {args.command}: interrupted{reason}", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `quadcrawl margins --json | head`: the reader left
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit

@@ -13,15 +13,21 @@ done, falls, errors, time left) goes to stderr. At the end the report is written
 runs without running anything.
 
 Exit codes: 0 every run was recorded (falls and failed runs are results, counted in the
-summary); 2 the study, the output folder or the cluster is unusable (nothing ran);
-130 interrupted (every finished run is kept; ``--resume`` continues).
+summary); 2 the study, the output folder (another sweep writing there, a report file
+quadcrawl did not write) or the cluster is unusable (nothing ran); 130 interrupted by
+Ctrl-C or SIGTERM (the workers are stopped, every finished run is kept; ``--resume``
+continues).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from quadcrawl._commands._common import add_json_argument, integer_at_least, print_json
@@ -58,25 +64,36 @@ def run(args: argparse.Namespace) -> int:
     """Run (or resume) the sweep, then write its report."""
     from quadcrawl.errors import QuadcrawlError
     from quadcrawl.validation.study import load_study
-    from quadcrawl.validation.sweep import run_sweep
+    from quadcrawl.validation.sweep import check_scheduler_address, run_sweep
+    from quadcrawl.validation.sweep_lock import FolderLock
+    from quadcrawl.validation.sweep_report import check_report_targets
 
     study = load_study(args.study)
+    if args.scheduler is not None:
+        try:
+            check_scheduler_address(args.scheduler)
+        except QuadcrawlError as error:
+            raise QuadcrawlError(f"--scheduler: {error}") from error
     if args.check:
         return _check(study, args.json)
     if args.out is None:
         raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
-    printer = _Progress(sys.stderr)
-    summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, retry_errors=args.retry_errors,
-                        runner=args.runner, progress=printer)
-    printer.finish()
-    report: dict[str, Any] = {}
     if not args.no_report:
-        from quadcrawl.validation.sweep_report import sweep_report, write_sweep_report
+        check_report_targets(study, args.out)
+    printer = _Progress(sys.stderr)
+    with _sigterm_as_interrupt():
+        summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, retry_errors=args.retry_errors,
+                            runner=args.runner, progress=printer)
+        printer.finish()
+        report: dict[str, Any] = {}
+        if not args.no_report:
+            from quadcrawl.validation.sweep_report import sweep_report, write_sweep_report
 
-        computed = sweep_report(study, args.out)
-        write_sweep_report(computed, args.out)
-        report = computed.summary
+            with FolderLock(args.out):
+                computed = sweep_report(study, args.out)
+                write_sweep_report(computed, args.out)
+            report = computed.summary
     data = {"runs_total": summary.total, "runs_skipped": summary.skipped,
             "runs_new": summary.new, "ok": summary.ok, "fell": summary.fell,
             "errors": summary.errors, "elapsed_s": summary.elapsed_s,
@@ -93,6 +110,27 @@ def run(args: argparse.Namespace) -> int:
         if report:
             print(f"report: {args.out}/report.md")
     return 0
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Handle SIGTERM like Ctrl-C within the block (in the main thread).
+
+    KeyboardInterrupt stops the workers and the command exits 130; the previous handler
+    comes back after the block.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _check(study: Any, as_json: bool) -> int:

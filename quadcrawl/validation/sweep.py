@@ -2,7 +2,8 @@
 
 Every run is independent, so the study is a bag of tasks. :func:`run_sweep` sends the
 runs still missing to the workers and writes each result the moment it arrives, from
-this process only (one writer, no locks):
+this process only (one writer, held by the folder's lock file,
+:mod:`~quadcrawl.validation.sweep_lock`):
 
 * one row appended to ``results.csv`` (header once; flushed and ``fsync``-ed per row), and
 * ``runs/<run_id>.json`` with the full spec, all kept metrics and any traceback.
@@ -58,6 +59,7 @@ from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError, SimulationError
 from quadcrawl.output import is_generated, write_json
 from quadcrawl.validation.study import RunSpec, Study
+from quadcrawl.validation.sweep_lock import FolderLock
 
 #: File names inside the output folder.
 RESULTS = "results.csv"
@@ -463,11 +465,15 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         progress: Called after every recorded run (and once at the start).
 
     Raises:
-        QuadcrawlError: ``out`` holds a sweep and ``resume`` is false, the table belongs
-            to another study, the runner or the simulation cannot be loaded, or Dask is
-            missing or the scheduler cannot be reached. Nothing has run then.
+        QuadcrawlError: ``out`` holds a sweep and ``resume`` is false, another sweep is
+            writing to ``out`` (its lock, :mod:`~quadcrawl.validation.sweep_lock`), the
+            table belongs to another study, the runner or the simulation cannot be loaded,
+            the scheduler address is malformed, or Dask is missing or the scheduler cannot
+            be reached. Nothing has run then.
     """
     resolve_runner(runner)
+    if scheduler is not None:
+        scheduler = check_scheduler_address(scheduler)
     if runner == "simulation":
         _check_simulation(study)
     if workers is not None and workers < 1:
@@ -478,7 +484,12 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
         raise QuadcrawlError("retrying the failed runs continues a sweep: add --resume")
-    table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
+    lock = FolderLock(out).acquire()  # one writer: a second sweep of ``out`` is refused
+    try:
+        table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
+    except BaseException:
+        lock.release()
+        raise
     try:
         recorder = _Recorder(study, out, table, progress)
         todo = [spec for spec in study.runs if spec.run_id not in recorder.done_ids]
@@ -492,6 +503,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
                       recorder.record)
     finally:
         table.close()
+        lock.release()
     counts = recorder.counts()
     return SweepSummary(
         total=len(study.runs), skipped=len(study.runs) - len(todo), new=recorder.new,
@@ -583,6 +595,61 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+#: How often a worker without ``prctl`` checks that its parent still runs [s].
+PARENT_POLL_S = 0.5
+
+
+def _worker_init(parent: int) -> None:
+    """Worker initialiser: ignore Ctrl-C (see :func:`_ignore_sigint`) and die with the parent.
+
+    On Linux the kernel kills the worker when the thread that started it ends
+    (``prctl(PR_SET_PDEATHSIG, SIGKILL)``; :func:`run_sweep`'s caller, which waits for the
+    pool); elsewhere a daemon thread checks every :data:`PARENT_POLL_S` that the parent
+    is still the worker's parent. Either way a parent killed by SIGKILL leaves no worker
+    computing on.
+    """
+    _ignore_sigint()
+    if not _set_parent_death_signal():
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                         name="quadcrawl-parent-watch").start()
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+
+def _set_parent_death_signal() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies; False where unsupported."""
+    import ctypes
+    import ctypes.util
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this process at once when ``parent`` is no longer its parent."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def _stop(pool: Any) -> None:
+    """Stop a pool at once: cancel the queued runs and terminate the running workers."""
+    processes = list(getattr(pool, "_processes", None) or {})
+    workers = [pool._processes[pid] for pid in processes if pid in pool._processes]
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers:
+        process.terminate()
+    for process in workers:
+        process.join(timeout=5.0)
+
+
 def _run_pool(todo: list[RunSpec], runner: str, workers: int, running: Path,
               record: Callable[[RunResult], None]) -> None:
     """Run on local processes; repeat alone the runs a dying worker had started."""
@@ -621,7 +688,7 @@ def _pool_round(queue: list[RunSpec], runner: str, workers: int, running: Path,
     broken: list[RunSpec] = []
     pool = ProcessPoolExecutor(min(workers, len(queue)),
                                mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_sigint)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     try:
         futures = {pool.submit(execute_run, spec, runner, str(running)): spec
                    for spec in queue}
@@ -635,14 +702,51 @@ def _pool_round(queue: list[RunSpec], runner: str, workers: int, running: Path,
             except (Exception, SystemExit) as error:  # raised outside the runner's guard
                 result = _crash(spec, error)
             record(result)
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C, SIGTERM (the command raises it as Ctrl-C), an error
+        _stop(pool)
         raise
     pool.shutdown(wait=True)
     return broken
 
 
 # ----------------------------------------------------------------------------- dask
+
+#: Schemes of Dask's comm layer; an address without one is ``tcp``.
+SCHEMES: tuple[str, ...] = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+
+
+def check_scheduler_address(address: str) -> str:
+    """Check a Dask scheduler address before anything runs: ``[scheme://]host:port``.
+
+    The scheme must be one of :data:`SCHEMES`, the port a number in 1-65535, and the
+    host must resolve (``inproc://`` addresses are taken as they are).
+
+    Returns:
+        The address, unchanged.
+
+    Raises:
+        QuadcrawlError: The address is malformed or its host unknown.
+    """
+    shown = address if len(address) <= 100 else address[:97] + "..."
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEMES:
+        raise QuadcrawlError(f"scheduler {shown!r}: unknown scheme {scheme!r} (expected one "
+                             f"of {', '.join(SCHEMES)})")
+    if scheme == "inproc":
+        return address
+    host, colon, port = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not colon or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise QuadcrawlError(f"scheduler {shown!r}: expected [scheme://]host:port with a "
+                             "port in 1-65535, e.g. tcp://127.0.0.1:8786")
+    try:
+        socket.getaddrinfo(host, int(port), type=socket.SOCK_STREAM)
+    except (OSError, UnicodeError) as error:
+        raise QuadcrawlError(f"scheduler {shown!r}: unknown host {host!r} ({error})") from error
+    return address
+
 
 
 def _run_dask(todo: list[RunSpec], runner: str, address: str,
@@ -655,7 +759,7 @@ def _run_dask(todo: list[RunSpec], runner: str, address: str,
                              "(dask[distributed])") from error
     try:
         client = Client(address, set_as_default=False, timeout=f"{CONNECT_TIMEOUT_S}s")
-    except (OSError, TimeoutError) as error:
+    except (OSError, TimeoutError, ValueError) as error:
         raise QuadcrawlError(f"--scheduler {address}: cannot connect ({error})") from error
     with client:
         specs = {}
