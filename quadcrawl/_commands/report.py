@@ -40,6 +40,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: all)")
 
 
+def _check_stages(stages: tuple[str, ...], text: str) -> None:
+    """Refuse an empty or unknown ``--stages`` list before anything runs."""
+    from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.validation.report import STAGES
+
+    names = [name for name, _ in STAGES]
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    if not stages:
+        raise QuadcrawlError(f"--stages {shown!r}: names no stage; expected a comma-separated "
+                             f"list of {','.join(names)}")
+    unknown = [s for s in stages if s not in names]
+    if unknown:
+        raise QuadcrawlError(f"--stages: unknown stage(s) {', '.join(unknown)[:80]}; expected "
+                             f"some of {','.join(names)}")
+
+
 def _progress(line: str) -> None:
     print(f"quadcrawl report: {line}", file=sys.stderr, flush=True)
 
@@ -52,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     design = design_of(args)
     stages = None if args.stages is None else tuple(
         part.strip() for part in args.stages.split(",") if part.strip())
+    if stages is not None:
+        _check_stages(stages, args.stages)
     out = output_dir(args.out)
     check_targets(out, report_targets(design))
     report = run_report(design, progress=_progress, simulation_duration=args.duration,

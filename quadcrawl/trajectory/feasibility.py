@@ -1,4 +1,4 @@
-"""Can the robot walk a plan? Strokes, cylinder speeds, foot acceleration, workspace.
+"""Can the robot walk a plan? Strokes, cylinder speeds and forces, workspace, sampling.
 
 :func:`check_plan` (or :func:`check_gait`, which plans first) compares a
 :class:`~quadcrawl.trajectory.plan.GaitPlan` with the design's limits and returns a
@@ -8,10 +8,14 @@ leg, the time of the worst sample, the limit and by how much, plus the peaks tha
 limit is a result, not an error; :meth:`FeasibilityReport.raise_if_infeasible` turns it
 into a :class:`~quadcrawl.errors.FeasibilityError` when a caller needs one.
 
-Limits: the strokes ``[min, max]`` and ``max_speed`` of ``design.cylinders``; the foot
-acceleration limit :data:`FOOT_ACCELERATION_LIMIT` (quadcrawl's, the design has none);
-the workspace of the leg equations (a :class:`~quadcrawl.errors.WorkspaceError` of the
-inverse kinematics becomes a finding).
+Limits: the strokes ``[min, max]``, ``max_speed`` and ``max_force`` of
+``design.cylinders`` (forces: the quasi-static rod forces of the robot's weight over its
+stance feet, :mod:`quadcrawl.trajectory.loads`); the foot acceleration limit
+:data:`FOOT_ACCELERATION_LIMIT` (quadcrawl's, the design has none); the workspace of the
+leg equations (a :class:`~quadcrawl.errors.WorkspaceError` of the inverse kinematics
+becomes a finding); and the sampling: a swing must last at least as many samples as its
+curves need (:func:`swing_samples_needed`), else the plan's samples step over it and
+every other check sees nothing of it.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import FeasibilityError, WorkspaceError
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.trajectory.gait import CrawlGait
+from quadcrawl.trajectory.loads import rod_forces, stance_forces
 from quadcrawl.trajectory.plan import DEFAULT_RATE, GaitPlan, leg_cylinders, plan_motion
 
 #: Standard gravity [m/s^2].
@@ -49,7 +54,8 @@ class Finding:
     """One limit a leg exceeds.
 
     Attributes:
-        kind: ``"stroke"``, ``"speed"``, ``"foot acceleration"`` or ``"workspace"``.
+        kind: ``"stroke"``, ``"speed"``, ``"force"``, ``"foot acceleration"``,
+            ``"workspace"`` or ``"sampling"``.
         leg: The leg, one of ``LEGS``.
         quantity: What exceeds the limit, e.g. ``"cy_up length"`` or the workspace
             condition.
@@ -77,6 +83,10 @@ class Finding:
     duration: float
 
     def __str__(self) -> str:
+        if self.kind == "sampling":
+            return (f"{self.leg}: the swing from t = {self.time:.4f} s lasts {self.value:.4g} "
+                    f"samples; its curves need at least {self.limit:g} ({self.limit_name}): "
+                    "raise the rate or the swing duration")
         if self.kind == "workspace":
             return (f"{self.leg}: outside the workspace at t = {self.time:.4f} s: "
                     f"{self.quantity} violated by {self.excess:.4g} {self.unit}")
@@ -123,7 +133,8 @@ class FeasibilityReport:
     Attributes:
         title: What was checked (design and gait).
         findings: Every limit exceeded, one per leg, quantity and limit.
-        peaks: The largest foot acceleration, foot speed and cylinder speeds.
+        peaks: The largest foot acceleration, foot speed, cylinder speeds and quasi-static
+            cylinder forces.
         strokes: Per cylinder (up, dn, sw): the lengths used ``(lowest, highest)`` [m] and
             the stroke ``(min, max)`` [m] over the legs the kinematics could solve.
     """
@@ -202,6 +213,39 @@ def _cylinder_findings(design: Design, leg: str, times: NDArray, lengths: NDArra
     return out
 
 
+def _force_findings(design: Design, leg: str, times: NDArray, forces: NDArray) -> list[Finding]:
+    """Findings of rod forces (T, 3) [N] beyond ``max_force`` (either direction)."""
+    out = []
+    for j, (name, cylinder) in enumerate(zip(CYLINDERS, design.cylinders.as_tuple(), strict=True)):
+        force = np.abs(forces[:, j])
+        finding = _excess_finding("force", leg, f"{name} force",
+                                  f"cylinders.{_NAMES[name]}.max_force", times, force,
+                                  force - cylinder.max_force, cylinder.max_force, "N")
+        out += [finding] if finding else []
+    return out
+
+
+def swing_samples_needed(gait: CrawlGait) -> int:
+    """Fewest samples a swing must span: for each swing curve, its degrees summed plus one.
+
+    A polynomial piece of degree ``n`` is determined by ``n + 1`` samples; pieces joined end
+    to end share one. Of the horizontal (eq 31, one quintic: 6) and the vertical swing
+    (eq 36, two quintics: 11), the larger.
+    """
+    return max(sum(len(rows) - 1 for _, rows in curve) + 1
+               for curve in (gait._swing_x, gait._swing_z))
+
+
+def _sampling_findings(plan: GaitPlan) -> list[Finding]:
+    gait, needed = plan.gait, swing_samples_needed(plan.gait)
+    samples = gait.swing_duration * plan.rate
+    if samples >= needed:
+        return []
+    return [Finding("sampling", leg, "samples per swing", "one per control point",
+                    gait.lift_off(leg), samples, float(needed), needed - samples, "samples",
+                    gait.lift_off(leg), gait.swing_duration) for leg in LEGS]
+
+
 def _workspace_finding(leg: str, times: NDArray, error: WorkspaceError) -> Finding:
     index = error.index if error.index is not None else 0
     t = float(times[index])
@@ -226,7 +270,7 @@ def check_plan(design: Design, plan: GaitPlan, *,
         plan: The plan; its cylinder plan is computed here if it has none.
         max_foot_acceleration: Limit of the ground-relative foot acceleration [m/s^2].
     """
-    times, findings = plan.times, []
+    times, findings = plan.times, _sampling_findings(plan)
     accel = np.linalg.norm(plan.foot_world.acceleration, axis=-1)
     for i, leg in enumerate(LEGS):
         finding = _excess_finding("foot acceleration", leg, "foot acceleration",
@@ -249,8 +293,12 @@ def check_plan(design: Design, plan: GaitPlan, *,
             continue
         solved[leg] = (lengths, speeds)
     strokes = []
+    loads = stance_forces(design, plan)
+    forces: dict[str, NDArray] = {}
     for leg, (lengths, speeds) in solved.items():
         findings += _cylinder_findings(design, leg, times, lengths, speeds)
+        forces[leg] = rod_forces(design, plan, leg, loads[:, LEGS.index(leg)])
+        findings += _force_findings(design, leg, times, forces[leg])
     if solved:
         legs = tuple(solved)
         lengths = np.stack([solved[leg][0] for leg in legs], axis=1)
@@ -259,6 +307,9 @@ def check_plan(design: Design, plan: GaitPlan, *,
         for j, (name, cylinder) in enumerate(limits):
             peaks.append(_peak(f"{name} speed", times, speeds[:, :, j], "m/s", legs,
                                cylinder.max_speed))
+            peaks.append(_peak(f"{name} force", times,
+                               np.abs(np.stack([forces[leg][:, j] for leg in legs], axis=1)),
+                               "N", legs, cylinder.max_force))
             strokes.append((name, (float(lengths[:, :, j].min()), float(lengths[:, :, j].max())),
                             (cylinder.min, cylinder.max)))
     findings.sort(key=lambda f: (LEGS.index(f.leg), f.kind, f.quantity, f.limit_name))

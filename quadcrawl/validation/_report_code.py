@@ -252,7 +252,8 @@ def gait_stage(design: Design) -> StageResult:
     drawn = figures(plan, design)
     paper = check_gait(design, CrawlGait.from_design(design, **PAPER_GAIT))
     acc = paper.peak("foot acceleration")
-    verdict = ("the design's gait is feasible (strokes, cylinder speeds, foot acceleration)"
+    verdict = ("the design's gait is feasible (strokes, cylinder speeds and forces, foot "
+               "acceleration, sampling)"
                if report.feasible else
                f"the design's gait exceeds {len(report.findings)} limit(s): "
                f"{report.findings[0]}")

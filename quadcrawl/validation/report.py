@@ -229,7 +229,10 @@ def run_report(design: Design, *, progress: Progress | None = None,
         progress: Called with one line of text per step (e.g. printing on stderr).
         simulation_duration: Simulated time per run [s]; ``None``: long enough to cross
             both humps.
-        stages: Names of the stages to run (default: all of :data:`STAGES`).
+        stages: Names of the stages to run (default: all of :data:`STAGES`; at least one).
+
+    Raises:
+        QuadcrawlError: ``stages`` is empty or names an unknown stage (nothing has run).
     """
     say = progress or (lambda _line: None)
     functions: dict[str, Callable[[], StageResult]] = {
@@ -240,6 +243,9 @@ def run_report(design: Design, *, progress: Progress | None = None,
         "simulation": lambda: simulation_stage(design, simulation_duration, progress),
     }
     chosen = [(n, t) for n, t in STAGES if stages is None or n in stages]
+    if stages is not None and not stages:
+        raise QuadcrawlError(f"no report stage chosen: a report needs at least one of "
+                             f"{[n for n, _ in STAGES]}")
     unknown = set(stages or ()) - set(functions)
     if unknown:
         raise QuadcrawlError(f"unknown report stage(s) {sorted(unknown)}; expected some of "
