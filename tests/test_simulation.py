@@ -20,7 +20,7 @@ from quadcrawl import cli
 from quadcrawl.control.fpfc import INPUT_NAMES
 from quadcrawl.design import LEGS, PAPER_SEQUENCE, load_design
 from quadcrawl.design.urdf import JOINTS, joint_name
-from quadcrawl.errors import SimulationError
+from quadcrawl.errors import DesignError, SimulationError
 from quadcrawl.export.compiler import CompilerNotFoundWarning
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.kinematics.frames import body_to_leg, vector_body_to_leg
@@ -129,7 +129,7 @@ def test_servo_limits_speed_and_force(design):
 
 
 def test_servo_model_rejects_bad_constants(design):
-    with pytest.raises(Exception, match="bandwidth"):
+    with pytest.raises(DesignError, match="bandwidth"):
         ServoModel(design.leg, design.cylinders, -1.0)
 
 

@@ -193,7 +193,7 @@ def test_shipped_examples():
 
 
 def test_terrain_names_match_the_simulation():
-    terrain = pytest.importorskip("quadcrawl.validation.terrain")
+    from quadcrawl.validation import terrain
     from quadcrawl.validation.study import SEEDED_TERRAINS, TERRAINS
 
     assert set(TERRAINS) == set(terrain.NAMED)

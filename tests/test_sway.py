@@ -72,7 +72,11 @@ def test_swayed_gait_stays_in_the_workspace(design, paper_sway):
     plan = plan_motion(paper_sway.gait, rate=100.0)
     for i, leg in enumerate(LEGS):
         leg_frame = body_to_leg(plan.foot_body.position[:, i], design.hips.of(leg))
-        inverse_kinematics(design.leg, leg_frame, design.cylinders)  # raises if outside
+        lengths = inverse_kinematics(design.leg, leg_frame, design.cylinders)  # raises outside
+        assert lengths.shape == (plan.times.size, 3) and np.isfinite(lengths).all()
+        for j, cylinder in enumerate(design.cylinders.as_tuple()):
+            assert cylinder.min <= lengths[:, j].min() <= lengths[:, j].max() <= cylinder.max
+        assert np.ptp(lengths[:, 0]) > 0.01  # the leg moves: the plan is not degenerate
 
 
 def test_no_sway_when_the_gait_is_already_stable(design):

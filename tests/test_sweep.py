@@ -261,7 +261,7 @@ def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
 
 
 def _tiny_simulation_study(tmp_path):
-    pytest.importorskip("quadcrawl.validation.simulation")
+    import quadcrawl.validation.simulation  # noqa: F401 - the project's own: must import
     return _study(tmp_path, duration_s=1.0, controllers=["none", "fpfc"],
                   terrain=["paper-humps", {"random": 1, "seed": 3}], parameters={})
 
