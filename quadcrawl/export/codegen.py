@@ -542,6 +542,11 @@ for (;;) {{                                   /* every control tick, e.g. at 1 k
 The step is pure: everything it remembers is in `state`. It allocates nothing and uses
 static work arrays, so it is not reentrant (one controller per library copy).
 
+A sample with an input NaN, infinite or outside its range (`QUADCRAWL_INPUT_*_MIN/_MAX`)
+is a fault: the state is held, the rates are 0 and `outputs[QUADCRAWL_OUTPUT_FAULT]` is 1;
+the next valid sample recovers. `quadcrawl_leg_ik` returns the code of the first failed
+workspace condition (`QUADCRAWL_IK_*`) with NaN lengths, 0 inside the workspace.
+
 ## From Python without CasADi
 
 ```python
