@@ -9,14 +9,15 @@ import numpy as np
 import pytest
 
 from quadcrawl import cli
+from quadcrawl.constants import GRAVITY as G
 from quadcrawl.design.design import LEGS
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.kinematics.leg import foot_force
+from quadcrawl.reports.pipeline import run_report
 from quadcrawl.trajectory.feasibility import check_gait, check_plan, swing_samples_needed
 from quadcrawl.trajectory.gait import CrawlGait
-from quadcrawl.trajectory.loads import G, centre_of_mass, rod_forces, stance_forces
+from quadcrawl.trajectory.loads import centre_of_mass, rod_forces, stance_forces
 from quadcrawl.trajectory.plan import plan_gait
-from quadcrawl.validation.report import run_report
 
 RATE = 200.0
 

@@ -21,8 +21,9 @@ from quadcrawl import cli
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER
-from quadcrawl.validation.study import load_study, study_from_dict
-from quadcrawl.validation.sweep import (
+from quadcrawl.reports.sweep import replay_design, sweep_report, write_sweep_report
+from quadcrawl.studies.spec import load_study, study_from_dict
+from quadcrawl.studies.sweep import (
     RESULTS,
     columns,
     execute_run,
@@ -30,7 +31,6 @@ from quadcrawl.validation.sweep import (
     run_sweep,
     synthetic_runner,
 )
-from quadcrawl.validation.sweep_report import replay_design, sweep_report, write_sweep_report
 
 TESTS = Path(__file__).resolve().parent
 HERE = "test_sweep"  # this module, importable by the workers (spawn passes sys.path on)
@@ -206,7 +206,7 @@ def test_resume_drops_a_cut_row_and_refuses_other_studies(tmp_path):
     assert summary.new == 2 and summary.skipped == 10
     assert sorted(r["run_id"] for r in _rows(out)) == sorted(s.run_id for s in study.runs)
     assert _without_time(_rows(out)) == _without_time(read_results_text(text))
-    with pytest.raises(QuadcrawlError, match="add --resume"):
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
         run_sweep(study, out, workers=1, runner="synthetic")
     other = _study(tmp_path, parameters={"fpfc.delta2": [0.3]})
     with pytest.raises(QuadcrawlError, match="columns"):
@@ -253,7 +253,7 @@ def test_dask_and_pool_agree_synthetic(tmp_path):
 
 def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("quadcrawl.validation.sweep.CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("quadcrawl.studies.sweep.CONNECT_TIMEOUT_S", 1.0)
     study = _study(tmp_path)
     with pytest.raises(QuadcrawlError, match="cannot connect"):
         run_sweep(study, tmp_path / "out", scheduler="tcp://127.0.0.1:9", runner="synthetic")
@@ -261,7 +261,7 @@ def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
 
 
 def _tiny_simulation_study(tmp_path):
-    import quadcrawl.validation.simulation  # noqa: F401 - the project's own: must import
+    import quadcrawl.validation.simulation.loop  # noqa: F401 - the project's own: must import
     return _study(tmp_path, duration_s=1.0, controllers=["none", "fpfc"],
                   terrain=["paper-humps", {"random": 1, "seed": 3}], parameters={})
 
@@ -348,6 +348,10 @@ def test_cli_sweep_json_report_and_errors(tmp_path, capsys):
     code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic",
                      "--resume", "--json"])
     assert code == 0 and json.loads(capsys.readouterr().out)["runs_new"] == 0
+    code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic"])
+    err = capsys.readouterr().err  # the library names its parameters, the CLI its flags
+    assert code == 2 and "add --resume to continue this sweep, or choose another --out" in err
+    assert "`" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text('duration_s = 1.0\n[parameters]\n"fpfc.gain" = [1.0]\n')
     code = cli.main(["sweep", str(bad), "--out", str(tmp_path / "bad")])
@@ -373,7 +377,7 @@ def test_retry_errors_reruns_only_the_failed_runs(tmp_path):
     lines = (out / RESULTS).read_text().splitlines(keepends=True)
     good = [line for line in lines[1:] if ",error," not in line]
     assert len(good) == 6
-    with pytest.raises(QuadcrawlError, match="add --resume"):
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
         run_sweep(study, out, workers=1, runner="synthetic", retry_errors=True)
     summary = run_sweep(study, out, workers=1, runner="synthetic", resume=True,
                         retry_errors=True)

@@ -15,16 +15,16 @@ import pytest
 
 from quadcrawl import cli
 from quadcrawl.errors import QuadcrawlError
-from quadcrawl.validation import sweep_lock
-from quadcrawl.validation.study import load_study
-from quadcrawl.validation.sweep import (
+from quadcrawl.studies import sweep_lock
+from quadcrawl.studies.spec import load_study
+from quadcrawl.studies.sweep import (
     RESULTS,
     check_scheduler_address,
     read_results,
     run_sweep,
     synthetic_runner,
 )
-from quadcrawl.validation.sweep_lock import LOCK_NAME, FolderLock, pid_alive
+from quadcrawl.studies.sweep_lock import LOCK_NAME, FolderLock, pid_alive
 
 TESTS = Path(__file__).resolve().parent
 HERE = "test_sweep_signals"  # importable by the workers (spawn passes sys.path on)
@@ -165,7 +165,7 @@ def test_the_flock_lock_refuses_another_process(tmp_path):
         pytest.skip("no flock on this platform")
     holder = subprocess.Popen(
         [sys.executable, "-c", "import sys, time; sys.path[:0] = sys.argv[2:]; "
-         "from quadcrawl.validation.sweep_lock import FolderLock; "
+         "from quadcrawl.studies.sweep_lock import FolderLock; "
          "FolderLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(30)",
          str(tmp_path), *sys.path], stdout=subprocess.PIPE, text=True)
     try:

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from quadcrawl.errors import QuadcrawlError, SimulationError
-from quadcrawl.validation.terrain import (
+from quadcrawl.validation.simulation.terrain import (
     NAMED,
     RANDOM_HOLE_DEPTH,
     RANDOM_HUMP_HEIGHT,
@@ -19,10 +19,10 @@ from quadcrawl.validation.terrain import (
     Hump,
     Roughness,
     Terrain,
-    build_terrain,
     load_terrain,
     random_terrain,
 )
+from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "terrain.toml"
 

@@ -24,15 +24,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.kinematics.frames import axes_body_to_leg
 from quadcrawl.kinematics.leg import cylinder_forces
 from quadcrawl.trajectory.plan import GaitPlan
 
 Array = NDArray[np.float64]
-
-#: Standard gravity [m/s^2].
-G = 9.80665
 
 
 def centre_of_mass(design: Design) -> Array:
@@ -52,7 +50,7 @@ def stance_forces(design: Design, plan: GaitPlan) -> Array:
     minimum-norm ``f`` with ``A f = W (1, c_x, c_y)``, ``A`` the rows ``1, x_i, y_i`` of
     the stance feet in the body frame.
     """
-    weight = design.total_mass * G
+    weight = design.total_mass * GRAVITY
     centre = centre_of_mass(design)
     target = weight * np.array([1.0, centre[0], centre[1]])
     feet = np.asarray(plan.foot_body.position)
