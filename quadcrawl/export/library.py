@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 import os
 import shutil
 import tempfile
@@ -31,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, FpfcModel, FpfcSettings
 from quadcrawl.design.design import Design
-from quadcrawl.errors import ExportError, QuadcrawlError
+from quadcrawl.errors import ExportError, QuadcrawlError, WorkspaceError
 from quadcrawl.export.cache import cache_key, cached_library
 from quadcrawl.export.codegen import (
     C_SOURCES,
@@ -48,6 +49,7 @@ from quadcrawl.export.codegen import (
 )
 from quadcrawl.export.compiler import CFLAGS, CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.export.python_module import MODULE_NAME, generated_module, load_module
+from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
 from quadcrawl.output import check_writable, write_generated
 from quadcrawl.trajectory.gait import CrawlGait
 
@@ -141,7 +143,11 @@ class ControllerFunctions:
     backend = ""
 
     def leg_ik(self, p: ArrayLike) -> Array:
-        """Cylinder lengths (up, dn, sw) [m] of a foot tip ``p`` [m] in the leg frame."""
+        """Cylinder lengths (up, dn, sw) [m] of a foot tip ``p`` [m] in the leg frame.
+
+        Raises:
+            WorkspaceError: ``p`` is outside the workspace (the code of the generated IK).
+        """
         raise NotImplementedError
 
     def leg_fk(self, cy: ArrayLike) -> Array:
@@ -186,6 +192,18 @@ class ControllerFunctions:
         outputs[:] = out
 
 
+def _checked_ik(lengths: Array, code: int) -> Array:
+    """The IK result, or :class:`WorkspaceError` for a nonzero code of the generated IK."""
+    if code == 0:
+        return lengths
+    if not 1 <= code <= len(INVERSE_CONDITIONS):
+        raise ExportError(f"quadcrawl_leg_ik returned {code}, not a workspace code")
+    condition = INVERSE_CONDITIONS[code - 1]
+    raise WorkspaceError(condition.name, math.inf, condition.unit,
+                         detail=f"code {code} of the generated IK, which does not report by "
+                                "how much")
+
+
 def _vector(values: ArrayLike, size: int, what: str) -> Array:
     array = np.ascontiguousarray(values, dtype=float).reshape(-1)
     if array.shape != (size,):
@@ -196,7 +214,7 @@ def _vector(values: ArrayLike, size: int, what: str) -> Array:
 #: The exported functions' inputs and outputs: name -> (input sizes, output sizes); a
 #: scalar has size 0.
 _SIGNATURES: dict[str, tuple[tuple[int, ...], tuple[int, ...]]] = {
-    "leg_ik": ((3,), (3,)), "leg_fk": ((3,), (3,)),
+    "leg_ik": ((3,), (3, 0)), "leg_fk": ((3,), (3,)),
     "leg_ik_jacobian": ((3,), (9,)), "leg_fk_jacobian": ((3,), (9,)),
     "foot_plan": ((0,), (12, 12, 12)),
     "fpfc_initial_state": ((0,), (N_STATE,)),
@@ -316,7 +334,8 @@ class CompiledFunctions(ControllerFunctions):
         return self._eval(name, _vector(values, 3, name))[0]
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._three("leg_ik", p)
+        lengths, code = self._eval("leg_ik", _vector(p, 3, "leg_ik"))
+        return _checked_ik(lengths, int(code[0]))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self._three("leg_fk", cy)
@@ -362,7 +381,8 @@ class CasadiFunctions(ControllerFunctions):
         return [np.asarray(r, dtype=float).reshape(-1) for r in results]
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self._eval("leg_ik", _vector(p, 3, "leg_ik"))[0]
+        lengths, code = self._eval("leg_ik", _vector(p, 3, "leg_ik"))
+        return _checked_ik(lengths, int(code[0]))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self._eval("leg_fk", _vector(cy, 3, "leg_fk"))[0]
@@ -396,7 +416,8 @@ class ModuleFunctions(ControllerFunctions):
         self.module = module
 
     def leg_ik(self, p: ArrayLike) -> Array:  # noqa: D102
-        return self.module.leg_ik(p)
+        lengths, code = self.module.leg_ik_checked(p)
+        return _checked_ik(np.asarray(lengths, dtype=float), int(np.max(code)))
 
     def leg_fk(self, cy: ArrayLike) -> Array:  # noqa: D102
         return self.module.leg_fk(cy)

@@ -159,6 +159,26 @@ def write_sweep_report(report: SweepReport, out: str | Path) -> list[Path]:
     return [write_generated(folder / name, content) for name, content in report.files.items()]
 
 
+def report_targets(study: Study) -> list[str]:
+    """Every file (relative to the output folder) the report of ``study`` may write.
+
+    The figures and replay designs actually written depend on the results; this is all
+    of them that could be, so that they can be checked before the first run.
+    """
+    names = [REPORT, SUMMARY, METRICS_FIGURE, TERRAIN_FIGURE,
+             *(effect_name(p.path) for p in study.parameters)]
+    return names + [f"{REPLAY}/{spec.run_id}.toml" for spec in study.runs if spec.overrides]
+
+
+def check_report_targets(study: Study, out: str | Path) -> None:
+    """Refuse, before anything runs, a report target in ``out`` quadcrawl did not generate.
+
+    Raises:
+        QuadcrawlError: Such a file exists (or a directory stands where a file would go).
+    """
+    check_writable(Path(out) / name for name in report_targets(study))
+
+
 def effect_name(path: str) -> str:
     """File name of a parameter's effect figure, e.g. ``effect_fpfc_delta1.png``."""
     return "effect_" + re.sub(r"[^A-Za-z0-9]+", "_", path).strip("_") + ".png"
