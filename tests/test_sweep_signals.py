@@ -114,7 +114,8 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
 def test_two_concurrent_resumes_never_duplicate_a_run(tmp_path):
     study = _study(tmp_path, random=8)
     out = tmp_path / "out"
-    run_sweep(study, out, workers=1, runner="synthetic")
+    first = _sweep_process(study, out, "slow_runner")  # the runner the resumes keep
+    assert first.communicate(timeout=120) and first.returncode == 0
     rows = (out / RESULTS).read_text().splitlines(keepends=True)
     (out / RESULTS).write_text("".join(rows[:4]))  # 3 of 16 runs done: resume the rest
     both = [_sweep_process(study, out, "slow_runner", "--resume") for _ in range(2)]
