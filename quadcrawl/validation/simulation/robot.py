@@ -141,10 +141,12 @@ class SimRobot:
                                      physicsClientId=self.client)
 
     # --- per tick ------------------------------------------------------------------------
+    # These calls pass their arguments by position (PyBullet's order, the client id last
+    # after the defaults), which PyBullet parses faster than keywords.
 
     def read_joints(self, angles: Array, torques: Array) -> None:
         """Write joint angles [rad] and last motor torques [N m] into two 16-arrays."""
-        states = pybullet.getJointStates(self.body, self.joints, physicsClientId=self.client)
+        states = pybullet.getJointStates(self.body, self.joints, self.client)
         position, _, _, torque = zip(*states, strict=True)
         angles[:] = position
         torques[:] = torque
@@ -160,7 +162,8 @@ class SimRobot:
         touching = [False, False, False, False]
         body_contact = False
         foot_of = self._foot_of
-        for contact in pybullet.getContactPoints(bodyA=self.body, physicsClientId=self.client):
+        # bodyA, bodyB (any), linkIndexA (any), linkIndexB (any), client
+        for contact in pybullet.getContactPoints(self.body, -1, -2, -2, self.client):
             leg = foot_of.get(contact[3])
             if leg is not None:
                 forces[leg] += contact[9]
@@ -175,7 +178,7 @@ class SimRobot:
 
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Position [m] of the base's centre of mass and orientation (x, y, z, w)."""
-        return pybullet.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        return pybullet.getBasePositionAndOrientation(self.body, self.client)
 
     def apply(self, targets: Any, limits: Any, torques: Any) -> None:
         """Velocity motors with targets [rad/s] and limits [N m], plus explicit torques [N m]."""
@@ -226,7 +229,8 @@ class SimRobot:
                 (1 + :attr:`n_links`, 3), the points of :meth:`mass_centre_of`.
             tips: Receives the four foot tips [m] (:meth:`foot_tips`), shape (4, 3).
         """
-        states = pybullet.getLinkStates(self.body, self._links, physicsClientId=self.client)
+        # no link velocities, no forward kinematics (the states of the last step), client
+        states = pybullet.getLinkStates(self.body, self._links, 0, 0, self.client)
         centres[0] = base
         centres[1:] = [s[0] for s in states]
         tips[:] = [states[link][4] for link in self.tips]
