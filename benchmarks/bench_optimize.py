@@ -15,11 +15,11 @@ import time
 
 from quadcrawl.design import load_design
 from quadcrawl.hydraulics.optimisation import OBJECTIVES, OptimisationError, optimise_design
-from quadcrawl.hydraulics.tables import merit_table
+from quadcrawl.reports.hydraulics_files import merit_table
 
 
 def _tilt(design) -> str:
-    from quadcrawl.validation.simulation import simulate
+    from quadcrawl.validation.simulation.loop import simulate
 
     m = simulate(design, "paper-humps", "fpfc", 38.0).metrics
     return (f"paper-humps FPFC: peak pitch {m['peak_pitch_deg']:.3f} deg, roll "

@@ -10,15 +10,16 @@ import numpy as np
 import pytest
 
 from quadcrawl.cli import main
+from quadcrawl.constants import GRAVITY
 from quadcrawl.design import LEGS, load_design
 from quadcrawl.errors import DesignError
 from quadcrawl.hydraulics.flow import L_MIN_PER_M3_S
-from quadcrawl.hydraulics.loads import GRAVITY, support_forces
 from quadcrawl.hydraulics.sizing import NAMES, size_hydraulics
 from quadcrawl.kinematics.leg import foot_force
 from quadcrawl.output import is_generated
+from quadcrawl.trajectory.design_gait import design_gait
+from quadcrawl.trajectory.loads import support_forces
 from quadcrawl.trajectory.plan import plan_gait
-from quadcrawl.validation.margins import design_gait
 
 RATE = 200.0
 
@@ -112,7 +113,7 @@ def test_quasi_static_forces_match_the_simulated_mean_stance_forces(design, sizi
     (friction closes the loop), which a vertical-reaction model leaves out; their
     quasi-static force is a tenth of the simulated one (documented on the theory page).
     """
-    from quadcrawl.validation.simulation import simulate
+    from quadcrawl.validation.simulation.loop import simulate
 
     result = simulate(design, "flat", "none", 2 * design.gait.period)
     t = result.series["t"]
@@ -213,7 +214,7 @@ def test_command_refuses_to_overwrite_a_foreign_file(tmp_path, capsys):
 
 
 def test_report_has_a_hydraulics_section(design):
-    from quadcrawl.validation.report import Status, run_report
+    from quadcrawl.reports.pipeline import Status, run_report
 
     report = run_report(design, stages=("hydraulics",))
     (stage,) = report.stages

@@ -23,8 +23,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from quadcrawl.design.design import LEGS, Cylinder, Design
+from quadcrawl import schema
+from quadcrawl.design.design import Cylinder, Design
 from quadcrawl.errors import DesignError
+from quadcrawl.schema import Internal, describe, located, table_keys, unknown_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -32,7 +34,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 REFERENCE_SOURCE = "<reference>"
-FPFC_MODES = ("derived", "paper")
 #: Keys a file may give although the reference leaves them out (their default is derived).
 OPTIONAL_KEYS = frozenset(f"cylinders.{name}.max_force" for name in ("up", "dn", "sw"))
 #: Slack [m] of the retracted-length check (float rounding of min + stroke).
@@ -71,16 +72,8 @@ def load_design(path: str | Path | None = None,
 
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse one TOML file, turning I/O and syntax errors into DesignError."""
-    try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise DesignError("file not found", str(path)) from error
-    except OSError as error:
-        raise DesignError(f"cannot read the file ({error.strerror})", str(path)) from error
-    except tomllib.TOMLDecodeError as error:
-        raise DesignError(f"not valid TOML: {error}", str(path)) from error
+    """Parse one TOML file, turning I/O, decoding and syntax errors into DesignError."""
+    return schema.read_toml(path, DesignError)
 
 
 def expand_dotted(values: dict[str, Any], source: str) -> dict[str, Any]:
@@ -104,11 +97,10 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
         if key not in base and dotted in OPTIONAL_KEYS:
             base[key] = copy.deepcopy(value)
         elif key not in base:
-            known = ", ".join(sorted(base))
-            raise DesignError(f"unknown key (expected one of: {known})", source, dotted)
+            raise DesignError(unknown_key(key, sorted(base)), source, dotted)
         if isinstance(base[key], dict):
             if not isinstance(value, dict):
-                raise DesignError(f"expected a table, got {_describe(value)}", source, dotted)
+                raise DesignError(f"expected a table, got {describe(value)}", source, dotted)
             merge(base[key], value, source, dotted + ".")
         else:
             base[key] = copy.deepcopy(value)
@@ -125,15 +117,15 @@ def design_from_dict(data: dict[str, Any], source: str) -> Design:
 
 def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
     if not isinstance(data, dict):
-        raise DesignError(f"expected a table, got {_describe(data)}", source, prefix.rstrip("."))
+        raise DesignError(f"expected a table, got {describe(data)}", source, prefix.rstrip("."))
     hints = typing.get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     expected_keys = set()
     for f in dataclasses.fields(cls):
-        meta = f.metadata
-        if meta.get("check") == "internal":
+        check = f.metadata.get("check")
+        if isinstance(check, Internal):
             continue
-        key = meta.get("toml") or f.name
+        key = f.metadata.get("toml") or f.name
         expected_keys.add(key)
         dotted = prefix + key
         if key not in data:
@@ -142,93 +134,9 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
         if dataclasses.is_dataclass(hint):
             kwargs[f.name] = _build(hint, data[key], source, dotted + ".")
         else:
-            kwargs[f.name] = _convert(data[key], meta, source, dotted)
-    for key in data:
-        if key not in expected_keys:
-            known = ", ".join(sorted(expected_keys))
-            raise DesignError(f"unknown key (expected one of: {known})", source, prefix + key)
+            kwargs[f.name] = located(check, data[key], DesignError, source, dotted)
+    table_keys(data, sorted(expected_keys), DesignError, source, prefix)
     return cls(**kwargs)
-
-
-def _describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
-
-
-def _number(value: Any, source: str, key: str, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(f"expected a number in {unit or 'no unit'}, got {_describe(value)}",
-                          source, key)
-    number = float(value)
-    if not math.isfinite(number):
-        raise DesignError(f"expected a finite number, got {value!r}", source, key)
-    return number
-
-
-def _vector3(value: Any, source: str, key: str, unit: str) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise DesignError(f"expected a list of 3 numbers in {unit}, got {_describe(value)}",
-                          source, key)
-    x, y, z = (_number(v, source, f"{key}[{i}]", unit) for i, v in enumerate(value))
-    return (x, y, z)
-
-
-def _convert(value: Any, meta: Any, source: str, key: str) -> Any:
-    """Check one value against its field metadata and convert it to SI units."""
-    check, unit = meta["check"], meta["unit"]
-    if check == "text":
-        if not isinstance(value, str):
-            raise DesignError(f"expected a string, got {_describe(value)}", source, key)
-        return value
-    if check == "bool":
-        if not isinstance(value, bool):
-            raise DesignError(f"expected true or false, got {_describe(value)}", source, key)
-        return value
-    if check == "sequence":
-        return _sequence(value, source, key)
-    if check == "fpfc_mode":
-        if value not in FPFC_MODES:
-            raise DesignError(f"expected one of {FPFC_MODES}, got {value!r}", source, key)
-        return value
-    if check in ("vector3", "positive_vector3"):
-        vector = _vector3(value, source, key, unit)
-        if check == "positive_vector3" and min(vector) <= 0.0:
-            raise DesignError(f"expected 3 positive numbers in {unit}, got {value!r}",
-                              source, key)
-        return vector
-    number = _number(value, source, key, unit)
-    return _check_number(number, check, unit, source, key)
-
-
-def _check_number(number: float, check: str, unit: str, source: str, key: str) -> float:
-    if check == "positive" and number <= 0.0:
-        raise DesignError(f"expected a positive value in {unit}, got {number!r}", source, key)
-    if check == "nonnegative" and number < 0.0:
-        raise DesignError(f"expected a value >= 0 in {unit}, got {number!r}", source, key)
-    if check == "fraction" and not 0.0 < number <= 1.0:
-        raise DesignError(f"expected a fraction in (0, 1], got {number!r}", source, key)
-    if check == "duty_factor" and not 0.75 <= number < 1.0:
-        raise DesignError(
-            f"expected a duty factor in [0.75, 1) for a crawl (at most one foot in the air), "
-            f"got {number!r}", source, key)
-    if check == "angle":
-        if not -360.0 < number < 360.0:
-            raise DesignError(f"expected an angle in degrees in (-360, 360), got {number!r}",
-                              source, key)
-        return math.radians(number)
-    if check == "positive_angle":
-        if not 0.0 < number < 90.0:
-            raise DesignError(f"expected an angle in degrees in (0, 90), got {number!r}",
-                              source, key)
-        return math.radians(number)
-    return number
-
-
-def _sequence(value: Any, source: str, key: str) -> tuple[str, ...]:
-    if (not isinstance(value, list) or sorted(map(str, value)) != sorted(LEGS)
-            or not all(isinstance(v, str) for v in value)):
-        raise DesignError(
-            f"expected a permutation of {list(LEGS)}, got {value!r}", source, key)
-    return tuple(value)
 
 
 def _default_max_forces(data: dict[str, Any], source: str) -> None:
@@ -247,12 +155,9 @@ def _default_max_forces(data: dict[str, Any], source: str) -> None:
         if not isinstance(hydraulics, dict) or "supply_pressure" not in hydraulics:
             raise DesignError(f"missing key (needed for the default {key}.max_force)",
                               source, "hydraulics.supply_pressure")
-        bore = _number(table["bore"], source, f"{key}.bore", "m")
-        pressure = _number(hydraulics["supply_pressure"], source,
-                           "hydraulics.supply_pressure", "Pa")
-        bore = _check_number(bore, "positive", "m", source, f"{key}.bore")
-        pressure = _check_number(pressure, "positive", "Pa", source,
-                                 "hydraulics.supply_pressure")
+        bore = located(schema.Positive("m"), table["bore"], DesignError, source, f"{key}.bore")
+        pressure = located(schema.Positive("Pa"), hydraulics["supply_pressure"], DesignError,
+                           source, "hydraulics.supply_pressure")
         table["max_force"] = math.pi * bore**2 / 4 * pressure
 
 

@@ -10,18 +10,27 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from typing import Any
 
 from quadcrawl.design.design import Design
 from quadcrawl.output import MARKER
+from quadcrawl.schema import Check, Expect, Internal
 
-_DEGREES = ("angle", "positive_angle")
+
+def _inner(check: Check) -> Check:
+    """The check an :class:`~quadcrawl.schema.Expect` wraps (itself otherwise)."""
+    return _inner(check.check) if isinstance(check, Expect) else check
 
 
-def _value(value: Any, check: str) -> str:
-    if check in _DEGREES:
-        return repr(round(math.degrees(value), 12))
+def _unit(check: Check) -> str:
+    """The unit a value is written in, as its TOML check names it ("" if none)."""
+    return str(getattr(_inner(check), "unit", ""))
+
+
+def _value(value: Any, check: Check | None) -> str:
+    scale = float(getattr(_inner(check), "scale", 1.0)) if check is not None else 1.0
+    if scale != 1.0 and isinstance(value, float):  # stored in SI, written as in TOML (deg)
+        return repr(round(value / scale, 12))
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
@@ -36,18 +45,19 @@ def _lines(obj: Any, prefix: str, notes: dict[str, str]) -> list[str]:
     tables: list[tuple[str, Any]] = []
     for f in dataclasses.fields(obj):
         meta = f.metadata
-        if meta.get("check") == "internal":
+        check = meta.get("check")
+        if isinstance(check, Internal):
             continue
         key = meta.get("toml") or f.name
         value = getattr(obj, f.name)
         if dataclasses.is_dataclass(value):
             tables.append((key, value))
             continue
-        comment = [meta.get("unit", "")] if meta.get("unit") else []
+        comment = [_unit(check)] if check is not None and _unit(check) else []
         if prefix + key in notes:
             comment.append(notes[prefix + key])
         tail = f"   # {'; '.join(comment)}" if comment else ""
-        lines.append(f"{key} = {_value(value, meta.get('check', ''))}{tail}")
+        lines.append(f"{key} = {_value(value, check)}{tail}")
     for key, value in tables:
         lines += ["", f"[{prefix}{key}]"]
         lines += _lines(value, f"{prefix}{key}.", notes)

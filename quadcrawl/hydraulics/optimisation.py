@@ -4,7 +4,7 @@ The decision variables are design keys (:data:`MOUNT_KEYS`, :data:`STROKE_KEYS`,
 :data:`BORE_KEYS`): the mount distances and angles of eqs 9-14, the strokes, and for
 ``peak_flow`` the bores (each rod scaled with its bore). The gait, the masses and the
 link lengths stay, so the foot motion and the quasi-static foot loads
-(:mod:`quadcrawl.hydraulics.loads`) are data; what changes is how the mechanism turns
+(:mod:`quadcrawl.trajectory.loads`) are data; what changes is how the mechanism turns
 them into cylinder lengths, speeds (:math:`\dot{cy} = J v`) and rod forces
 (:math:`f = J^{-T} F`). Both come from the equations of
 :mod:`quadcrawl.kinematics.equations` evaluated with the CasADi backend, the geometry
@@ -572,7 +572,7 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
     out["speeds"] = all(c["speed_ratio"] <= 1 + 1e-6 for c in s.values()) or "speed over a limit"
     report = check_plan(design, plan_gait(design, gait, rate=1000.0))
     out["feasibility"] = True if report.feasible else report.text()
-    from quadcrawl.validation.margins import gait_margins
+    from quadcrawl.validation.margins.plan import gait_margins
 
     margin = float(gait_margins(design, gait).static.min())
     required = design.stability.required_margin if design.stability.sway else 0.0
@@ -607,7 +607,7 @@ def optimise_design(design: Design, objective: str = "peak_force",
             or the optimised design failed its recheck.
     """
     from quadcrawl.design.writer import design_toml
-    from quadcrawl.validation.margins import design_gait
+    from quadcrawl.trajectory.design_gait import design_gait
 
     started = time.perf_counter()
     if objective not in OBJECTIVES:

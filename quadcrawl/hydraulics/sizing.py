@@ -2,7 +2,7 @@
 
 :func:`size_hydraulics` samples one period of the gait the design walks (with its body
 sway: :func:`quadcrawl.validation.margins.design_gait`, the plan ``export`` and
-``simulate`` use), puts the weight on the stance feet (:mod:`quadcrawl.hydraulics.loads`)
+``simulate`` use), puts the weight on the stance feet (:mod:`quadcrawl.trajectory.loads`)
 and sums the oil flow (:mod:`quadcrawl.hydraulics.flow`). The result,
 :class:`HydraulicSizing`, holds the arrays (read-only) and a JSON summary.
 """
@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.hydraulics.flow import (
     L_MIN_PER_M3_S,
@@ -24,8 +25,8 @@ from quadcrawl.hydraulics.flow import (
     envelope_ratio,
     total_flow,
 )
-from quadcrawl.hydraulics.loads import GRAVITY, foot_loads, rod_forces
 from quadcrawl.trajectory.gait import CrawlGait
+from quadcrawl.trajectory.loads import foot_loads, rod_forces
 from quadcrawl.trajectory.plan import GaitPlan, plan_gait
 
 Array = NDArray[np.float64]
@@ -34,7 +35,7 @@ Array = NDArray[np.float64]
 DEFAULT_RATE = 200.0
 #: The cylinders by short name, in array order.
 NAMES: tuple[str, str, str] = ("up", "dn", "sw")
-#: How the load is shared when four feet stand (see :mod:`quadcrawl.hydraulics.loads`).
+#: How the load is shared when four feet stand (see :mod:`quadcrawl.trajectory.loads`).
 DISTRIBUTION = ("vertical reactions only; 3 feet: statically determinate; 4 feet: minimum "
                 "norm (least sum of squares) of the reactions that balance force and moments")
 
@@ -158,7 +159,7 @@ def size_hydraulics(design: Design, gait: CrawlGait | None = None, *,
             feet stand at some sample.
     """
     if gait is None:
-        from quadcrawl.validation.margins import design_gait
+        from quadcrawl.trajectory.design_gait import design_gait
 
         gait = design_gait(design)
     plan = plan_gait(design, gait, rate=rate)
