@@ -79,3 +79,16 @@ def test_gravity_is_defined_once() -> None:
     hits = [str(p.relative_to(ROOT)) for p in PACKAGE.rglob("*.py")
             if any(g in p.read_text() for g in ("9.81", "9.80665"))]
     assert hits == ["quadcrawl/constants.py"]
+
+
+def test_every_public_module_has_an_api_page() -> None:
+    """A new module gets its section in docs/api (the pages follow the layers)."""
+    pages = "".join(p.read_text() for p in (ROOT / "docs" / "api").glob("*.md"))
+    for path in PACKAGE.rglob("*.py"):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__" or any(p.startswith("_") for p in parts[1:]):
+            continue
+        if parts[1] == "cli":
+            continue  # the command line is documented as one module (quadcrawl.cli)
+        name = ".".join(parts)
+        assert f".. automodule:: {name}\n" in pages, f"{name} has no section in docs/api"

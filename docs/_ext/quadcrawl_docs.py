@@ -201,8 +201,8 @@ def swing_figure() -> bytes:
 def figures() -> dict[str, bytes]:
     """Every figure of the documentation, file name -> PNG bytes (reference robot)."""
     from quadcrawl.design import MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE, load_design
+    from quadcrawl.reports import figures as plan_figures  # the module
     from quadcrawl.reports.margins import margins_report
-    from quadcrawl.trajectory import figures as plan_figures  # the module
     from quadcrawl.trajectory.plan import plan_gait
 
     design = load_design()
