@@ -36,6 +36,8 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "MAX_TEXT",
+    "SCALES",
     "Bool",
     "Check",
     "Expect",
@@ -51,6 +53,7 @@ __all__ = [
     "Positive",
     "Text",
     "Vector",
+    "clip",
     "describe",
     "located",
     "read_toml",
@@ -60,6 +63,41 @@ __all__ = [
 
 
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+#: Longest quoted value or key in a message [characters]: an unknown key of 100k characters
+#: is quoted by its start and end, so an error stays one readable line.
+MAX_TEXT = 80
+
+#: The physical scale of each unit a file speaks: ``unit -> (smallest positive, largest
+#: magnitude)``. These are design choices, wide around a hydraulic quadruped of some
+#: hundred kilograms, so that no value can overflow a later product to inf or NaN:
+#: lengths up to 100 m (a robot, a terrain course) and down to 1 um; masses up to 100 t;
+#: inertias up to 1e6 kg m^2; times from 1 ms to an hour (a gait period, a simulated
+#: run); forces up to 10 MN; pressures up to 1 GPa (hydraulics run below 70 MPa); speeds
+#: up to 100 m/s; rates up to 10 kHz; gains up to 1000 m/rad (a fall test uses 400).
+#: A unit not listed has only the finiteness check.
+SCALES: dict[str, tuple[float, float]] = {
+    "m": (1e-6, 100.0),
+    "kg": (1e-6, 1e5),
+    "kg m^2": (1e-9, 1e6),
+    "s": (1e-3, 3600.0),
+    "N": (1e-6, 1e7),
+    "Pa": (1.0, 1e9),
+    "m/s": (1e-6, 100.0),
+    "1/s": (1e-6, 1e4),
+    "m/rad": (1e-6, 1000.0),
+    "deg": (1e-6, 360.0),
+    "no unit": (1e-6, 100.0),
+}
+
+
+def clip(text: str, limit: int = MAX_TEXT) -> str:
+    """``text`` cut in its middle to at most ``limit`` characters (``"abc...xyz"``)."""
+    if len(text) <= limit:
+        return text
+    half = (limit - 3) // 2
+    return f"{text[:half]}...{text[len(text) - half:]}"
 
 
 class Invalid(Exception):  # noqa: N818 - a verdict, caught and re-raised as LocatedError
@@ -87,19 +125,21 @@ def describe(value: Any) -> str:
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, int):
-        return repr(value)
+        digits = repr(value)
+        return digits if len(digits) <= 20 else f"an integer of {len(digits)} digits"
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
+        return clip(json.dumps(value, ensure_ascii=True))
     if isinstance(value, list | tuple):
-        return "[" + ", ".join(describe(v) for v in value) + "]"
+        return clip("[" + ", ".join(describe(v) for v in value[:20]) + "]")
     if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{_key(str(k))} = {describe(v)}" for k, v in value.items()) + "}"
-    return repr(value)
+        items = list(value.items())[:20]
+        return clip("{" + ", ".join(f"{_key(str(k))} = {describe(v)}" for k, v in items) + "}")
+    return clip(repr(value))
 
 
 def _key(name: str) -> str:
     """A TOML key: bare if it can be, else quoted."""
-    return name if _BARE.fullmatch(name) else json.dumps(name, ensure_ascii=False)
+    return clip(name if _BARE.fullmatch(name) else json.dumps(name, ensure_ascii=True))
 
 
 def _is_number(value: Any) -> bool:
@@ -129,12 +169,26 @@ class Internal(Check):
 
 @dataclass(frozen=True)
 class Text(Check):
-    """A string."""
+    """A string without control characters (a NUL would reach C libraries such as urdfdom).
+
+    Attributes:
+        longest: Most characters allowed.
+    """
+
+    longest: int = 1000
 
     def __call__(self, value: Any) -> str:
         """The string itself."""
         if not isinstance(value, str):
             raise Invalid(f"expected a string, got {describe(value)}")
+        control = _CONTROL.search(value)
+        if control:
+            raise Invalid(f"expected a string without control characters, got "
+                          f"{describe(value)} (character {ord(control.group()):#04x} at "
+                          f"{control.start()})")
+        if len(value) > self.longest:
+            raise Invalid(f"expected a string of at most {self.longest} characters, got "
+                          f"{len(value)}")
         return value
 
 
@@ -194,9 +248,26 @@ def _finite(value: Any, unit: str) -> float:
     """A finite number as a float, or Invalid naming ``unit``."""
     if not _is_number(value):
         raise Invalid(f"expected a number in {unit or 'no unit'}, got {describe(value)}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise Invalid(f"expected a finite number, got {describe(value)}") from None
     if not math.isfinite(number):
         raise Invalid(f"expected a finite number, got {describe(value)}")
+    return number
+
+
+def _scaled(number: float, unit: str, positive: bool) -> float:
+    """``number`` if within :data:`SCALES` of ``unit``, else Invalid naming the range."""
+    if unit not in SCALES:
+        return number
+    smallest, largest = SCALES[unit]
+    if positive and not smallest <= number <= largest:
+        raise Invalid(f"expected a positive value in {unit} in [{_bound(smallest)}, "
+                      f"{_bound(largest)}], got {describe(number)}")
+    if abs(number) > largest:
+        raise Invalid(f"expected a value in {unit} in [{_bound(-largest)}, {_bound(largest)}], "
+                      f"got {describe(number)}")
     return number
 
 
@@ -235,8 +306,8 @@ class Number(Check):
         return self.bounded(_finite(value, self.unit))
 
     def bounded(self, number: float) -> float:
-        """Check the finite ``number`` against the bounds (none here) and convert it."""
-        return number
+        """Check the finite ``number`` against the unit's scale (:data:`SCALES`)."""
+        return _scaled(number, self.unit, positive=False)
 
 
 @dataclass(frozen=True)
@@ -247,7 +318,7 @@ class Positive(Number):
         """The number, if positive."""
         if number <= 0.0:
             raise Invalid(f"expected a positive value in {self.unit}, got {describe(number)}")
-        return number
+        return _scaled(number, self.unit, positive=True)
 
 
 @dataclass(frozen=True)
@@ -258,7 +329,7 @@ class NonNegative(Number):
         """The number, if not negative."""
         if number < 0.0:
             raise Invalid(f"expected a value >= 0 in {self.unit}, got {describe(number)}")
-        return number
+        return _scaled(number, self.unit, positive=False)
 
 
 @dataclass(frozen=True)
@@ -318,7 +389,7 @@ class Vector(Check):
         if not isinstance(value, list) or len(value) != self.size:
             raise Invalid(f"expected a list of {self.size} numbers in {self.unit}, got "
                           f"{describe(value)}")
-        element = Number(self.unit)
+        element = Positive(self.unit) if self.positive else Number(self.unit)
         numbers = []
         for i, item in enumerate(value):
             try:
@@ -364,7 +435,7 @@ def located(check: Check, value: Any, error: Callable[..., LocatedError], source
 def unknown_key(key: str, known: Iterable[str]) -> str:
     """The message for an unknown key: a close match if any, and the keys expected."""
     names = list(known)
-    close = difflib.get_close_matches(key, names, n=1)
+    close = difflib.get_close_matches(key, names, n=1) if len(key) <= 4 * MAX_TEXT else []
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return f"unknown key{hint} (expected one of: {', '.join(names)})"
 
@@ -378,7 +449,7 @@ def table_keys(table: Mapping[str, Any], known: Iterable[str], error: Callable[.
     names = list(known)
     for key in table:
         if key not in names:
-            raise error(unknown_key(key, names), source, prefix + key)
+            raise error(unknown_key(key, names), source, prefix + _key(str(key)))
     for key in required:
         if key not in table:
             raise error("missing key", source, prefix + key)

@@ -30,7 +30,7 @@ from quadcrawl.export import codegen, library
 from quadcrawl.export.compiler import CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.kinematics import forward_kinematics, ik_jacobian, inverse_kinematics
 from quadcrawl.kinematics.leg import fk_jacobian
-from quadcrawl.output import MARKER
+from quadcrawl.output import MANIFEST, MARKER
 from quadcrawl.trajectory.gait import CrawlGait
 
 GOLDEN = Path(__file__).parent / "golden" / "export"
@@ -406,7 +406,7 @@ def test_export_command_writes_everything_and_compiles(tmp_path, capsys, design)
     out = tmp_path / "generated"
     assert cli.main(["export", "--out", str(out), "--compile"]) == 0
     names = {p.name for p in out.iterdir()}
-    assert names == {f.name for f in library.export_files(design)} | {"libquadcrawl.so"}
+    assert names == {f.name for f in library.export_files(design)} | {"libquadcrawl.so", MANIFEST}
     functions = library.load_library(out / "libquadcrawl.so", codegen.design_digest(design))
     assert np.isfinite(functions.fpfc_step(functions.fpfc_initial_state(0.0),
                                            np.zeros(len(INPUT_NAMES)) + 0.3)[1]).all()

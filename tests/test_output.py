@@ -4,7 +4,7 @@ import pytest
 
 from quadcrawl.cli.common import flag_message
 from quadcrawl.errors import QuadcrawlError, SimulationError
-from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.output import MANIFEST, MARKER, check_writable, is_generated, record, write_generated
 
 
 def test_check_writable_refuses_foreign_files_and_folders(tmp_path):
@@ -20,12 +20,21 @@ def test_check_writable_refuses_foreign_files_and_folders(tmp_path):
         check_writable([tmp_path / "figures"], SimulationError)
 
 
-def test_a_library_is_recognised_by_a_marker_anywhere(tmp_path):
+def test_a_marker_is_not_enough_only_the_manifest_and_its_hash(tmp_path):
     library = tmp_path / "libquadcrawl.so"
-    library.write_bytes(b"\0" * 4096 + MARKER.encode())
-    with pytest.raises(QuadcrawlError):
+    library.write_bytes(b"\0" * 4096 + MARKER.encode())  # a user's file quoting the marker
+    with pytest.raises(QuadcrawlError, match=r"libquadcrawl\.so: exists and was not generated"):
         check_writable([library])
-    check_writable([library], anywhere=True)
+    with pytest.raises(QuadcrawlError):
+        check_writable([library], anywhere=True)  # no substring search anywhere, either
+    record(library, "export --compile")  # the compiler's output, listed with its hash
+    assert is_generated(library)
+    ours = write_generated(tmp_path / "notes.md", f"<!-- {MARKER} -->\n")
+    assert is_generated(ours)
+    ours.write_text(f"<!-- {MARKER} -->\nmy edits\n")  # edited by the user: theirs now
+    assert not is_generated(ours)
+    (tmp_path / MANIFEST).write_text("{torn")  # a manifest cut mid-line lists nothing
+    assert not is_generated(library)
 
 
 def test_the_library_names_parameters_and_the_cli_its_flags(tmp_path):

@@ -423,7 +423,8 @@ def test_cli_reports_bad_input(tmp_path, capsys):
     bad.write_text("[[hump]]\nx = 1\ny = 0\nheight = -1\nlength = 0.3\nwidth = 0.3\n")
     code = cli.main(["simulate", "--terrain", str(bad), "--out", str(tmp_path / "o")])
     assert code == 2
-    assert "hump[0].height: expected a positive number in m, got -1" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "hump[0].height: expected a positive number in m up to 20, got -1" in err
     with pytest.raises(SystemExit):
         cli.main(["simulate", "--controller", "pid", "--out", str(tmp_path / "o")])
 

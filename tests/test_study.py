@@ -118,7 +118,8 @@ BAD = [
     ({"parameters": {"payload.mass": 150.0}}, "parameters.payload.mass", "one-value grid"),
     ({"parameters": {"gait.step_height": [0.5]}}, "parameters.gait.step_height",
      "not reachable"),
-    ({"parameters": {"payload.mass": {"uniform": [0, 1]}}, "samples": 0}, "samples", ">= 1"),
+    ({"parameters": {"payload.mass": {"uniform": [0, 1]}}, "samples": 0}, "samples",
+     "in [1, 100000]"),
     ({"samples": 3}, "samples", "no parameter is drawn"),
     ({"metrics": ["peak_pich_deg"]}, "metrics", "peak_pitch_deg"),
     ({"metrics": []}, "metrics", "non-empty"),
@@ -126,7 +127,7 @@ BAD = [
     ({"controllers": ["fpfc", "fpfc"]}, "controllers", "twice"),
     ({"terrain": "humps"}, "terrain", "paper-humps"),
     ({"terrain": []}, "terrain", "at least one"),
-    ({"terrain": {"random": 0}}, "terrain.random", ">= 1"),
+    ({"terrain": {"random": 0}}, "terrain.random", "in [1, 100000]"),
     ({"terrain": {"hills": 3}}, "terrain", "random = 20"),
     ({"terrain": ["flat", "flat"]}, "terrain", "twice"),
     ({"terrain": "missing.toml"}, "terrain", "cannot read"),
@@ -134,7 +135,7 @@ BAD = [
     ({"durations": 3}, "durations", "duration_s"),
     ({"duration_s": -1.0}, "duration_s", "positive"),
     ({"tilt_limit_deg": 0}, "tilt_limit_deg", "positive"),
-    ({"seed": -1}, "seed", ">= 0"),
+    ({"seed": -1}, "seed", "in [0, 4294967295]"),
 ]
 
 

@@ -144,7 +144,7 @@ def test_valid_file_and_the_example(tmp_path):
 
 @pytest.mark.parametrize(("change", "message"), [
     (("height = 0.04", "height = -1"),
-     r"hump\[1\]\.height: expected a positive number in m, got -1"),
+     r"hump\[1\]\.height: expected a positive number in m up to 20, got -1"),
     (("depth = 0.05", 'depth = "deep"'), r"hole\[0\]\.depth: expected a positive number in m"),
     (('shape = "box"', 'shape = "cone"'), r"hump\[0\]\.shape: expected one of \['box', 'bump'\]"),
     (("width = 0.45\n[[hole]]", "width = 0.45\nradius = 2\n[[hole]]"),

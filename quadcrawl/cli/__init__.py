@@ -37,6 +37,15 @@ COMMANDS: dict[str, str] = {
 }
 
 EXIT_USAGE = 2
+#: Longest error line printed [characters]: a message quoting a huge input is cut.
+MAX_LINE = 400
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line of at most :data:`MAX_LINE` characters."""
+    from quadcrawl.schema import clip
+
+    return clip(" ".join(message.split()), MAX_LINE)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,7 +53,8 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on stderr; exit with 2."""
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        self.exit(EXIT_USAGE,
+                  one_line(f"{self.prog}: error: {message} (see '{self.prog} --help')") + "\n")
 
 
 def _module_name(command: str) -> str:
@@ -77,7 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadcrawlError as error:
         from quadcrawl.cli.common import flag_message
 
-        print(f"quadcrawl {args.command}: error: {flag_message(str(error))}", file=sys.stderr)
+        print(one_line(f"quadcrawl {args.command}: error: {flag_message(str(error))}"),
+              file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM where a command maps it here
         reason = f" ({error})" if str(error) else ""

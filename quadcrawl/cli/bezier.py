@@ -11,20 +11,20 @@ import argparse
 import math
 from typing import Any
 
-from quadcrawl.cli.common import add_json_argument, print_json
+from quadcrawl.cli.common import DURATION, LENGTH, add_json_argument, print_json
 from quadcrawl.errors import TrajectoryError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl bezier``."""
-    parser.add_argument("--start", type=float, required=True, metavar="M",
+    parser.add_argument("--start", type=LENGTH, required=True, metavar="M",
                         help="lift-off position X0 or Z0 [m]")
     step = parser.add_mutually_exclusive_group(required=True)
-    step.add_argument("--delta", type=float, metavar="M",
+    step.add_argument("--delta", type=LENGTH, metavar="M",
                       help="step length dX [m]: one quintic at rest at both ends (eq 31)")
-    step.add_argument("--height", type=float, metavar="M",
+    step.add_argument("--height", type=LENGTH, metavar="M",
                       help="step height dZ [m]: two quintics joined at the apex (eq 36)")
-    parser.add_argument("--duration", type=float, required=True, metavar="S",
+    parser.add_argument("--duration", type=DURATION, required=True, metavar="S",
                         help="swing duration tau [s] (the paper's 0.15 T = 0.0975 s)")
     add_json_argument(parser)
 

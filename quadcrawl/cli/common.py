@@ -13,6 +13,7 @@ from typing import Any
 
 from quadcrawl.design import LEGS, MCGHEE_FRANK_SEQUENCE, PAPER_SEQUENCE, Design, load_design
 from quadcrawl.errors import QuadcrawlError
+from quadcrawl.schema import SCALES, clip
 
 #: Library parameters -> the flags that set them. A library message names a parameter in
 #: backticks, alone (`out`) or with its value (`workers=0`, `resume=True`).
@@ -63,9 +64,9 @@ def finite_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, got {clip(text)!r}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {clip(text)!r}")
     return value
 
 
@@ -75,22 +76,59 @@ def positive_float(what: str) -> Callable[[str], float]:
     def parse(text: str) -> float:
         value = finite_float(text)
         if value <= 0:
-            raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a positive {what}, got {clip(text)!r}")
         return value
 
     return parse
 
 
-def integer_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: a whole number >= ``minimum``."""
+def bounded_float(what: str, low: float, high: float, note: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite float in ``[low, high]``.
+
+    Args:
+        what: The quantity and its unit, e.g. ``"duration [s]"``.
+        low: Smallest value allowed.
+        high: Largest value allowed.
+        note: Why the bounds, said after them, e.g. ``"(the sample budget)"``.
+    """
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if not low <= value <= high:
+            extra = f" {note}" if note else ""
+            raise argparse.ArgumentTypeError(
+                f"expected a {what} in [{low:g}, {high:g}]{extra}, got {clip(text)!r}")
+        return value
+
+    return parse
+
+
+#: Bounds of the command line's numbers, the same scale as the files' (schema.SCALES):
+#: a foot or cylinder coordinate within 100 m, a duration from 1 ms to an hour.
+LENGTH = bounded_float("length [m]", -SCALES["m"][1], SCALES["m"][1])
+DURATION = bounded_float("duration [s]", *SCALES["s"])
+#: A plan's sampling rate: 10 kHz at most, ten times a hydraulic servo loop, which keeps
+#: a plan of one 4 s cycle at 40 000 samples (the budget of trajectory.plan.sample_times).
+RATE = bounded_float("rate [Hz]", 1.0, 10_000.0)
+#: The margins sample the sway optimiser's plan: 1 kHz takes about 25 s.
+MARGINS_RATE = bounded_float("rate [Hz]", 1.0, 1000.0, "(1 kHz takes about 25 s)")
+#: Plan cycles: 100 at most (a plan of 100 cycles at 1 kHz is 400 000 samples).
+CYCLES = bounded_float("number of cycles", 1e-3, 100.0)
+
+
+def integer_at_least(minimum: int, maximum: int = 10**9) -> Callable[[str], int]:
+    """An argparse type: a whole number in ``[minimum, maximum]``."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected a whole number, got "
+                                             f"{clip(text)!r}") from None
+        if not minimum <= value <= maximum:
+            shown = value if abs(value) < 10**20 else clip(text, 24)
+            raise argparse.ArgumentTypeError(f"expected a whole number in [{minimum}, "
+                                             f"{maximum}], got {shown}")
         return value
 
     return parse
@@ -107,16 +145,24 @@ def leg_sequence(text: str) -> tuple[str, ...]:
     if sorted(legs) != sorted(LEGS):
         raise argparse.ArgumentTypeError(
             f"expected 'paper', 'mcghee-frank' or a comma-separated permutation of "
-            f"{','.join(LEGS)}, got {text!r}")
+            f"{','.join(LEGS)}, got {clip(text)!r}")
     return legs
 
 
 def output_dir(path: str) -> Path:
-    """Create (if needed) and return an output folder; refuse a path that is a file."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise QuadcrawlError(f"--out {path}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    """Create (if needed) and return an output folder; refuse one that cannot be written.
+
+    Refused before any work: an empty path, a file, a path under a file, a name too long,
+    a read-only folder (:func:`quadcrawl.output.check_folder`).
+    """
+    from quadcrawl.output import check_folder
+
+    out = check_folder(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise QuadcrawlError(f"--out {clip(path)}: cannot create the folder "
+                             f"({error.strerror})") from error
     return out
 
 

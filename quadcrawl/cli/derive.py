@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 from pathlib import Path
 
 from quadcrawl.cli.common import (
@@ -29,17 +30,21 @@ OUTPUTS = ("equations.md", "equations.tex", "equations.json", "workspace.json")
 def run(args: argparse.Namespace) -> int:
     """Write equations.md, equations.tex, equations.json and workspace.json to --out."""
     from quadcrawl.kinematics.workspace import workspace_summary
-    from quadcrawl.output import check_writable, write_generated, write_json
+    from quadcrawl.output import MARKER, check_writable, write_files
 
     design = design_of(args)
     out: Path = output_dir(args.out)
     check_writable(out / name for name in OUTPUTS)
     entries = all_equations()
-    write_generated(out / "equations.md", markdown(entries))
-    write_generated(out / "equations.tex", latex(entries))
-    write_json(out / "equations.json",
-               {"equations": [dataclasses.asdict(e) for e in entries]}, "quadcrawl derive")
-    write_json(out / "workspace.json", workspace_summary(design), "quadcrawl derive")
+
+    def body(data: dict[str, object]) -> str:
+        return json.dumps({"generated_by": f"{MARKER} (quadcrawl derive)", **data}, indent=2,
+                          allow_nan=False) + "\n"
+
+    write_files(out, {"equations.md": markdown(entries), "equations.tex": latex(entries),
+                      "equations.json": body({"equations": [dataclasses.asdict(e)
+                                                            for e in entries]}),
+                      "workspace.json": body(workspace_summary(design))}, "derive")
     if args.json:
         print_json({"command": "derive", "out": str(out), "files": list(OUTPUTS),
                     "equations": len(entries)})

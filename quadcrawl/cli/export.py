@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from quadcrawl.cli.common import add_design_argument, add_json_argument, design_of
 
@@ -23,9 +24,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
     from quadcrawl.cli.common import print_json
-    from quadcrawl.export.library import build_library, export_files, write_files
+    from quadcrawl.export.library import LIBRARY_NAME, build_library, export_files, write_files
+    from quadcrawl.output import check_writable
     from quadcrawl.trajectory.design_gait import design_gait
 
+    if args.compile:  # refused before the sources are generated, not after
+        check_writable([Path(args.out) / LIBRARY_NAME], verb="built")
     design = design_of(args)
     paths = write_files(export_files(design, gait=design_gait(design)), args.out)
     if args.compile:

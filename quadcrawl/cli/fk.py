@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 
 from quadcrawl.cli.common import (
+    LENGTH,
     add_design_argument,
     add_json_argument,
     design_of,
-    finite_float,
     print_json,
 )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl fk``."""
-    parser.add_argument("--cylinders", nargs=3, type=finite_float, required=True,
+    parser.add_argument("--cylinders", nargs=3, type=LENGTH, required=True,
                         metavar=("UP", "DN", "SW"), help="cylinder lengths [m]")
     add_design_argument(parser)
     add_json_argument(parser)

@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 
 from quadcrawl.cli.common import (
+    RATE,
     add_design_argument,
     add_json_argument,
     design_of,
     output_dir,
-    positive_float,
     print_json,
 )
 
@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl hydraulics``."""
     add_design_argument(parser)
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    parser.add_argument("--rate", type=positive_float("rate [Hz]"), default=200.0,
+    parser.add_argument("--rate", type=RATE, default=200.0,
                         metavar="HZ", help="sampling rate over the period [Hz] (default 200)")
     parser.add_argument("--no-figures", action="store_true", help="leave out the PNG figures")
     add_json_argument(parser)
@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Size the hydraulics, write the report, print the summary."""
     from quadcrawl.hydraulics.sizing import size_hydraulics
-    from quadcrawl.output import check_writable, write_generated
+    from quadcrawl.output import check_writable, write_files
     from quadcrawl.reports.hydraulics_files import sizing_files
 
     design = design_of(args)
@@ -45,8 +45,7 @@ def run(args: argparse.Namespace) -> int:
                                                ["flow.png", "force_stroke.png"])])
     sizing = size_hydraulics(design, rate=args.rate)
     files = sizing_files(sizing, figures=not args.no_figures)
-    for name, content in files.items():
-        write_generated(out / name, content)
+    write_files(out, files, "hydraulics")
     summary = sizing.summary()
     if args.json:
         print_json(summary)

@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 
 from quadcrawl.cli.common import (
+    LENGTH,
     add_design_argument,
     add_json_argument,
     design_of,
-    finite_float,
     print_json,
 )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl ik``."""
-    parser.add_argument("--foot", nargs=3, type=finite_float, required=True,
+    parser.add_argument("--foot", nargs=3, type=LENGTH, required=True,
                         metavar=("X", "Y", "Z"),
                         help="foot tip in the paper's leg frame [m]: origin at the hip, "
                              "x forward, z toward the ground, y to the right")

@@ -17,12 +17,12 @@ from __future__ import annotations
 import argparse
 
 from quadcrawl.cli.common import (
+    MARGINS_RATE,
     add_design_argument,
     add_json_argument,
     design_of,
     leg_sequence,
     output_dir,
-    positive_float,
     print_json,
 )
 
@@ -39,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sway.add_argument("--no-sway", dest="sway", action="store_false",
                       help="keep the body on its nominal path")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    parser.add_argument("--rate", type=positive_float("rate [Hz]"), default=100.0, metavar="HZ",
+    parser.add_argument("--rate", type=MARGINS_RATE, default=100.0, metavar="HZ",
                         help="sampling rate of the margins [Hz] (default 100)")
     parser.add_argument("--zmp", action="store_true",
                         help="with --sway: keep the margin for the cart-table ZMP (dynamic) "

@@ -18,10 +18,10 @@ import argparse
 from quadcrawl.cli.common import (
     add_design_argument,
     add_json_argument,
+    bounded_float,
     design_of,
     integer_at_least,
     output_dir,
-    positive_float,
     print_json,
 )
 
@@ -45,9 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"comma-separated design keys or groups ({', '.join(GROUPS)}), "
                              "e.g. leg.D_h,strokes (default: mounts and strokes, and bores "
                              "for peak_flow)")
-    parser.add_argument("--starts", type=integer_at_least(1), default=3, metavar="N",
+    parser.add_argument("--starts", type=integer_at_least(1, 100), default=3, metavar="N",
                         help="IPOPT starts (default 3)")
-    parser.add_argument("--headroom", type=positive_float("force headroom"), default=3.0,
+    parser.add_argument("--headroom", type=bounded_float("force headroom", 1.0, 100.0),
+                        default=3.0,
                         metavar="K", help="quasi-static rod forces stay below max_force / K "
                                           "(default 3: room for transients and corrections)")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -58,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Optimise, recheck, write the design and the report."""
     from quadcrawl.hydraulics.optimisation import optimise_design
-    from quadcrawl.output import check_writable, write_generated
+    from quadcrawl.output import check_writable, write_files
     from quadcrawl.reports.hydraulics_files import optimisation_files
 
     design = design_of(args)
@@ -69,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
                              headroom=args.headroom)
     design_file = str(out / "optimized.toml")
     files = optimisation_files(result, design_file, figures=not args.no_figures)
-    for name, content in files.items():
-        write_generated(out / name, content)
+    write_files(out, files, "optimize")
     if args.json:
         print_json({**result.summary(), "design_file": design_file})
     else:

@@ -19,11 +19,11 @@ import sys
 import time
 
 from quadcrawl.cli.common import (
+    DURATION,
     add_design_argument,
     add_json_argument,
     design_of,
     output_dir,
-    positive_float,
     print_json,
 )
 
@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_design_argument(parser)
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output folder (index.html, report.md, report.json, ...)")
-    parser.add_argument("--duration", type=positive_float("duration [s]"), metavar="S",
+    parser.add_argument("--duration", type=DURATION, metavar="S",
                         default=None,
                         help="simulated time of each two-hump run [s] (default: long enough "
                              "to cross both humps)")

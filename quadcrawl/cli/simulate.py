@@ -15,12 +15,12 @@ import argparse
 import time
 
 from quadcrawl.cli.common import (
+    DURATION,
     add_design_argument,
     add_json_argument,
     design_of,
     integer_at_least,
     output_dir,
-    positive_float,
     print_json,
 )
 from quadcrawl.cli.progress import Progress
@@ -61,12 +61,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="LIST", help="comma-separated controllers: none, fpfc, "
                                              "contact, attitude, or both (= none,fpfc; "
                                              "default)")
-    parser.add_argument("--duration", type=positive_float("duration [s]"),
+    parser.add_argument("--duration", type=DURATION,
                         default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated time per run [s] (default {DEFAULT_DURATION:g})")
-    parser.add_argument("--seed", type=integer_at_least(0), default=None, metavar="N",
+    parser.add_argument("--seed", type=integer_at_least(0, 2**32 - 1), default=None, metavar="N",
                         help="seed of the rough and random terrains (default 0)")
-    parser.add_argument("--frames", type=integer_at_least(0), default=DEFAULT_FRAMES, metavar="N",
+    parser.add_argument("--frames", type=integer_at_least(0, 10_000), default=DEFAULT_FRAMES,
+                        metavar="N",
                         help=f"rendered frames per run (default {DEFAULT_FRAMES}; 0: none)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_json_argument(parser)

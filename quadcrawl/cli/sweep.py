@@ -39,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output folder (results.csv, runs/, report.md, figures); "
                              "required unless --check")
-    parser.add_argument("--workers", type=integer_at_least(1), metavar="N", default=None,
+    parser.add_argument("--workers", type=integer_at_least(1, 1024), metavar="N", default=None,
                         help="local worker processes (default: the usable cores)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "
@@ -65,6 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) the sweep, then write its report."""
     from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.output import check_folder
     from quadcrawl.reports.sweep import check_report_targets
     from quadcrawl.studies.spec import load_study
     from quadcrawl.studies.sweep import check_scheduler_address, run_sweep
@@ -80,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         return _check(study, args.json)
     if args.out is None:
         raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
+    check_folder(args.out)
     if not args.no_report:
         check_report_targets(study, args.out)
     printer = _Progress(sys.stderr)

@@ -24,6 +24,10 @@ import dataclasses
 from pathlib import Path
 
 from quadcrawl.cli.common import (
+    CYCLES,
+    DURATION,
+    LENGTH,
+    RATE,
     add_design_argument,
     add_json_argument,
     design_of,
@@ -45,20 +49,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl trajectory``."""
     add_design_argument(parser)
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    parser.add_argument("--rate", type=finite_float, default=1000.0, metavar="HZ",
+    parser.add_argument("--rate", type=RATE, default=1000.0, metavar="HZ",
                         help="sampling rate of the plan [Hz] (default 1000)")
-    parser.add_argument("--cycles", type=finite_float, default=1.0, metavar="N",
+    parser.add_argument("--cycles", type=CYCLES, default=1.0, metavar="N",
                         help="plan duration in gait cycles (default 1)")
     parser.add_argument("--paper", action="store_true",
                         help="the paper's gait: LF,LB,RF,RB, T = 0.65 s, duty 0.85, step "
                              "0.33 m, height 0.2 m (options below still override)")
     parser.add_argument("--sequence", type=leg_sequence, metavar="ORDER",
                         help="swing order: 'paper', 'mcghee-frank' or e.g. LF,RB,RF,LB")
-    parser.add_argument("--period", type=finite_float, metavar="S", help="cycle period [s]")
+    parser.add_argument("--period", type=DURATION, metavar="S", help="cycle period [s]")
     parser.add_argument("--duty-factor", type=finite_float, metavar="B", help="duty factor")
-    parser.add_argument("--step-length", type=finite_float, metavar="M",
+    parser.add_argument("--step-length", type=LENGTH, metavar="M",
                         help="stride per swing [m]")
-    parser.add_argument("--step-height", type=finite_float, metavar="M",
+    parser.add_argument("--step-height", type=LENGTH, metavar="M",
                         help="swing height [m]")
     parser.add_argument("--no-sway", action="store_true",
                         help="keep the body on its nominal path (default: the design's "
@@ -94,7 +98,7 @@ def _check_targets(out: Path, names: list[str]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, write the files, print the verdict; exit 0 if feasible, 1 if not."""
-    from quadcrawl.output import MARKER, write_generated
+    from quadcrawl.output import MARKER, write_files
     from quadcrawl.trajectory.feasibility import check_plan
     from quadcrawl.trajectory.gait import CrawlGait
     from quadcrawl.trajectory.plan import plan_motion, with_cylinders
@@ -125,8 +129,7 @@ def run(args: argparse.Namespace) -> int:
         files.update(figures(plan, design))
     out = output_dir(args.out)
     _check_targets(out, list(files))
-    for name, content in files.items():
-        write_generated(out / name, content)
+    write_files(out, files, "trajectory")
     if args.json:
         print_json({"command": "trajectory", "out": str(out), "files": list(files),
                     "feasible": report.feasible, "title": report.title, "body_sway": sway,

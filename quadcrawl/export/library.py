@@ -50,7 +50,8 @@ from quadcrawl.export.codegen import (
 from quadcrawl.export.compiler import CFLAGS, CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.export.python_module import MODULE_NAME, generated_module, load_module
 from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
-from quadcrawl.output import check_writable, write_generated
+from quadcrawl.output import check_writable, record
+from quadcrawl.output import write_files as write_outputs
 from quadcrawl.trajectory.gait import CrawlGait
 
 Array = NDArray[np.float64]
@@ -101,10 +102,9 @@ def write_files(files: Sequence[SourceFile], directory: str | Path) -> list[Path
     folder = Path(directory)
     if folder.exists() and not folder.is_dir():
         raise ExportError(f"{folder}: exists and is not a directory")
-    folder.mkdir(parents=True, exist_ok=True)
-    targets = [inside(folder, f.name) for f in files]
-    check_writable(targets)
-    return [write_generated(target, f.text) for target, f in zip(targets, files, strict=True)]
+    for f in files:
+        inside(folder, f.name)
+    return write_outputs(folder, {f.name: f.text for f in files}, "export")
 
 
 def build_library(directory: str | Path, compiler: str | None = None) -> Path:
@@ -120,14 +120,14 @@ def build_library(directory: str | Path, compiler: str | None = None) -> Path:
         raise ExportError(f"cannot compile: missing {', '.join(missing)} (run quadcrawl "
                           "export first)")
     output = inside(folder, LIBRARY_NAME)
-    check_writable([output], anywhere=True, verb="built")
+    check_writable([output], verb="built")
     partial = folder / f".{LIBRARY_NAME}.tmp{os.getpid()}"
     try:
         compile_shared(sources, partial, compiler)
         partial.replace(output)
     finally:
         partial.unlink(missing_ok=True)
-    return output
+    return record(output, "export --compile")
 
 
 # --- Function sets --------------------------------------------------------------------

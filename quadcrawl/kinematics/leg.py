@@ -77,10 +77,11 @@ def _run(steps: Sequence[Any], leg: LegGeometry, names: Sequence[str], points: A
          before: Sequence[Condition], after: Sequence[Condition]) -> dict[str, Any]:
     flat = points.reshape(-1, 3)
     known = {**leg.as_dict(), **{n: flat[:, i] for i, n in enumerate(names)}}
-    _check(before, known)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    # A huge input overflows to inf, which the conditions then refuse: no warning first.
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        _check(before, known)
         values = evaluate(steps, NUMPY, known)
-    _check(after, values)
+        _check(after, values)
     return values
 
 

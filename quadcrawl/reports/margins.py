@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.design.design import LEGS, Design
-from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.output import MARKER, check_writable, write_files
 from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.trajectory.design_gait import SwayResult, plan_sway
 from quadcrawl.trajectory.gait import CrawlGait
@@ -427,7 +427,7 @@ def write_margins_report(report: MarginsReport, out: str | Path) -> list[Path]:
     """
     folder = Path(out)
     check_targets(folder, list(report.files))
-    return [write_generated(folder / name, content) for name, content in report.files.items()]
+    return write_files(folder, report.files, "margins")
 
 
 def study_figure(study: SequenceStudy, required_margin: float | None = None) -> bytes:

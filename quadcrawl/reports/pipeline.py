@@ -44,7 +44,7 @@ import numpy as np
 
 from quadcrawl.design.design import Design
 from quadcrawl.errors import QuadcrawlError
-from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.output import MARKER, check_writable, write_files
 from quadcrawl.reports.check_stages import (
     CONTROLLERS,
     PAPER_PEAKS_DEG,
@@ -303,4 +303,4 @@ def write_report(report: Report, out: str | Path) -> list[Path]:
     folder = Path(out)
     files = report.files()
     check_targets(folder, list(files))
-    return [write_generated(folder / name, content) for name, content in files.items()]
+    return write_files(folder, files, "report")

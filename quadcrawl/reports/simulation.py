@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.errors import SimulationError
-from quadcrawl.output import MARKER, write_generated
+from quadcrawl.output import MARKER, write_files
 from quadcrawl.reports.figures import png_bytes
 from quadcrawl.validation.simulation.loop import METRIC_KEYS, SimulationResult, frame_scale
 
@@ -193,4 +193,4 @@ def write_report(files: Mapping[str, str | bytes], folder: str | Path) -> list[P
 
     root = Path(folder)
     check_writable((root / name for name in files), SimulationError)
-    return [write_generated(root / name, content) for name, content in files.items()]
+    return write_files(root, files, "simulate", SimulationError)

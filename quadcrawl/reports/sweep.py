@@ -32,7 +32,7 @@ import numpy as np
 
 from quadcrawl.design.loader import expand_dotted, read_toml
 from quadcrawl.errors import QuadcrawlError
-from quadcrawl.output import MARKER, check_writable, write_generated
+from quadcrawl.output import MARKER, check_writable, write_files
 from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep import MEASURED_RUNNERS, RESULTS, read_results
@@ -156,7 +156,7 @@ def write_sweep_report(report: SweepReport, out: str | Path) -> list[Path]:
     """
     folder = Path(out)
     check_writable(folder / name for name in report.files)
-    return [write_generated(folder / name, content) for name, content in report.files.items()]
+    return write_files(folder, report.files, "sweep report")
 
 
 def report_targets(study: Study) -> list[str]:

@@ -59,7 +59,7 @@ from quadcrawl.design import load_design
 from quadcrawl.errors import DesignError, StudyError
 from quadcrawl.schema import (
     Expect,
-    IntAtLeast,
+    IntInRange,
     Positive,
     Text,
     describe,
@@ -67,6 +67,13 @@ from quadcrawl.schema import (
     read_toml,
     unknown_key,
 )
+
+#: Most runs of one study: each is a simulation of seconds, and results.jsonl holds a line
+#: per run, so 100 000 runs are days of computing and some 100 MB of results: beyond it a
+#: study is a mistake (a forgotten zero), refused before anything is drawn or expanded.
+MAX_RUNS = 100_000
+#: Largest seed: PyBullet and the terrain generators take 32-bit seeds.
+MAX_SEED = 2**32 - 1
 
 #: Controllers of the simulation (``quadcrawl simulate --controller``).
 CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude")
@@ -273,9 +280,10 @@ def study_from_dict(data: dict[str, Any], source: str = "<study>",
         if key not in _KEYS:
             raise StudyError(unknown_key(key, _KEYS), source, key)
     design, digest = _design(data.get("design", REFERENCE), source, base)
-    seed = _integer(data.get("seed", 0), source, "seed", minimum=0)
+    seed = _integer(data.get("seed", 0), source, "seed", minimum=0, maximum=MAX_SEED)
     parameters = _parameters(data.get("parameters", {}), source)
     samples = _integer(data.get("samples", 1), source, "samples", minimum=1)
+    _check_budget(parameters, samples, data, source)
     randoms = [p for p in parameters if p.random]
     if samples > 1 and not randoms:
         raise StudyError(f"samples = {samples} but no parameter is drawn at random "
@@ -574,7 +582,8 @@ def _terrain(item: Any, source: str, key: str, base: Path, seed: int) -> list[Te
                              f"{', '.join(SEEDED_TERRAINS)} and an optional seed, got "
                              f"{describe(item)}", source, key)
         count = _integer(item[names[0]], source, f"{key}.{names[0]}", minimum=1)
-        first = _integer(item.get("seed", seed), source, f"{key}.seed", minimum=0)
+        first = _integer(item.get("seed", seed), source, f"{key}.seed", minimum=0,
+                         maximum=MAX_SEED - count)
         return [TerrainCase(names[0], first + k) for k in range(count)]
     if not isinstance(item, str) or not item:
         raise StudyError(f"expected a terrain name ({', '.join(TERRAINS)}), a terrain TOML "
@@ -601,8 +610,29 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _integer(value: Any, source: str, key: str, minimum: int) -> int:
-    return located(IntAtLeast(minimum), value, StudyError, source, key)
+def _integer(value: Any, source: str, key: str, minimum: int, maximum: int = MAX_RUNS) -> int:
+    return located(IntInRange(minimum, maximum, "(the budget of a study)"
+                              if maximum == MAX_RUNS else ""), value, StudyError, source, key)
+
+
+def _check_budget(parameters: tuple[Parameter, ...], samples: int, data: dict[str, Any],
+                  source: str) -> None:
+    """Refuse a study of more than :data:`MAX_RUNS` runs before anything is expanded."""
+    runs = samples
+    for parameter in parameters:
+        if not parameter.random:
+            runs *= len(parameter.values)
+    terrains = data.get("terrain", "flat")
+    cases = 0
+    for item in terrains if isinstance(terrains, list) else [terrains]:
+        counts = [v for k, v in item.items() if k != "seed"] if isinstance(item, dict) else [1]
+        cases += sum(v for v in counts if isinstance(v, int) and 0 < v <= MAX_RUNS)
+    runs *= max(1, cases)
+    controllers = data.get("controllers", ["fpfc"])
+    runs *= max(1, len(controllers) if isinstance(controllers, list) else 1)
+    if runs > MAX_RUNS:
+        raise StudyError(f"the study expands to {runs} runs, more than {MAX_RUNS} (the budget "
+                         "of a study); give fewer values, samples or terrains", source)
 
 
 def _positive(value: Any, source: str, key: str, unit: str) -> float:

@@ -59,7 +59,7 @@ import numpy as np
 
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError, SimulationError
-from quadcrawl.output import check_writable, write_json
+from quadcrawl.output import check_folder, check_writable, write_json
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep_lock import FolderLock
 
@@ -492,9 +492,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         _check_simulation(study)
     if workers is not None and workers < 1:
         raise QuadcrawlError(f"`workers={workers}`: expected at least 1")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise QuadcrawlError(f"`out={out}`: exists and is not a directory")
+    out = check_folder(out)  # empty, a file, under a file, read-only: refused here
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
         raise QuadcrawlError("retrying the failed runs continues a sweep: add `resume=True`")

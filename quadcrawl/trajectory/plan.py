@@ -176,17 +176,27 @@ def _csv(title: str, names: Sequence[str], columns: Sequence[Array]) -> str:
     return buffer.getvalue()
 
 
+#: Most samples of one plan: a plan holds about 100 floats a sample (feet, body, cylinders
+#: in three frames), so 2 million samples are some 1.6 GB: the memory budget of a plan.
+MAX_SAMPLES = 2_000_000
+
+
 def sample_times(rate: float, duration: float, start: float = 0.0) -> Array:
     """``start + k / rate`` for ``k = 0 .. round(duration * rate) - 1`` [s] (end excluded).
 
     Raises:
-        TrajectoryError: Unless the rate and duration are positive and finite.
+        TrajectoryError: Unless the rate and duration are positive and finite, and their
+            product within :data:`MAX_SAMPLES`.
     """
     values = np.array([rate, duration, start], dtype=float)
     if not np.all(np.isfinite(values)) or rate <= 0.0 or duration <= 0.0:
         raise TrajectoryError(f"plan rate [Hz] and duration [s] must be positive and finite, "
                               f"start finite; got rate {rate!r}, duration {duration!r}, start "
                               f"{start!r}")
+    if duration * rate > MAX_SAMPLES:
+        raise TrajectoryError(f"duration {duration:g} s at {rate:g} Hz is more than "
+                              f"{MAX_SAMPLES} samples (the memory budget of a plan); lower "
+                              "the rate or the duration")
     count = round(duration * rate)
     if count < 1:
         raise TrajectoryError(f"duration {duration!r} s at {rate!r} Hz gives no sample")

@@ -52,6 +52,7 @@ This module is the pure model (heights, extents, the TOML) and imports no physic
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,11 +65,13 @@ from quadcrawl.errors import SimulationError, TerrainError
 from quadcrawl.schema import (
     Check,
     Expect,
+    InRange,
     IntAtLeast,
     Number,
     OneOf,
     Positive,
     Text,
+    clip,
     describe,
     located,
     read_toml,
@@ -341,8 +344,8 @@ def load_terrain(spec: str, seed: int | None = None) -> Terrain:
     if spec in NAMED:
         return NAMED[spec](seed)
     path = Path(spec)
-    if path.suffix.lower() != ".toml" and not path.exists():
-        raise SimulationError(f"unknown terrain {spec!r}: expected one of "
+    if path.suffix.lower() != ".toml" and not os.path.exists(spec):  # False on a bad name
+        raise SimulationError(f"unknown terrain {clip(spec)!r}: expected one of "
                               f"{', '.join(NAMED)} or a TOML file")
     return terrain_from_file(path, seed)
 
@@ -351,13 +354,18 @@ def load_terrain(spec: str, seed: int | None = None) -> Terrain:
 
 #: The checks of a terrain file's entries; every refusal states the whole expectation.
 _POSITION = Expect("a number in m", Number("m"))
-_SIZE = Expect("a positive number in m", Positive("m"))
+#: A feature's largest size [m], a design choice: 20 m spans a test course, and keeps a
+#: bump's height grid (1.5 cm cells, terrain_builder.BUMP_CELL) under 2 million cells.
+_SIZE = Expect("a positive number in m up to 20", InRange(0.0, 20.0, "(]", unit="m"))
 _FEATURE_KEYS: dict[str, dict[str, Check]] = {
     "hump": {"x": _POSITION, "y": _POSITION, "height": _SIZE, "length": _SIZE, "width": _SIZE,
              "shape": OneOf(SHAPES)},
     "hole": {"x": _POSITION, "y": _POSITION, "depth": _SIZE, "length": _SIZE, "width": _SIZE},
 }
-_ROUGH_KEYS: dict[str, Check] = {"amplitude": _SIZE, "wavelength": _SIZE, "start": _POSITION,
+#: At least two cells of the rough ground's 2.5 cm grid (terrain_builder.ROUGH_CELL).
+_WAVELENGTH = Expect("a number in m in [0.05, 20]", InRange(0.05, 20.0, "[]", unit="m"))
+_ROUGH_KEYS: dict[str, Check] = {"amplitude": _SIZE, "wavelength": _WAVELENGTH,
+                                 "start": _POSITION,
                                  "end": _POSITION, "seed": IntAtLeast(0)}
 _FRICTION = Expect("a positive number in no unit", Positive("no unit"))
 _TOP_KEYS = ("friction", "hole", "hump", "name", "rough")
