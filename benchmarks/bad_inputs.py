@@ -35,7 +35,8 @@ class Case:
 
     name: str
     argv: Callable[[Path], list[str]]
-    expect: str = "refuse"      # "refuse" (exit 2, one line) or "ok" (exit 0)
+    expect: str = "refuse"      # "refuse" (exit 2, one line), "ok" (exit 0) or
+    #                             "infeasible" (exit 1, a verdict of INFEASIBLE on stdout)
     limit_s: int = 60
     check: Callable[[Path], str] | None = None   # after the run: "" if fine, else why not
 
@@ -76,7 +77,11 @@ def run_case(case: Case) -> tuple[str, str]:
         text = err.getvalue()
         if stray:
             return "wrong-success", f"wrote into the current folder: {stray[:5]}"
-        if case.expect == "ok":
+        if case.expect == "infeasible":
+            if code != 1 or "INFEASIBLE" not in out.getvalue():
+                return ("wrong-success" if code == 0 else "unclean"), \
+                    f"exit {code}: {out.getvalue()[:200]!r} {text[:200]!r}"
+        elif case.expect == "ok":
             if code != 0:
                 return "unclean", f"exit {code}: {text.strip()[:200]}"
         elif code == 0:
@@ -290,10 +295,12 @@ def _classes() -> dict[str, list[Case]]:
     ]
     classes["Wrong successes"] = [
         Case("duty_factor 0.999999", with_design("[gait]\nduty_factor = 0.999999\n",
-                                                 "trajectory", "--no-figures")),
+                                                 "trajectory", "--no-figures"),
+             expect="infeasible"),
         Case("max_force 1e-6", with_design(
             "[cylinders]\nup = { min = 0.28, max = 0.46, max_speed = 0.4, bore = 0.04, "
-            "rod = 0.022, max_force = 1e-6 }\n", "trajectory", "--no-figures")),
+            "rod = 0.022, max_force = 1e-6 }\n", "trajectory", "--no-figures"),
+             expect="infeasible"),
         Case("report --stages ''", lambda t: ["report", "--stages", "", "--out",
                                               str(t / "o")]),
         Case("report --stages ','", lambda t: ["report", "--stages", ",", "--out",
@@ -308,6 +315,9 @@ def _classes() -> dict[str, list[Case]]:
         Case("max_speed 1e-9", with_design(
             "[cylinders]\nup = { min = 0.28, max = 0.46, max_speed = 1e-9, bore = 0.04, "
             "rod = 0.022 }\n", "trajectory", "--no-figures")),
+        Case("max_speed 1e-4 (in scale, too slow)", with_design(
+            "[cylinders]\nup = { min = 0.28, max = 0.46, max_speed = 1e-4, bore = 0.04, "
+            "rod = 0.022 }\n", "trajectory", "--no-figures"), expect="infeasible"),
     ]
 
     def user_file(name: str, command: str, *extra: str) -> Case:
@@ -346,14 +356,15 @@ def _classes() -> dict[str, list[Case]]:
         return f"wrote {len(left)} files before refusing" if left else ""
 
     classes["Output safety"] = [
-        user_file("gait.csv", "trajectory", "--no-figures"),
-        user_file("robot.urdf", "urdf"),
+        user_file("feet.csv", "trajectory", "--no-figures"),
+        user_file("quadcrawl.urdf", "urdf"),
         user_file("equations.md", "derive"),
         Case("trajectory --out ''", lambda t: ["trajectory", "--out", ""]),
         Case("urdf --out ''", lambda t: ["urdf", "--out", ""]),
         Case("sweep --out ''", lambda t: ["sweep", _file(t, "s.toml", STUDY), "--out", ""]),
         Case("export refuses user's .so first", export_so, check=export_so_check),
-        stale("fig4_body.png", ["trajectory"], ["trajectory", "--no-figures"]),
+        stale("foot_body.png", ["trajectory", "--rate", "100"],
+              ["trajectory", "--rate", "100", "--no-figures"]),
         stale("cylinders.csv", ["trajectory", "--no-figures"],
               ["trajectory", "--no-figures", "--paper"]),
         Case("sweep refuses user's report.md before running", lambda t: [

@@ -25,9 +25,10 @@ def run(args: argparse.Namespace) -> int:
     """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
     from quadcrawl.cli.common import print_json
     from quadcrawl.export.library import LIBRARY_NAME, build_library, export_files, write_files
-    from quadcrawl.output import check_writable
+    from quadcrawl.output import check_folder, check_writable
     from quadcrawl.trajectory.design_gait import design_gait
 
+    check_folder(args.out)
     if args.compile:  # refused before the sources are generated, not after
         check_writable([Path(args.out) / LIBRARY_NAME], verb="built")
     design = design_of(args)

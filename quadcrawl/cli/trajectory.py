@@ -98,12 +98,13 @@ def _check_targets(out: Path, names: list[str]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, write the files, print the verdict; exit 0 if feasible, 1 if not."""
-    from quadcrawl.output import MARKER, write_files
+    from quadcrawl.output import MARKER, check_folder, write_files
     from quadcrawl.trajectory.feasibility import check_plan
     from quadcrawl.trajectory.gait import CrawlGait
     from quadcrawl.trajectory.plan import plan_motion, with_cylinders
 
     design = design_of(args)
+    check_folder(args.out)  # an unwritable --out is refused before the planning
     if not args.cycles > 0:
         raise QuadcrawlError(f"--cycles must be > 0, got {args.cycles!r}")
     gait = CrawlGait.from_design(design, **_changes(args))

@@ -50,7 +50,7 @@ from quadcrawl.export.codegen import (
 from quadcrawl.export.compiler import CFLAGS, CompilerNotFoundWarning, compile_shared, find_compiler
 from quadcrawl.export.python_module import MODULE_NAME, generated_module, load_module
 from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
-from quadcrawl.output import check_writable, record
+from quadcrawl.output import check_folder, check_writable, record
 from quadcrawl.output import write_files as write_outputs
 from quadcrawl.trajectory.gait import CrawlGait
 
@@ -99,9 +99,7 @@ def write_files(files: Sequence[SourceFile], directory: str | Path) -> list[Path
         ExportError: A path would leave the folder.
         QuadcrawlError: A file exists that quadcrawl did not generate.
     """
-    folder = Path(directory)
-    if folder.exists() and not folder.is_dir():
-        raise ExportError(f"{folder}: exists and is not a directory")
+    folder = check_folder(directory)  # empty, a file, under a file, too long, read-only
     for f in files:
         inside(folder, f.name)
     return write_outputs(folder, {f.name: f.text for f in files}, "export")

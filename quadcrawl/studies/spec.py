@@ -600,7 +600,19 @@ def _terrain(item: Any, source: str, key: str, base: Path, seed: int) -> list[Te
     except OSError as error:
         raise StudyError(f"cannot read the terrain file {path} ({error.strerror})", source,
                          key) from error
+    _check_terrain_file(path, source, key)
     return [TerrainCase(str(path), None, hashlib.sha256(content).hexdigest())]
+
+
+def _check_terrain_file(path: Path, source: str, key: str) -> None:
+    """Refuse a terrain file that does not load, so ``--check`` never calls it valid."""
+    from quadcrawl.errors import TerrainError
+    from quadcrawl.validation.simulation.terrain import terrain_from_file
+
+    try:
+        terrain_from_file(path)
+    except TerrainError as error:
+        raise StudyError(f"the terrain file is invalid: {error}", source, key) from error
 
 
 # ----------------------------------------------------------------------------- values
