@@ -36,9 +36,11 @@ class Case:
     name: str
     argv: Callable[[Path], list[str]]
     expect: str = "refuse"      # "refuse" (exit 2, one line), "ok" (exit 0) or
-    #                             "infeasible" (exit 1, a verdict of INFEASIBLE on stdout)
+    #                             "infeasible" (exit 1, NOT FEASIBLE on stdout) or
+    #                             "verdict" (exit 0 or 1, the run's own verdict)
     limit_s: int = 60
     check: Callable[[Path], str] | None = None   # after the run: "" if fine, else why not
+    call: Callable[[], str] | None = None   # instead of a command: "" if fine, else why not
 
 
 def _alarm(signum, frame):
@@ -47,6 +49,12 @@ def _alarm(signum, frame):
 
 def run_case(case: Case) -> tuple[str, str]:
     """``(verdict, detail)``: verdict is clean, traceback, hang, wrong-success or unclean."""
+    if case.call is not None:
+        try:
+            why = case.call()
+        except BaseException as error:
+            return "traceback", f"{type(error).__name__}: {error}"[:200]
+        return ("wrong-success", why) if why else ("clean", "")
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
         argv = case.argv(tmp)
@@ -78,11 +86,11 @@ def run_case(case: Case) -> tuple[str, str]:
         if stray:
             return "wrong-success", f"wrote into the current folder: {stray[:5]}"
         if case.expect == "infeasible":
-            if code != 1 or "INFEASIBLE" not in out.getvalue():
+            if code != 1 or "NOT FEASIBLE" not in out.getvalue():
                 return ("wrong-success" if code == 0 else "unclean"), \
                     f"exit {code}: {out.getvalue()[:200]!r} {text[:200]!r}"
-        elif case.expect == "ok":
-            if code != 0:
+        elif case.expect in ("ok", "verdict"):
+            if code != 0 and not (case.expect == "verdict" and code == 1):
                 return "unclean", f"exit {code}: {text.strip()[:200]}"
         elif code == 0:
             return "wrong-success", out.getvalue()[:200]
@@ -154,6 +162,104 @@ def terrain(body: str | bytes, *extra: str) -> Callable[[Path], list[str]]:
 
 STUDY = 'name = "s"\ndesign = "reference"\nduration_s = 1.0\ncontrollers = ["none"]\n'
 HUMP = '[[hump]]\nx = {x}\ny = 0.3\nheight = 0.05\nlength = {l}\nwidth = 0.4\nshape = "{s}"\n'
+
+
+_COMPILED: list[object] = []
+
+
+def _compiled() -> object:
+    """The reference design's C library, compiled once into a temporary folder."""
+    if not _COMPILED:
+        from quadcrawl.design import load_design
+        from quadcrawl.export import codegen, library
+
+        design = load_design()
+        folder = Path(tempfile.mkdtemp(prefix="quadcrawl-bad-c-"))
+        library.write_files(library.export_files(design), folder)
+        _COMPILED.append(library.load_library(library.build_library(folder),
+                                              codegen.design_digest(design)))
+    return _COMPILED[0]
+
+
+def _ik_outside(point: tuple[float, float, float]) -> Callable[[], str]:
+    def call() -> str:
+        import ctypes
+        import math
+
+        lib = _compiled()._lib  # type: ignore[attr-defined]
+        p = (ctypes.c_double * 3)(*point)
+        cy = (ctypes.c_double * 3)()
+        code = lib.quadcrawl_leg_ik(p, cy)
+        if code == 0 or not all(math.isnan(v) for v in cy):
+            return f"code {code}, lengths {list(cy)}"
+        return ""
+
+    return call
+
+
+def _fpfc_case(name: str, value: float) -> Callable[[], str]:
+    """A bad sample of input ``name``: fault raised, state held, next valid sample recovers."""
+
+    def call() -> str:
+        import numpy as np
+
+        from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES
+        from quadcrawl.design import LEGS, load_design
+        from quadcrawl.kinematics import inverse_kinematics
+        from quadcrawl.trajectory.gait import CrawlGait
+
+        design = load_design()
+        lib = _compiled()
+        gait = CrawlGait.from_design(design)
+        feet = np.stack([gait.foot(leg, 1.0, "leg")[0] for leg in LEGS])
+        lengths = inverse_kinematics(design.leg, feet)
+        inputs = np.concatenate([[1.0, 0.0, 0.0], [600.0] * 4, lengths.ravel(), [1.0, 1.0]])
+        state = lib.fpfc_initial_state(0.999)  # type: ignore[attr-defined]
+        fault = OUTPUT_NAMES.index("fault")
+        good, _ = lib.fpfc_step(state, inputs)  # type: ignore[attr-defined]
+        bad = inputs.copy()
+        bad[INPUT_NAMES.index(name)] = value
+        held, out = lib.fpfc_step(good, bad)  # type: ignore[attr-defined]
+        if out[fault] != 1.0 or not np.array_equal(held, good) or not np.isfinite(out).all():
+            return f"fault {out[fault]}, state held {np.array_equal(held, good)}"
+        later = inputs.copy()
+        later[0] += 0.001
+        _, out2 = lib.fpfc_step(held, later)  # type: ignore[attr-defined]
+        if out2[fault] != 0.0 or not np.isfinite(out2).all():
+            return "no recovery on the next valid sample"
+        changes = [out2[OUTPUT_NAMES.index(f"{leg}_dl")] for leg in LEGS]
+        tilted = inputs.copy()
+        tilted[INPUT_NAMES.index("pitch")] = 1.5 if name != "pitch" else -1.5
+        _, out3 = lib.fpfc_step(held, tilted)  # type: ignore[attr-defined]
+        changes = [abs(out3[OUTPUT_NAMES.index(f"{leg}_dl")]) for leg in LEGS]
+        from quadcrawl.control.guard import leg_travel
+        from quadcrawl.export import codegen
+
+        travel = max(max(t) for t in leg_travel(codegen.model_of(design)))
+        return "" if max(changes) <= travel + 1e-9 else (
+            f"a 1.5 rad tilt commands {max(changes):.3f} m, the legs travel {travel:.3f} m")
+
+    return call
+
+
+def _c_cases() -> list[Case]:
+    import math
+
+    from quadcrawl.export.compiler import find_compiler
+
+    if find_compiler() is None:
+        return []
+    points = {"the hip": (0.0, 0.0, 0.0), "z of the wrong sign": (0.05, 0.02, -0.8),
+              "beyond the stretched leg": (0.0, 0.0, 1.2), "NaN": (math.nan, 0.0, 0.8),
+              "inf depth": (0.0, 0.0, math.inf), "1e308 x": (1e308, 0.0, 0.8),
+              "-1e308 y": (0.0, -1e308, 0.8)}
+    cases = [Case(f"C IK at {k} flags it", lambda t: [], call=_ik_outside(p))
+             for k, p in points.items()]
+    for name in ("t", "roll", "pitch", "LF_force", "RB_cy_sw", "use_contact"):
+        for value in (math.nan, math.inf, -math.inf, 1e308):
+            cases.append(Case(f"C FPFC {name} = {value}", lambda t: [],
+                              call=_fpfc_case(name, value)))
+    return cases
 
 
 def _classes() -> dict[str, list[Case]]:
@@ -333,7 +439,7 @@ def _classes() -> dict[str, list[Case]]:
 
         return Case(f"{command}: user's {name} holding the marker", argv, check=check)
 
-    def stale(name: str, first: list[str], second: list[str]) -> Case:
+    def stale(name: str, first: list[str], second: list[str], expect: str = "ok") -> Case:
         def argv(t: Path) -> list[str]:
             out = str(t / "o")
             with contextlib.redirect_stdout(io.StringIO()):
@@ -341,7 +447,7 @@ def _classes() -> dict[str, list[Case]]:
             assert (t / "o" / name).exists(), f"{name} not made by the first run"
             return [*second, "--out", out]
 
-        return Case(f"stale {name} after {' '.join(second)}", argv, expect="ok",
+        return Case(f"stale {name} after {' '.join(second)}", argv, expect=expect,
                     limit_s=240,
                     check=lambda t: f"stale {name} left" if (t / "o" / name).exists() else "")
 
@@ -365,8 +471,8 @@ def _classes() -> dict[str, list[Case]]:
         Case("export refuses user's .so first", export_so, check=export_so_check),
         stale("foot_body.png", ["trajectory", "--rate", "100"],
               ["trajectory", "--rate", "100", "--no-figures"]),
-        stale("cylinders.csv", ["trajectory", "--no-figures"],
-              ["trajectory", "--no-figures", "--paper"]),
+        stale("cylinders.csv", ["trajectory", "--no-figures"],  # feet out of the workspace:
+              ["trajectory", "--no-figures", "--step-length", "1.5"], "verdict"),  # no plan
         Case("sweep refuses user's report.md before running", lambda t: [
             "sweep", _file(t, "s.toml", STUDY), "--out", str(t / "sw")]
             if (t / "sw").mkdir() or (t / "sw" / "report.md").write_text("mine") else [],
@@ -380,8 +486,10 @@ def _classes() -> dict[str, list[Case]]:
         Case("scheduler not a url", lambda t: ["sweep", _file(t, "s.toml", STUDY),
                                                "--scheduler", "::::", "--out",
                                                str(t / "sw")], limit_s=30),
-        Case("resume a folder that is not a sweep", lambda t: [
-            "sweep", _file(t, "s.toml", STUDY), "--resume", "--out", str(t)]),
+        Case("--retry-errors without --resume", lambda t: [
+            "sweep", _file(t, "s.toml", STUDY), "--retry-errors", "--out", str(t / "sw")]),
+        Case("sweep --out under a file", lambda t: [
+            "sweep", _file(t, "s.toml", STUDY), "--out", _file(t, "f", "x") + "/sw"]),
         Case("unknown runner", lambda t: ["sweep", _file(t, "s.toml", STUDY), "--runner",
                                           "frobnicate", "--check"]),
     ]
@@ -393,6 +501,7 @@ def _classes() -> dict[str, list[Case]]:
                                                             "--compiler", "/bin/false",
                                                             "--out", str(t / "o")]),
     ]
+    classes["The generated C"] += _c_cases()
     classes["Noise"] = [
         Case("NUL in design name", with_design('name = "a\\u0000b"\n', "urdf")),
         Case("100k-char unknown key", with_design("k" * 100_000 + " = 1\n", "ik", "--foot",

@@ -68,10 +68,11 @@ def run(args: argparse.Namespace) -> int:
     from quadcrawl.output import check_folder
     from quadcrawl.reports.sweep import check_report_targets
     from quadcrawl.studies.spec import load_study
-    from quadcrawl.studies.sweep import check_scheduler_address, run_sweep
+    from quadcrawl.studies.sweep import check_scheduler_address, resolve_runner, run_sweep
     from quadcrawl.studies.sweep_lock import FolderLock
 
     study = load_study(args.study)
+    resolve_runner(args.runner)  # an unknown runner is refused under --check too
     if args.scheduler is not None:
         try:
             check_scheduler_address(args.scheduler)
