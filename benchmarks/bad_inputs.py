@@ -89,6 +89,11 @@ def run_case(case: Case) -> tuple[str, str]:
             if code != 1 or "NOT FEASIBLE" not in out.getvalue():
                 return ("wrong-success" if code == 0 else "unclean"), \
                     f"exit {code}: {out.getvalue()[:200]!r} {text[:200]!r}"
+        elif case.expect == "any":  # a result (exit 0 or 1) or a clean refusal, no NaN
+            if code not in (0, 1, 2) or (code == 2 and text.count("\n") != 1):
+                return "unclean", f"exit {code}: {text[:300]!r}"
+            if code != 2 and "nan" in out.getvalue().lower().replace("nan_", ""):
+                return "wrong-success", f"NaN in the output: {out.getvalue()[:200]!r}"
         elif case.expect in ("ok", "verdict"):
             if code != 0 and not (case.expect == "verdict" and code == 1):
                 return "unclean", f"exit {code}: {text.strip()[:200]}"
@@ -242,6 +247,51 @@ def _fpfc_case(name: str, value: float) -> Callable[[], str]:
     return call
 
 
+def _signal_case(test: str) -> Callable[[], str]:
+    """Run one of tests/test_sweep_signals.py's process tests in a fresh folder."""
+
+    def call() -> str:
+        tests = str(Path(__file__).resolve().parents[1] / "tests")
+        if tests not in sys.path:
+            sys.path.insert(0, tests)
+        import test_sweep_signals as signals
+
+        with tempfile.TemporaryDirectory() as folder:
+            try:
+                getattr(signals, test)(Path(folder))
+            except AssertionError as failure:
+                return f"{test}: {failure}"[:200]
+        return ""
+
+    return call
+
+
+def _transaction_case(test: str) -> Callable[[], str]:
+    """Run one of tests/test_output_transactions.py's tests in a fresh folder."""
+
+    def call() -> str:
+        tests = str(Path(__file__).resolve().parents[1] / "tests")
+        if tests not in sys.path:
+            sys.path.insert(0, tests)
+        import test_output_transactions as transactions
+
+        function = getattr(transactions, test)
+        with tempfile.TemporaryDirectory() as folder:
+            try:
+                if "monkeypatch" in function.__code__.co_varnames:
+                    import pytest
+
+                    with pytest.MonkeyPatch.context() as patch:
+                        function(Path(folder), patch)
+                else:
+                    function(Path(folder))
+            except AssertionError as failure:
+                return f"{test}: {failure}"[:200]
+        return ""
+
+    return call
+
+
 def _c_cases() -> list[Case]:
     import math
 
@@ -316,6 +366,22 @@ def _classes() -> dict[str, list[Case]]:
                                                   "hydraulics", "--no-figures")),
         Case("optimize --headroom 1e308", lambda t: ["optimize", "--headroom", "1e308",
                                                      "--out", str(t / "o")]),
+        Case("hips.LF at the 100 m scale edge", with_design("[hips]\nLF = [99.0, 0.3, 0.0]\n",
+                                                          "margins", "--no-study", "--json"),
+             expect="any", limit_s=120),
+        Case("body.mass at the 1e5 kg scale edge", with_design("[body]\nmass = 1e5\n",
+                                                            "margins", "--no-study", "--json"),
+             expect="any", limit_s=120),
+        Case("inertia at the 1e6 scale edge", with_design("[body]\ninertia = [1e6, 1e6, 1e6]\n",
+                                                       "urdf", "--json"), expect="any"),
+        Case("supply_pressure at 1e9 Pa", with_design("[hydraulics]\nsupply_pressure = 1e9\n",
+                                                      "hydraulics", "--no-figures", "--json"),
+             expect="any"),
+        Case("period_s 3600 at 1 Hz", with_design("[gait]\nperiod_s = 3600\n", "trajectory",
+                                                  "--no-figures", "--rate", "1", "--json"),
+             expect="any", limit_s=120),
+        Case("period_s 0.001", with_design("[gait]\nperiod_s = 0.001\n", "trajectory",
+                                           "--no-figures", "--json"), expect="any"),
         Case("simulate --frames 1e400", lambda t: ["simulate", "--frames", "9" * 400,
                                                    "--out", str(t / "o")]),
     ]
@@ -392,6 +458,10 @@ def _classes() -> dict[str, list[Case]]:
                                                                        *e],
                 check=lambda t: _incomplete_shown_complete(t / "full" / "out")))
     classes["Unwritable output"] += [
+        Case("kill -9 mid export", lambda t: [], call=_transaction_case(
+            "test_a_kill_mid_write_leaves_the_previous_export_complete")),
+        Case("disk full mid write (monkeypatched)", lambda t: [], call=_transaction_case(
+            "test_a_full_disk_monkeypatched_leaves_the_previous_outputs")),
         Case("sweep read-only", lambda t: ["sweep", _file(t, "s.toml", STUDY), "--out",
                                            read_only(t)]),
         Case("simulate read-only", lambda t: ["simulate", "--duration", "0.1", "--out",
@@ -492,6 +562,13 @@ def _classes() -> dict[str, list[Case]]:
             "sweep", _file(t, "s.toml", STUDY), "--out", _file(t, "f", "x") + "/sw"]),
         Case("unknown runner", lambda t: ["sweep", _file(t, "s.toml", STUDY), "--runner",
                                           "frobnicate", "--check"]),
+        *(Case(name, lambda t: [], call=_signal_case(test)) for name, test in (
+            ("a second writer while the first runs",
+             "test_a_second_writer_is_refused_while_the_first_runs"),
+            ("two concurrent --resume", "test_two_concurrent_resumes_never_duplicate_a_run"),
+            ("a stale lock", "test_a_stale_lock_is_taken_over"),
+            ("SIGTERM mid-sweep", "test_sigterm_stops_the_sweep_like_ctrl_c_and_leaves_no_worker"),
+            ("SIGKILL of the parent", "test_workers_die_with_a_parent_killed_by_sigkill"))),
     ]
     classes["The generated C"] = [
         Case("export --compiler missing", lambda t: ["export", "--compile", "--compiler",

@@ -257,8 +257,11 @@ def _finite(value: Any, unit: str) -> float:
     return number
 
 
-def _scaled(number: float, unit: str, positive: bool) -> float:
-    """``number`` if within :data:`SCALES` of ``unit``, else Invalid naming the range."""
+def _scaled(number: float, unit: str, positive: bool, low: float | None = None) -> float:
+    """``number`` if within :data:`SCALES` of ``unit``, else Invalid naming the range.
+
+    ``low`` is the lower end of a non-negative value's range (0), else ``-largest``.
+    """
     if unit not in SCALES:
         return number
     smallest, largest = SCALES[unit]
@@ -266,7 +269,8 @@ def _scaled(number: float, unit: str, positive: bool) -> float:
         raise Invalid(f"expected a positive value in {unit} in [{_bound(smallest)}, "
                       f"{_bound(largest)}], got {describe(number)}")
     if abs(number) > largest:
-        raise Invalid(f"expected a value in {unit} in [{_bound(-largest)}, {_bound(largest)}], "
+        bottom = -largest if low is None else low
+        raise Invalid(f"expected a value in {unit} in [{_bound(bottom)}, {_bound(largest)}], "
                       f"got {describe(number)}")
     return number
 
@@ -329,7 +333,7 @@ class NonNegative(Number):
         """The number, if not negative."""
         if number < 0.0:
             raise Invalid(f"expected a value >= 0 in {self.unit}, got {describe(number)}")
-        return _scaled(number, self.unit, positive=False)
+        return _scaled(number, self.unit, positive=False, low=0.0)
 
 
 @dataclass(frozen=True)
