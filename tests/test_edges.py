@@ -28,8 +28,9 @@ def _err(argv, capsys) -> str:
 
 @pytest.mark.parametrize(("toml", "words"), [
     ("[gait]\nperiod_s = 1e308\n",
-     "gait.period_s: expected a positive value in s in [0.001, 3600]"),
-    ("[gait]\nperiod_s = 1e-300\n", "gait.period_s: expected a positive value in s in [0.001"),
+     "gait.period_s: expected a gait period in s in [0.01, 60] (a crawl cycle), got 1e+308"),
+    ("[gait]\nperiod_s = 1e-300\n", "gait.period_s: expected a gait period in s in [0.01, 60]"),
+    ("[gait]\nperiod_s = 3600\n", "gait.period_s: expected a gait period in s in [0.01, 60]"),
     (f"[body]\nmass = {'1' * 400}\n", "body.mass: expected a finite number, got an integer of 400"),
     ("[hips]\nLF = [1e308, 0.3, 0.0]\n", "hips.LF[0]: expected a value in m in [-100, 100]"),
     ("[body]\ninertia = [1e308, 1, 1]\n", "body.inertia[0]: expected a positive value in kg m^2"),

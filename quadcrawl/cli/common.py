@@ -107,6 +107,8 @@ def bounded_float(what: str, low: float, high: float, note: str = "") -> Callabl
 #: a foot or cylinder coordinate within 100 m, a duration from 1 ms to an hour.
 LENGTH = bounded_float("length [m]", -SCALES["m"][1], SCALES["m"][1])
 DURATION = bounded_float("duration [s]", *SCALES["s"])
+#: A gait period: the design file's range (gait.period_s).
+PERIOD = bounded_float("period [s]", 0.01, 60.0, "(a crawl cycle)")
 #: A plan's sampling rate: 10 kHz at most, ten times a hydraulic servo loop, which keeps
 #: a plan of one 4 s cycle at 40 000 samples (the budget of trajectory.plan.sample_times).
 RATE = bounded_float("rate [Hz]", 1.0, 10_000.0)

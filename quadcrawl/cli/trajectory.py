@@ -25,8 +25,8 @@ from pathlib import Path
 
 from quadcrawl.cli.common import (
     CYCLES,
-    DURATION,
     LENGTH,
+    PERIOD,
     RATE,
     add_design_argument,
     add_json_argument,
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "0.33 m, height 0.2 m (options below still override)")
     parser.add_argument("--sequence", type=leg_sequence, metavar="ORDER",
                         help="swing order: 'paper', 'mcghee-frank' or e.g. LF,RB,RF,LB")
-    parser.add_argument("--period", type=DURATION, metavar="S", help="cycle period [s]")
+    parser.add_argument("--period", type=PERIOD, metavar="S", help="cycle period [s]")
     parser.add_argument("--duty-factor", type=finite_float, metavar="B", help="duty factor")
     parser.add_argument("--step-length", type=LENGTH, metavar="M",
                         help="stride per swing [m]")

@@ -248,7 +248,10 @@ class Gait:
 
     sequence: tuple[str, ...] = field(metadata=_meta(None, Permutation(LEGS)))
     duty_factor: float = field(metadata=_meta(None, DUTY_FACTOR))
-    period: float = field(metadata=_meta("period_s", Positive("s")))
+    # 60 s at most, a design choice: a crawl cycle of a minute is already glacial, and the
+    # sway optimiser's cost grows with the period (3600 s runs for minutes).
+    period: float = field(metadata=_meta("period_s", InRange(
+        0.01, 60.0, "[]", what="a gait period in s", note="(a crawl cycle)", unit="s")))
     step_length: float = _length()
     step_height: float = _length()
     stance_height: float = _length()
