@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from quadcrawl.errors import QuadcrawlError, SimulationError
+from quadcrawl.validation.simulation.ground import Ramp, Stairs, base_range
 from quadcrawl.validation.simulation.terrain import (
     NAMED,
     RANDOM_HOLE_DEPTH,
@@ -204,3 +205,142 @@ def test_pybullet_ground_matches_the_height_function(spec):
     expected = terrain.heights(points[:, 0], points[:, 1])
     # heightfields are piecewise linear between samples 1.5-2.5 cm apart
     assert np.abs(hit - expected).max() < 2e-3
+
+
+# --- ramps and stairs (the base ground) -------------------------------------------------
+
+BASED = VALID + """
+[[ramp]]
+x = 0.5
+length = 0.6
+rise = 0.06
+[[ramp]]
+x = 3.0
+length = 0.5
+rise = -0.05
+y = 0.3
+width = 0.4
+[[stairs]]
+x = 1.8
+count = 2
+rise = -0.04
+run = 0.3
+"""
+
+
+def test_ramp_and_stairs_heights():
+    ramp = Ramp(1.0, 0.5, 0.05)
+    stairs = Stairs(2.0, 3, -0.04, 0.3)
+    terrain = Terrain("t", ramps=(ramp,), stairs=(stairs,))
+    x = np.array([0.9, 1.0, 1.25, 1.5, 1.9, 1.99, 2.01, 2.31, 2.61, 3.5])
+    expected = [0.0, 0.0, 0.025, 0.05, 0.05, 0.05, 0.01, -0.03, -0.07, -0.07]
+    assert terrain.heights(x, 0.3) == pytest.approx(expected)
+    assert ramp.angle_deg == pytest.approx(np.degrees(np.arctan(0.1)))
+    band = Ramp(1.0, 0.5, 0.05, y=0.3, width=0.2)
+    assert band.heights(np.array(2.0), np.array([0.3, 0.0])) == pytest.approx([0.05, 0.0])
+    assert base_range((ramp,), (stairs,)) == pytest.approx((-0.07, 0.05))
+    assert terrain.extent() == pytest.approx((1.0, 2.9))
+    assert terrain.top() == pytest.approx(0.05)
+
+
+def test_humps_and_holes_stand_on_the_local_ground():
+    ramp = Ramp(0.0, 1.0, 0.1)
+    terrain = Terrain("t", humps=(Hump(0.5, 0.3, 0.04, 0.2, 0.2),),
+                      holes=(Hole(0.5, -0.3, 0.03, 0.2, 0.2),), ramps=(ramp,))
+    assert terrain.heights(0.5, 0.3) == pytest.approx(0.05 + 0.04)
+    assert terrain.heights(0.45, 0.3) == pytest.approx(0.045 + 0.04)
+    assert terrain.heights(0.5, -0.3) == pytest.approx(0.05 - 0.03)
+    assert terrain.heights(0.5, 0.0) == pytest.approx(0.05)
+
+
+def test_named_ramp_stairs_and_mixed():
+    ramp = load_terrain("ramp")
+    assert [round(r.angle_deg, 6) for r in ramp.ramps] == [6.0, -6.0]
+    assert ramp.heights(5.0, 0.0) == pytest.approx(0.0, abs=1e-12)  # down again
+    stairs = load_terrain("stairs")
+    assert stairs.stairs == (Stairs(0.9, 3, 0.06, 0.4),)
+    assert stairs.heights(5.0, 0.3) == pytest.approx(0.18)
+    mixed = load_terrain("mixed")
+    assert mixed.ramps and mixed.stairs and mixed.humps and mixed.holes
+
+
+def test_extended_random_class_has_ramps_or_stairs_in_range():
+    kinds = set()
+    for seed in range(40):
+        terrain = random_terrain(seed)
+        assert len(terrain.ramps) + len(terrain.stairs) == 1
+        for ramp in terrain.ramps:
+            assert 2.0 - 1e-9 <= abs(ramp.angle_deg) <= 6.0 + 1e-9
+            kinds.add("ramp+" if ramp.rise > 0 else "ramp-")
+        for flight in terrain.stairs:
+            assert 0.02 <= abs(flight.rise) <= 0.06 and 1 <= flight.count <= 3
+            kinds.add("stairs+" if flight.rise > 0 else "stairs-")
+        flat = random_terrain(seed, base=False)
+        assert (flat.humps, flat.holes) == (terrain.humps, terrain.holes)
+        assert not flat.ramps and not flat.stairs
+    assert kinds == {"ramp+", "ramp-", "stairs+", "stairs-"}
+
+
+def test_file_with_ramps_and_stairs(tmp_path):
+    terrain = load_terrain(str(write(tmp_path, BASED)))
+    assert terrain.ramps == (Ramp(0.5, 0.6, 0.06), Ramp(3.0, 0.5, -0.05, 0.3, 0.4))
+    assert terrain.stairs == (Stairs(1.8, 2, -0.04, 0.3),)
+    assert terrain.summary()["stairs"] == [vars(terrain.stairs[0])]
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (("count = 2", "count = 0"), r"stairs\[0\]\.count: expected an integer >= 1, got 0"),
+    (("count = 2", "count = 1.5"), r"stairs\[0\]\.count: expected an integer >= 1, got 1\.5"),
+    (("run = 0.3", "run = -0.3"), r"stairs\[0\]\.run: expected a positive number in m"),
+    (("rise = 0.06", 'rise = "up"'), r"ramp\[0\]\.rise: expected a number in m, got 'up'"),
+    (("length = 0.6", "length = 0"), r"ramp\[0\]\.length: expected a positive number in m"),
+    (("width = 0.4\n[[stairs]]", "width = 0.4\nslope = 3\n[[stairs]]"),
+     r"ramp\[1\]\.slope: unknown key"),
+    (("run = 0.3\n", ""), r"stairs\[0\]\.run: missing key"),
+])
+def test_bad_ramp_and_stairs_entries_are_named(tmp_path, change, message):
+    old, new = change
+    assert old in BASED
+    path = write(tmp_path, BASED.replace(old, new, 1))
+    with pytest.raises(SimulationError, match=message) as caught:
+        load_terrain(str(path))
+    assert str(caught.value).startswith(str(path) + ": ")
+
+
+def _edges(terrain: Terrain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    xs, ys = [], []
+    for f in (*terrain.humps, *terrain.holes):
+        xs += [f.x - f.length / 2, f.x + f.length / 2]
+        ys += [f.y - f.width / 2, f.y + f.width / 2]
+    risers = [s.x + k * s.run for s in terrain.stairs for k in range(s.count)]
+    xs += risers + [v for r in terrain.ramps for v in (r.x, r.end)]
+    return np.array(xs), np.array(ys), np.array(risers)
+
+
+@pytest.mark.parametrize("spec", [("ramp", 0), ("stairs", 0), ("mixed", 0), ("random", 0),
+                                  ("random", 2), ("random", 5), ("random", 7)])
+def test_pybullet_ramps_and_stairs_match_the_height_function(spec, tmp_path):
+    name, seed = spec
+    terrain = load_terrain(name, seed=seed)
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        build_terrain(terrain, client)
+        points = np.random.default_rng(0).uniform([-1.0, -0.9], [3.5, 0.9], (1500, 2))
+        rays = pybullet.rayTestBatch([[x, y, 1.0] for x, y in points],
+                                     [[x, y, -1.0] for x, y in points],
+                                     physicsClientId=client)
+    finally:
+        pybullet.disconnect(client)
+    hit = np.array([r[3][2] for r in rays])
+    expected = terrain.heights(points[:, 0], points[:, 1])
+    # away from the vertical edges (a convex hull's rounded margin, 1-2 mm) and from
+    # risers under a bump (a heightfield is linear between samples 1.5 cm apart)
+    xs, ys, risers = _edges(terrain)
+    near = (np.abs(points[:, :1] - xs[None, :]) < 0.003).any(axis=1)
+    near |= (np.abs(points[:, 1:] - ys[None, :]) < 0.003).any(axis=1)
+    bumps = [h for h in terrain.humps if h.shape == "bump"]
+    for bump in bumps:
+        over = bump.heights(points[:, 0], points[:, 1]) > 0
+        near |= over & (np.abs(points[:, :1] - risers[None, :]) < 0.03).any(axis=1)
+    assert (~near).sum() > 1300
+    assert np.abs(hit - expected)[~near].max() < 2e-3

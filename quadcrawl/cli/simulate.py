@@ -56,7 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl simulate``."""
     add_design_argument(parser)
     parser.add_argument("--terrain", default="paper-humps", metavar="NAME|FILE",
-                        help="flat, paper-humps, paper-bumps, holes, rough, random or a "
+                        help="flat, paper-humps, paper-bumps, holes, rough, random, ramp, "
+                             "stairs, mixed or a "
                              "terrain TOML file (default: paper-humps)")
     parser.add_argument("--controller", type=_controllers, default=BOTH,
                         metavar="LIST", help="comma-separated controllers: none, fpfc, "

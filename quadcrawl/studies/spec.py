@@ -72,7 +72,8 @@ METRICS: tuple[str, ...] = (
     "distance_m", "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n",
 )
 #: Named terrains of the simulation; the seeded ones take a seed.
-TERRAINS: tuple[str, ...] = ("flat", "paper-humps", "paper-bumps", "holes", "rough", "random")
+TERRAINS: tuple[str, ...] = ("flat", "paper-humps", "paper-bumps", "holes", "rough", "random",
+                             "ramp", "stairs", "mixed")
 SEEDED_TERRAINS: tuple[str, ...] = ("rough", "random")
 #: Random draws a parameter can take.
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "choice")

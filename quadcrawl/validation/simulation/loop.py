@@ -295,8 +295,7 @@ class _Run:
                  control: Any, client: int, ticks: int, gui: bool,
                  progress: Callable[[float], None] | None, frames: int):
         self.design, self.terrain, self.robot = design, terrain, robot
-        self.highest = max([0.0, *(h.height for h in terrain.humps)]) + (
-            terrain.rough.amplitude if terrain.rough is not None else 0.0)
+        self.highest = terrain.top()
         self.servo, self.control = servo, control
         self.client, self.ticks, self.gui, self.progress = client, ticks, gui, progress
         every = max(1, round(RATE / SERIES_RATE))

@@ -11,12 +11,19 @@ the walk, y to the left), SI units:
 * :class:`Roughness`: seeded smooth random ground of a peak ``amplitude`` and a
   ``wavelength`` over ``start <= x <= end``, faded in and out over one wavelength.
 
+* :class:`~quadcrawl.validation.simulation.ground.Ramp` and
+  :class:`~quadcrawl.validation.simulation.ground.Stairs`: the base ground, on which
+  humps, holes and rough ground stand (:mod:`~quadcrawl.validation.simulation.ground`).
+
 Named terrains (:data:`NAMED`): ``flat``, ``paper-humps`` (a 4 cm and a 6 cm box hump
 under the left feet, as the paper's section 5), ``paper-bumps`` (the same as smooth
 bumps), ``holes`` (a 3 cm and a 5 cm hole under the right feet), ``rough`` (seeded rough
 ground) and ``random`` (seeded humps of 2-8 cm and holes up to 5 cm along both feet's
-tracks). The humps sit where the reference robot's feet really land with its default gait
-(the sphere feet roll, so the body travels a few percent further than planned).
+tracks, on a random ramp of 2-6 deg or 1-3 steps of 2-6 cm, up or down), ``ramp`` (6 deg
+up, a plateau, 6 deg down), ``stairs`` (three 6 cm steps up) and ``mixed`` (a 4 deg ramp,
+a hump and a hole on its plateau, two 4 cm steps down). The humps sit where the reference
+robot's feet really land with its default gait (the sphere feet roll, so the body travels a
+few percent further than planned).
 
 A terrain file is TOML::
 
@@ -35,6 +42,17 @@ A terrain file is TOML::
     depth = 0.05
     length = 0.35
     width = 0.45
+    [[ramp]]
+    x = 0.9                     # m, where it starts
+    length = 0.6                # m, along x
+    rise = 0.06                 # m over its length (negative: it falls); kept after it
+    y = 0.0                     # optional, m, lateral centre of its band (with width)
+    width = 1.0                 # optional, m; without it: the whole width
+    [[stairs]]
+    x = 2.0                     # m, the first riser
+    count = 3                   # steps
+    rise = -0.04                # m a step (negative: down); the last height is kept
+    run = 0.4                   # m, each step's length
     [rough]                     # optional
     amplitude = 0.02            # m
     wavelength = 0.3            # m
@@ -68,6 +86,7 @@ import pybullet
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.errors import SimulationError
+from quadcrawl.validation.simulation.ground import Ramp, Stairs, base_heights, base_range
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -200,6 +219,8 @@ class Terrain:
         rough: Rough ground, or ``None``.
         friction: Ground friction coefficient.
         source: File it came from, or ``"<named>"``.
+        ramps: Slopes of the base ground (:mod:`~quadcrawl.validation.simulation.ground`).
+        stairs: Flights of steps of the base ground.
     """
 
     name: str
@@ -208,23 +229,33 @@ class Terrain:
     rough: Roughness | None = None
     friction: float = FRICTION
     source: str = "<named>"
+    ramps: tuple[Ramp, ...] = ()
+    stairs: tuple[Stairs, ...] = ()
 
     def heights(self, x: ArrayLike, y: ArrayLike) -> Array:
         """Ground height [m] at world points (x, y) [m], as built in PyBullet.
 
-        Humps and rough ground combine by their maximum; over a hole the ground is its flat
-        floor (the shallower floor where holes overlap).
+        Humps, holes and rough ground stand on the base ground of the ramps and stairs.
+        Humps and rough ground combine by their maximum; over a hole the ground is its
+        floor, ``depth`` below the base ground (the shallower floor where holes overlap).
         """
         xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-        ground = np.zeros(np.broadcast_shapes(xs.shape, ys.shape))
+        base = base_heights(self.ramps, self.stairs, xs, ys)
+        ground = base.copy()
         if self.rough is not None:
             ground = ground + self.rough.heights(xs, ys)
         for hump in self.humps:
-            ground = np.maximum(ground, hump.heights(xs, ys))
+            ground = np.maximum(ground, base + hump.heights(xs, ys))
         floor = np.full(ground.shape, -np.inf)
         for hole in self.holes:
-            floor = np.where(hole.inside(xs, ys), np.maximum(floor, -hole.depth), floor)
+            floor = np.where(hole.inside(xs, ys), np.maximum(floor, base - hole.depth), floor)
         return np.where(np.isfinite(floor), floor, ground)
+
+    def top(self) -> float:
+        """An upper bound [m] of the ground height anywhere."""
+        rough = self.rough.amplitude if self.rough is not None else 0.0
+        return base_range(self.ramps, self.stairs)[1] + max(
+            [0.0, *(h.height for h in self.humps)]) + rough
 
     def extent(self) -> tuple[float, float]:
         """Smallest and largest x [m] of the features (0, 0 without any)."""
@@ -233,6 +264,8 @@ class Terrain:
         if self.rough is not None:
             lows.append(self.rough.start)
             highs.append(self.rough.end)
+        lows += [f.x for f in (*self.ramps, *self.stairs)]
+        highs += [f.end for f in (*self.ramps, *self.stairs)]
         return (min(lows), max(highs)) if lows else (0.0, 0.0)
 
     def summary(self) -> dict[str, Any]:
@@ -242,6 +275,9 @@ class Terrain:
             "humps": [vars(h) for h in self.humps], "holes": [vars(h) for h in self.holes]}
         if self.rough is not None:
             out["rough"] = vars(self.rough)
+        if self.ramps or self.stairs:
+            out["ramps"] = [vars(r) for r in self.ramps]
+            out["stairs"] = [vars(s) for s in self.stairs]
         return out
 
 
@@ -282,12 +318,15 @@ RANDOM_GAP = 0.08
 TRACKS = (0.3, -0.3)
 
 
-def random_terrain(seed: int, humps: int = 3, holes: int = 2) -> Terrain:
+def random_terrain(seed: int, humps: int = 3, holes: int = 2, base: bool = True) -> Terrain:
     """Seeded random humps (2-8 cm, box or bump) and holes (2-5 cm) under the feet's tracks.
 
     The features are shuffled onto the left and right feet's tracks (at most three per
     track), sized :data:`RANDOM_SIZE`, laid out along :data:`RANDOM_RANGE` with random gaps
-    of at least :data:`RANDOM_GAP`, and jittered by up to 4 cm sideways.
+    of at least :data:`RANDOM_GAP`, and jittered by up to 4 cm sideways. With ``base``
+    they stand on a random ramp (up to :data:`RANDOM_RAMP_DEG`, up or down) or flight of
+    stairs (up to :data:`RANDOM_STEP` a step, up or down), drawn after them
+    (:func:`random_base`), so a seed's humps and holes are those of the flat class.
 
     Raises:
         SimulationError: More features than fit on two tracks.
@@ -323,8 +362,57 @@ def random_terrain(seed: int, humps: int = 3, holes: int = 2) -> Terrain:
                 features.append(Hole(float(centre), y, float(rng.uniform(*RANDOM_HOLE_DEPTH)),
                                      float(length), width))
             x += length + RANDOM_GAP
+    ramps, stairs = random_base(rng) if base else ((), ())
     return Terrain(f"random-{seed}", humps=tuple(f for f in features if isinstance(f, Hump)),
-                   holes=tuple(f for f in features if isinstance(f, Hole)))
+                   holes=tuple(f for f in features if isinstance(f, Hole)), ramps=ramps,
+                   stairs=stairs)
+
+
+#: Random base ground: slope range of a ramp [deg], its length [m].
+RANDOM_RAMP_DEG = (2.0, 6.0)
+RANDOM_RAMP_LENGTH = (0.4, 0.8)
+#: Random base ground: step height [m], count and run [m] of the stairs.
+RANDOM_STEP = (0.02, 0.06)
+RANDOM_STEPS = (1, 3)
+RANDOM_RUN = (0.3, 0.5)
+#: Random base ground: where the ramp or stairs start along x [m].
+RANDOM_BASE_START = (0.85, 1.3)
+
+
+def random_base(rng: np.random.Generator) -> tuple[tuple[Ramp, ...], tuple[Stairs, ...]]:
+    """One random ramp or flight of stairs, up or down, for :func:`random_terrain`."""
+    start = float(rng.uniform(*RANDOM_BASE_START))
+    sign = 1.0 if rng.uniform() < 0.5 else -1.0
+    if rng.uniform() < 0.5:
+        length = float(rng.uniform(*RANDOM_RAMP_LENGTH))
+        angle = math.radians(float(rng.uniform(*RANDOM_RAMP_DEG)))
+        return (Ramp(start, length, sign * length * math.tan(angle)),), ()
+    count = int(rng.integers(RANDOM_STEPS[0], RANDOM_STEPS[1] + 1))
+    return (), (Stairs(start, count, sign * float(rng.uniform(*RANDOM_STEP)),
+                       float(rng.uniform(*RANDOM_RUN))),)
+
+
+#: Slope of the named ``ramp`` terrain [deg].
+RAMP_DEG = 6.0
+
+
+def _ramp() -> Terrain:
+    """6 deg up over 0.6 m, a 0.5 m plateau, 6 deg down over 0.6 m."""
+    rise = 0.6 * math.tan(math.radians(RAMP_DEG))
+    return Terrain("ramp", ramps=(Ramp(0.85, 0.6, rise), Ramp(1.95, 0.6, -rise)))
+
+
+def _stairs() -> Terrain:
+    """Three 6 cm steps up, each 0.4 m long."""
+    return Terrain("stairs", stairs=(Stairs(0.9, 3, 0.06, 0.4),))
+
+
+def _mixed() -> Terrain:
+    """A 4 deg ramp up, a hump and a hole on its plateau, two 4 cm steps down."""
+    rise = 0.5 * math.tan(math.radians(4.0))
+    return Terrain("mixed", humps=(Hump(1.55, 0.3, 0.04, 0.3, 0.4, "box"),),
+                   holes=(Hole(1.65, -0.3, 0.03, 0.3, 0.4),),
+                   ramps=(Ramp(0.85, 0.5, rise),), stairs=(Stairs(1.95, 2, -0.04, 0.3),))
 
 
 #: Named terrains: name -> builder of the seed.
@@ -335,6 +423,9 @@ NAMED: dict[str, Callable[[int], Terrain]] = {
     "holes": lambda seed: _holes(),
     "rough": _rough,
     "random": random_terrain,
+    "ramp": lambda seed: _ramp(),
+    "stairs": lambda seed: _stairs(),
+    "mixed": lambda seed: _mixed(),
 }
 
 
@@ -364,9 +455,13 @@ def load_terrain(spec: str, seed: int | None = None) -> Terrain:
 _FEATURE_KEYS = {
     "hump": {"x": "m", "y": "m", "height": "m", "length": "m", "width": "m", "shape": ""},
     "hole": {"x": "m", "y": "m", "depth": "m", "length": "m", "width": "m"},
+    "ramp": {"x": "m", "length": "m", "rise": "m", "y": "m", "width": "m"},
+    "stairs": {"x": "m", "count": "", "rise": "m", "run": "m"},
 }
+#: Keys a feature may leave out.
+_OPTIONAL = {"hump": frozenset({"shape"}), "ramp": frozenset({"y", "width"})}
 _ROUGH_KEYS = {"amplitude": "m", "wavelength": "m", "start": "m", "end": "m", "seed": ""}
-_POSITIVE = {"height", "depth", "length", "width", "amplitude", "wavelength"}
+_POSITIVE = {"height", "depth", "length", "width", "amplitude", "wavelength", "run"}
 
 
 def _error(source: str, key: str, message: str) -> SimulationError:
@@ -406,6 +501,10 @@ def _table(entry: Any, source: str, key: str, known: dict[str, str],
                 raise _error(source, dotted, f"expected one of {list(SHAPES)}, got "
                                              f"{_describe(value)}")
             values[name] = value
+        elif name == "count":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise _error(source, dotted, f"expected an integer >= 1, got {_describe(value)}")
+            values[name] = value
         elif name == "seed":
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise _error(source, dotted, f"expected an integer >= 0, got {_describe(value)}")
@@ -420,7 +519,7 @@ def _features(data: dict[str, Any], kind: str, source: str) -> list[dict[str, An
     if not isinstance(entries, list):
         raise _error(source, kind, f"expected an array of tables [[{kind}]], got "
                                    f"{_describe(entries)}")
-    optional = frozenset({"shape"}) if kind == "hump" else frozenset()
+    optional = _OPTIONAL.get(kind, frozenset())
     return [_table(entry, source, f"{kind}[{i}]", _FEATURE_KEYS[kind], optional)
             for i, entry in enumerate(entries)]
 
@@ -431,7 +530,7 @@ def terrain_from_dict(data: dict[str, Any], source: str, seed: int = 0) -> Terra
     Raises:
         SimulationError: An entry is invalid (the message names it).
     """
-    top = {"name", "friction", "hump", "hole", "rough"}
+    top = {"name", "friction", "hump", "hole", "rough", "ramp", "stairs"}
     for key in data:
         if key not in top:
             raise _error(source, key, f"unknown key (expected one of: {', '.join(sorted(top))})")
@@ -441,6 +540,8 @@ def terrain_from_dict(data: dict[str, Any], source: str, seed: int = 0) -> Terra
     friction = _number(data.get("friction", FRICTION), source, "friction", "no unit", True)
     humps = tuple(Hump(**v) for v in _features(data, "hump", source))
     holes = tuple(Hole(**v) for v in _features(data, "hole", source))
+    ramps = tuple(Ramp(**v) for v in _features(data, "ramp", source))
+    stairs = tuple(Stairs(**v) for v in _features(data, "stairs", source))
     rough = None
     if "rough" in data:
         values = _table(data["rough"], source, "rough", _ROUGH_KEYS, frozenset({"seed"}))
@@ -453,7 +554,7 @@ def terrain_from_dict(data: dict[str, Any], source: str, seed: int = 0) -> Terra
             if _overlap(hump, hole):
                 raise _error(source, f"hump[{i}]", f"overlaps hole[{j}] (a hump cannot stand "
                                                    "in a hole; move one of them)")
-    return Terrain(name, humps, holes, rough, friction, source)
+    return Terrain(name, humps, holes, rough, friction, source, ramps, stairs)
 
 
 def _overlap(a: Hump | Hole, b: Hump | Hole) -> bool:
@@ -608,6 +709,10 @@ def build_terrain(terrain: Terrain, client: int) -> list[int]:
     """
     bodies: list[int] = []
     try:
+        if terrain.ramps or terrain.stairs:
+            from quadcrawl.validation.simulation.ground_builder import build_based_terrain
+
+            return build_based_terrain(terrain, client)
         if terrain.rough is not None:
             bodies += _rough_ground(client, terrain)
         else:
