@@ -265,6 +265,9 @@ def check_metrics(result):
     assert tuple(result.metrics) == METRIC_KEYS
     json.dumps(result.metrics, allow_nan=False)
     for key, value in result.metrics.items():
+        if key == "min_static_margin_m" and value is None:  # no foot on the ground
+            assert (result.series["support_feet"] < 1).any()
+            continue
         assert isinstance(value, bool) if key == "fell" else isinstance(value, float)
         assert key == "fell" or math.isfinite(value)
     for values in result.series.values():

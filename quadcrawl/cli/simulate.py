@@ -119,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
             fell = f", fell at {result.info['fall_time_s']:.1f} s" if m["fell"] else ""
             print(f"{result.controller:>9s}: peak |pitch| {m['peak_pitch_deg']:.2f} deg, "
                   f"peak |roll| {m['peak_roll_deg']:.2f} deg, distance {m['distance_m']:.2f} m, "
-                  f"peak cylinder force {m['peak_cylinder_force_n'] / 1000:.1f} kN{fell}")
+                  f"peak cylinder force {m['peak_cylinder_force_n'] / 1000:.1f} kN, "
+                  f"support lost {m['support_lost_s']:.2f} s{fell}")
         print(f"real-time factor {data['real_time_factor']:.1f} "
               f"({time.perf_counter() - started:.1f} s in all); files in {out}")
     return 0

@@ -178,6 +178,11 @@ def crossing_duration(design: Design, terrain: Any) -> float:
     return max(travel, gait.step_length) / gait.body_speed
 
 
+def margin_text(margin: float | None) -> str:
+    """A run's smallest static margin in mm, or "no support" (``None``: no foot loaded)."""
+    return "no support" if margin is None else f"{1e3 * margin:.0f}"
+
+
 def _simulation_rows(results: dict[str, Any]) -> tuple[tuple[str, ...], ...]:
     rows = []
     for name, r in results.items():
@@ -185,12 +190,14 @@ def _simulation_rows(results: dict[str, Any]) -> tuple[tuple[str, ...], ...]:
         rows.append((name, f"{m['peak_pitch_deg']:.2f}", f"{m['peak_roll_deg']:.2f}",
                      f"{m['rms_pitch_deg']:.2f}", f"{m['rms_roll_deg']:.2f}",
                      "**yes**" if m["fell"] else "no", f"{m['distance_m']:.2f}",
-                     f"{1e3 * m['min_static_margin_m']:.0f}",
+                     margin_text(m["min_static_margin_m"]),
                      f"{m['peak_cylinder_force_n'] / 1e3:.1f}",
-                     f"{m['p99_cylinder_force_n'] / 1e3:.1f}", f"{r.real_time_factor:.1f}"))
+                     f"{m['p99_cylinder_force_n'] / 1e3:.1f}", f"{m['support_lost_s']:.2f}",
+                     f"{100 * m['attitude_active_fraction']:.0f}", f"{m['stall_s']:.1f}",
+                     f"{100 * m['saturated_fraction']:.1f}", f"{r.real_time_factor:.1f}"))
     for name, peaks in PAPER_PEAKS_DEG.items():
         rows.append((f"paper, {name}", f"{peaks['pitch']:.1f}", f"{peaks['roll']:.1f}",
-                     *([""] * 8)))
+                     *([""] * 12)))
     return tuple(rows)
 
 
@@ -245,8 +252,9 @@ def simulation_stage(design: Design, duration: float | None = None,
                   "generated, compiled FPFC step every tick."),
         Table(("controller", "peak pitch [deg]", "peak roll [deg]", "rms pitch [deg]",
                "rms roll [deg]", "fell", "distance [m]", "min margin [mm]",
-               "peak force [kN]", "p99 force [kN]", "real time x"),
-              _simulation_rows(results), numeric=tuple(range(1, 11))),
+               "peak force [kN]", "p99 force [kN]", "support lost [s]",
+               "attitude active [%]", "stall [s]", "saturated [%]", "real time x"),
+              _simulation_rows(results), numeric=tuple(range(1, 15))),
         Paragraph(f"Without FPFC the body tilts to {none['peak_pitch_deg']:.1f} deg pitch and "
                   f"{none['peak_roll_deg']:.1f} deg roll; with FPFC to "
                   f"{fpfc['peak_pitch_deg']:.1f} and {fpfc['peak_roll_deg']:.1f} deg. The "

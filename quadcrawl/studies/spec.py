@@ -70,6 +70,7 @@ CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude")
 METRICS: tuple[str, ...] = (
     "peak_pitch_deg", "peak_roll_deg", "rms_pitch_deg", "rms_roll_deg", "fell",
     "distance_m", "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n",
+    "support_lost_s", "attitude_active_fraction", "stall_s", "saturated_fraction",
 )
 #: Named terrains of the simulation; the seeded ones take a seed.
 TERRAINS: tuple[str, ...] = ("flat", "paper-humps", "paper-bumps", "holes", "rough", "random",

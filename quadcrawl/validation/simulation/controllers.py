@@ -85,6 +85,8 @@ class Controller:
     name = ""
     backend = ""
     attitude_active = 0.0
+    #: 1.0 while the gait phase holds (the last tick; event-driven timing), else 0.0.
+    stalled = 0.0
     #: Share of each joint motor's torque limit the controller allows (the last tick; 16
     #: entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's ``<leg>_force_scale``
     #: on the three cylinder joints, 1 on the ankle. The plan runs at full force.

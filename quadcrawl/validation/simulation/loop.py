@@ -23,8 +23,15 @@ tilt past :data:`FALL_TILT_DEG`, the body touching the ground, or the body dropp
 Metrics (:data:`METRIC_KEYS`, JSON-ready, never NaN): peak and RMS of |roll| and |pitch|
 [deg] over the run; ``fell``; ``distance_m``, the body's world x travel; the smallest
 static stability margin [m] of the measured centre of mass over the feet on the ground
-(loaded or not; sampled at :data:`SERIES_RATE`); the largest rod
-force [N] of the 12 cylinders and the 99th percentile over the ticks of the largest one.
+(loaded or not; sampled at :data:`SERIES_RATE`; ``None`` if at some sample no foot was on
+the ground); the largest rod force [N] of the 12 cylinders and the 99th percentile over
+the ticks of the largest one; and, sampled at :data:`SERIES_RATE`
+(:mod:`~quadcrawl.validation.simulation.support`): ``support_lost_s``, the time with fewer
+than three loaded feet (normal force above ``design.fpfc.contact_force``) or the measured
+centre of mass outside their polygon; ``attitude_active_fraction``, the share of the run
+the attitude law acts; ``stall_s``, the time the controller's gait phase held (waiting for
+a touchdown or a safe lift-off); ``saturated_fraction``, the share of the run with some
+cylinder at its force limit or its stroke end.
 """
 
 from __future__ import annotations
@@ -51,6 +58,7 @@ from quadcrawl.trajectory.support import static_margin, support_polygon
 from quadcrawl.validation.simulation.controllers import check_controller, make_controller
 from quadcrawl.validation.simulation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
 from quadcrawl.validation.simulation.servo import ServoModel, servo_functions
+from quadcrawl.validation.simulation.support import loaded_support, saturated, support_lost
 from quadcrawl.validation.simulation.terrain import Terrain, build_terrain, load_terrain
 
 Array = NDArray[np.float64]
@@ -80,7 +88,8 @@ PHASES: tuple[str, ...] = ("sensors", "servo", "controller", "actuators", "recor
 #: The keys of :attr:`SimulationResult.metrics`, in order.
 METRIC_KEYS: tuple[str, ...] = (
     "peak_pitch_deg", "peak_roll_deg", "rms_pitch_deg", "rms_roll_deg", "fell", "distance_m",
-    "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n")
+    "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n",
+    "support_lost_s", "attitude_active_fraction", "stall_s", "saturated_fraction")
 
 _CYLINDER_NAMES = tuple(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS)
 
@@ -99,7 +108,9 @@ class SimulationResult:
             ``<leg>_x/y/z`` (world), ``<leg>_<cy>``
             (measured length), ``<leg>_<cy>_cmd``, ``<leg>_<cy>_force``,
             ``max_cylinder_force`` (largest |rod force| since the previous sample),
-            ``attitude_active``, ``support_feet``, ``static_margin``.
+            ``attitude_active``, ``support_feet``, ``static_margin`` (-1 with no
+            foot on the ground), ``loaded_feet``, ``support_lost``, ``stalled``,
+            ``saturated`` (flags).
         real_time_factor: Simulated time over the loop's wall-clock time.
         info: Further numbers: backends, timings, fall time and reason, saturation.
         frames: Rendered RGB frames (H, W, 3) if requested, with ``info["frame_times"]``.
@@ -165,7 +176,8 @@ class _Recorder:
         self.force = np.zeros((ticks, len(_CYLINDER_NAMES)))
         self.sample = {name: np.zeros(samples) for name in (
             "t", "roll", "pitch", "body_x", "body_y", "body_z", "attitude_active",
-            "support_feet", "static_margin")}
+            "support_feet", "static_margin", "loaded_feet", "support_lost", "stalled",
+            "saturated")}
         self.feet = np.zeros((samples, len(LEGS)))
         self.tips = np.zeros((samples, len(LEGS), 3))
         self.lengths = np.zeros((samples, len(_CYLINDER_NAMES)))
@@ -288,6 +300,27 @@ def simulate(design: Design, terrain: Terrain | str, controller: str, duration: 
     return run.result(terrain, controller, float(duration), setup, seed)
 
 
+def _min_margin(margins: Array, support: Array) -> float | None:
+    """Smallest static margin [m]; ``None`` if some sample had no foot on the ground."""
+    if not margins.size:
+        return 0.0
+    return None if bool((support < 1).any()) else float(margins.min())
+
+
+def _sampled_metrics(sample: dict[str, Array], count: int, dt: float) -> dict[str, float]:
+    """The metrics of the sampled flags (``dt``: the sampling interval [s])."""
+    def flags(name: str) -> Array:
+        return sample[name][:count] > 0.5
+
+    def fraction(name: str) -> float:
+        return float(flags(name).mean()) if count else 0.0
+
+    return {"support_lost_s": float(flags("support_lost").sum() * dt),
+            "attitude_active_fraction": fraction("attitude_active"),
+            "stall_s": float(flags("stalled").sum() * dt),
+            "saturated_fraction": fraction("saturated")}
+
+
 class _Run:
     """The state of one run's loop (kept out of :func:`simulate` for readability)."""
 
@@ -312,6 +345,10 @@ class _Run:
         self.wall = 0.0
         self.physics = 0.0
         self.phases = dict.fromkeys(PHASES, 0.0)
+        strokes = [c for _ in LEGS for c in design.cylinders.as_tuple()]
+        self.stroke_low = np.array([c.min for c in strokes])
+        self.stroke_high = np.array([c.max for c in strokes])
+        self.force_limit = np.array([c.max_force for c in strokes])
 
     def _fallen(self, position: Any, orientation: Any) -> bool:
         x, y = orientation[0], orientation[1]
@@ -406,10 +443,18 @@ class _Run:
         origin = self.robot.body_origin()
         tips = self.robot.foot_tips()
         margin, support = _margin(self.robot, tips, self.terrain, self.highest)
+        loaded, loaded_margin = loaded_support(tips, np.asarray(feet),
+                                               self.robot.center_of_mass(),
+                                               self.design.fpfc.contact_force)
+        at_limit = saturated(self.servo.outputs["forces"], self.force_limit, lengths,
+                             self.stroke_low, self.stroke_high, SATURATION)
         for name, value in (("t", t), ("roll", roll), ("pitch", pitch), ("body_x", origin[0]),
                             ("body_y", origin[1]), ("body_z", origin[2]),
                             ("attitude_active", self.control.attitude_active),
-                            ("support_feet", support), ("static_margin", margin)):
+                            ("support_feet", support), ("static_margin", margin),
+                            ("loaded_feet", loaded),
+                            ("support_lost", support_lost(loaded, loaded_margin)),
+                            ("stalled", self.control.stalled), ("saturated", at_limit)):
             rec.sample[name][s] = value
         rec.feet[s] = feet
         rec.tips[s] = tips
@@ -437,9 +482,10 @@ class _Run:
             "peak_pitch_deg": peak(pitch), "peak_roll_deg": peak(roll),
             "rms_pitch_deg": rms(pitch), "rms_roll_deg": rms(roll), "fell": bool(self.fell),
             "distance_m": self.x_end - self.x0,
-            "min_static_margin_m": float(margins.min()) if margins.size else 0.0,
+            "min_static_margin_m": _min_margin(margins, rec.sample["support_feet"][: rec.count]),
             "peak_cylinder_force_n": float(peaks.max()),
             "p99_cylinder_force_n": float(np.percentile(peaks, 99)),
+            **_sampled_metrics(rec.sample, rec.count, rec.every / RATE),
         }
         limits = np.array([c.max_force for _ in LEGS
                            for c in self.design.cylinders.as_tuple()])
