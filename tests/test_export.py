@@ -115,6 +115,15 @@ def random_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
             u[:, II[f"{leg}_{cy}"]] = lengths[:, j]
     u[:, II["use_contact"]] = rng.choice([0.0, 1.0, 1.0, 1.0], n)
     u[:, II["use_attitude"]] = rng.choice([0.0, 1.0, 1.0], n)
+    # event timing: the gait time just before, at and past every lift-off (braking, held,
+    # released), rates anywhere in [0, 1], holds below, at and past the stall timeout
+    lifts = np.array([gait.lift_off(leg) for leg in LEGS])
+    near = (rng.choice(lifts, n) - rng.choice([0.3, 0.1, 0.01, 0.0005, 0.0005, 0.0, -0.01], n)
+            + gait.period * rng.integers(0, 2, n))
+    x[:, SI["gait_t"]] = np.where(rng.random(n) < 0.7, near, t)
+    x[:, SI["gait_rate"]] = rng.choice([0.0, 1.0, 0.5, 0.999], n)
+    x[:, SI["stall"]] = rng.choice([0.0, 0.5, f.stall_timeout, np.nextafter(f.stall_timeout, 9),
+                                    3.0], n)
     return x, u
 
 
@@ -140,6 +149,8 @@ def scenario_cases(design) -> tuple[np.ndarray, np.ndarray]:
                                         (rs * 0.105, ps * 0.105)):
                         x = np.zeros(len(STATE_NAMES))
                         x[SI["t_prev"]] = t - 0.001
+                        x[SI["gait_t"]] = t - 0.001  # the gait on time
+                        x[SI["gait_rate"]] = 1.0
                         for other in LEGS:
                             swing = float(gait.phase_of(other, t - 0.001)[0])
                             x[SI[f"{other}_swing"]] = swing
@@ -172,11 +183,19 @@ def test_scenarios_do_what_they_say(design, reference):
         block = slice(4 * per_event * k, 4 * per_event * (k + 1))
         touched = new[block, SI[f"{leg}_touched"]].reshape(4, per_event)
         assert np.all(touched[0] == 1.0) and np.all(touched[1] == 0.0)  # obstacle, early
-        assert np.all(touched[2] == 0.0) and np.all(touched[3] == 0.0)  # hole, lift-off
+        assert np.all(touched[2] == 0.0)  # hole
+        # lift-off: level, a fore leg lifts (the COM is 28 mm inside the other three feet
+        # of this gait without sway; a hind leg's 11 mm are below the 20 mm lift-off
+        # margin, so it holds); tilted, the feet's level projection moves by ~0.85 m x
+        # tilt and the event timing may hold the lift-off, saying so
+        held = out[block, OUTPUT_NAMES.index("stalled")].reshape(4, per_event)[3]
+        assert np.all(touched[3][8:10] == (0.0 if leg in ("LF", "RF") else 1.0))
+        assert np.all((touched[3] == 0.0) | ((touched[3] == 1.0) & (held == 1.0)))
+        assert (touched[3] == 0.0).sum() >= 6
         hole = new[block, SI[f"{leg}_hole"]].reshape(4, per_event)
         assert np.all(hole[2] > 0.02)
         lifted = new[block, SI[f"{leg}_liftoff_ground"]].reshape(4, per_event)
-        assert np.all(lifted[3] == 0.03)
+        assert np.all(lifted[3][touched[3] == 0.0] == 0.03)
     active = out[:, ACTIVE].reshape(-1, 2)  # at the thresholds / at 6 deg, derived mode
     assert np.all(active[:, 1][np.abs(u[1::2, II["roll"]]) > 0] == 1.0)
 
@@ -187,6 +206,21 @@ def coverage(reference, x, u) -> dict[str, int]:
     counts = {"attitude": int((out[:, ACTIVE] == 1.0).sum())}
     for key in ("latch", "lift", "search", "hole_limit"):
         counts[key] = 0
+    stalled = out[:, OUTPUT_NAMES.index("stalled")] == 1.0
+    rate = new[:, SI["gait_rate"]]
+    counts["held"] = int((stalled & (rate < x[:, SI["gait_rate"]])).sum())
+    counts["free"] = int((~stalled & (rate == 1.0)).sum())
+    counts["timeout"] = int((out[:, OUTPUT_NAMES.index("stall_timeout")] == 1.0).sum())
+    tau, old_tau = new[:, SI["gait_t"]], x[:, SI["gait_t"]]
+    lifts = [reference.model.gait.lift_off(leg) for leg in LEGS]
+    period = reference.model.gait.period
+    crossed = np.zeros(len(x), dtype=bool)
+    for lift in lifts:  # the gait time passed a lift-off
+        before = np.mod(lift - old_tau, period)
+        crossed |= (before > 0) & (tau - old_tau >= before)
+    timed_out = x[:, SI["stall"]] > reference.model.stall_timeout
+    counts["crossed"] = int((crossed & ~timed_out).sum())
+    counts["released"] = int((crossed & timed_out).sum())
     depth = reference.model.settings.hole_depth
     contact = u[:, II["use_contact"]] == 1.0
     for leg in LEGS:

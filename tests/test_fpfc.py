@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -33,8 +34,10 @@ LF = 0
 @pytest.fixture(scope="module")
 def design(paper_law_design):
     """The step's logic is tested with the paper's law alone; the levelling integral and
-    the reference thresholds have tests of their own below."""
-    return paper_law_design
+    the reference thresholds have tests of their own below. The legs' logic is tested at
+    clock timing (the plan read at the input time); the event timing has its own tests
+    (tests/test_crawl_events.py)."""
+    return replace(paper_law_design, gait=replace(paper_law_design.gait, timing="clock"))
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +93,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 33)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (38, 21, 36)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):

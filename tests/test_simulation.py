@@ -251,7 +251,7 @@ def test_fpfc_with_everything_off_is_the_plan(design):
 
 
 def test_every_controller_is_known():
-    assert set(CONTROLLERS) == {"none", "fpfc", "contact", "attitude"}
+    assert set(CONTROLLERS) == {"none", "fpfc", "contact", "attitude", "fpfc-clock"}
     with pytest.raises(SimulationError, match="unknown controller 'pid'"):
         simulate(load_design(), "flat", "pid", 1.0)
     with pytest.raises(SimulationError, match="duration"):

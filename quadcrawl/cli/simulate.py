@@ -61,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "terrain TOML file (default: paper-humps)")
     parser.add_argument("--controller", type=_controllers, default=BOTH,
                         metavar="LIST", help="comma-separated controllers: none, fpfc, "
-                                             "contact, attitude, or both (= none,fpfc; "
+                                             "contact, attitude, fpfc-clock, or both (= none,fpfc; "
                                              "default)")
     parser.add_argument("--duration", type=positive_float("duration [s]"),
                         default=DEFAULT_DURATION, metavar="S",

@@ -76,6 +76,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.control.attitude import AttitudeLaw, derived_lengths
+from quadcrawl.control.crawl_events import (
+    EVENT_STATE,
+    advance_gait,
+    level_xy,
+    liftoff_permissions,
+    stalled_too_long,
+)
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -105,9 +112,11 @@ LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "un
 #: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
 LEVEL_STATE: tuple[str, ...] = ("level_roll", "level_pitch")
 #: The state vector: the previous tick's time, :data:`LEG_STATE` per leg, then
-#: :data:`LEVEL_STATE`.
+#: :data:`LEVEL_STATE` and the event timing's
+#: :data:`~quadcrawl.control.crawl_events.EVENT_STATE`.
 STATE_NAMES: tuple[str, ...] = (
-    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE)
+    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE,
+    *EVENT_STATE)
 #: The input vector.
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
@@ -118,7 +127,7 @@ OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
     *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
     "attitude_active", *(f"{leg}_dl" for leg in LEGS),
-    *(f"{leg}_force_scale" for leg in LEGS))
+    *(f"{leg}_force_scale" for leg in LEGS), "gait_time", "stalled", "stall_timeout")
 
 #: Unit and meaning of every entry, by the name's suffix (or whole name).
 DESCRIPTIONS: dict[str, tuple[str, str]] = {
@@ -133,6 +142,13 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "swing": ("flag", "1 if the leg was swinging at the previous tick"),
     "level_roll": ("rad", "levelling integral of the measured roll"),
     "level_pitch": ("rad", "levelling integral of the measured pitch"),
+    "gait_t": ("s", "gait time: where in its plan the gait is (the clock time with "
+               "gait.timing = clock)"),
+    "gait_rate": ("1", "rate of the gait time (1: as planned, 0: held)"),
+    "stall": ("s", "how long the gait phase has been held back"),
+    "gait_time": ("s", "gait time the plan is read at this tick"),
+    "stalled": ("flag", "1 while a lift-off is not yet allowed and the gait slows or holds"),
+    "stall_timeout": ("flag", "1 while the hold is longer than design.fpfc.stall_timeout_s"),
     "t": ("s", "time since the start of the gait"),
     "roll": ("rad", "measured body roll, REP-103 (positive: left side up)"),
     "pitch": ("rad", "measured body pitch, REP-103 (positive: nose down)"),
@@ -227,6 +243,10 @@ class FpfcModel:
         contact_force: Force above which a foot touches [N].
         settings: The other constants.
         swing_force: Force scale of a swinging leg (``design.hydraulics``).
+        timing: ``design.gait.timing``: ``"events"`` or ``"clock"``.
+        liftoff_margin: ``design.fpfc.liftoff_margin`` [m].
+        stall_timeout: ``design.fpfc.stall_timeout`` [s].
+        com: Centre of mass in the body frame [m] (the design standing on its plan).
     """
 
     gait: CrawlGait
@@ -236,22 +256,39 @@ class FpfcModel:
     contact_force: float
     settings: FpfcSettings = field(default_factory=FpfcSettings)
     swing_force: float = 1.0
+    timing: str = "events"
+    liftoff_margin: float = 0.02
+    stall_timeout: float = 2.0
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_design(cls, design: Design, settings: FpfcSettings | None = None,
                     gait: CrawlGait | None = None) -> FpfcModel:
         """Build the controller of ``design`` (its gait unless ``gait`` is given)."""
-        return cls(gait=CrawlGait.from_design(design) if gait is None else gait,
-                   leg=design.leg, cylinders=design.cylinders,
+        gait = CrawlGait.from_design(design) if gait is None else gait
+        return cls(gait=gait, leg=design.leg, cylinders=design.cylinders,
                    attitude=AttitudeLaw.from_design(design),
                    contact_force=design.fpfc.contact_force,
                    settings=FpfcSettings() if settings is None else settings,
-                   swing_force=design.hydraulics.swing_force_fraction)
+                   swing_force=design.hydraulics.swing_force_fraction,
+                   timing=design.gait.timing, liftoff_margin=design.fpfc.liftoff_margin,
+                   stall_timeout=design.fpfc.stall_timeout, com=_body_com(design, gait))
 
     @property
     def reach(self) -> float:
         """Largest hip-to-foot-tip distance a target may have [m] (reach guard)."""
         return 4.0 * self.leg.L * cos(ALPHA_MIN) + self.leg.L_ft
+
+
+def _body_com(design: Design, gait: CrawlGait) -> tuple[float, float, float]:
+    """Centre of mass [m] in the body frame, standing on the plan's feet at t = 0."""
+    from quadcrawl.model.mass_model import robot_model
+
+    model = robot_model(design)
+    body = np.asarray(gait.body(0.0)[0])
+    feet = np.stack([gait.foot(leg, 0.0, "body")[0] for leg in LEGS])
+    com = model.center_of_mass(model.configuration_from_feet(body, feet, False)) - body
+    return (float(com[0]), float(com[1]), float(com[2]))
 
 
 # --- The step, over a math backend ----------------------------------------------------
@@ -394,18 +431,24 @@ def _level(m: MathBackend, model: FpfcModel, dt: Any, state: dict[str, Any],
 
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
               state: dict[str, Any], inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any],
-              use_contact: Any, change: Any) -> tuple[list[Any], list[Any], list[Any]]:
-    """One leg's tick: its new state entries, length commands and rates."""
+              use_contact: Any, change: Any, speed: Any = 1.0
+              ) -> tuple[list[Any], list[Any], list[Any]]:
+    """One leg's tick: its new state entries, length commands and rates.
+
+    ``t`` is the gait time [s] the plan is read at and ``speed`` its rate (the planned
+    velocities are scaled by it).
+    """
     gait = model.gait
     old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
     swing_flag, progress = phase(m, gait, leg, t)
     swing = flag(m, swing_flag > 0.5)
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
+    vx, vy, vz, sway_vz = vx * speed, vy * speed, vz * speed, sway_vz * speed
     ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
-    advance = vx + gait.body_speed  # the foot's speed over the ground [m/s]
+    advance = vx + gait.body_speed * speed  # the foot's speed over the ground [m/s]
     blend, slope = _blend(progress)
-    profile = (blend, slope / gait.swing_duration)
+    profile = (blend, slope * speed / gait.swing_duration)
     new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance,
                    blend)
     z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new)
@@ -450,18 +493,42 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     levelling = derived_lengths(*level, model.attitude.delta1, model.attitude.delta2)
     changes = [select(m, use_attitude, c + c_level, 0.0 * c)
                for c, c_level in zip(changes, levelling, strict=True)]
+    tau, speed, stall, holding = _gait_time(m, model, t, dt, s, u, trig)
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
     scales: list[Any] = []
     for leg, change in zip(LEGS, changes, strict=True):
-        new, cmd, rate = _leg_step(m, model, leg, t, dt, s, u, trig, use_contact, change)
+        new, cmd, rate = _leg_step(m, model, leg, tau, dt, s, u, trig, use_contact, change,
+                                   speed)
         new_state += new
         commands += cmd
         rates += rate
         scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
-    new_state += level
-    return new_state, commands + rates + [active] + list(changes) + scales
+    new_state += [*level, tau, speed, stall]
+    timeout = stalled_too_long(m, stall, model.stall_timeout)
+    return new_state, (commands + rates + [active] + list(changes) + scales
+                       + [tau, holding, timeout])
+
+
+def _gait_time(m: MathBackend, model: FpfcModel, t: Any, dt: Any, s: dict[str, Any],
+               u: dict[str, Any], trig: tuple[Any, Any, Any, Any]
+               ) -> tuple[Any, Any, Any, Any]:
+    """The gait time [s], its rate, the hold [s] and the holding flag of this tick."""
+    if model.timing == "clock":
+        return t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t
+    feet = {}
+    for leg in LEGS:
+        foot = _measured_foot(m, model, leg, [u[f"{leg}_{cy}"] for cy in CYLINDERS])
+        feet[leg] = level_xy(foot, trig)
+    old = {name: s[name] for name in EVENT_STATE}
+    released = stalled_too_long(m, old["stall"], model.stall_timeout)
+    allowed = liftoff_permissions(
+        m, sorted(LEGS, key=model.gait.lift_off), feet, level_xy(model.com, trig),
+        {leg: s[f"{leg}_touched"] for leg in LEGS}, {leg: u[f"{leg}_force"] for leg in LEGS},
+        model.contact_force, model.liftoff_margin, released)
+    lift_offs = {leg: model.gait.lift_off(leg) for leg in LEGS}
+    return advance_gait(m, lift_offs, model.gait.period, dt, old, allowed)
 
 
 def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
@@ -473,7 +540,7 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     for leg in LEGS:
         swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
         out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
-    return out + [0.0 * t for _ in LEVEL_STATE]
+    return out + [0.0 * t for _ in LEVEL_STATE] + [t, 1.0 + 0.0 * t, 0.0 * t]
 
 
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------
@@ -564,7 +631,8 @@ def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
 
 def force_scales(outputs: ArrayLike) -> Array:
     """The four legs' force scales (share of the cylinders' force limits), shape (..., 4)."""
-    return np.asarray(outputs, dtype=float)[..., -len(LEGS):]
+    first = OUTPUT_NAMES.index(f"{LEGS[0]}_force_scale")
+    return np.asarray(outputs, dtype=float)[..., first:first + len(LEGS)]
 
 
 @lru_cache(maxsize=16)

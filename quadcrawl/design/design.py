@@ -194,6 +194,9 @@ class Gait:
         stance_height: Hip-to-foot-tip distance along the paper's z in stance [m].
         foot_x: Foot x offset from the hip at mid-stance, body x [m].
         foot_y: Outward foot offset from the hip, body y (positive = away from the body) [m].
+        timing: What advances the gait phase: ``"events"`` (a leg lifts off only after the
+            previous swing leg has touched down and the COM is inside the remaining
+            support triangle; the FPFC holds the phase until then) or ``"clock"`` (time).
     """
 
     sequence: tuple[str, ...] = field(metadata=_meta(None, "", "sequence"))
@@ -204,6 +207,7 @@ class Gait:
     stance_height: float = _length()
     foot_x: float = field(metadata=_meta(None, "m", "finite"))
     foot_y: float = field(metadata=_meta(None, "m", "finite"))
+    timing: str = field(default="events", metadata=_meta(None, "", "gait_timing"))
 
     @property
     def swing_duration(self) -> float:
@@ -229,6 +233,10 @@ class Fpfc:
         contact_force: Normal force above which a foot counts as touching [N].
         level_rate: Rate of the levelling integral [1/s], which removes the tilt the
             thresholded law leaves (0: the paper's law alone).
+        liftoff_margin: Static margin [m] the measured COM must have over the triangle of
+            the three remaining feet before a leg may lift off (event timing).
+        stall_timeout: Longest hold of the gait phase [s]; past it the stall is reported
+            and the lift-off goes ahead.
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
@@ -238,6 +246,9 @@ class Fpfc:
     mode: str = field(metadata=_meta(None, "", "fpfc_mode"))
     contact_force: float = field(metadata=_meta(None, "N", "positive"))
     level_rate: float = field(metadata=_meta(None, "1/s", "nonnegative"))
+    liftoff_margin: float = field(default=0.02, metadata=_meta(None, "m", "nonnegative"))
+    stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", "s",
+                                                             "positive"))
 
 
 @dataclass(frozen=True)

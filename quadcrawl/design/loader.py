@@ -33,6 +33,8 @@ else:  # pragma: no cover
 
 REFERENCE_SOURCE = "<reference>"
 FPFC_MODES = ("derived", "paper")
+#: Gait timings (``gait.timing``).
+GAIT_TIMINGS = ("events", "clock")
 
 
 def reference_toml() -> dict[str, Any]:
@@ -178,6 +180,10 @@ def _convert(value: Any, meta: Any, source: str, key: str) -> Any:
         return value
     if check == "sequence":
         return _sequence(value, source, key)
+    if check == "gait_timing":
+        if value not in GAIT_TIMINGS:
+            raise DesignError(f"expected one of {GAIT_TIMINGS}, got {value!r}", source, key)
+        return value
     if check == "fpfc_mode":
         if value not in FPFC_MODES:
             raise DesignError(f"expected one of {FPFC_MODES}, got {value!r}", source, key)

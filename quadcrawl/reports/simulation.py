@@ -31,17 +31,18 @@ from quadcrawl.validation.simulation.loop import METRIC_KEYS, SimulationResult
 #: Line style per controller on the attitude figures.
 STYLES: dict[str, tuple[str, str]] = {
     "none": ("tab:blue", "--"), "fpfc": ("tab:red", "-"), "contact": ("tab:green", "-."),
-    "attitude": ("tab:purple", ":"),
+    "attitude": ("tab:purple", ":"), "fpfc-clock": ("tab:orange", "-"),
 }
 #: Drawing order of the controllers (FPFC on top, so it stays visible where lines coincide).
-LAYERS = {"none": 1, "attitude": 2, "contact": 3, "fpfc": 4}
+LAYERS = {"none": 1, "attitude": 2, "contact": 3, "fpfc-clock": 3, "fpfc": 4}
 #: Labels of the controllers in legends.
 LABELS = {"none": "without FPFC (open-loop plan)", "fpfc": "with FPFC",
-          "contact": "contact logic only", "attitude": "attitude law only"}
+          "contact": "contact logic only", "attitude": "attitude law only",
+          "fpfc-clock": "with FPFC, clock timing"}
 #: Info entries copied into the JSON summary.
 INFO_KEYS = ("controller_backend", "servo_backend", "simulated_s", "fall_time_s",
              "fall_reason", "peak_tilt_deg", "peak_force_ratio", "force_saturation_fraction",
-             "loop_wall_s", "physics_wall_s", "setup_s")
+             "loop_wall_s", "physics_wall_s", "setup_s", "stall_timeouts")
 
 
 def _pyplot() -> Any:

@@ -65,7 +65,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: Controllers of the simulation (``quadcrawl simulate --controller``).
-CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude")
+CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude", "fpfc-clock")
 #: Metrics of one simulation run (``SimulationResult.metrics``), in report order.
 METRICS: tuple[str, ...] = (
     "peak_pitch_deg", "peak_roll_deg", "rms_pitch_deg", "rms_roll_deg", "fell",

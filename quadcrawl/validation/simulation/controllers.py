@@ -7,7 +7,10 @@
   CasADi function, with a warning), with contact handling and the attitude law;
 * ``contact``: the same step with only the contact logic (early touchdown latch, hole
   search), ``use_attitude = 0``;
-* ``attitude``: the same step with only the thresholded attitude law, ``use_contact = 0``.
+* ``attitude``: the same step with only the thresholded attitude law, ``use_contact = 0``;
+* ``fpfc-clock``: ``fpfc`` with the design's gait timing set to ``"clock"`` (the gait
+  phase follows time, as the paper's; a separate generated step), for comparison with the
+  event-driven crawl.
 
 The ablations are the one generated step with parts switched off through its inputs
 ``use_contact`` and ``use_attitude``, so they cannot drift from ``fpfc``. Every
@@ -43,7 +46,10 @@ CONTROLLERS: dict[str, tuple[float, float] | None] = {
     "fpfc": (1.0, 1.0),
     "contact": (1.0, 0.0),
     "attitude": (0.0, 1.0),
+    "fpfc-clock": (1.0, 1.0),
 }
+#: Controllers that run the design with ``gait.timing = "clock"``.
+CLOCK_TIMED: frozenset[str] = frozenset({"fpfc-clock"})
 
 _N = len(LEGS) * len(CYLINDERS)
 #: Joints driven by a cylinder, first in each leg's ``JOINTS`` (abduction, hip, knee).
@@ -87,6 +93,8 @@ class Controller:
     attitude_active = 0.0
     #: 1.0 while the gait phase holds (the last tick; event-driven timing), else 0.0.
     stalled = 0.0
+    #: Holds longer than ``design.fpfc.stall_timeout_s`` so far.
+    stall_timeouts = 0
     #: Share of each joint motor's torque limit the controller allows (the last tick; 16
     #: entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's ``<leg>_force_scale``
     #: on the three cylinder joints, 1 on the ankle. The plan runs at full force.
@@ -149,6 +157,8 @@ class FpfcLoop(Controller):
         if flags is None:
             raise SimulationError(f"controller {name!r} is not an FPFC variant")
         self.name = name
+        if name in CLOCK_TIMED:
+            design = replace(design, gait=replace(design.gait, timing="clock"))
         self._functions = _fpfc_functions(design, compiled)
         self.backend = self._functions.backend
         if compiled and self.backend != "c":
@@ -165,15 +175,21 @@ class FpfcLoop(Controller):
         self._commands = slice(out[f"{first}_cmd"], out[f"{last}_cmd"] + 1)
         self._rates = slice(out[f"{first}_rate"], out[f"{last}_rate"] + 1)
         self._active = out["attitude_active"]
+        self._stalled, self._timeout = out["stalled"], out["stall_timeout"]
+        self.stall_timeouts = 0
         self._scales = slice(out[f"{LEGS[0]}_force_scale"], out[f"{LEGS[-1]}_force_scale"] + 1)
         self.force_scale = np.ones(N_JOINTS)
         # the cylinder joints of each leg, a view into force_scale written every tick
         self._cylinder_scales = self.force_scale.reshape(len(LEGS), -1)[:, :_CYLINDER_JOINTS]
         self._state = self._functions.fpfc_initial_state(0.0)
+        self._timed_out = 0.0
 
     def start(self) -> None:  # noqa: D102
         self._state = self._functions.fpfc_initial_state(0.0)
         self.attitude_active = 0.0
+        self.stalled = 0.0
+        self.stall_timeouts = 0
+        self._timed_out = 0.0
         self.force_scale[:] = 1.0
 
     def step(self, k: int, t: float, roll: float, pitch: float, forces: list[float],
@@ -188,6 +204,10 @@ class FpfcLoop(Controller):
         u[self._lengths] = lengths
         self._state, out = self._functions.fpfc_step(self._state, u)
         self.attitude_active = float(out[self._active])
+        self.stalled = float(out[self._stalled])
+        timeout = float(out[self._timeout])
+        self.stall_timeouts += int(timeout > 0.5 and self._timed_out < 0.5)  # new timeouts
+        self._timed_out = timeout
         self._cylinder_scales[:] = np.asarray(out[self._scales])[:, None]
         return out[self._commands], out[self._rates]
 

@@ -502,6 +502,7 @@ class _Run:
             "peak_tilt_deg": max(metrics["peak_pitch_deg"], metrics["peak_roll_deg"]),
             "peak_force_ratio": float(ratio.max()),
             "force_saturation_fraction": float((ratio.max(axis=1) >= SATURATION).mean()),
+            "stall_timeouts": int(self.control.stall_timeouts),
             "frame_times": list(self.frame_times),
             "terrain": terrain.summary(), "seed": seed, "design": self.design.source,
         }

@@ -3,7 +3,7 @@
  * Public C API of the generated quadcrawl controller.
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:0267545815a046f4
+ * Design hash: sha256:6d01e7b685778ba5
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
@@ -21,7 +21,7 @@
 extern "C" {
 #endif
 
-#define QUADCRAWL_N_STATE 35
+#define QUADCRAWL_N_STATE 38
 #define QUADCRAWL_STATE_T_PREV 0  /* [s] time of the previous tick */
 #define QUADCRAWL_STATE_LF_TOUCHED 1  /* [flag] 1 once the foot has touched down since its lift-off */
 #define QUADCRAWL_STATE_LF_GROUND 2  /* [m] latched ground under the foot, above the nominal ground (level frame) */
@@ -57,6 +57,9 @@ extern "C" {
 #define QUADCRAWL_STATE_RB_SWING 32  /* [flag] 1 if the leg was swinging at the previous tick */
 #define QUADCRAWL_STATE_LEVEL_ROLL 33  /* [rad] levelling integral of the measured roll */
 #define QUADCRAWL_STATE_LEVEL_PITCH 34  /* [rad] levelling integral of the measured pitch */
+#define QUADCRAWL_STATE_GAIT_T 35  /* [s] gait time: where in its plan the gait is (the clock time with gait.timing = clock) */
+#define QUADCRAWL_STATE_GAIT_RATE 36  /* [1] rate of the gait time (1: as planned, 0: held) */
+#define QUADCRAWL_STATE_STALL 37  /* [s] how long the gait phase has been held back */
 
 #define QUADCRAWL_N_INPUT 21
 #define QUADCRAWL_INPUT_T 0  /* [s] time since the start of the gait */
@@ -81,7 +84,7 @@ extern "C" {
 #define QUADCRAWL_INPUT_USE_CONTACT 19  /* [flag] 1: obstacle and hole handling on */
 #define QUADCRAWL_INPUT_USE_ATTITUDE 20  /* [flag] 1: attitude law (eqs 37-44) on */
 
-#define QUADCRAWL_N_OUTPUT 33
+#define QUADCRAWL_N_OUTPUT 36
 #define QUADCRAWL_OUTPUT_LF_CY_UP_CMD 0  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_DN_CMD 1  /* [m] cylinder length command */
 #define QUADCRAWL_OUTPUT_LF_CY_SW_CMD 2  /* [m] cylinder length command */
@@ -115,6 +118,9 @@ extern "C" {
 #define QUADCRAWL_OUTPUT_RF_FORCE_SCALE 30  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
 #define QUADCRAWL_OUTPUT_LB_FORCE_SCALE 31  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
 #define QUADCRAWL_OUTPUT_RB_FORCE_SCALE 32  /* [fraction] share of the cylinders' force limits the leg may use (design.hydraulics.swing_force_fraction in swing, 1 in stance) */
+#define QUADCRAWL_OUTPUT_GAIT_TIME 33  /* [s] gait time the plan is read at this tick */
+#define QUADCRAWL_OUTPUT_STALLED 34  /* [flag] 1 while a lift-off is not yet allowed and the gait slows or holds */
+#define QUADCRAWL_OUTPUT_STALL_TIMEOUT 35  /* [flag] 1 while the hold is longer than design.fpfc.stall_timeout_s */
 
 /* Leg kinematics of the paper (eqs 1-25), the same for all four legs. Positions are in
  * the paper's leg frame: origin at the hip, x forward, z toward the ground, y to the

@@ -1,0 +1,137 @@
+r"""The event-driven crawl: the gait phase as a state that waits for safe lift-offs.
+
+With ``gait.timing = "events"`` the FPFC step (:mod:`quadcrawl.control.fpfc`) does not
+read the gait at the clock time but at its own gait time :math:`\tau`, advanced by
+:math:`\dot\tau = r` with a rate :math:`r \in [0, 1]`. Leg :math:`j` may lift off only when
+
+* the leg that swung before it (the previous lift-off of the cycle) has touched down
+  and carries load (normal force above ``fpfc.contact_force``), and
+* the measured centre of mass (the body-frame COM of the design turned by the measured
+  roll and pitch) projects inside the triangle of the three other measured feet
+  (forward kinematics of the measured cylinders) by at least ``fpfc.liftoff_margin``,
+
+or when the phase has held longer than ``fpfc.stall_timeout_s`` (reported). Written over
+the math backend, so it is in the generated C.
+
+The rate brakes smoothly: its target is :math:`\min(1, D / T_b)` with :math:`D` the gait
+time left to the nearest lift-off that is not yet allowed and :math:`T_b` =
+:data:`BRAKE_TIME`, and :math:`r` follows it at most :math:`1 / T_r` per second
+(:data:`RAMP_TIME`), so the commands never step; :math:`\tau` never passes a forbidden
+lift-off. The planned velocities are scaled by :math:`r` (the chain rule), so the rates
+fed forward stay consistent with the commands.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from quadcrawl.design.design import LEGS
+from quadcrawl.kinematics.backend import MathBackend
+from quadcrawl.kinematics.operations import (
+    both,
+    clip,
+    either,
+    flag,
+    select,
+    smaller,
+)
+
+#: Gait time before a held lift-off over which the rate brakes to zero [s].
+BRAKE_TIME = 0.15
+#: Time the rate takes at least to go from 0 to 1 or back [s].
+RAMP_TIME = 0.3
+#: The gait time left [s] that counts as "no lift-off to wait for".
+FAR = 1.0e3
+#: Body state entries of the event timing: the gait time [s], its rate and the hold [s].
+EVENT_STATE: tuple[str, ...] = ("gait_t", "gait_rate", "stall")
+
+
+def level_xy(point: Sequence[Any], trig: tuple[Any, Any, Any, Any]) -> tuple[Any, Any]:
+    """X and y of a body-frame point in the level frame: rows 1-2 of ``R_y(pitch) R_x(roll)``."""
+    sr, cr, sp, cp = trig
+    return (cp * point[0] + sp * sr * point[1] + sp * cr * point[2],
+            cr * point[1] - sr * point[2])
+
+
+def triangle_margin(m: MathBackend, point: tuple[Any, Any],
+                    corners: Sequence[tuple[Any, Any]]) -> Any:
+    """Signed distance [m] of ``point`` inside the triangle ``corners`` (negative outside).
+
+    The smallest distance to the three edges, signed by the triangle's orientation; a
+    degenerate triangle (area below 1 mm^2) counts as far outside.
+    """
+    (ax, ay), (bx, by), (cx, cy) = corners
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    sign = select(m, flag(m, area > 0.0), 1.0, -1.0)
+    margin: Any = None
+    for (px, py), (qx, qy) in (((ax, ay), (bx, by)), ((bx, by), (cx, cy)), ((cx, cy), (ax, ay))):
+        length = m.sqrt((qx - px) * (qx - px) + (qy - py) * (qy - py) + 1e-12)
+        distance = sign * ((qx - px) * (point[1] - py) - (qy - py) * (point[0] - px)) / length
+        margin = distance if margin is None else smaller(m, margin, distance)
+    return select(m, flag(m, sign * area > 1e-6), margin, -FAR)
+
+
+def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str, Any],
+                        com: tuple[Any, Any], touched: dict[str, Any],
+                        forces: dict[str, Any], contact_force: float, margin: float,
+                        released: Any) -> dict[str, Any]:
+    """Return per leg the flag "it may lift off now" (see the module docstring).
+
+    Args:
+        m: The math backend.
+        sequence: The legs in the order of their lift-offs.
+        feet: Measured feet per leg, level-frame (x, y) [m].
+        com: Measured centre of mass, level-frame (x, y) [m].
+        touched: Per leg, the flag "touched down since its lift-off".
+        forces: Per leg, the measured normal force [N].
+        contact_force: Force above which a foot carries load [N].
+        margin: The lift-off margin [m].
+        released: Flag: the hold has timed out (every lift-off allowed).
+    """
+    out = {}
+    for k, leg in enumerate(sequence):
+        before = sequence[k - 1]
+        landed = both(flag(m, touched[before] > 0.5),
+                      flag(m, forces[before] > contact_force))
+        others = [feet[other] for other in LEGS if other != leg]
+        inside = flag(m, triangle_margin(m, com, others) >= margin)
+        out[leg] = either(both(landed, inside), released)
+    return out
+
+
+def advance_gait(m: MathBackend, lift_offs: dict[str, float], period: float, dt: Any,
+                 old: dict[str, Any], allowed: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
+    """Advance the gait time by one tick.
+
+    Args:
+        m: The math backend.
+        lift_offs: Per leg, its first lift-off time in ``[0, period)`` [s].
+        period: The gait cycle [s].
+        dt: The tick [s].
+        old: The previous :data:`EVENT_STATE` entries.
+        allowed: Per leg, the flag of :func:`liftoff_permissions`.
+
+    Returns:
+        ``(gait_t, gait_rate, stall, holding)``: the new state and the flag "the phase is
+        held back by a lift-off not yet allowed".
+    """
+    tau, rate = old["gait_t"], old["gait_rate"]
+    left: Any = FAR + 0.0 * tau
+    for leg, lift in lift_offs.items():
+        until = m.fmod(m.fmod(lift - tau, period) + period, period)  # in [0, period)
+        left = select(m, allowed[leg], left, smaller(m, left, until))
+    target = clip(m, left / BRAKE_TIME, 0.0, 1.0)
+    step = dt / RAMP_TIME
+    new_rate = clip(m, target, rate - step, rate + step)
+    new_rate = clip(m, new_rate, 0.0, 1.0)
+    new_tau = tau + smaller(m, new_rate * dt, 0.5 * left)
+    holding = flag(m, target < 1.0)
+    stall = select(m, holding, old["stall"] + dt, 0.0 * dt)
+    return new_tau, new_rate, stall, holding
+
+
+def stalled_too_long(m: MathBackend, stall: Any, timeout: float) -> Any:
+    """Flag: the phase has held longer than ``timeout`` [s]."""
+    return flag(m, stall > timeout)
+

@@ -1,0 +1,145 @@
+"""The event-driven crawl inside the FPFC step: holds, smooth braking, release, timeout."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from quadcrawl.control.crawl_events import BRAKE_TIME, triangle_margin
+from quadcrawl.control.fpfc import (
+    INPUT_NAMES,
+    OUTPUT_NAMES,
+    STATE_NAMES,
+    FpfcController,
+    fpfc_function,
+    pack_inputs,
+)
+from quadcrawl.design import LEGS, load_design
+from quadcrawl.design.loader import load_design as load_file
+from quadcrawl.errors import DesignError
+from quadcrawl.kinematics.backend import NUMPY
+from quadcrawl.trajectory.design_gait import design_gait
+
+SI = {name: i for i, name in enumerate(STATE_NAMES)}
+OI = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+DT = 0.001
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design()
+
+
+@pytest.fixture(scope="module")
+def controller(design):
+    return FpfcController.from_design(design, gait=design_gait(design))
+
+
+def test_triangle_margin_is_signed_and_degenerate_is_outside():
+    corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
+    assert triangle_margin(NUMPY, (0.2, 0.2), corners) == pytest.approx(0.2)
+    assert triangle_margin(NUMPY, (0.2, 0.2), corners[::-1]) == pytest.approx(0.2)
+    assert triangle_margin(NUMPY, (-0.1, 0.5), corners) == pytest.approx(-0.1)
+    assert triangle_margin(NUMPY, (0.0, 0.0), [(0, 0), (1, 0), (2, 0)]) < -100
+
+
+def walk(controller, seconds, withheld=None, until=0.0, lengths_noise=0.0):
+    """Tick the step (CasADi) with a perfect servo (measured lengths = last commands) and loaded
+    stance feet; ``withheld``: a leg whose foot finds no ground until ``until`` [s]."""
+    x = controller.initial_state(0.0)
+    function = fpfc_function(controller.model)  # the exported graph (faster per tick)
+    commands = None
+    rows = []
+    for k in range(round(seconds / DT)):
+        t = (k + 1) * DT
+        swing = {leg: x[SI[f"{leg}_swing"]] for leg in LEGS}
+        forces = [0.0 if swing[leg] > 0.5 or (leg == withheld and t < until) else 600.0
+                  for leg in LEGS]
+        if commands is None:
+            tau = 0.0
+            feet = np.stack([controller.model.gait.foot(leg, tau, "leg")[0] for leg in LEGS])
+            from quadcrawl.kinematics import inverse_kinematics
+
+            commands = inverse_kinematics(controller.model.leg, feet)
+        u = pack_inputs(t, 0.0, 0.0, forces, commands)
+        new, out = function(x, u)
+        x, out = np.asarray(new).ravel(), np.asarray(out).ravel()
+        commands = out[:24].reshape(2, 4, 3)[0]
+        rows.append((t, x.copy(), out.copy()))
+    return rows
+
+
+def test_a_lift_off_waits_for_the_previous_touchdown_and_the_body_slows_smoothly(controller):
+    gait = controller.model.gait
+    order = sorted(LEGS, key=gait.lift_off)
+    first, second = order[0], order[1]  # LF swings first, RB lifts off next at 1 s
+    rows = walk(controller, 2.4, withheld=first, until=1.8)
+    t = np.array([r[0] for r in rows])
+    tau = np.array([r[1][SI["gait_t"]] for r in rows])
+    rate = np.array([r[1][SI["gait_rate"]] for r in rows])
+    stalled = np.array([r[2][OI["stalled"]] for r in rows])
+    lifted = np.array([r[1][SI[f"{second}_swing"]] for r in rows])
+    commands = np.array([r[2][:12] for r in rows])
+    lift = gait.lift_off(second)
+    assert np.all(tau[t < 1.8] < lift)  # held before the lift-off while LF finds no ground
+    assert tau[np.searchsorted(t, 1.75)] > lift - BRAKE_TIME  # ... but close to it
+    assert rate[np.searchsorted(t, 1.7)] < 0.05 and stalled[np.searchsorted(t, 1.7)] == 1.0
+    assert np.all(lifted[t < 1.8] == 0.0) and lifted[-1] == 1.0  # then RB lifts off
+    assert np.abs(np.diff(rate)).max() <= DT / 0.3 + 1e-12  # the rate ramps, never steps
+    # no step in the commands: every tick's change is the fed-forward rate times the tick
+    rates = np.array([r[2][12:24] for r in rows])
+    jump = np.abs(np.diff(commands, axis=0) - rates[1:] * DT).max()
+    assert jump < 2e-5, jump
+    timeout = np.array([r[2][OI["stall_timeout"]] for r in rows])
+    assert not timeout.any()
+
+
+def test_a_long_hold_times_out_is_reported_and_lifts_off(controller, design):
+    rows = walk(controller, 4.4, withheld="LF", until=99.0)
+    t = np.array([r[0] for r in rows])
+    timeout = np.array([r[2][OI["stall_timeout"]] for r in rows])
+    lifted = np.array([r[1][SI["RB_swing"]] for r in rows])
+    start = t[timeout > 0.5][0]
+    held_from = t[np.array([r[2][OI["stalled"]] for r in rows]) > 0.5][0]
+    assert start - held_from == pytest.approx(design.fpfc.stall_timeout, abs=0.01)
+    assert lifted[t > start + 0.5].max() == 1.0
+
+
+def test_on_flat_ground_the_event_gait_keeps_time(controller):
+    rows = walk(controller, 4.0)
+    tau = np.array([r[1][SI["gait_t"]] for r in rows])
+    assert tau[-1] == pytest.approx(4.0, abs=0.25)  # at most brief holds at lift-offs
+
+
+def test_clock_timing_reads_the_plan_at_the_clock(design):
+    clock = replace(design, gait=replace(design.gait, timing="clock"))
+    controller = FpfcController.from_design(clock, gait=design_gait(design))
+    rows = walk(controller, 1.2, withheld="LF", until=99.0)
+    for t, x, out in rows:
+        assert x[SI["gait_t"]] == t and out[OI["gait_time"]] == t and out[OI["stalled"]] == 0
+    assert rows[-1][1][SI["RB_swing"]] == 1.0  # lifts off on time, foot found or not
+    # the CasADi function of the clock variant agrees with NumPy
+    function = fpfc_function(controller.model)
+    rng = np.random.default_rng(0)
+    for t, x, out in rows[::97]:
+        u = np.zeros(len(INPUT_NAMES))
+        u[: 3] = (t + 0.001, rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1))
+        u[3:7] = rng.choice([0.0, 600.0], 4)
+        u[7:19] = out[:12] + rng.normal(0, 0.005, 12)
+        u[19:] = 1.0
+        new, outputs = function(x, u)
+        expected = controller.step(x, u)
+        np.testing.assert_allclose(np.asarray(new).ravel(), expected[0], atol=1e-12)
+        np.testing.assert_allclose(np.asarray(outputs).ravel(), expected[1], atol=1e-12)
+
+
+def test_timing_and_the_new_fpfc_keys_are_checked(tmp_path):
+    for text, message in (('[gait]\ntiming = "wall"\n', r"gait.timing.*events"),
+                          ("[fpfc]\nliftoff_margin = -0.01\n", r"fpfc.liftoff_margin"),
+                          ("[fpfc]\nstall_timeout_s = 0\n", r"fpfc.stall_timeout_s")):
+        path = tmp_path / "d.toml"
+        path.write_text(text, encoding="utf-8")
+        with pytest.raises(DesignError, match=message):
+            load_file(str(path))
