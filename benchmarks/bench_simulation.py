@@ -5,6 +5,8 @@
     python benchmarks/bench_simulation.py ablation [--fixed-body] [--paper-law]
     python benchmarks/bench_simulation.py unstable
     python benchmarks/bench_simulation.py random [--count 20] [--workers 2] [--fixed-body]
+    python benchmarks/bench_simulation.py terrains [--workers 2] [--json FILE]
+    python benchmarks/bench_simulation.py random --count 40 --tilt 3 [--json FILE]
     python benchmarks/bench_simulation.py all
 
 * ``rtf``: the real-time factor of the full loop at 1 kHz (compiled FPFC and servo model)
@@ -14,7 +16,14 @@
 * ``ablation``: ``none``, ``contact``, ``attitude``, ``fpfc`` on both paper terrains.
 * ``unstable``: the paper's crawl order (LF, LB, RF, RB) without sway, every controller.
 * ``random``: ``fpfc`` (and ``none``) on ``--count`` seeded random terrains (humps 2-8 cm,
-  holes up to 5 cm); counts the runs with a peak tilt below 5 deg and no fall.
+  holes up to 5 cm, on a ramp of 2-6 deg or 1-3 steps of 2-6 cm); counts the runs with a
+  peak tilt below ``--tilt`` deg (default 5; issue 13: 3), no fall and at most 0.1 s of
+  lost support.
+* ``terrains``: the ablation of issue 13 on ``ramp``, ``stairs`` and ``mixed``: ``none``,
+  ``contact``, ``attitude``, ``fpfc`` and ``fpfc-clock`` (each run long enough for the hind
+  feet to cross the last feature, :data:`DURATIONS`).
+
+``--json FILE`` appends every run's metrics (one JSON object a line) to ``FILE``.
 
 The reference robot sways (``stability.sway = true``); ``--fixed-body`` runs it without
 the sway (its static margin is then 4 mm), ``--paper-law`` with the paper's attitude law
@@ -38,6 +47,12 @@ from quadcrawl.validation.simulation.loop import simulate
 DURATION = 38.0
 
 
+#: Simulated time [s] per terrain where :data:`DURATION` is not enough or too much.
+DURATIONS = {"ramp": 42.0, "stairs": 36.0, "mixed": 40.0}
+#: Issue 13's bound of the lost support of a run [s].
+SUPPORT_LOST_LIMIT = 0.1
+
+
 #: Design change of --fixed-body (--paper-law: PAPER_ATTITUDE_LAW).
 FIXED_BODY = {"stability.sway": False}
 
@@ -53,18 +68,38 @@ def _row(label: str, result) -> str:
     return (f"{label:34s} peak |pitch| {m['peak_pitch_deg']:6.2f} deg  |roll| "
             f"{m['peak_roll_deg']:6.2f} deg  rms {m['rms_pitch_deg']:.2f}/{m['rms_roll_deg']:.2f}"
             f"  {fell:15s} dist {m['distance_m']:5.2f} m  margin min "
-            f"{m['min_static_margin_m']:6.3f} p1 {info['p1_static_margin_m']:6.3f} m  force peak "
+            f"{_margin(m['min_static_margin_m'])} p1 {info['p1_static_margin_m']:6.3f} m  "
+            f"lost {m.get('support_lost_s', 0.0):5.2f} s  stall {m.get('stall_s', 0.0):5.2f} s"
+            f"  attitude {100 * m.get('attitude_active_fraction', 0.0):4.1f} %  force peak "
             f"{m['peak_cylinder_force_n'] / 1e3:5.1f} p99 {m['p99_cylinder_force_n'] / 1e3:5.1f} kN"
             f"  saturated {100 * info['force_saturation_fraction']:.2f} %  rtf "
             f"{result.real_time_factor:.1f}")
 
 
+def _margin(value: float | None) -> str:
+    return "no support" if value is None else f"{value:6.3f}"
+
+
 def _one(job: tuple) -> tuple[str, dict, dict, float]:
-    label, overrides, sequence, terrain, controller, seed, iterations = job
+    label, overrides, sequence, terrain, controller, seed, iterations = job[:7]
     if iterations:
         loop.SOLVER_ITERATIONS = iterations
-    result = simulate(_design(overrides, sequence), terrain, controller, DURATION, seed=seed)
-    return label, result.metrics, result.info, result.real_time_factor
+    duration = DURATIONS.get(terrain, DURATION)
+    result = simulate(_design(overrides, sequence), terrain, controller, duration, seed=seed)
+    info = {k: v for k, v in result.info.items() if k != "terrain"}
+    if JSON_FILE:
+        with open(JSON_FILE, "a", encoding="utf-8") as handle:
+            handle.write(json.dumps({"label": label, "terrain": terrain, "seed": seed,
+                                     "controller": controller, "duration_s": duration,
+                                     "metrics": result.metrics,
+                                     "rtf": result.real_time_factor,
+                                     "peak_tilt_deg": info["peak_tilt_deg"],
+                                     "stall_timeouts": info.get("stall_timeouts", 0)}) + "\n")
+    return label, result.metrics, info, result.real_time_factor
+
+
+#: File that --json appends to ("" : none).
+JSON_FILE = ""
 
 
 class _Result:
@@ -117,9 +152,17 @@ def unstable(workers: int) -> None:
         print(_row(label + " " + result.info["terrain"]["name"], result), flush=True)
 
 
-def random(count: int, workers: int, overrides: dict, controllers: tuple[str, ...]) -> None:
+def terrains(workers: int, controllers: tuple[str, ...]) -> None:
+    jobs = [(f"{terrain} {controller}", {}, None, terrain, controller, None, 0)
+            for terrain in ("ramp", "stairs", "mixed") for controller in controllers]
+    for label, result in _run_all(jobs, workers):
+        print(_row(label, result), flush=True)
+
+
+def random(count: int, workers: int, overrides: dict, controllers: tuple[str, ...],
+           tilt_limit: float = 5.0, first: int = 0) -> None:
     jobs = [(f"random-{seed} {controller}", overrides, None, "random", controller, seed, 0)
-            for controller in controllers for seed in range(count)]
+            for controller in controllers for seed in range(first, first + count)]
     started = time.perf_counter()
     results = _run_all(jobs, workers)
     for controller in controllers:
@@ -128,11 +171,14 @@ def random(count: int, workers: int, overrides: dict, controllers: tuple[str, ..
         for label, result in rows:
             print(_row(label, result), flush=True)
             tilt = max(result.metrics["peak_pitch_deg"], result.metrics["peak_roll_deg"])
-            good += int(tilt < 5.0 and not result.metrics["fell"])
+            lost = result.metrics.get("support_lost_s", 0.0)
+            good += int(tilt < tilt_limit and not result.metrics["fell"]
+                        and lost <= SUPPORT_LOST_LIMIT)
         tilts = sorted(max(r.metrics["peak_pitch_deg"], r.metrics["peak_roll_deg"])
                        for _, r in rows)
-        print(f"{controller}: {good} of {len(rows)} random terrains with peak tilt < 5 deg and "
-              f"no fall; peak tilts {json.dumps([round(t, 2) for t in tilts])}")
+        print(f"{controller}: {good} of {len(rows)} random terrains with peak tilt < "
+              f"{tilt_limit:g} deg, no fall and at most {SUPPORT_LOST_LIMIT:g} s of lost "
+              f"support; peak tilts {json.dumps([round(t, 2) for t in tilts])}")
     print(f"{len(jobs)} runs in {time.perf_counter() - started:.0f} s with {workers} workers")
 
 
@@ -140,27 +186,37 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("what", choices=("rtf", "paper", "ablation", "unstable", "random",
-                                         "all"))
+                                         "terrains", "all"))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--count", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--fixed-body", action="store_true")
     parser.add_argument("--paper-law", action="store_true")
     parser.add_argument("--iterations", type=int, default=0)
+    parser.add_argument("--tilt", type=float, default=5.0)
+    parser.add_argument("--first", type=int, default=0, help="first random seed")
+    parser.add_argument("--controllers", default="", help="comma-separated, to override")
+    parser.add_argument("--json", default="")
     args = parser.parse_args()
+    global JSON_FILE
+    JSON_FILE = args.json
+    chosen = tuple(c for c in args.controllers.split(",") if c)
     overrides = {**(FIXED_BODY if args.fixed_body else {}),
                  **(dict(PAPER_ATTITUDE_LAW) if args.paper_law else {})}
     if args.what in ("rtf", "all"):
         rtf(args.repeat)
     if args.what in ("paper", "all"):
-        paper(overrides, args.iterations, args.workers, ("none", "fpfc"))
+        paper(overrides, args.iterations, args.workers, chosen or ("none", "fpfc"))
     if args.what in ("ablation", "all"):
         paper(overrides, args.iterations, args.workers,
               ("none", "contact", "attitude", "fpfc"))
     if args.what in ("unstable", "all"):
         unstable(args.workers)
     if args.what in ("random", "all"):
-        random(args.count, args.workers, overrides, ("fpfc", "none"))
+        random(args.count, args.workers, overrides, chosen or ("fpfc", "none"), args.tilt,
+               args.first)
+    if args.what in ("terrains", "all"):
+        terrains(args.workers, chosen or ("none", "contact", "attitude", "fpfc", "fpfc-clock"))
 
 
 if __name__ == "__main__":

@@ -93,7 +93,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (38, 21, 36)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (39, 21, 36)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -158,7 +158,10 @@ def test_obstacle_stops_the_descent_where_the_foot_touched(design, controller, g
         x, out = controller.step(new, inputs(later, lengths, forces=(300.0, 500, 500, 500)))
         commanded = commanded_feet_body(design, gait, unpack_outputs(out)[0])
         planned = gait.foot("LF", later, "body")[0]
-        assert commanded[LF, 2] == pytest.approx(feet[LF, 2], abs=1e-9)
+        # the body rises by its height offset (a quarter of the 4 cm, low-pass filtered)
+        body = x[SI["body_height"]]
+        assert 0.0 < body <= height / 4 + 1e-12
+        assert commanded[LF, 2] == pytest.approx(feet[LF, 2] - body, abs=1e-9)
         assert commanded[LF, 0] == pytest.approx(planned[0], abs=1e-9)
         assert x[SI["LF_ground"]] == pytest.approx(height, abs=1e-12)
         new = x
@@ -311,7 +314,8 @@ def test_an_unloaded_stance_foot_seeks_its_ground_after_the_delay(design, contro
     assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001, abs=1e-12)
     feet = commanded_feet_body(design, gait, unpack_outputs(out)[0])
     planned = gait.foot("LF", t, "body")[0]
-    assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]], abs=1e-9)
+    assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]]
+                                        - new[SI["body_height"]], abs=1e-9)
     rate = unpack_outputs(out)[1][LF]
     rate_early = unpack_outputs(out_early)[1][LF]
     assert np.linalg.norm(rate - rate_early) > 0.01  # the seek speed is fed forward

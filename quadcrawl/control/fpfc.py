@@ -83,6 +83,7 @@ from quadcrawl.control.crawl_events import (
     liftoff_permissions,
     stalled_too_long,
 )
+from quadcrawl.control.terrain_following import body_height, expected_ground
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -116,7 +117,7 @@ LEVEL_STATE: tuple[str, ...] = ("level_roll", "level_pitch")
 #: :data:`~quadcrawl.control.crawl_events.EVENT_STATE`.
 STATE_NAMES: tuple[str, ...] = (
     "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE,
-    *EVENT_STATE)
+    *EVENT_STATE, "body_height")
 #: The input vector.
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
@@ -146,6 +147,7 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
                "gait.timing = clock)"),
     "gait_rate": ("1", "rate of the gait time (1: as planned, 0: held)"),
     "stall": ("s", "how long the gait phase has been held back"),
+    "body_height": ("m", "body height offset following the feet's mean ground (low-pass)"),
     "gait_time": ("s", "gait time the plan is read at this tick"),
     "stalled": ("flag", "1 while a lift-off is not yet allowed and the gait slows or holds"),
     "stall_timeout": ("flag", "1 while the hold is longer than design.fpfc.stall_timeout_s"),
@@ -202,6 +204,7 @@ class FpfcSettings:
         climb_speed: Extra lift speed of a swing foot held by an obstacle's face [m/s]
             (it also stops advancing while held).
         level_limit: Largest levelling integral [rad].
+        height_time: Time constant of the body height following the ground [s].
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -214,6 +217,7 @@ class FpfcSettings:
     snag_progress: float = _setting(0.1, "", progress=True)
     climb_speed: float = _setting(0.6, "m/s")
     level_limit: float = _setting(0.1, "rad")
+    height_time: float = _setting(1.0, "s")
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -349,8 +353,14 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
 
 def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
              inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
-             progress: Any, ground_z: Any, advance: Any, blend: Any) -> dict[str, Any]:
-    """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
+             progress: Any, ground_z: Any, advance: Any, blend: Any,
+             terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)) -> dict[str, Any]:
+    """Run the contact state machine of one leg: lift-off, touchdown latch, hole search.
+
+    ``terrain``: the body height offset [m], its rate [m/s] and the ground expected under
+    the foothold [m] (:mod:`quadcrawl.control.terrain_following`); grounds are latched
+    above the start's nominal ground, so the body height is added to the measurement.
+    """
     s = model.settings
     lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
     touched = select(m, lift, 0.0, flag(m, old["touched"] > 0.5))
@@ -368,8 +378,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
     unloaded = both(both(negation(swing), touched), negation(contact))
     unloaded_time = select(m, unloaded, old["unloaded"] + dt, 0.0 * dt)
     seeking = both(unloaded, flag(m, unloaded_time > s.seek_delay))
-    ground = select(m, latch, measured_ground, old["ground"])
-    floor = smaller(m, ground, -s.hole_depth)
+    ground = select(m, latch, measured_ground + terrain[0], old["ground"])
+    floor = smaller(m, ground, terrain[2] - s.hole_depth)
     return {
         "touched": touched,
         "seeking": seeking,
@@ -388,7 +398,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
 
 def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
             nominal: tuple[Any, Any], ground: tuple[Any, Any],
-            new: dict[str, Any]) -> tuple[Any, Any]:
+            new: dict[str, Any], terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)
+            ) -> tuple[Any, Any]:
     """Return the commanded body-frame foot height [m] and its rate [m/s] (contact logic).
 
     Args:
@@ -400,19 +411,24 @@ def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, An
         nominal: Planned foot height and its rate.
         ground: Nominal ground height in the body frame and its rate.
         new: The leg's new contact state.
+        terrain: Body height offset [m], its rate [m/s], expected ground [m] (the swing
+            aims at it and searches below it; every target moves down by the offset).
     """
     s = model.settings
     (pz, vz), (ground_z, ground_vz) = nominal, ground
     blend, slope = profile
     lifted = new["liftoff_ground"]
     climb = new["climb"]
-    free = (pz + (lifted + climb) * (1.0 - blend) - s.touchdown_depth * blend,
-            vz - (lifted + climb + s.touchdown_depth) * slope
-            + s.climb_speed * new["snag"] * (1.0 - blend))
-    held = (ground_z + new["ground"], ground_vz)
-    stance = (pz + new["ground"], vz - s.seek_speed * new["seeking"])
-    search = (pz - s.touchdown_depth - new["hole"],
-              vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0))
+    body, body_rate, target = terrain
+    free = (pz + (lifted + climb) * (1.0 - blend) + (target - s.touchdown_depth) * blend
+            - body,
+            vz - (lifted + climb - target + s.touchdown_depth) * slope
+            + s.climb_speed * new["snag"] * (1.0 - blend) - body_rate)
+    held = (ground_z + new["ground"] - body, ground_vz - body_rate)
+    stance = (pz + new["ground"] - body, vz - s.seek_speed * new["seeking"] - body_rate)
+    search = (pz + target - s.touchdown_depth - new["hole"] - body,
+              vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0)
+              - body_rate)
     touched = new["touched"]
     z, rate = (select(m, swing, select(m, touched, h, f), select(m, touched, st, se))
                for h, f, st, se in zip(held, free, stance, search, strict=True))
@@ -431,12 +447,13 @@ def _level(m: MathBackend, model: FpfcModel, dt: Any, state: dict[str, Any],
 
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
               state: dict[str, Any], inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any],
-              use_contact: Any, change: Any, speed: Any = 1.0
+              use_contact: Any, change: Any, speed: Any = 1.0,
+              terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)
               ) -> tuple[list[Any], list[Any], list[Any]]:
     """One leg's tick: its new state entries, length commands and rates.
 
     ``t`` is the gait time [s] the plan is read at and ``speed`` its rate (the planned
-    velocities are scaled by it).
+    velocities are scaled by it); ``terrain`` as :func:`_height`.
     """
     gait = model.gait
     old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
@@ -450,8 +467,8 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     blend, slope = _blend(progress)
     profile = (blend, slope * speed / gait.swing_duration)
     new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance,
-                   blend)
-    z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new)
+                   blend, terrain)
+    z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new, terrain)
     x = select(m, use_contact, px - new["hold"] * (1.0 - blend), px)
     x_rate = select(m, use_contact, vx - new["snag"] * advance + new["hold"] * profile[1], vx)
     z = select(m, use_contact, z, pz) - change
@@ -494,21 +511,34 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     changes = [select(m, use_attitude, c + c_level, 0.0 * c)
                for c, c_level in zip(changes, levelling, strict=True)]
     tau, speed, stall, holding = _gait_time(m, model, t, dt, s, u, trig)
+    grounds = {leg: s[f"{leg}_ground"] for leg in LEGS}
+    height, height_rate = body_height(m, s["body_height"], list(grounds.values()), dt,
+                                      model.settings.height_time, use_contact)
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
     scales: list[Any] = []
     for leg, change in zip(LEGS, changes, strict=True):
+        terrain = (height, height_rate, _expected(m, model, leg, grounds))
         new, cmd, rate = _leg_step(m, model, leg, tau, dt, s, u, trig, use_contact, change,
-                                   speed)
+                                   speed, terrain)
         new_state += new
         commands += cmd
         rates += rate
         scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
-    new_state += [*level, tau, speed, stall]
+    new_state += [*level, tau, speed, stall, height]
     timeout = stalled_too_long(m, stall, model.stall_timeout)
     return new_state, (commands + rates + [active] + list(changes) + scales
                        + [tau, holding, timeout])
+
+
+def _expected(m: MathBackend, model: FpfcModel, leg: str, grounds: dict[str, Any]) -> Any:
+    """Ground [m] expected under ``leg``'s foothold from the other three legs' grounds."""
+    gait = model.gait
+    others = [(gait.stance_foot(o)[0], gait.stance_foot(o)[1], grounds[o])
+              for o in LEGS if o != leg]
+    x, y, _ = gait.stance_foot(leg)
+    return expected_ground(m, others, (x + gait.step_length / 2, y))
 
 
 def _gait_time(m: MathBackend, model: FpfcModel, t: Any, dt: Any, s: dict[str, Any],
@@ -540,7 +570,7 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     for leg in LEGS:
         swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
         out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
-    return out + [0.0 * t for _ in LEVEL_STATE] + [t, 1.0 + 0.0 * t, 0.0 * t]
+    return out + [0.0 * t for _ in LEVEL_STATE] + [t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t]
 
 
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------

@@ -6,7 +6,7 @@
  * Design hash: sha256:6d01e7b685778ba5
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
- *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
+ *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s.
  * Gait: the design's (CrawlGait.from_design).
  *
  * State, inputs and outputs are flat double vectors; the macros below give each
@@ -21,7 +21,7 @@
 extern "C" {
 #endif
 
-#define QUADCRAWL_N_STATE 38
+#define QUADCRAWL_N_STATE 39
 #define QUADCRAWL_STATE_T_PREV 0  /* [s] time of the previous tick */
 #define QUADCRAWL_STATE_LF_TOUCHED 1  /* [flag] 1 once the foot has touched down since its lift-off */
 #define QUADCRAWL_STATE_LF_GROUND 2  /* [m] latched ground under the foot, above the nominal ground (level frame) */
@@ -60,6 +60,7 @@ extern "C" {
 #define QUADCRAWL_STATE_GAIT_T 35  /* [s] gait time: where in its plan the gait is (the clock time with gait.timing = clock) */
 #define QUADCRAWL_STATE_GAIT_RATE 36  /* [1] rate of the gait time (1: as planned, 0: held) */
 #define QUADCRAWL_STATE_STALL 37  /* [s] how long the gait phase has been held back */
+#define QUADCRAWL_STATE_BODY_HEIGHT 38  /* [m] body height offset following the feet's mean ground (low-pass) */
 
 #define QUADCRAWL_N_INPUT 21
 #define QUADCRAWL_INPUT_T 0  /* [s] time since the start of the gait */
