@@ -106,7 +106,8 @@ def random_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         x[:, SI[f"{leg}_liftoff_ground"]] = rng.uniform(-0.07, 0.07, n)
         x[:, SI[f"{leg}_hole"]] = rng.uniform(0.0, 0.1, n)
         u[:, II[f"{leg}_force"]] = rng.choice([0.0, f.contact_force, 400.0, 20.0,
-                                               np.nextafter(f.contact_force, 1e9)], n)
+                                               np.nextafter(f.contact_force, 1e9)], n,
+                                              p=[0.15, 0.1, 0.5, 0.1, 0.15])
         feet = gait.foot(leg, t, "leg")[0] + rng.normal(0.0, 0.01, (n, 3))
         lengths = inverse_kinematics(design.leg, feet)
         wild = rng.random(n) < 0.05

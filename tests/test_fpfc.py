@@ -148,14 +148,15 @@ def test_obstacle_stops_the_descent_where_the_foot_touched(design, controller, g
     assert gait.phase_of("LF", t)[1] > controller.model.settings.latch_progress
     lengths, feet = obstacle_lengths(design, gait, t, height)
     x = state(controller, t, LF_touched=0.0, LF_swing=1.0)
-    new, out = controller.step(x, inputs(t, lengths, forces=(300.0, 500, 500, 500)))
+    forces = (500.0, 500, 500, 500)  # both diagonals alike: no diagonal balance
+    new, out = controller.step(x, inputs(t, lengths, forces=forces))
     assert new[SI["LF_touched"]] == 1.0
     assert new[SI["LF_ground"]] == pytest.approx(height, abs=1e-12)
     commanded = commanded_feet_body(design, gait, unpack_outputs(out)[0])
     assert commanded[LF, 2] == pytest.approx(feet[LF, 2], abs=1e-9)
     # the plan keeps descending, the command stays on the obstacle; in stance too
     for later in (0.55, 0.59, 0.8, 2.0):
-        x, out = controller.step(new, inputs(later, lengths, forces=(300.0, 500, 500, 500)))
+        x, out = controller.step(new, inputs(later, lengths, forces=forces))
         commanded = commanded_feet_body(design, gait, unpack_outputs(out)[0])
         planned = gait.foot("LF", later, "body")[0]
         # the body rises by its height offset (a quarter of the 4 cm, low-pass filtered)
@@ -307,11 +308,15 @@ def test_an_unloaded_stance_foot_seeks_its_ground_after_the_delay(design, contro
     unloaded = (0.0, 500.0, 500.0, 500.0)
     early, out_early = controller.step(state(controller, t, LF_unloaded=0.5 * s.seek_delay),
                                        inputs(t, lengths, forces=unloaded))
-    assert early[SI["LF_ground"]] == 0.0  # not yet: a foot unloads for moments in stance
+    # four feet down, the LF-RB diagonal carries 500 N less: the diagonal balance extends
+    # LF at once; the seek waits (a foot unloads for moments in stance)
+    balance = max(-s.balance_speed, 0.5 * s.balance_gain * (0.0 + 500.0 - 1000.0))
+    assert early[SI["LF_ground"]] == pytest.approx(balance * 0.001, abs=1e-15)
     assert early[SI["LF_unloaded"]] == pytest.approx(0.5 * s.seek_delay + 0.001)
     x = state(controller, t, LF_unloaded=2.0 * s.seek_delay, LF_ground=0.02)
     new, out = controller.step(x, inputs(t, lengths, forces=unloaded))
-    assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001, abs=1e-12)
+    assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001 + balance * 0.001,
+                                                abs=1e-12)
     feet = commanded_feet_body(design, gait, unpack_outputs(out)[0])
     planned = gait.foot("LF", t, "body")[0]
     assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]]

@@ -56,3 +56,17 @@ def test_a_swing_aims_at_the_ground_of_the_other_feet():
     planned = gait.foot("LF", t, "body")[0]
     aim = planned[2] + 0.06 - controller.model.settings.touchdown_depth - new[SI["body_height"]]
     assert tip[2] == pytest.approx(aim, abs=2e-4)  # the swing profile is at 1 - 1e-7
+
+
+def test_diagonal_balance_unloads_the_loaded_diagonal_only_on_four_feet():
+    from quadcrawl.control.terrain_following import diagonal_balance
+
+    diagonals = (("LF", "RB"), ("RF", "LB"))
+    forces = {"LF": 1500.0, "RB": 1500.0, "RF": 0.0, "LB": 0.0}
+    rates = diagonal_balance(NUMPY, forces, diagonals, 3e-6, 0.01, 1.0)
+    assert rates["LF"] == rates["RB"] == pytest.approx(0.0045)  # loaded: ground up
+    assert rates["RF"] == rates["LB"] == pytest.approx(-0.0045)  # unloaded: extend
+    assert sum(rates.values()) == 0.0  # the body height does not move
+    assert diagonal_balance(NUMPY, forces, diagonals, 3e-5, 0.01, 1.0)["LF"] == 0.01  # bound
+    assert all(v == 0.0 for v in diagonal_balance(NUMPY, forces, diagonals, 3e-6, 0.01,
+                                                  0.0).values())

@@ -6,9 +6,11 @@ read the gait at the clock time but at its own gait time :math:`\tau`, advanced 
 
 * the leg that swung before it (the previous lift-off of the cycle) has touched down
   and carries load (normal force above ``fpfc.contact_force``), and
-* the measured centre of mass (the body-frame COM of the design turned by the measured
-  roll and pitch) projects inside the triangle of the three other measured feet
-  (forward kinematics of the measured cylinders) by at least ``fpfc.liftoff_margin``,
+* the three feet that will remain carry load, and the measured centre of mass (the
+  body-frame COM of the design turned by the measured roll and pitch) projects inside
+  their triangle (forward kinematics of the measured cylinders) by at least
+  ``fpfc.liftoff_margin`` (rigid feet can rock the body onto a diagonal: then one of the
+  three carries nothing, and lifting the fourth would leave two),
 
 or when the phase has held longer than ``fpfc.stall_timeout_s`` (reported). Written over
 the math backend, so it is in the generated C.
@@ -94,8 +96,10 @@ def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str,
         before = sequence[k - 1]
         landed = both(flag(m, touched[before] > 0.5),
                       flag(m, forces[before] > contact_force))
-        others = [feet[other] for other in LEGS if other != leg]
-        inside = flag(m, triangle_margin(m, com, others) >= margin)
+        others = [other for other in LEGS if other != leg]
+        inside = flag(m, triangle_margin(m, com, [feet[o] for o in others]) >= margin)
+        for other in others:
+            inside = both(inside, flag(m, forces[other] > contact_force))
         out[leg] = either(both(landed, inside), released)
     return out
 

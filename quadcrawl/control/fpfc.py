@@ -83,7 +83,7 @@ from quadcrawl.control.crawl_events import (
     liftoff_permissions,
     stalled_too_long,
 )
-from quadcrawl.control.terrain_following import body_height, expected_ground
+from quadcrawl.control.terrain_following import body_height, diagonal_balance, expected_ground
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -205,6 +205,9 @@ class FpfcSettings:
             (it also stops advancing while held).
         level_limit: Largest levelling integral [rad].
         height_time: Time constant of the body height following the ground [s].
+        balance_gain: Ground rate per newton of diagonal load difference in four-foot
+            support [m/(N s)].
+        balance_speed: Largest ground rate of the diagonal balance [m/s].
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -218,6 +221,8 @@ class FpfcSettings:
     climb_speed: float = _setting(0.6, "m/s")
     level_limit: float = _setting(0.1, "rad")
     height_time: float = _setting(1.0, "s")
+    balance_gain: float = _setting(3.0e-6, "m/(N s)")
+    balance_speed: float = _setting(0.01, "m/s")
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -354,12 +359,13 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
 def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
              inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
              progress: Any, ground_z: Any, advance: Any, blend: Any,
-             terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)) -> dict[str, Any]:
+             terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)) -> dict[str, Any]:
     """Run the contact state machine of one leg: lift-off, touchdown latch, hole search.
 
-    ``terrain``: the body height offset [m], its rate [m/s] and the ground expected under
-    the foothold [m] (:mod:`quadcrawl.control.terrain_following`); grounds are latched
-    above the start's nominal ground, so the body height is added to the measurement.
+    ``terrain``: the body height offset [m], its rate [m/s], the ground expected under
+    the foothold [m] and the diagonal balance rate of the ground [m/s]
+    (:mod:`quadcrawl.control.terrain_following`); grounds are latched above the start's
+    nominal ground, so the body height is added to the measurement.
     """
     s = model.settings
     lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
@@ -389,7 +395,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
                        + snag * dt * advance
                        / larger(m, 1.0 - blend, 0.05), 0.0 * dt),
         "snag": snag,
-        "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
+        "ground": larger(m, ground - s.seek_speed * dt * seeking + terrain[3] * dt, floor),
         "liftoff_ground": liftoff_ground,
         "hole": select(m, searching, smaller(m, old["hole"] + s.hole_speed * dt, s.hole_depth),
                        0.0),
@@ -398,7 +404,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
 
 def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
             nominal: tuple[Any, Any], ground: tuple[Any, Any],
-            new: dict[str, Any], terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)
+            new: dict[str, Any], terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)
             ) -> tuple[Any, Any]:
     """Return the commanded body-frame foot height [m] and its rate [m/s] (contact logic).
 
@@ -419,13 +425,14 @@ def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, An
     blend, slope = profile
     lifted = new["liftoff_ground"]
     climb = new["climb"]
-    body, body_rate, target = terrain
+    body, body_rate, target, balance = terrain
     free = (pz + (lifted + climb) * (1.0 - blend) + (target - s.touchdown_depth) * blend
             - body,
             vz - (lifted + climb - target + s.touchdown_depth) * slope
             + s.climb_speed * new["snag"] * (1.0 - blend) - body_rate)
-    held = (ground_z + new["ground"] - body, ground_vz - body_rate)
-    stance = (pz + new["ground"] - body, vz - s.seek_speed * new["seeking"] - body_rate)
+    held = (ground_z + new["ground"] - body, ground_vz - body_rate + balance)
+    stance = (pz + new["ground"] - body,
+              vz - s.seek_speed * new["seeking"] - body_rate + balance)
     search = (pz + target - s.touchdown_depth - new["hole"] - body,
               vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0)
               - body_rate)
@@ -448,7 +455,7 @@ def _level(m: MathBackend, model: FpfcModel, dt: Any, state: dict[str, Any],
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
               state: dict[str, Any], inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any],
               use_contact: Any, change: Any, speed: Any = 1.0,
-              terrain: tuple[Any, Any, Any] = (0.0, 0.0, 0.0)
+              terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)
               ) -> tuple[list[Any], list[Any], list[Any]]:
     """One leg's tick: its new state entries, length commands and rates.
 
@@ -514,12 +521,18 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     grounds = {leg: s[f"{leg}_ground"] for leg in LEGS}
     height, height_rate = body_height(m, s["body_height"], list(grounds.values()), dt,
                                       model.settings.height_time, use_contact)
+    four = use_contact  # four feet on the ground (a swing foot that landed early counts)
+    for leg in LEGS:
+        four = both(four, flag(m, s[f"{leg}_touched"] > 0.5))
+    balance = diagonal_balance(m, {leg: u[f"{leg}_force"] for leg in LEGS},
+                               (("LF", "RB"), ("RF", "LB")), model.settings.balance_gain,
+                               model.settings.balance_speed, four)
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
     scales: list[Any] = []
     for leg, change in zip(LEGS, changes, strict=True):
-        terrain = (height, height_rate, _expected(m, model, leg, grounds))
+        terrain = (height, height_rate, _expected(m, model, leg, grounds), balance[leg])
         new, cmd, rate = _leg_step(m, model, leg, tau, dt, s, u, trig, use_contact, change,
                                    speed, terrain)
         new_state += new

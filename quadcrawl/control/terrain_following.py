@@ -12,6 +12,12 @@ so they are in the generated C.
 * :func:`body_height`: the body's nominal height above its start follows the mean ground
   of the four feet through a first-order low-pass of time constant ``height_time``, so
   that ramps and stairs do not use up the strokes; every foot target moves down by it.
+* :func:`diagonal_balance`: rigid feet on four points rock the body from one diagonal
+  onto the other (the twist of a four-legged table is statically indeterminate), so that
+  two feet carry everything. With four feet on the ground (a swing foot that landed early
+  included) the grounds of the loaded diagonal
+  rise and those of the other fall, at a rate proportional to the difference of the two
+  diagonals' loads: the twist is removed without moving the body's height or attitude.
 """
 
 from __future__ import annotations
@@ -57,3 +63,21 @@ def body_height(m: MathBackend, old: Any, grounds: Sequence[Any], dt: Any,
     moving = flag(m, absolute(m, target - old) > 1e-9)
     return (select(m, use, new, 0.0 * new),
             select(m, use, select(m, moving, rate, 0.0 * rate), 0.0 * rate))
+
+
+def diagonal_balance(m: MathBackend, forces: dict[str, Any], diagonals: tuple[tuple[str, str],
+                     tuple[str, str]], gain: float, limit: float, four: Any) -> dict[str, Any]:
+    """Ground rate [m/s] per leg that unloads the overloaded diagonal (0 unless ``four``).
+
+    Args:
+        m: The math backend.
+        forces: Measured normal force per leg [N].
+        diagonals: The two diagonal pairs of legs.
+        gain: Rate per newton of load difference [m/(N s)].
+        limit: Largest rate [m/s].
+        four: Flag: all four feet are on the ground (touched down).
+    """
+    (a1, a2), (b1, b2) = diagonals
+    twist = (forces[a1] + forces[a2]) - (forces[b1] + forces[b2])
+    rate = select(m, four, clip(m, 0.5 * gain * twist, -limit, limit), 0.0 * twist)
+    return {a1: rate, a2: rate, b1: -rate, b2: -rate}

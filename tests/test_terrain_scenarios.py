@@ -1,0 +1,73 @@
+"""Issue 13's scenarios: ramps, stairs, the mixed course and the extended random class.
+
+The full runs are marked ``slow`` (minutes each; the 40-terrain check is far longer and,
+like ``test_twenty_random_terrains_full``, is not for the quick loop). Their bounds are
+the issue's goals, unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadcrawl.design import load_design
+from quadcrawl.validation.simulation.loop import simulate
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design()
+
+
+def tilt(result) -> float:
+    return max(result.metrics["peak_pitch_deg"], result.metrics["peak_roll_deg"])
+
+
+def climbed(result) -> float:
+    """Rise [m] of the body over the run (mean of its last second minus its start)."""
+    z = result.series["body_z"]
+    return float(np.mean(z[-50:]) - z[0])
+
+
+def test_the_front_feet_climb_the_ramp_and_the_body_follows(design):
+    result = simulate(design, "ramp", "fpfc", 14.0)
+    assert not result.metrics["fell"]
+    assert climbed(result) > 0.01  # the front feet are on the ramp, the body rises
+    assert result.metrics["support_lost_s"] >= 0.0
+    assert 0.0 <= result.metrics["saturated_fraction"] <= 1.0
+
+
+@pytest.mark.slow
+def test_ramp_up_and_down_full(design):
+    """6 deg up and down: FPFC pitch <= 2.5 deg and at most half of none's; >= 80 % of the
+    clock gait's planned distance; the attitude law acts."""
+    duration = 42.0
+    fpfc = simulate(design, "ramp", "fpfc", duration)
+    none = simulate(design, "ramp", "none", duration)
+    assert not fpfc.metrics["fell"]
+    assert fpfc.metrics["peak_pitch_deg"] <= 2.5
+    assert fpfc.metrics["peak_pitch_deg"] <= 0.5 * none.metrics["peak_pitch_deg"]
+    assert fpfc.metrics["distance_m"] >= 0.8 * design.gait.body_speed * duration
+    assert fpfc.metrics["attitude_active_fraction"] > 0.0
+
+
+@pytest.mark.slow
+def test_three_stairs_full(design):
+    """Three 6 cm steps: no fall, peak tilt <= 3.5 deg, the body climbs with the stairs."""
+    result = simulate(design, "stairs", "fpfc", 36.0)
+    assert not result.metrics["fell"]
+    assert tilt(result) <= 3.5
+    assert climbed(result) >= 0.8 * 0.18
+
+
+@pytest.mark.slow
+def test_forty_random_terrains_full(design):
+    """39 of 40 of the extended random class below 3 deg; no fall and at most 0.1 s of
+    lost support on every run."""
+    good = 0
+    for seed in range(40):
+        m = simulate(design, "random", "fpfc", 38.0, seed=seed).metrics
+        assert not m["fell"], seed
+        assert m["support_lost_s"] <= 0.1, (seed, m["support_lost_s"])
+        good += int(max(m["peak_pitch_deg"], m["peak_roll_deg"]) < 3.0)
+    assert good >= 39
