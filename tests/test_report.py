@@ -179,7 +179,9 @@ def test_simulation_stage_runs_both_controllers(design) -> None:
     assert result.status in (Status.PASSED, Status.FAILED), result.verdict
     assert set(result.summary["runs"]) == {"none", "fpfc"}
     names = [b.name for b in result.blocks if isinstance(b, page.Figure)]
-    assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png"]
+    assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png",
+                     "simulation_ramp_pitch.png", "simulation_stairs_pitch.png"]
+    assert set(result.summary["terrains"]) == {"ramp", "stairs"}
 
 
 @pytest.mark.slow

@@ -235,8 +235,9 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
 
 
 def test_fpfc_with_everything_off_is_the_plan(design):
-    """The generated step with contact and attitude off commands exactly the plan."""
-    loop = FpfcLoop(design, "fpfc")
+    """The generated step with contact and attitude off commands exactly the plan (at
+    clock timing: the event timing would hold the gait, every foot here being unloaded)."""
+    loop = FpfcLoop(design, "fpfc-clock")
     assert loop.backend == "c"
     index = {n: i for i, n in enumerate(INPUT_NAMES)}
     loop._u[index["use_contact"]] = loop._u[index["use_attitude"]] = 0.0

@@ -271,9 +271,13 @@ def simulation_stage(design: Design, duration: float | None = None,
         blocks += (Figure("simulation_frames.png", frame_strip(results["fpfc"]),
                           "The run with FPFC, rendered at evenly spaced times (the paper's "
                           "Fig 8)."),)
+    from quadcrawl.reports.terrain_runs import terrain_blocks
+
+    more, terrains = terrain_blocks(design, duration)
+    blocks += more
     summary = {"terrain": terrain.summary(), "duration_s": seconds,
                "runs": {name: {**r.metrics, "real_time_factor": r.real_time_factor}
                         for name, r in results.items()},
-               "paper_peaks_deg": PAPER_PEAKS_DEG}
+               "paper_peaks_deg": PAPER_PEAKS_DEG, "terrains": terrains}
     return StageResult("simulation", title, Status.PASSED if ok else Status.FAILED, verdict,
                        time.perf_counter() - start, json_ready(summary), blocks)
