@@ -96,7 +96,7 @@ def test_a_lift_off_waits_for_the_previous_touchdown_and_the_body_slows_smoothly
     assert not timeout.any()
 
 
-def test_a_long_hold_times_out_is_reported_and_lifts_off(controller, design):
+def test_a_long_hold_is_reported_and_the_lift_off_still_waits(controller, design):
     rows = walk(controller, 4.4, withheld="LF", until=99.0)
     t = np.array([r[0] for r in rows])
     timeout = np.array([r[2][OI["stall_timeout"]] for r in rows])
@@ -104,7 +104,8 @@ def test_a_long_hold_times_out_is_reported_and_lifts_off(controller, design):
     start = t[timeout > 0.5][0]
     held_from = t[np.array([r[2][OI["stalled"]] for r in rows]) > 0.5][0]
     assert start - held_from == pytest.approx(design.fpfc.stall_timeout, abs=0.01)
-    assert lifted[t > start + 0.5].max() == 1.0
+    assert np.all(timeout[t > start] == 1.0)
+    assert lifted.max() == 0.0  # LF never found ground: RB never lifts
 
 
 def test_on_flat_ground_the_event_gait_keeps_time(controller):

@@ -117,14 +117,14 @@ def random_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     u[:, II["use_contact"]] = rng.choice([0.0, 1.0, 1.0, 1.0], n)
     u[:, II["use_attitude"]] = rng.choice([0.0, 1.0, 1.0], n)
     # event timing: the gait time just before, at and past every lift-off (braking, held,
-    # released), rates anywhere in [0, 1], holds below, at and past the stall timeout
+    # crossed), rates anywhere in [0, 1], holds below, at and past the stall timeout
     lifts = np.array([gait.lift_off(leg) for leg in LEGS])
-    near = (rng.choice(lifts, n) - rng.choice([0.3, 0.1, 0.01, 0.0005, 0.0005, 0.0, -0.01], n)
+    near = (rng.choice(lifts, n) - rng.choice([0.3, 0.1, 0.01, *[0.0005] * 4, 0.0, -0.01], n)
             + gait.period * rng.integers(0, 2, n))
     x[:, SI["gait_t"]] = np.where(rng.random(n) < 0.7, near, t)
     x[:, SI["gait_rate"]] = rng.choice([0.0, 1.0, 0.5, 0.999], n)
     x[:, SI["stall"]] = rng.choice([0.0, 0.5, f.stall_timeout, np.nextafter(f.stall_timeout, 9),
-                                    3.0], n)
+                                    3.0, 3.0], n)
     return x, u
 
 
@@ -221,7 +221,7 @@ def coverage(reference, x, u) -> dict[str, int]:
         crossed |= (before > 0) & (tau - old_tau >= before)
     timed_out = x[:, SI["stall"]] > reference.model.stall_timeout
     counts["crossed"] = int((crossed & ~timed_out).sum())
-    counts["released"] = int((crossed & timed_out).sum())
+    counts["crossed_after_timeout"] = int((crossed & timed_out).sum())
     depth = reference.model.settings.hole_depth
     contact = u[:, II["use_contact"]] == 1.0
     for leg in LEGS:

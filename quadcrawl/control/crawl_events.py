@@ -12,8 +12,10 @@ read the gait at the clock time but at its own gait time :math:`\tau`, advanced 
   ``fpfc.liftoff_margin`` (rigid feet can rock the body onto a diagonal: then one of the
   three carries nothing, and lifting the fourth would leave two),
 
-or when the phase has held longer than ``fpfc.stall_timeout_s`` (reported). Written over
-the math backend, so it is in the generated C.
+A hold longer than ``fpfc.stall_timeout_s`` is reported (the step's ``stall_timeout``
+output); the lift-off still waits for its support (releasing it after the timeout tilted
+the body by up to 6 deg on the random terrains, issue 13). Written over the math backend,
+so it is in the generated C.
 
 The rate brakes smoothly: its target is :math:`\min(1, D / T_b)` with :math:`D` the gait
 time left to the nearest lift-off that is not yet allowed and :math:`T_b` =
@@ -33,7 +35,6 @@ from quadcrawl.kinematics.backend import MathBackend
 from quadcrawl.kinematics.operations import (
     both,
     clip,
-    either,
     flag,
     select,
     smaller,
@@ -76,8 +77,8 @@ def triangle_margin(m: MathBackend, point: tuple[Any, Any],
 
 def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str, Any],
                         com: tuple[Any, Any], touched: dict[str, Any],
-                        forces: dict[str, Any], contact_force: float, margin: float,
-                        released: Any) -> dict[str, Any]:
+                        forces: dict[str, Any], contact_force: float, margin: float
+                        ) -> dict[str, Any]:
     """Return per leg the flag "it may lift off now" (see the module docstring).
 
     Args:
@@ -89,7 +90,6 @@ def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str,
         forces: Per leg, the measured normal force [N].
         contact_force: Force above which a foot carries load [N].
         margin: The lift-off margin [m].
-        released: Flag: the hold has timed out (every lift-off allowed).
     """
     out = {}
     for k, leg in enumerate(sequence):
@@ -100,7 +100,7 @@ def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str,
         inside = flag(m, triangle_margin(m, com, [feet[o] for o in others]) >= margin)
         for other in others:
             inside = both(inside, flag(m, forces[other] > contact_force))
-        out[leg] = either(both(landed, inside), released)
+        out[leg] = both(landed, inside)
     return out
 
 

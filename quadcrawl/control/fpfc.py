@@ -8,6 +8,16 @@ is the SX graph exported to C (:func:`fpfc_function`). Every vector is flat and 
 size (:data:`STATE_NAMES`, :data:`INPUT_NAMES`, :data:`OUTPUT_NAMES`), so the C step
 takes the state in and gives it out, without allocation.
 
+What a tick does first, for the whole body (beyond the paper, issue 13):
+
+* **Gait time.** With ``gait.timing = "events"`` the plan is read at a gait time that is a
+  state and waits for safe lift-offs (:mod:`quadcrawl.control.crawl_events`); with
+  ``"clock"`` at the input time.
+* **Terrain following** (:mod:`quadcrawl.control.terrain_following`, with
+  ``use_contact = 1``): the body height follows the feet's mean ground, a swing aims at
+  the ground the other feet stand on, and with four feet down the loaded diagonal is
+  unloaded.
+
 What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.LEGS`):
 
 1. **Nominal plan.** The gait's phase and body-frame foot motion,
@@ -565,11 +575,10 @@ def _gait_time(m: MathBackend, model: FpfcModel, t: Any, dt: Any, s: dict[str, A
         foot = _measured_foot(m, model, leg, [u[f"{leg}_{cy}"] for cy in CYLINDERS])
         feet[leg] = level_xy(foot, trig)
     old = {name: s[name] for name in EVENT_STATE}
-    released = stalled_too_long(m, old["stall"], model.stall_timeout)
     allowed = liftoff_permissions(
         m, sorted(LEGS, key=model.gait.lift_off), feet, level_xy(model.com, trig),
         {leg: s[f"{leg}_touched"] for leg in LEGS}, {leg: u[f"{leg}_force"] for leg in LEGS},
-        model.contact_force, model.liftoff_margin, released)
+        model.contact_force, model.liftoff_margin)
     lift_offs = {leg: model.gait.lift_off(leg) for leg in LEGS}
     return advance_gait(m, lift_offs, model.gait.period, dt, old, allowed)
 

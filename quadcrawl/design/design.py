@@ -235,8 +235,8 @@ class Fpfc:
             thresholded law leaves (0: the paper's law alone).
         liftoff_margin: Static margin [m] the measured COM must have over the triangle of
             the three remaining feet before a leg may lift off (event timing).
-        stall_timeout: Longest hold of the gait phase [s]; past it the stall is reported
-            and the lift-off goes ahead.
+        stall_timeout: Hold of the gait phase [s] past which the stall is reported (the
+            lift-off still waits for its support).
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
