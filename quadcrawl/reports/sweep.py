@@ -347,7 +347,8 @@ def metrics_figure(study: Study, runs: list[Run]) -> bytes:
     rng = np.random.default_rng(0)
     for ax, name in zip(axes.flat, names, strict=False):
         for i, controller in enumerate(study.controllers):
-            members = [r for r in runs if r.spec.controller == controller and r.metrics]
+            members = [r for r in runs if r.spec.controller == controller and r.metrics
+                       and r.metrics.get(name) is not None]  # None: no support
             values = np.array([r.metrics[name] for r in members])
             if not values.size:
                 continue

@@ -119,6 +119,8 @@ def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
         "distance_m": 0.08 * spec.duration * (0.5 if fell else 1.0),
         "min_static_margin_m": 0.08 - 0.004 * tilt,
         "peak_cylinder_force_n": force, "p99_cylinder_force_n": 0.8 * force,
+        "support_lost_s": 0.02 * tilt, "attitude_active_fraction": min(1.0, 0.05 * tilt),
+        "stall_s": 0.1 * tilt, "saturated_fraction": min(1.0, 0.01 * tilt),
     }
 
 
@@ -225,6 +227,8 @@ def _metric(name: str, value: Any) -> Any:
         if not isinstance(value, (bool, np.bool_)):
             raise QuadcrawlError(f"metric 'fell' is {value!r}, not a boolean")
         return bool(value)
+    if value is None and name == "min_static_margin_m":  # a sample without support
+        return None
     number = float(value)
     if not math.isfinite(number):
         raise QuadcrawlError(f"metric {name!r} is {number!r}, not a finite number")
