@@ -33,8 +33,9 @@ from quadcrawl.errors import (
 __version__ = "0.1.0"
 
 #: The public calls, each loaded from ``quadcrawl._api`` on first use.
-_API = ("check_plan", "export_controller", "forward_kinematics", "gait", "inverse_kinematics",
-        "load_design", "margins", "plan_gait", "report", "simulate", "write_urdf")
+_API = ("check_plan", "export_controller", "forward_kinematics", "gait", "hydraulics",
+        "inverse_kinematics", "load_design", "margins", "optimize", "plan_gait", "report",
+        "simulate", "write_urdf")
 
 
 def __getattr__(name: str) -> Any:
@@ -66,9 +67,11 @@ __all__ = [
     "export_controller",
     "forward_kinematics",
     "gait",
+    "hydraulics",
     "inverse_kinematics",
     "load_design",
     "margins",
+    "optimize",
     "plan_gait",
     "report",
     "simulate",

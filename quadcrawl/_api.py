@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
     from quadcrawl.design import Design
+    from quadcrawl.hydraulics import HydraulicSizing, Optimisation
     from quadcrawl.reports.pipeline import Report
     from quadcrawl.trajectory import CrawlGait, FeasibilityReport, GaitPlan
     from quadcrawl.trajectory.stability import MarginTrace
@@ -198,6 +199,43 @@ def write_urdf(design: Design, out: str | Path) -> list[Path]:
     from quadcrawl.export.robot_description import write_urdf as write
 
     return write(design, out)
+
+
+def hydraulics(design: Design, walk: CrawlGait | None = None) -> HydraulicSizing:
+    """Rod forces, oil flow and pump power along the gait: ``quadcrawl hydraulics``.
+
+    Args:
+        design: The robot (its cylinders' bores and rods, ``hydraulics.supply_pressure``).
+        walk: The gait; ``None``: the one the design walks, with its sway.
+
+    Returns:
+        The sizing: per-cylinder peaks, flow [m^3/s], power [W], energy per metre [J/m];
+        ``.summary()`` is the command's JSON.
+    """
+    from quadcrawl.hydraulics import size_hydraulics
+
+    return size_hydraulics(design, walk)
+
+
+def optimize(design: Design, objective: str = "peak_force",
+             vary: Sequence[str] | None = None) -> Optimisation:
+    """Cylinder mounts, strokes and bores by IPOPT: ``quadcrawl optimize --objective``.
+
+    Args:
+        design: The starting design.
+        objective: ``"peak_force"``, ``"peak_flow"`` or ``"energy"``.
+        vary: Design keys or groups to vary (``None``: every mount, stroke and bore the
+            objective uses).
+
+    Returns:
+        The result: ``.after`` is the optimised design, rechecked on a dense grid.
+
+    Raises:
+        OptimisationError: No start converged; the message names the binding constraint.
+    """
+    from quadcrawl.hydraulics import optimise_design
+
+    return optimise_design(design, objective, vary)
 
 
 def report(design: Design, out: str | Path, *,

@@ -34,14 +34,24 @@ def sizing(design):
 
 def test_max_force_defaults_to_piston_area_times_supply_pressure(design):
     p = design.hydraulics.supply_pressure
-    for c in design.cylinders.as_tuple():
-        assert c.max_force == pytest.approx(math.pi * c.bore**2 / 4 * p, rel=1e-12)
+    for c in design.cylinders.as_tuple():  # the reference's rated forces, below the stall
+        assert c.max_force <= math.pi * c.bore**2 / 4 * p
         assert c.annulus_area == pytest.approx(math.pi * (c.bore**2 - c.rod**2) / 4)
     given = load_design(overrides={"cylinders.up.max_force": 20000.0})
     assert given.cylinders.up.max_force == 20000.0
     assert given.cylinders.dn.max_force == design.cylinders.dn.max_force
+    bigger = load_design(overrides={"cylinders.up.bore": 0.05})  # a new cylinder: stall force
+    assert bigger.cylinders.up.max_force == pytest.approx(math.pi * 0.05**2 / 4 * p, rel=1e-12)
+    assert bigger.cylinders.dn.max_force == design.cylinders.dn.max_force
     higher = load_design(overrides={"hydraulics.supply_pressure": 25e6})
-    assert higher.cylinders.sw.max_force == pytest.approx(design.cylinders.sw.max_force * 25 / 21)
+    sw = higher.cylinders.sw
+    assert sw.max_force == pytest.approx(math.pi * sw.bore**2 / 4 * 25e6, rel=1e-12)
+
+
+def test_max_force_cannot_exceed_the_stall_force(design):
+    with pytest.raises(DesignError, match="exceeds what the piston can push") as error:
+        load_design(overrides={"cylinders.sw.max_force": 20000.0})
+    assert error.value.key == "cylinders.sw.max_force"
 
 
 @pytest.mark.parametrize("overrides,key,words", [

@@ -21,7 +21,8 @@ MATCHES = {"load_design": "--design", "gait": "quadcrawl trajectory",
            "inverse_kinematics": "quadcrawl ik", "forward_kinematics": "quadcrawl fk",
            "margins": "quadcrawl margins", "simulate": "quadcrawl simulate",
            "export_controller": "quadcrawl export", "write_urdf": "quadcrawl urdf",
-           "report": "quadcrawl report"}
+           "report": "quadcrawl report", "hydraulics": "quadcrawl hydraulics",
+           "optimize": "quadcrawl optimize"}
 
 
 def test_import_quadcrawl_loads_neither_pybullet_nor_pinocchio():

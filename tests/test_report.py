@@ -12,7 +12,7 @@ from quadcrawl.design import PAPER_SEQUENCE, load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER
 from quadcrawl.reports import check_stages, page, pipeline
-from quadcrawl.reports.pipeline import Status, run_report, write_report
+from quadcrawl.reports.pipeline import STAGES, Status, run_report, write_report
 
 
 @pytest.fixture(scope="module")
@@ -191,6 +191,6 @@ def test_the_whole_report_from_the_command_line(tmp_path, capsys) -> None:
     assert list(statuses) == ["derive", "gait", "margins", "hydraulics", "export",
                              "simulation"]
     assert code == (0 if all(s == "passed" for s in statuses.values()) else 1)
-    assert "[5/5] simulation" in captured.err
+    assert f"[{len(STAGES)}/{len(STAGES)}] simulation" in captured.err
     assert (tmp_path / "derive" / "equations.tex").is_file()
     assert statuses["derive"] == "passed" and statuses["gait"] == "passed"

@@ -63,12 +63,39 @@ def load_design(path: str | Path | None = None,
     """
     data = reference_toml()
     source = REFERENCE_SOURCE
+    given: list[dict[str, Any]] = []
     if path is not None:
         source = str(path)
-        merge(data, read_toml(Path(path)), source)
+        given.append(read_toml(Path(path)))
+        merge(data, given[-1], source)
     if overrides:
-        merge(data, expand_dotted(overrides, source), source)
+        given.append(expand_dotted(overrides, source))
+        merge(data, given[-1], source)
+    _forget_stale_max_forces(data, given)
     return design_from_dict(data, source)
+
+
+def _forget_stale_max_forces(data: dict[str, Any], given: list[dict[str, Any]]) -> None:
+    """Drop a ``max_force`` that a change of bore or supply pressure leaves stale.
+
+    The reference gives each cylinder's rated force. A file or override that changes a
+    cylinder's ``bore`` or the ``hydraulics.supply_pressure`` but gives no ``max_force``
+    means a different cylinder: its force is then derived again (piston area x pressure,
+    :func:`_default_max_forces`).
+    """
+    def cylinder_table(table: dict[str, Any], name: str) -> dict[str, Any]:
+        tables = table.get("cylinders")
+        entry = tables.get(name) if isinstance(tables, dict) else None
+        return entry if isinstance(entry, dict) else {}
+
+    pressure = any(isinstance(g.get("hydraulics"), dict) and "supply_pressure" in g["hydraulics"]
+                   for g in given)
+    for name in ("up", "dn", "sw"):
+        tables = [cylinder_table(g, name) for g in given]
+        if any("max_force" in t for t in tables):
+            continue
+        if pressure or any("bore" in t for t in tables):
+            cylinder_table(data, name).pop("max_force", None)
 
 
 def read_toml(path: Path) -> dict[str, Any]:
@@ -179,6 +206,13 @@ def _check_cylinders(design: Design, source: str) -> None:
                 f"stroke [{cylinder.min}, {cylinder.max}] m must lie strictly inside "
                 f"({lowest:.6g}, {highest:.6g}) m, the lengths the mount triangle can take "
                 "(law of cosines, eqs 12-14)", source, key)
+        stall = cylinder.piston_area * design.hydraulics.supply_pressure
+        if cylinder.max_force > stall * (1.0 + 1e-9):
+            raise DesignError(
+                f"max_force = {cylinder.max_force:.6g} N exceeds what the piston can push, "
+                f"{stall:.6g} N (bore {cylinder.bore} m at hydraulics.supply_pressure "
+                f"{design.hydraulics.supply_pressure:.6g} Pa): expected max_force <= "
+                f"{stall:.6g} N, or a larger bore", source, f"{key}.max_force")
         if cylinder.rod >= cylinder.bore:
             raise DesignError(
                 f"expected rod < bore, got rod = {cylinder.rod} m, bore = {cylinder.bore} m",
