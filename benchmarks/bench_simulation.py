@@ -39,9 +39,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from quadcrawl.design import PAPER_ATTITUDE_LAW, PAPER_SEQUENCE, load_design
-from quadcrawl.validation.simulation import loop
 from quadcrawl.validation.simulation.controllers import with_sequence
 from quadcrawl.validation.simulation.loop import simulate
+from quadcrawl.validation.simulation.settings import DEFAULT_SETTINGS, SimSettings
 
 #: Simulated time of a paper or random run [s]: the hind feet cross every feature.
 DURATION = 38.0
@@ -82,10 +82,10 @@ def _margin(value: float | None) -> str:
 
 def _one(job: tuple) -> tuple[str, dict, dict, float]:
     label, overrides, sequence, terrain, controller, seed, iterations = job[:7]
-    if iterations:
-        loop.SOLVER_ITERATIONS = iterations
+    settings = SimSettings(solver_iterations=iterations) if iterations else DEFAULT_SETTINGS
     duration = DURATIONS.get(terrain, DURATION)
-    result = simulate(_design(overrides, sequence), terrain, controller, duration, seed=seed)
+    result = simulate(_design(overrides, sequence), terrain, controller, duration, seed=seed,
+                      settings=settings)
     info = {k: v for k, v in result.info.items() if k != "terrain"}
     if JSON_FILE:
         with open(JSON_FILE, "a", encoding="utf-8") as handle:

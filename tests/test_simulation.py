@@ -19,7 +19,7 @@ import pytest
 from quadcrawl import cli
 from quadcrawl.control.fpfc import INPUT_NAMES
 from quadcrawl.design import LEGS, PAPER_SEQUENCE, load_design
-from quadcrawl.errors import SimulationError
+from quadcrawl.errors import DesignError, SimulationError
 from quadcrawl.export.compiler import CompilerNotFoundWarning
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.kinematics.frames import body_to_leg, vector_body_to_leg
@@ -129,7 +129,7 @@ def test_servo_limits_speed_and_force(design):
 
 
 def test_servo_model_rejects_bad_constants(design):
-    with pytest.raises(Exception, match="bandwidth"):
+    with pytest.raises(DesignError, match="bandwidth"):
         ServoModel(design.leg, design.cylinders, -1.0)
 
 
@@ -181,7 +181,7 @@ def test_joints_are_mapped_by_name(design):
         pybullet.disconnect(client)
 
 
-def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
+def test_standing_rod_forces_balance_the_foot_forces():
     """With light legs the rod forces from the motors equal the statics of the contacts.
 
     Averaged over 0.3 s of standing, with a converged contact solver: PyBullet's impulses
@@ -189,19 +189,20 @@ def test_standing_rod_forces_balance_the_foot_forces(monkeypatch):
     40, 2 % from 50 on).
     """
     import quadcrawl.validation.simulation.loop as simulation
-    from quadcrawl.validation.simulation.terrain import build_terrain
+    from quadcrawl.validation.simulation.settings import SimSettings
+    from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
-    monkeypatch.setattr(simulation, "SOLVER_ITERATIONS", 200)
+    settings = SimSettings(solver_iterations=200)
     design = load_design(overrides={"leg_masses.thigh": 0.05, "leg_masses.shank": 0.03,
                                     "leg_masses.foot": 0.02, "leg_masses.hip": 0.05})
     body0, angles, lengths = simulation._initial_pose(design, design_gait(design))
     client = pybullet.connect(pybullet.DIRECT)
     try:
-        simulation._setup_physics(client)
+        simulation._setup_physics(client, settings)
         build_terrain(load_terrain("flat"), client)
         robot = SimRobot(client, design, body0, angles)
         servo = servo_functions(ServoModel.from_design(design))
-        simulation._settle(robot, servo, lengths, client)
+        simulation._settle(robot, servo, lengths, client, settings)
         rods, statics, weight = np.zeros((4, 3)), np.zeros((4, 3)), 0.0
         ticks = 300
         for _ in range(ticks):
@@ -396,7 +397,7 @@ def test_cli_writes_the_report(tmp_path, capsys):
                      "1", "--frames", "2", "--out", str(out), "--json"])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"runs", "real_time_factor"}
+    assert set(data) == {"runs", "real_time_factor", "out", "files"}
     assert set(data["runs"]) == {"none", "fpfc"}
     assert tuple(data["runs"]["fpfc"]) == METRIC_KEYS
     names = {p.name for p in out.iterdir()}

@@ -55,6 +55,13 @@ def flaky_runner(spec):
     return metrics
 
 
+def flaky_until_fixed_runner(spec):
+    """Raises on the 'none' controller until $QUADCRAWL_TEST_FIXED is set (a bug fixed)."""
+    if spec.controller == "none" and not os.environ.get("QUADCRAWL_TEST_FIXED"):
+        raise ValueError("not fixed yet")
+    return synthetic_runner(spec)
+
+
 def crash_runner(spec):
     """Kills its worker process on terrain seed 2 (a segfault in the physics, say)."""
     if spec.terrain_seed == 2:
@@ -206,7 +213,7 @@ def test_resume_drops_a_cut_row_and_refuses_other_studies(tmp_path):
     assert summary.new == 2 and summary.skipped == 10
     assert sorted(r["run_id"] for r in _rows(out)) == sorted(s.run_id for s in study.runs)
     assert _without_time(_rows(out)) == _without_time(read_results_text(text))
-    with pytest.raises(QuadcrawlError, match="add --resume"):
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
         run_sweep(study, out, workers=1, runner="synthetic")
     other = _study(tmp_path, parameters={"fpfc.delta2": [0.3]})
     with pytest.raises(QuadcrawlError, match="columns"):
@@ -261,7 +268,7 @@ def test_unreachable_scheduler_runs_nothing(tmp_path, monkeypatch):
 
 
 def _tiny_simulation_study(tmp_path):
-    pytest.importorskip("quadcrawl.validation.simulation.loop")
+    import quadcrawl.validation.simulation.loop  # noqa: F401 - the project's own: must import
     return _study(tmp_path, duration_s=1.0, controllers=["none", "fpfc"],
                   terrain=["paper-humps", {"random": 1, "seed": 3}], parameters={})
 
@@ -269,9 +276,9 @@ def _tiny_simulation_study(tmp_path):
 def test_simulation_on_pool_and_dask_cluster_agree(tmp_path, capsys):
     """The real simulation, 4 runs of 1 s: pool, Dask worker processes and Dask threads.
 
-    Threads share one process, hence the compiled controller and servo objects its caches
-    hand out per design: once the caches are warm, runs in threads without the runner's
-    lock give other results (checked by removing the lock), with it they agree.
+    Threads share one process and its compiled libraries, but each run owns its compiled
+    controller and servo objects (their buffers), so runs in threads agree without a lock,
+    also once the libraries are loaded.
     """
     study = _tiny_simulation_study(tmp_path)
     summary = run_sweep(study, tmp_path / "pool", workers=2)
@@ -348,6 +355,10 @@ def test_cli_sweep_json_report_and_errors(tmp_path, capsys):
     code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic",
                      "--resume", "--json"])
     assert code == 0 and json.loads(capsys.readouterr().out)["runs_new"] == 0
+    code = cli.main(["sweep", study.source, "--out", str(out), "--runner", "synthetic"])
+    err = capsys.readouterr().err  # the library names its parameters, the CLI its flags
+    assert code == 2 and "add --resume to continue this sweep, or choose another --out" in err
+    assert "`" not in err
     bad = tmp_path / "bad.toml"
     bad.write_text('duration_s = 1.0\n[parameters]\n"fpfc.gain" = [1.0]\n')
     code = cli.main(["sweep", str(bad), "--out", str(tmp_path / "bad")])
@@ -366,16 +377,18 @@ def test_scheduler_without_dask_says_how_to_install(tmp_path, monkeypatch):
                   runner="synthetic")
 
 
-def test_retry_errors_reruns_only_the_failed_runs(tmp_path):
+def test_retry_errors_reruns_only_the_failed_runs(tmp_path, monkeypatch):
     study = _study(tmp_path)
     out = tmp_path / "out"
-    run_sweep(study, out, workers=1, runner=f"{HERE}:flaky_runner")  # 'none' runs fail
+    runner = f"{HERE}:flaky_until_fixed_runner"
+    run_sweep(study, out, workers=1, runner=runner)  # 'none' runs fail
     lines = (out / RESULTS).read_text().splitlines(keepends=True)
     good = [line for line in lines[1:] if ",error," not in line]
     assert len(good) == 6
-    with pytest.raises(QuadcrawlError, match="add --resume"):
-        run_sweep(study, out, workers=1, runner="synthetic", retry_errors=True)
-    summary = run_sweep(study, out, workers=1, runner="synthetic", resume=True,
+    with pytest.raises(QuadcrawlError, match="add `resume=True`"):
+        run_sweep(study, out, workers=1, runner=runner, retry_errors=True)
+    monkeypatch.setenv("QUADCRAWL_TEST_FIXED", "1")  # the spawned workers inherit it
+    summary = run_sweep(study, out, workers=1, runner=runner, resume=True,
                         retry_errors=True)
     assert summary.new == 6 and summary.errors == 0
     after = (out / RESULTS).read_text().splitlines(keepends=True)

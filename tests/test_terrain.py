@@ -20,10 +20,10 @@ from quadcrawl.validation.simulation.terrain import (
     Hump,
     Roughness,
     Terrain,
-    build_terrain,
     load_terrain,
     random_terrain,
 )
+from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "terrain.toml"
 
@@ -292,7 +292,7 @@ def test_file_with_ramps_and_stairs(tmp_path):
     (("count = 2", "count = 0"), r"stairs\[0\]\.count: expected an integer >= 1, got 0"),
     (("count = 2", "count = 1.5"), r"stairs\[0\]\.count: expected an integer >= 1, got 1\.5"),
     (("run = 0.3", "run = -0.3"), r"stairs\[0\]\.run: expected a positive number in m"),
-    (("rise = 0.06", 'rise = "up"'), r"ramp\[0\]\.rise: expected a number in m, got 'up'"),
+    (("rise = 0.06", 'rise = "up"'), r'ramp\[0\]\.rise: expected a number in m, got "up"'),
     (("length = 0.6", "length = 0"), r"ramp\[0\]\.length: expected a positive number in m"),
     (("width = 0.4\n[[stairs]]", "width = 0.4\nslope = 3\n[[stairs]]"),
      r"ramp\[1\]\.slope: unknown key"),

@@ -4,7 +4,7 @@ A thin dispatcher: each subcommand lives in ``quadcrawl/cli/<name>.py`` with two
 functions, ``add_arguments(parser)`` and ``run(args) -> int``, imported only when that
 subcommand runs so that ``quadcrawl ik`` does not pay for PyBullet. Errors derived from
 :class:`~quadcrawl.errors.QuadcrawlError` are printed as one line on stderr and exit with
-code 2, never as a traceback.
+code 2, never as a traceback; so are argument errors, with a hint to ``--help``.
 """
 
 from __future__ import annotations
@@ -14,7 +14,9 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
+from quadcrawl import __version__
 from quadcrawl.errors import QuadcrawlError
 
 #: Subcommand name -> one-line help. The module is ``quadcrawl.cli.<name>``.
@@ -23,9 +25,12 @@ COMMANDS: dict[str, str] = {
     "fk": "foot tip of three cylinder lengths (forward kinematics, eqs 15-25)",
     "derive": "write the derived equations (LaTeX, Markdown) and a workspace summary",
     "bezier": "Bezier swing trajectories of the paper (eqs 26-36)",
+    "urdf": "write the robot's URDF (mimic ankles, stroke limits) and a standing pose",
     "export": "generate C (and NumPy) code of the leg kinematics, foot plan and FPFC step",
     "trajectory": "plan the crawl gait: CSV, figures (Figs 4-6), cylinder plan, feasibility",
     "margins": "static stability margins (Pinocchio COM), body sway, crawl sequence study",
+    "hydraulics": "cylinder forces, oil flow and pump power along the design's gait",
+    "optimize": "cylinder mounts, strokes and bores by IPOPT over the leg equations",
     "simulate": "crawl over humps and holes in PyBullet with and without FPFC (Figs 8-10)",
     "report": "run the whole pipeline on a design and write one self-contained HTML page",
     "sweep": "run a study over gains, payloads, terrains and controllers; report it",
@@ -34,16 +39,25 @@ COMMANDS: dict[str, str] = {
 EXIT_USAGE = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line with a hint, not the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on stderr; exit with 2."""
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def _module_name(command: str) -> str:
     return "quadcrawl.cli." + command
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="quadcrawl",
         description="Crawl gaits for hydraulic quadrupeds: derive, export, report, validate.",
     )
+    parser.add_argument("--version", action="version", version=f"quadcrawl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, help_text in COMMANDS.items():
@@ -61,10 +75,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args._module.run(args) or 0)
     except QuadcrawlError as error:
-        print(f"quadcrawl {args.command}: error: {error}", file=sys.stderr)
+        from quadcrawl.cli.common import flag_message
+
+        print(f"quadcrawl {args.command}: error: {flag_message(str(error))}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"quadcrawl {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM where a command maps it here
+        reason = f" ({error})" if str(error) else ""
+        print(f"quadcrawl {args.command}: interrupted{reason}", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `quadcrawl margins --json | head`: the reader left
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit

@@ -6,7 +6,13 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from quadcrawl.cli.common import add_design_argument, design_of, output_dir
+from quadcrawl.cli.common import (
+    add_design_argument,
+    add_json_argument,
+    design_of,
+    output_dir,
+    print_json,
+)
 from quadcrawl.reports.equations import all_equations, latex, markdown
 
 
@@ -14,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl derive``."""
     add_design_argument(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    add_json_argument(parser)
 
 
 OUTPUTS = ("equations.md", "equations.tex", "equations.json", "workspace.json")
@@ -33,5 +40,9 @@ def run(args: argparse.Namespace) -> int:
     write_json(out / "equations.json",
                {"equations": [dataclasses.asdict(e) for e in entries]}, "quadcrawl derive")
     write_json(out / "workspace.json", workspace_summary(design), "quadcrawl derive")
-    print(f"wrote {len(entries)} equations and the workspace summary to {out}")
+    if args.json:
+        print_json({"command": "derive", "out": str(out), "files": list(OUTPUTS),
+                    "equations": len(entries)})
+    else:
+        print(f"wrote {len(entries)} equations and the workspace summary to {out}")
     return 0

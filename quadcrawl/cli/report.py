@@ -20,9 +20,11 @@ import time
 
 from quadcrawl.cli.common import (
     add_design_argument,
+    add_json_argument,
     design_of,
     output_dir,
     positive_float,
+    print_json,
 )
 
 
@@ -38,6 +40,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stages", metavar="LIST", default=None,
                         help="comma-separated subset of derive,gait,margins,export,simulation "
                              "(default: all)")
+    add_json_argument(parser)
+
+
+def _check_stages(stages: tuple[str, ...], text: str) -> None:
+    """Refuse an empty or unknown ``--stages`` list before anything runs."""
+    from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.reports.pipeline import STAGES
+
+    names = [name for name, _ in STAGES]
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    if not stages:
+        raise QuadcrawlError(f"--stages {shown!r}: names no stage; expected a comma-separated "
+                             f"list of {','.join(names)}")
+    unknown = [s for s in stages if s not in names]
+    if unknown:
+        raise QuadcrawlError(f"--stages: unknown stage(s) {', '.join(unknown)[:80]}; expected "
+                             f"some of {','.join(names)}")
 
 
 def _progress(line: str) -> None:
@@ -52,11 +71,21 @@ def run(args: argparse.Namespace) -> int:
     design = design_of(args)
     stages = None if args.stages is None else tuple(
         part.strip() for part in args.stages.split(",") if part.strip())
+    if stages is not None:
+        _check_stages(stages, args.stages)
     out = output_dir(args.out)
     check_targets(out, report_targets(design))
     report = run_report(design, progress=_progress, simulation_duration=args.duration,
                         stages=stages)
     written = write_report(report, out)
+    if args.json:
+        print_json({"command": "report", "out": str(out), "index": str(out / "index.html"),
+                    "files": [str(path.relative_to(out)) for path in written],
+                    "stages": [{"name": s.name, "status": s.status.value, "verdict": s.verdict}
+                               for s in report.stages],
+                    "exit_code": report.exit_code,
+                    "elapsed_s": time.perf_counter() - start})
+        return report.exit_code
     for stage in report.stages:
         print(f"{stage.status.value.upper():8s} {stage.name:10s} {stage.verdict}")
     print(f"wrote {len(written)} files to {out}; open {out / 'index.html'} "

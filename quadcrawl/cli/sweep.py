@@ -13,18 +13,24 @@ done, falls, errors, time left) goes to stderr. At the end the report is written
 runs without running anything.
 
 Exit codes: 0 every run was recorded (falls and failed runs are results, counted in the
-summary); 2 the study, the output folder or the cluster is unusable (nothing ran);
-130 interrupted (every finished run is kept; ``--resume`` continues).
+summary); 2 the study, the output folder (another sweep writing there, a report file
+quadcrawl did not write) or the cluster is unusable (nothing ran); 130 interrupted by
+Ctrl-C or SIGTERM (the workers are stopped, every finished run is kept; ``--resume``
+continues).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
-import time
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from quadcrawl.cli.common import add_json_argument, integer_at_least, print_json
+from quadcrawl.cli.progress import Progress
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,39 +55,59 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="validate the study and list its runs; run nothing")
     parser.add_argument("--runner", default="simulation", metavar="NAME",
                         help="what a run does: 'simulation' (default), 'synthetic' (a "
-                             "cheap stand-in that exercises the sweep machinery) or "
-                             "'module:function'")
+                             "cheap stand-in that exercises the sweep machinery; its made-up "
+                             "numbers are labelled so in the results and the report) or "
+                             "'module:function'; --resume needs the runner the sweep began "
+                             "with")
     add_json_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) the sweep, then write its report."""
     from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.reports.sweep import check_report_targets
     from quadcrawl.studies.spec import load_study
-    from quadcrawl.studies.sweep import run_sweep
+    from quadcrawl.studies.sweep import check_scheduler_address, run_sweep
+    from quadcrawl.studies.sweep_lock import FolderLock
 
     study = load_study(args.study)
+    if args.scheduler is not None:
+        try:
+            check_scheduler_address(args.scheduler)
+        except QuadcrawlError as error:
+            raise QuadcrawlError(f"--scheduler: {error}") from error
     if args.check:
         return _check(study, args.json)
     if args.out is None:
         raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
-    printer = _Progress(sys.stderr)
-    summary = run_sweep(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, retry_errors=args.retry_errors,
-                        runner=args.runner, progress=printer)
-    printer.finish()
-    report: dict[str, Any] = {}
     if not args.no_report:
-        from quadcrawl.reports.sweep import sweep_report, write_sweep_report
+        check_report_targets(study, args.out)
+    printer = _Progress(sys.stderr)
+    with _sigterm_as_interrupt():
+        try:
+            summary = run_sweep(study, args.out, workers=args.workers,
+                                scheduler=args.scheduler, resume=args.resume,
+                                retry_errors=args.retry_errors, runner=args.runner,
+                                progress=printer)
+        finally:
+            printer.finish()
+        report: dict[str, Any] = {}
+        files = ["results.csv", "study.json", "runs/"]
+        if not args.no_report:
+            from quadcrawl.reports.sweep import sweep_report, write_sweep_report
 
-        computed = sweep_report(study, args.out)
-        write_sweep_report(computed, args.out)
-        report = computed.summary
+            with FolderLock(args.out):
+                computed = sweep_report(study, args.out)
+                write_sweep_report(computed, args.out)
+            report = computed.summary
+            files += list(computed.files)
     data = {"runs_total": summary.total, "runs_skipped": summary.skipped,
             "runs_new": summary.new, "ok": summary.ok, "fell": summary.fell,
             "errors": summary.errors, "elapsed_s": summary.elapsed_s,
             "runs_per_minute": summary.runs_per_minute, "workers": summary.workers,
-            "controllers": report.get("controllers", {})}
+            "controllers": report.get("controllers", {}), "runner": args.runner,
+            "simulated": report.get("simulated", args.runner == "simulation"),
+            "out": str(args.out), "files": files}
     if args.json:
         print_json(data)
     else:
@@ -93,6 +119,27 @@ def run(args: argparse.Namespace) -> int:
         if report:
             print(f"report: {args.out}/report.md")
     return 0
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Handle SIGTERM like Ctrl-C within the block (in the main thread).
+
+    KeyboardInterrupt stops the workers and the command exits 130; the previous handler
+    comes back after the block.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _check(study: Any, as_json: bool) -> int:
@@ -113,41 +160,28 @@ def _check(study: Any, as_json: bool) -> int:
 
 
 class _Progress:
-    """Progress on stderr: one rewritten line on a terminal, a line every few s otherwise."""
+    """The sweep's progress callback: a bar on a terminal, a line every few s in a log."""
 
     def __init__(self, stream: Any, every: float = 5.0):
         self.stream = stream
-        self.tty = stream.isatty()
         self.every = every
-        self.last = -float("inf")
-        self.line = ""
+        self.display: Progress | None = None
 
     def __call__(self, state: Any) -> None:
+        if self.display is None:
+            self.display = Progress("sweep", state.total, "runs", self.stream, self.every)
         result, spec = state.last, state.last_spec
         if result is not None and result.status == "error":
-            self._print(f"sweep: run {spec.run_id} ({spec.controller}, {spec.terrain_label}) "
-                        f"failed: {result.message}", keep=True)
+            self.display.message(f"sweep: run {spec.run_id} ({spec.controller}, "
+                                 f"{spec.terrain_label}) failed: {result.message}")
+        counts = f"{state.fell} fell, {state.errors} error(s)"
         eta = "" if state.eta_s is None else f", about {_duration(state.eta_s)} left"
         rate = f", {state.runs_per_minute:.1f} runs/min" if state.new else ""
-        line = (f"sweep: {state.done}/{state.total} runs ({state.fell} fell, {state.errors} "
-                f"error(s)){rate}{eta}")
-        now = time.monotonic()
-        if self.tty or now - self.last >= self.every or state.done == state.total:
-            self._print(line, keep=not self.tty)
-            self.last = now
-
-    def _print(self, text: str, keep: bool) -> None:
-        if self.tty:
-            self.stream.write("\r\x1b[K" + text + ("\n" if keep else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-        self.line = "" if keep else text
+        self.display.update(state.done, counts, log_detail=f" ({counts}){rate}{eta}")
 
     def finish(self) -> None:
-        if self.tty and self.line:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.display is not None:
+            self.display.close()
 
 
 def _duration(seconds: float) -> str:

@@ -78,7 +78,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
-from math import cos, isfinite
+from math import isfinite
 from typing import Any
 
 import casadi
@@ -93,6 +93,7 @@ from quadcrawl.control.crawl_events import (
     liftoff_permissions,
     stalled_too_long,
 )
+from quadcrawl.control.guard import bounded_changes, leg_travel, sanitised
 from quadcrawl.control.terrain_following import body_height, diagonal_balance, expected_ground
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
@@ -116,8 +117,9 @@ from quadcrawl.trajectory.swing import swing_x
 
 Array = NDArray[np.float64]
 
-#: Per-leg state entries: touched (flag), ground [m], liftoff_ground [m], hole [m],
-#: swing (flag of the previous tick).
+#: Per-leg state entries (units in :data:`DESCRIPTIONS`): touched (flag), ground [m],
+#: liftoff_ground [m], hole [m], unloaded [s], climb [m], hold [m], swing (flag of the
+#: previous tick).
 LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "unloaded",
                               "climb", "hold", "swing")
 #: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
@@ -132,13 +134,13 @@ STATE_NAMES: tuple[str, ...] = (
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
     *(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS), "use_contact", "use_attitude")
-#: The output vector: commands, rates, the attitude flag, the four length changes and
-#: the four legs' force scales.
+#: The output vector: commands, rates, the attitude flag, the four length changes, the
+#: four legs' force scales and the input fault flag.
 OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
     *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
     "attitude_active", *(f"{leg}_dl" for leg in LEGS),
-    *(f"{leg}_force_scale" for leg in LEGS), "gait_time", "stalled", "stall_timeout")
+    *(f"{leg}_force_scale" for leg in LEGS), "gait_time", "stalled", "stall_timeout", "fault")
 
 #: Unit and meaning of every entry, by the name's suffix (or whole name).
 DESCRIPTIONS: dict[str, tuple[str, str]] = {
@@ -176,10 +178,21 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "dl": ("m", "leg-length change of the attitude law (positive: longer)"),
     "force_scale": ("fraction", "share of the cylinders' force limits the leg may use "
                     "(design.hydraulics.swing_force_fraction in swing, 1 in stance)"),
+    "fault": ("flag", "1: an input was non-finite or out of range; the state was held and "
+              "the rates are 0"),
 }
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
 ALPHA_MIN = 0.05
+#: A flag entry (state, input or internal, each 0.0 or 1.0) is on above this value.
+FLAG_ON = 0.5
+#: Smallest value of ``1 - blend`` (the share of the swing profile still to come) that the
+#: held-back motion of a snagged foot is divided by, so the hold stays finite when a snag
+#: comes at the very end of the profile [fraction].
+HOLD_FADE_FLOOR = 0.05
+#: The unit swing of eq 31 (start 0, length 1, duration 1 [normalised]) whose profile
+#: blends the contact offsets in and out over a swing.
+_UNIT_SWING = (0.0, 1.0, 1.0)
 
 
 def describe(name: str) -> tuple[str, str]:
@@ -296,7 +309,12 @@ class FpfcModel:
     @property
     def reach(self) -> float:
         """Largest hip-to-foot-tip distance a target may have [m] (reach guard)."""
-        return 4.0 * self.leg.L * cos(ALPHA_MIN) + self.leg.L_ft
+        known = {"alpha": ALPHA_MIN, **self.leg.as_dict()}
+        return float(evaluate(_REACH_CHAIN, NUMPY, known)["L_p"])
+
+
+#: Eq 23, the hip-to-foot-tip distance of a half-angle between the links (reach guard).
+_REACH_CHAIN = tuple(s for s in FORWARD if s.output == "L_p")
 
 
 def _body_com(design: Design, gait: CrawlGait) -> tuple[float, float, float]:
@@ -315,7 +333,7 @@ def _body_com(design: Design, gait: CrawlGait) -> tuple[float, float, float]:
 
 def _blend(progress: Any) -> tuple[Any, Any]:
     """Evaluate the swing profile of eq 31 on [0, 1] (0 to 1 at rest at both ends) and its slope."""
-    c = [float(v) for v in swing_x(0.0, 1.0, 1.0).power_coefficients()]
+    c = [float(v) for v in swing_x(*_UNIT_SWING).power_coefficients()]
     value: Any = c[-1]
     for k in range(len(c) - 2, -1, -1):
         value = value * progress + c[k]
@@ -378,8 +396,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
     nominal ground, so the body height is added to the measurement.
     """
     s = model.settings
-    lift = both(swing, negation(flag(m, old["swing"] > 0.5)))
-    touched = select(m, lift, 0.0, flag(m, old["touched"] > 0.5))
+    lift = both(swing, negation(flag(m, old["swing"] > FLAG_ON)))
+    touched = select(m, lift, 0.0, flag(m, old["touched"] > FLAG_ON))
     liftoff_ground = select(m, lift, old["ground"], old["liftoff_ground"])
     contact = flag(m, inputs[f"{leg}_force"] > model.contact_force)
     foot = _measured_foot(m, model, leg, [inputs[f"{leg}_{cy}"] for cy in CYLINDERS])
@@ -403,7 +421,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
         "climb": select(m, swing, climb, 0.0 * climb),
         "hold": select(m, swing, select(m, lift, 0.0 * dt, old["hold"])
                        + snag * dt * advance
-                       / larger(m, 1.0 - blend, 0.05), 0.0 * dt),
+                       / larger(m, 1.0 - blend, HOLD_FADE_FLOOR), 0.0 * dt),
         "snag": snag,
         "ground": larger(m, ground - s.seek_speed * dt * seeking + terrain[3] * dt, floor),
         "liftoff_ground": liftoff_ground,
@@ -475,7 +493,7 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
     gait = model.gait
     old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
     swing_flag, progress = phase(m, gait, leg, t)
-    swing = flag(m, swing_flag > 0.5)
+    swing = flag(m, swing_flag > FLAG_ON)
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
     vx, vy, vz, sway_vz = vx * speed, vy * speed, vz * speed, sway_vz * speed
@@ -516,17 +534,19 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
                              f"{len(INPUT_NAMES)} input entries, got {len(state)} and "
                              f"{len(inputs)}")
     s, u = dict(zip(STATE_NAMES, state, strict=True)), dict(zip(INPUT_NAMES, inputs, strict=True))
+    u, fault = sanitised(m, model, u, s["t_prev"])
     t, roll, pitch = u["t"], u["roll"], u["pitch"]
     dt = clip(m, t - s["t_prev"], 0.0, model.settings.max_dt)
     trig = (m.sin(roll), m.cos(roll), m.sin(pitch), m.cos(pitch))
-    use_contact = flag(m, u["use_contact"] > 0.5)
-    use_attitude = flag(m, u["use_attitude"] > 0.5)
+    use_contact = flag(m, u["use_contact"] > FLAG_ON)
+    use_attitude = flag(m, u["use_attitude"] > FLAG_ON)
     active, changes = model.attitude.evaluate(m, roll, pitch)
     active = both(active, use_attitude)
     level = _level(m, model, dt, s, (roll, pitch), use_attitude)
     levelling = derived_lengths(*level, model.attitude.delta1, model.attitude.delta2)
-    changes = [select(m, use_attitude, c + c_level, 0.0 * c)
-               for c, c_level in zip(changes, levelling, strict=True)]
+    changes = bounded_changes(m, leg_travel(model), [
+        select(m, use_attitude, c + c_level, 0.0 * c)
+        for c, c_level in zip(changes, levelling, strict=True)])
     tau, speed, stall, holding = _gait_time(m, model, t, dt, s, u, trig)
     grounds = {leg: s[f"{leg}_ground"] for leg in LEGS}
     height, height_rate = body_height(m, s["body_height"], list(grounds.values()), dt,
@@ -550,9 +570,11 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
         rates += rate
         scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
     new_state += [*level, tau, speed, stall, height]
+    new_state = [select(m, fault, old, new) for old, new in zip(state, new_state, strict=True)]
+    rates = [select(m, fault, 0.0 * r, r) for r in rates]
     timeout = stalled_too_long(m, stall, model.stall_timeout)
     return new_state, (commands + rates + [active] + list(changes) + scales
-                       + [tau, holding, timeout])
+                       + [tau, holding, timeout, fault])
 
 
 def _expected(m: MathBackend, model: FpfcModel, leg: str, grounds: dict[str, Any]) -> Any:
@@ -590,7 +612,7 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     """
     out: list[Any] = [t]
     for leg in LEGS:
-        swing = flag(m, phase(m, model.gait, leg, t)[0] > 0.5)
+        swing = flag(m, phase(m, model.gait, leg, t)[0] > FLAG_ON)
         out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
     return out + [0.0 * t for _ in LEVEL_STATE] + [t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t]
 
@@ -598,11 +620,11 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------
 
 
-def _columns(values: ArrayLike, size: int, what: str) -> Array:
+def _columns(values: ArrayLike, size: int, what: str, finite: bool = True) -> Array:
     array = np.asarray(values, dtype=float)
     if array.shape[-1:] != (size,):
         raise QuadcrawlError(f"FPFC {what}: expected shape (..., {size}), got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if finite and not np.all(np.isfinite(array)):
         raise QuadcrawlError(f"FPFC {what}: every entry must be finite (no NaN or inf)")
     return array
 
@@ -638,15 +660,18 @@ class FpfcController:
     def step(self, state: ArrayLike, inputs: ArrayLike) -> tuple[Array, Array]:
         """One tick for a state and inputs of shapes ``(..., N)`` (broadcast together).
 
+        A non-finite or out-of-range input is a fault of the step, not an error: the
+        state is held and the ``fault`` output raised (:mod:`quadcrawl.control.guard`).
+
         Returns:
             ``(new_state, outputs)`` of shapes ``(..., len(STATE_NAMES))`` and
             ``(..., len(OUTPUT_NAMES))``.
 
         Raises:
-            QuadcrawlError: A vector has the wrong size or a non-finite entry.
+            QuadcrawlError: A vector has the wrong size, or the state a non-finite entry.
         """
         x = _columns(state, len(STATE_NAMES), "state")
-        u = _columns(inputs, len(INPUT_NAMES), "inputs")
+        u = _columns(inputs, len(INPUT_NAMES), "inputs", finite=False)
         shape = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
         with np.errstate(all="ignore"):
             new, out = fpfc_step(NUMPY, self.model, [x[..., k] for k in range(x.shape[-1])],
@@ -677,7 +702,8 @@ def unpack_outputs(outputs: ArrayLike) -> tuple[Array, Array, Array, Array]:
     out = np.asarray(outputs, dtype=float)
     n = len(LEGS) * len(CYLINDERS)
     shape = out.shape[:-1]
-    return (out[..., :n].reshape((*shape, 4, 3)), out[..., n:2 * n].reshape((*shape, 4, 3)),
+    per_leg = (*shape, len(LEGS), len(CYLINDERS))
+    return (out[..., :n].reshape(per_leg), out[..., n:2 * n].reshape(per_leg),
             out[..., 2 * n], out[..., 2 * n + 1:2 * n + 1 + len(LEGS)])
 
 

@@ -1,8 +1,9 @@
 """The robot description: frozen dataclasses, SI units, angles in radians.
 
 The TOML file speaks degrees (keys ending in ``_deg``); these classes hold radians, and
-the conversion happens in one place, :mod:`quadcrawl.design.loader`. Field metadata
-tells the loader the TOML key, the unit and the check a value must pass.
+the conversion happens in one place, the fields' checks (:mod:`quadcrawl.schema`) that
+:mod:`quadcrawl.design.loader` applies. Field metadata tells the loader the TOML key and
+the check a value must pass (the check carries the unit as written in TOML).
 
 Frames (REP-103): the body frame has x forward, y left, z up, its origin at the body's
 geometric centre. Each leg's *paper frame* (the frame of the paper's eqs 1-25) has its
@@ -15,6 +16,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
+
+from quadcrawl.schema import (
+    Bool,
+    Check,
+    InRange,
+    Internal,
+    NonNegative,
+    Number,
+    OneOf,
+    Permutation,
+    Positive,
+    Text,
+    Vector,
+)
 
 #: Leg names in the canonical array order used everywhere (arrays of shape (4, ...)).
 LEGS: tuple[str, ...] = ("LF", "RF", "LB", "RB")
@@ -37,17 +52,34 @@ PAPER_ATTITUDE_LAW: tuple[tuple[str, float], ...] = (
     ("fpfc.theta1_deg", 5.0), ("fpfc.theta2_deg", 5.0), ("fpfc.level_rate", 0.0))
 
 
-def _meta(toml: str | None = None, unit: str = "", check: str = "finite") -> dict[str, Any]:
-    """Field metadata: TOML key (if it differs), unit as written in TOML, check name."""
-    return {"toml": toml, "unit": unit, "check": check}
+#: FPFC modes: the gains derived from the design, or the paper's.
+FPFC_MODES: tuple[str, ...] = ("derived", "paper")
+#: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
+GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
+#: A crawl keeps at most one foot in the air: duty factor in [0.75, 1).
+DUTY_FACTOR = InRange(0.75, 1.0, "[)", what="a duty factor",
+                      note="for a crawl (at most one foot in the air)")
+#: A fraction in (0, 1].
+FRACTION = InRange(0.0, 1.0, "(]", what="a fraction")
+#: An angle of the mechanism, in degrees in the file, radians here.
+ANGLE = InRange(-360.0, 360.0, "()", what="an angle in degrees",
+                scale=math.pi / 180.0, unit="deg")
+#: An attitude threshold of the FPFC, in (0, 90) degrees in the file, radians here.
+THRESHOLD_ANGLE = InRange(0.0, 90.0, "()", what="an angle in degrees",
+                          scale=math.pi / 180.0, unit="deg")
+
+
+def _meta(toml: str | None, check: Check) -> dict[str, Any]:
+    """Field metadata: TOML key (if it differs from the field's name) and the value's check."""
+    return {"toml": toml, "check": check}
 
 
 def _length(toml: str | None = None) -> Any:
-    return field(metadata=_meta(toml, "m", "positive"))
+    return field(metadata=_meta(toml, Positive("m")))
 
 
 def _angle(toml: str) -> Any:
-    return field(metadata=_meta(toml, "deg", "angle"))
+    return field(metadata=_meta(toml, ANGLE))
 
 
 @dataclass(frozen=True)
@@ -93,13 +125,33 @@ class Cylinder:
         min: Fully retracted pin-to-pin length [m].
         max: Fully extended pin-to-pin length [m].
         max_speed: Largest rod speed [m/s].
-        max_force: Largest rod force, either direction [N].
+        max_force: Largest rod force, either direction [N]; in TOML it may be left out,
+            then it is the piston area times ``hydraulics.supply_pressure``.
+        bore: Piston (bore) diameter [m].
+        rod: Rod diameter [m], smaller than the bore.
     """
 
     min: float = _length()
     max: float = _length()
-    max_speed: float = field(metadata=_meta(None, "m/s", "positive"))
-    max_force: float = field(metadata=_meta(None, "N", "positive"))
+    max_speed: float = field(metadata=_meta(None, Positive("m/s")))
+    max_force: float = field(metadata=_meta(None, Positive("N")))
+    bore: float = _length()
+    rod: float = _length()
+
+    @property
+    def stroke(self) -> float:
+        """Stroke, extended minus retracted pin-to-pin length [m]."""
+        return self.max - self.min
+
+    @property
+    def piston_area(self) -> float:
+        """Area the oil pushes on when the rod extends [m^2]: pi bore^2 / 4."""
+        return math.pi * self.bore**2 / 4
+
+    @property
+    def annulus_area(self) -> float:
+        """Area the oil pushes on when the rod retracts [m^2]: pi (bore^2 - rod^2) / 4."""
+        return math.pi * (self.bore**2 - self.rod**2) / 4
 
 
 @dataclass(frozen=True)
@@ -119,10 +171,10 @@ class Cylinders:
 class Hips:
     """Hip (abduction axis) positions in the body frame [m], REP-103 axes."""
 
-    LF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    RF: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    LB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    RB: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+    LF: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    RF: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    LB: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    RB: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
 
     def of(self, leg: str) -> tuple[float, float, float]:
         """Hip position of one leg [m]."""
@@ -140,11 +192,11 @@ class Body:
         com: Centre of mass in the body frame [m].
     """
 
-    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
-    mass: float = field(metadata=_meta(None, "kg", "positive"))
+    size: tuple[float, float, float] = field(metadata=_meta(None, Vector("m", positive=True)))
+    mass: float = field(metadata=_meta(None, Positive("kg")))
     inertia: tuple[float, float, float] = field(
-        metadata=_meta(None, "kg m^2", "positive_vector3"))
-    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
+        metadata=_meta(None, Vector("kg m^2", positive=True)))
+    com: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
 
 
 @dataclass(frozen=True)
@@ -159,10 +211,10 @@ class LegMasses:
         foot_radius: Radius of the spherical foot whose centre is the foot tip [m].
     """
 
-    hip: float = field(metadata=_meta(None, "kg", "positive"))
-    thigh: float = field(metadata=_meta(None, "kg", "positive"))
-    shank: float = field(metadata=_meta(None, "kg", "positive"))
-    foot: float = field(metadata=_meta(None, "kg", "positive"))
+    hip: float = field(metadata=_meta(None, Positive("kg")))
+    thigh: float = field(metadata=_meta(None, Positive("kg")))
+    shank: float = field(metadata=_meta(None, Positive("kg")))
+    foot: float = field(metadata=_meta(None, Positive("kg")))
     foot_radius: float = _length()
 
 
@@ -176,9 +228,9 @@ class Payload:
         size: Box size for inertia and drawing [m].
     """
 
-    mass: float = field(metadata=_meta(None, "kg", "nonnegative"))
-    com: tuple[float, float, float] = field(metadata=_meta(None, "m", "vector3"))
-    size: tuple[float, float, float] = field(metadata=_meta(None, "m", "positive_vector3"))
+    mass: float = field(metadata=_meta(None, NonNegative("kg")))
+    com: tuple[float, float, float] = field(metadata=_meta(None, Vector("m")))
+    size: tuple[float, float, float] = field(metadata=_meta(None, Vector("m", positive=True)))
 
 
 @dataclass(frozen=True)
@@ -199,15 +251,15 @@ class Gait:
             support triangle; the FPFC holds the phase until then) or ``"clock"`` (time).
     """
 
-    sequence: tuple[str, ...] = field(metadata=_meta(None, "", "sequence"))
-    duty_factor: float = field(metadata=_meta(None, "", "duty_factor"))
-    period: float = field(metadata=_meta("period_s", "s", "positive"))
+    sequence: tuple[str, ...] = field(metadata=_meta(None, Permutation(LEGS)))
+    duty_factor: float = field(metadata=_meta(None, DUTY_FACTOR))
+    period: float = field(metadata=_meta("period_s", Positive("s")))
     step_length: float = _length()
     step_height: float = _length()
     stance_height: float = _length()
-    foot_x: float = field(metadata=_meta(None, "m", "finite"))
-    foot_y: float = field(metadata=_meta(None, "m", "finite"))
-    timing: str = field(default="events", metadata=_meta(None, "", "gait_timing"))
+    foot_x: float = field(metadata=_meta(None, Number("m")))
+    foot_y: float = field(metadata=_meta(None, Number("m")))
+    timing: str = field(default="events", metadata=_meta(None, OneOf(GAIT_TIMINGS)))
 
     @property
     def swing_duration(self) -> float:
@@ -239,16 +291,15 @@ class Fpfc:
             lift-off still waits for its support).
     """
 
-    theta1: float = field(metadata=_meta("theta1_deg", "deg", "positive_angle"))
-    theta2: float = field(metadata=_meta("theta2_deg", "deg", "positive_angle"))
-    delta1: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
-    delta2: float = field(metadata=_meta(None, "m/rad", "nonnegative"))
-    mode: str = field(metadata=_meta(None, "", "fpfc_mode"))
-    contact_force: float = field(metadata=_meta(None, "N", "positive"))
-    level_rate: float = field(metadata=_meta(None, "1/s", "nonnegative"))
-    liftoff_margin: float = field(default=0.02, metadata=_meta(None, "m", "nonnegative"))
-    stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", "s",
-                                                             "positive"))
+    theta1: float = field(metadata=_meta("theta1_deg", THRESHOLD_ANGLE))
+    theta2: float = field(metadata=_meta("theta2_deg", THRESHOLD_ANGLE))
+    delta1: float = field(metadata=_meta(None, NonNegative("m/rad")))
+    delta2: float = field(metadata=_meta(None, NonNegative("m/rad")))
+    mode: str = field(metadata=_meta(None, OneOf(FPFC_MODES)))
+    contact_force: float = field(metadata=_meta(None, Positive("N")))
+    level_rate: float = field(metadata=_meta(None, NonNegative("1/s")))
+    liftoff_margin: float = field(default=0.02, metadata=_meta(None, NonNegative("m")))
+    stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
 
 
 @dataclass(frozen=True)
@@ -260,22 +311,28 @@ class Stability:
         sway: Whether plans use a body-sway trajectory (see the margins tools).
     """
 
-    required_margin: float = field(metadata=_meta(None, "m", "nonnegative"))
-    sway: bool = field(metadata=_meta(None, "", "bool"))
+    required_margin: float = field(metadata=_meta(None, NonNegative("m")))
+    sway: bool = field(metadata=_meta(None, Bool()))
 
 
 @dataclass(frozen=True)
 class Hydraulics:
-    """Servo model of the cylinders for simulation.
+    """The hydraulic supply and the servo model of the cylinders for simulation.
 
     Attributes:
         bandwidth: First-order tracking bandwidth of a cylinder position servo [1/s].
         swing_force_fraction: Share of the cylinders' force limits a swinging leg may use
             (a pressure-reducing valve the controller switches in swing; 1: off).
+        supply_pressure: Pump (supply) pressure [Pa]; with the bores it gives the default
+            force limits and the hydraulic power.
+        dead_length: Length of a cylinder that is not stroke (gland, piston, pin eyes) [m]:
+            a retracted length must hold the stroke plus this.
     """
 
-    bandwidth: float = field(metadata=_meta("bandwidth_per_s", "1/s", "positive"))
-    swing_force_fraction: float = field(metadata=_meta(None, "", "fraction"))
+    bandwidth: float = field(metadata=_meta("bandwidth_per_s", Positive("1/s")))
+    swing_force_fraction: float = field(metadata=_meta(None, FRACTION))
+    supply_pressure: float = field(metadata=_meta(None, Positive("Pa")))
+    dead_length: float = _length()
 
 
 @dataclass(frozen=True)
@@ -287,7 +344,7 @@ class Design:
         source: Where it was loaded from (file path or ``"<reference>"``).
     """
 
-    name: str = field(metadata=_meta(None, "", "text"))
+    name: str = field(metadata=_meta(None, Text()))
     leg: LegGeometry
     cylinders: Cylinders
     hips: Hips
@@ -298,15 +355,10 @@ class Design:
     fpfc: Fpfc
     stability: Stability
     hydraulics: Hydraulics
-    source: str = field(default="<reference>", metadata=_meta(None, "", "internal"))
+    source: str = field(default="<reference>", metadata=_meta(None, Internal()))
 
     @property
     def total_mass(self) -> float:
         """Body, payload and four legs [kg]."""
         m = self.leg_masses
         return self.body.mass + self.payload.mass + 4 * (m.hip + m.thigh + m.shank + m.foot)
-
-
-def deg(value_rad: float) -> float:
-    """Radians to degrees, for output at the edges."""
-    return math.degrees(value_rad)

@@ -23,8 +23,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from quadcrawl.design.design import LEGS, Cylinder, Design
+from quadcrawl import schema
+from quadcrawl.design.design import Cylinder, Design
 from quadcrawl.errors import DesignError
+from quadcrawl.schema import Internal, describe, located, table_keys, unknown_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -32,9 +34,10 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 REFERENCE_SOURCE = "<reference>"
-FPFC_MODES = ("derived", "paper")
-#: Gait timings (``gait.timing``).
-GAIT_TIMINGS = ("events", "clock")
+#: Keys a file may give although the reference leaves them out (their default is derived).
+OPTIONAL_KEYS = frozenset(f"cylinders.{name}.max_force" for name in ("up", "dn", "sw"))
+#: Slack [m] of the retracted-length check (float rounding of min + stroke).
+LENGTH_TOLERANCE = 1e-9
 
 
 def reference_toml() -> dict[str, Any]:
@@ -60,25 +63,44 @@ def load_design(path: str | Path | None = None,
     """
     data = reference_toml()
     source = REFERENCE_SOURCE
+    given: list[dict[str, Any]] = []
     if path is not None:
         source = str(path)
-        merge(data, read_toml(Path(path)), source)
+        given.append(read_toml(Path(path)))
+        merge(data, given[-1], source)
     if overrides:
-        merge(data, expand_dotted(overrides, source), source)
+        given.append(expand_dotted(overrides, source))
+        merge(data, given[-1], source)
+    _forget_stale_max_forces(data, given)
     return design_from_dict(data, source)
 
 
+def _forget_stale_max_forces(data: dict[str, Any], given: list[dict[str, Any]]) -> None:
+    """Drop a ``max_force`` that a change of bore or supply pressure leaves stale.
+
+    The reference gives each cylinder's rated force. A file or override that changes a
+    cylinder's ``bore`` or the ``hydraulics.supply_pressure`` but gives no ``max_force``
+    means a different cylinder: its force is then derived again (piston area x pressure,
+    :func:`_default_max_forces`).
+    """
+    def cylinder_table(table: dict[str, Any], name: str) -> dict[str, Any]:
+        tables = table.get("cylinders")
+        entry = tables.get(name) if isinstance(tables, dict) else None
+        return entry if isinstance(entry, dict) else {}
+
+    pressure = any(isinstance(g.get("hydraulics"), dict) and "supply_pressure" in g["hydraulics"]
+                   for g in given)
+    for name in ("up", "dn", "sw"):
+        tables = [cylinder_table(g, name) for g in given]
+        if any("max_force" in t for t in tables):
+            continue
+        if pressure or any("bore" in t for t in tables):
+            cylinder_table(data, name).pop("max_force", None)
+
+
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse one TOML file, turning I/O and syntax errors into DesignError."""
-    try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise DesignError("file not found", str(path)) from error
-    except OSError as error:
-        raise DesignError(f"cannot read the file ({error.strerror})", str(path)) from error
-    except tomllib.TOMLDecodeError as error:
-        raise DesignError(f"not valid TOML: {error}", str(path)) from error
+    """Parse one TOML file, turning I/O, decoding and syntax errors into DesignError."""
+    return schema.read_toml(path, DesignError)
 
 
 def expand_dotted(values: dict[str, Any], source: str) -> dict[str, Any]:
@@ -99,12 +121,13 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
     """Merge ``update`` into ``base`` in place; every key must already exist in ``base``."""
     for key, value in update.items():
         dotted = f"{prefix}{key}"
-        if key not in base:
-            known = ", ".join(sorted(base))
-            raise DesignError(f"unknown key (expected one of: {known})", source, dotted)
+        if key not in base and dotted in OPTIONAL_KEYS:
+            base[key] = copy.deepcopy(value)
+        elif key not in base:
+            raise DesignError(unknown_key(key, sorted(base)), source, dotted)
         if isinstance(base[key], dict):
             if not isinstance(value, dict):
-                raise DesignError(f"expected a table, got {_describe(value)}", source, dotted)
+                raise DesignError(f"expected a table, got {describe(value)}", source, dotted)
             merge(base[key], value, source, dotted + ".")
         else:
             base[key] = copy.deepcopy(value)
@@ -112,6 +135,7 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
 
 def design_from_dict(data: dict[str, Any], source: str) -> Design:
     """Build and validate a Design from a complete TOML dictionary."""
+    _default_max_forces(data, source)
     design = _build(Design, data, source, "")
     design = dataclasses.replace(design, source=source)
     _check_cylinders(design, source)
@@ -120,15 +144,15 @@ def design_from_dict(data: dict[str, Any], source: str) -> Design:
 
 def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
     if not isinstance(data, dict):
-        raise DesignError(f"expected a table, got {_describe(data)}", source, prefix.rstrip("."))
+        raise DesignError(f"expected a table, got {describe(data)}", source, prefix.rstrip("."))
     hints = typing.get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     expected_keys = set()
     for f in dataclasses.fields(cls):
-        meta = f.metadata
-        if meta.get("check") == "internal":
+        check = f.metadata.get("check")
+        if isinstance(check, Internal):
             continue
-        key = meta.get("toml") or f.name
+        key = f.metadata.get("toml") or f.name
         expected_keys.add(key)
         dotted = prefix + key
         if key not in data:
@@ -137,101 +161,35 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
         if dataclasses.is_dataclass(hint):
             kwargs[f.name] = _build(hint, data[key], source, dotted + ".")
         else:
-            kwargs[f.name] = _convert(data[key], meta, source, dotted)
-    for key in data:
-        if key not in expected_keys:
-            known = ", ".join(sorted(expected_keys))
-            raise DesignError(f"unknown key (expected one of: {known})", source, prefix + key)
+            kwargs[f.name] = located(check, data[key], DesignError, source, dotted)
+    table_keys(data, sorted(expected_keys), DesignError, source, prefix)
     return cls(**kwargs)
 
 
-def _describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
-
-
-def _number(value: Any, source: str, key: str, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(f"expected a number in {unit or 'no unit'}, got {_describe(value)}",
-                          source, key)
-    number = float(value)
-    if not math.isfinite(number):
-        raise DesignError(f"expected a finite number, got {value!r}", source, key)
-    return number
-
-
-def _vector3(value: Any, source: str, key: str, unit: str) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise DesignError(f"expected a list of 3 numbers in {unit}, got {_describe(value)}",
-                          source, key)
-    x, y, z = (_number(v, source, f"{key}[{i}]", unit) for i, v in enumerate(value))
-    return (x, y, z)
-
-
-def _convert(value: Any, meta: Any, source: str, key: str) -> Any:
-    """Check one value against its field metadata and convert it to SI units."""
-    check, unit = meta["check"], meta["unit"]
-    if check == "text":
-        if not isinstance(value, str):
-            raise DesignError(f"expected a string, got {_describe(value)}", source, key)
-        return value
-    if check == "bool":
-        if not isinstance(value, bool):
-            raise DesignError(f"expected true or false, got {_describe(value)}", source, key)
-        return value
-    if check == "sequence":
-        return _sequence(value, source, key)
-    if check == "gait_timing":
-        if value not in GAIT_TIMINGS:
-            raise DesignError(f"expected one of {GAIT_TIMINGS}, got {value!r}", source, key)
-        return value
-    if check == "fpfc_mode":
-        if value not in FPFC_MODES:
-            raise DesignError(f"expected one of {FPFC_MODES}, got {value!r}", source, key)
-        return value
-    if check in ("vector3", "positive_vector3"):
-        vector = _vector3(value, source, key, unit)
-        if check == "positive_vector3" and min(vector) <= 0.0:
-            raise DesignError(f"expected 3 positive numbers in {unit}, got {value!r}",
-                              source, key)
-        return vector
-    number = _number(value, source, key, unit)
-    return _check_number(number, check, unit, source, key)
-
-
-def _check_number(number: float, check: str, unit: str, source: str, key: str) -> float:
-    if check == "positive" and number <= 0.0:
-        raise DesignError(f"expected a positive value in {unit}, got {number!r}", source, key)
-    if check == "nonnegative" and number < 0.0:
-        raise DesignError(f"expected a value >= 0 in {unit}, got {number!r}", source, key)
-    if check == "fraction" and not 0.0 < number <= 1.0:
-        raise DesignError(f"expected a fraction in (0, 1], got {number!r}", source, key)
-    if check == "duty_factor" and not 0.75 <= number < 1.0:
-        raise DesignError(
-            f"expected a duty factor in [0.75, 1) for a crawl (at most one foot in the air), "
-            f"got {number!r}", source, key)
-    if check == "angle":
-        if not -360.0 < number < 360.0:
-            raise DesignError(f"expected an angle in degrees in (-360, 360), got {number!r}",
-                              source, key)
-        return math.radians(number)
-    if check == "positive_angle":
-        if not 0.0 < number < 90.0:
-            raise DesignError(f"expected an angle in degrees in (0, 90), got {number!r}",
-                              source, key)
-        return math.radians(number)
-    return number
-
-
-def _sequence(value: Any, source: str, key: str) -> tuple[str, ...]:
-    if (not isinstance(value, list) or sorted(map(str, value)) != sorted(LEGS)
-            or not all(isinstance(v, str) for v in value)):
-        raise DesignError(
-            f"expected a permutation of {list(LEGS)}, got {value!r}", source, key)
-    return tuple(value)
+def _default_max_forces(data: dict[str, Any], source: str) -> None:
+    """Fill a cylinder's missing ``max_force`` with piston area x supply pressure [N]."""
+    tables = data.get("cylinders")
+    if not isinstance(tables, dict):
+        return
+    for name, table in tables.items():
+        if not isinstance(table, dict) or "max_force" in table:
+            continue
+        key = f"cylinders.{name}"
+        hydraulics = data.get("hydraulics")
+        if "bore" not in table:
+            raise DesignError("missing key (needed for the default max_force)", source,
+                              f"{key}.bore")
+        if not isinstance(hydraulics, dict) or "supply_pressure" not in hydraulics:
+            raise DesignError(f"missing key (needed for the default {key}.max_force)",
+                              source, "hydraulics.supply_pressure")
+        bore = located(schema.Positive("m"), table["bore"], DesignError, source, f"{key}.bore")
+        pressure = located(schema.Positive("Pa"), hydraulics["supply_pressure"], DesignError,
+                           source, "hydraulics.supply_pressure")
+        table["max_force"] = math.pi * bore**2 / 4 * pressure
 
 
 def _check_cylinders(design: Design, source: str) -> None:
-    """Strokes must be ordered and reachable by the triangle of their mounts."""
+    """Strokes ordered, reachable by the mount triangles, held by the body; rod < bore."""
     leg = design.leg
     sides = {"up": (leg.D_up, leg.D_h), "dn": (leg.D_dn, leg.D_h),
              "sw": (leg.D_dn_s, leg.D_up_s)}
@@ -248,3 +206,21 @@ def _check_cylinders(design: Design, source: str) -> None:
                 f"stroke [{cylinder.min}, {cylinder.max}] m must lie strictly inside "
                 f"({lowest:.6g}, {highest:.6g}) m, the lengths the mount triangle can take "
                 "(law of cosines, eqs 12-14)", source, key)
+        stall = cylinder.piston_area * design.hydraulics.supply_pressure
+        if cylinder.max_force > stall * (1.0 + 1e-9):
+            raise DesignError(
+                f"max_force = {cylinder.max_force:.6g} N exceeds what the piston can push, "
+                f"{stall:.6g} N (bore {cylinder.bore} m at hydraulics.supply_pressure "
+                f"{design.hydraulics.supply_pressure:.6g} Pa): expected max_force <= "
+                f"{stall:.6g} N, or a larger bore", source, f"{key}.max_force")
+        if cylinder.rod >= cylinder.bore:
+            raise DesignError(
+                f"expected rod < bore, got rod = {cylinder.rod} m, bore = {cylinder.bore} m",
+                source, f"{key}.rod")
+        dead = design.hydraulics.dead_length
+        if cylinder.min + LENGTH_TOLERANCE < cylinder.stroke + dead:
+            raise DesignError(
+                f"retracted length min = {cylinder.min} m cannot hold the stroke "
+                f"{cylinder.stroke:.6g} m plus the dead length {dead} m "
+                f"(hydraulics.dead_length): expected min >= {cylinder.stroke + dead:.6g} m",
+                source, f"{key}.min")

@@ -2,7 +2,8 @@
 
 Every run is independent, so the study is a bag of tasks. :func:`run_sweep` sends the
 runs still missing to the workers and writes each result the moment it arrives, from
-this process only (one writer, no locks):
+this process only (one writer, held by the folder's lock file,
+:mod:`~quadcrawl.studies.sweep_lock`):
 
 * one row appended to ``results.csv`` (header once; flushed and ``fsync``-ed per row), and
 * ``runs/<run_id>.json`` with the full spec, all kept metrics and any traceback.
@@ -17,11 +18,11 @@ Workers: a :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` co
 process dies (a crash inside PyBullet, say), the runs it had started are repeated one at a
 time, and a run that kills its worker again is recorded as an error. With ``scheduler``
 the same task function goes to ``dask.distributed.Client(scheduler)``; Dask is imported
-only then. The runs of one process are serialised by a lock: the simulation caches its
-compiled controller and servo objects per design, and two runs using them at once from
-two threads corrupt each other's results (measured on a Dask worker with four threads).
-A threaded Dask worker is thus correct but runs one simulation at a time: start workers
-with ``--nthreads 1``, one process per core.
+only then. Every run builds its own compiled controller and servo objects (each with its
+own buffers, over a library compiled once per design and machine and cached on disk), so
+runs in the threads of one Dask worker need no lock and agree with runs in processes.
+Processes remain the measured setup (``benchmarks/bench_sweep.py``): start workers with
+``--nthreads 1``, one process per core.
 
 Scaling: the runs share nothing and a result is a few hundred bytes, so throughput grows
 with the number of workers until the client's cost per run (dispatch, transport and the
@@ -33,7 +34,9 @@ A *runner* turns a :class:`~quadcrawl.studies.spec.RunSpec` into its metrics:
 deterministic stand-in that exercises the machinery without physics) or any
 ``"module:function"`` importable on the workers. A runner returns a dict holding at least
 the study's metrics; optional ``fall_time_s`` and ``fall_reason`` become the message of a
-run that fell.
+run that fell. Each row of ``results.csv`` names its runner, and a sweep resumed with
+another runner than the one of its recorded runs is refused: numbers of a stand-in are
+never taken for simulated ones (:data:`MEASURED_RUNNERS` says which runners simulate).
 """
 
 from __future__ import annotations
@@ -56,8 +59,9 @@ import numpy as np
 
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError, SimulationError
-from quadcrawl.output import is_generated, write_json
+from quadcrawl.output import check_writable, write_json
 from quadcrawl.studies.spec import RunSpec, Study
+from quadcrawl.studies.sweep_lock import FolderLock
 
 #: File names inside the output folder.
 RESULTS = "results.csv"
@@ -66,8 +70,8 @@ STUDY = "study.json"
 _RUNNING = ".running"
 
 #: Columns every results table has, before the parameters and after them.
-LEAD_COLUMNS: tuple[str, ...] = ("run_id", "index", "status", "message", "controller",
-                                 "terrain", "terrain_seed", "seed", "sample")
+LEAD_COLUMNS: tuple[str, ...] = ("run_id", "index", "status", "message", "runner",
+                                 "controller", "terrain", "terrain_seed", "seed", "sample")
 TAIL_COLUMNS: tuple[str, ...] = ("elapsed_s", "cpu_s")
 STATUSES: tuple[str, ...] = ("ok", "fell", "error")
 #: How long to wait for a Dask scheduler to answer [s].
@@ -79,9 +83,6 @@ Runner = Callable[[RunSpec], dict[str, Any]]
 
 # ----------------------------------------------------------------------------- runners
 
-_SIMULATION_LOCK = threading.Lock()
-
-
 def simulation_runner(spec: RunSpec) -> dict[str, Any]:
     """Simulate one run in PyBullet (``DIRECT``): its metrics, and when and why it fell."""
     from quadcrawl.validation.simulation.loop import simulate
@@ -89,8 +90,7 @@ def simulation_runner(spec: RunSpec) -> dict[str, Any]:
 
     design = load_design(spec.design, spec.overrides_dict())
     terrain = load_terrain(spec.terrain, seed=spec.seed)
-    with _SIMULATION_LOCK:
-        result = simulate(design, terrain, spec.controller, spec.duration, seed=spec.seed)
+    result = simulate(design, terrain, spec.controller, spec.duration, seed=spec.seed)
     return {**result.metrics, "fall_time_s": result.info.get("fall_time_s"),
             "fall_reason": result.info.get("fall_reason")}
 
@@ -126,6 +126,8 @@ def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
 
 #: Built-in runners by name.
 RUNNERS: dict[str, Runner] = {"simulation": simulation_runner, "synthetic": synthetic_runner}
+#: Runners whose numbers come from the simulation; any other runner's are labelled so.
+MEASURED_RUNNERS: frozenset[str] = frozenset({"simulation"})
 
 
 def resolve_runner(name: str) -> Runner:
@@ -272,7 +274,7 @@ class ResultsTable:
     """``results.csv``, append-only: one row per finished run, durable at once."""
 
     def __init__(self, path: Path, header: tuple[str, ...], resume: bool,
-                 retry_errors: bool = False):
+                 retry_errors: bool = False, runner: str = "simulation"):
         """Open (or create) the table.
 
         Args:
@@ -281,18 +283,22 @@ class ResultsTable:
             resume: Continue an existing table (else it must not exist).
             retry_errors: With ``resume``, drop the rows of failed runs (status
                 ``error``) so that they run again; the other rows stay as they are.
+            runner: The runner of the new rows; recorded rows must have the same.
 
         Raises:
-            QuadcrawlError: The file exists without ``resume``, or its columns differ.
+            QuadcrawlError: The file exists without ``resume``, its columns differ, or
+                its rows were made by another runner.
         """
         self.path = path
         self.header = header
+        self.runner = runner
         self.rows: list[dict[str, str]] = []
         if path.exists() and not resume:
-            raise QuadcrawlError(f"{path}: exists; add --resume to continue this sweep, or "
-                                 "choose another --out")
+            raise QuadcrawlError(f"{path}: exists; add `resume=True` to continue this sweep, "
+                                 "or choose another `out`")
         if path.exists():
             self.rows = self._read_existing()
+            _check_runner(path, self.rows, runner)
         if retry_errors and any(row["status"] == "error" for row in self.rows):
             self._drop_errors()
         fresh = not path.exists() or path.stat().st_size == 0
@@ -315,7 +321,7 @@ class ResultsTable:
             raise QuadcrawlError(
                 f"{self.path}: its columns ({', '.join(found)}) are not this study's "
                 f"({', '.join(self.header)}); the parameters or metrics changed: choose "
-                "another --out")
+                "another `out`")
         return [dict(zip(found, row, strict=True)) for row in reader if row]
 
     def _drop_errors(self) -> None:
@@ -340,7 +346,8 @@ class ResultsTable:
     def append(self, spec: RunSpec, result: RunResult) -> None:
         """Append one run's row and make it durable (flush and fsync)."""
         values = {"run_id": spec.run_id, "index": spec.index, "status": result.status,
-                  "message": result.message, "controller": spec.controller,
+                  "message": result.message, "runner": self.runner,
+                  "controller": spec.controller,
                   "terrain": spec.terrain_label, "terrain_seed": spec.terrain_seed,
                   "seed": spec.seed, "sample": spec.sample, "elapsed_s": result.elapsed_s,
                   "cpu_s": result.cpu_s,
@@ -357,6 +364,15 @@ class ResultsTable:
     def close(self) -> None:
         """Close the file."""
         self._handle.close()
+
+
+def _check_runner(path: Path, rows: list[dict[str, str]], runner: str) -> None:
+    """Refuse to mix runners in one table: a resumed sweep keeps the runner it began with."""
+    found = sorted({row["runner"] for row in rows} - {runner})
+    if found:
+        raise QuadcrawlError(
+            f"{path}: its runs were made by the runner {found[0]!r}, not {runner!r}; "
+            f"resume with --runner {found[0]}, or choose another --out for the {runner!r} runs")
 
 
 def read_results(path: str | Path) -> list[dict[str, str]]:
@@ -467,27 +483,37 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         progress: Called after every recorded run (and once at the start).
 
     Raises:
-        QuadcrawlError: ``out`` holds a sweep and ``resume`` is false, the table belongs
-            to another study, the runner or the simulation cannot be loaded, or Dask is
-            missing or the scheduler cannot be reached. Nothing has run then.
+        QuadcrawlError: ``out`` holds a sweep and ``resume`` is false, another sweep is
+            writing to ``out`` (its lock, :mod:`~quadcrawl.studies.sweep_lock`), the
+            table belongs to another study, the runner or the simulation cannot be loaded,
+            the scheduler address is malformed, or Dask is missing or the scheduler cannot
+            be reached. Nothing has run then.
     """
     resolve_runner(runner)
+    if scheduler is not None:
+        scheduler = check_scheduler_address(scheduler)
     if runner == "simulation":
         _check_simulation(study)
     if workers is not None and workers < 1:
-        raise QuadcrawlError(f"--workers {workers}: expected at least 1")
+        raise QuadcrawlError(f"`workers={workers}`: expected at least 1")
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise QuadcrawlError(f"--out {out}: exists and is not a directory")
+        raise QuadcrawlError(f"`out={out}`: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
-        raise QuadcrawlError("retrying the failed runs continues a sweep: add --resume")
-    table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors)
+        raise QuadcrawlError("retrying the failed runs continues a sweep: add `resume=True`")
+    lock = FolderLock(out).acquire()  # one writer: a second sweep of ``out`` is refused
     try:
-        recorder = _Recorder(study, out, table, progress)
+        table = ResultsTable(out / RESULTS, columns(study), resume, retry_errors, runner)
+    except BaseException:
+        lock.release()
+        raise
+    try:
+        recorder = _ResultWriter(study, out, table, progress)
         todo = [spec for spec in study.runs if spec.run_id not in recorder.done_ids]
         _check_run_files(out, todo)
-        write_json(out / STUDY, _study_json(study), "sweep")
+        write_json(out / STUDY, {**_study_json(study), "runner": runner,
+                                 "simulated": runner in MEASURED_RUNNERS}, "sweep")
         recorder.report(None, None)
         if todo and scheduler is not None:
             _run_dask(todo, runner, scheduler, recorder.record)
@@ -496,6 +522,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
                       recorder.record)
     finally:
         table.close()
+        lock.release()
     counts = recorder.counts()
     return SweepSummary(
         total=len(study.runs), skipped=len(study.runs) - len(todo), new=recorder.new,
@@ -504,7 +531,7 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         workers=None if scheduler else (workers or default_workers()))
 
 
-class _Recorder:
+class _ResultWriter:
     """Writes results as they come (the only writer) and reports progress."""
 
     def __init__(self, study: Study, out: Path, table: ResultsTable,
@@ -559,11 +586,7 @@ def _check_simulation(study: Study) -> None:
 
 
 def _check_run_files(out: Path, todo: Iterable[RunSpec]) -> None:
-    for spec in todo:
-        path = out / RUNS / f"{spec.run_id}.json"
-        if path.exists() and not is_generated(path):
-            raise QuadcrawlError(f"{path}: exists and was not generated by quadcrawl; "
-                                 "refusing to overwrite it (choose another --out)")
+    check_writable(out / RUNS / f"{spec.run_id}.json" for spec in todo)
 
 
 def _study_json(study: Study) -> dict[str, Any]:
@@ -585,6 +608,61 @@ def _ignore_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+#: How often a worker without ``prctl`` checks that its parent still runs [s].
+PARENT_POLL_S = 0.5
+
+
+def _worker_init(parent: int) -> None:
+    """Worker initialiser: ignore Ctrl-C (see :func:`_ignore_sigint`) and die with the parent.
+
+    On Linux the kernel kills the worker when the thread that started it ends
+    (``prctl(PR_SET_PDEATHSIG, SIGKILL)``; :func:`run_sweep`'s caller, which waits for the
+    pool); elsewhere a daemon thread checks every :data:`PARENT_POLL_S` that the parent
+    is still the worker's parent. Either way a parent killed by SIGKILL leaves no worker
+    computing on.
+    """
+    _ignore_sigint()
+    if not _set_parent_death_signal():
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                         name="quadcrawl-parent-watch").start()
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+
+def _set_parent_death_signal() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies; False where unsupported."""
+    import ctypes
+    import ctypes.util
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this process at once when ``parent`` is no longer its parent."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def _stop(pool: Any) -> None:
+    """Stop a pool at once: cancel the queued runs and terminate the running workers."""
+    processes = list(getattr(pool, "_processes", None) or {})
+    workers = [pool._processes[pid] for pid in processes if pid in pool._processes]
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers:
+        process.terminate()
+    for process in workers:
+        process.join(timeout=5.0)
 
 
 def _run_pool(todo: list[RunSpec], runner: str, workers: int, running: Path,
@@ -625,7 +703,7 @@ def _pool_round(queue: list[RunSpec], runner: str, workers: int, running: Path,
     broken: list[RunSpec] = []
     pool = ProcessPoolExecutor(min(workers, len(queue)),
                                mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_sigint)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     try:
         futures = {pool.submit(execute_run, spec, runner, str(running)): spec
                    for spec in queue}
@@ -639,14 +717,51 @@ def _pool_round(queue: list[RunSpec], runner: str, workers: int, running: Path,
             except (Exception, SystemExit) as error:  # raised outside the runner's guard
                 result = _crash(spec, error)
             record(result)
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C, SIGTERM (the command raises it as Ctrl-C), an error
+        _stop(pool)
         raise
     pool.shutdown(wait=True)
     return broken
 
 
 # ----------------------------------------------------------------------------- dask
+
+#: Schemes of Dask's comm layer; an address without one is ``tcp``.
+SCHEMES: tuple[str, ...] = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+
+
+def check_scheduler_address(address: str) -> str:
+    """Check a Dask scheduler address before anything runs: ``[scheme://]host:port``.
+
+    The scheme must be one of :data:`SCHEMES`, the port a number in 1-65535, and the
+    host must resolve (``inproc://`` addresses are taken as they are).
+
+    Returns:
+        The address, unchanged.
+
+    Raises:
+        QuadcrawlError: The address is malformed or its host unknown.
+    """
+    shown = address if len(address) <= 100 else address[:97] + "..."
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEMES:
+        raise QuadcrawlError(f"scheduler {shown!r}: unknown scheme {scheme!r} (expected one "
+                             f"of {', '.join(SCHEMES)})")
+    if scheme == "inproc":
+        return address
+    host, colon, port = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not colon or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise QuadcrawlError(f"scheduler {shown!r}: expected [scheme://]host:port with a "
+                             "port in 1-65535, e.g. tcp://127.0.0.1:8786")
+    try:
+        socket.getaddrinfo(host, int(port), type=socket.SOCK_STREAM)
+    except (OSError, UnicodeError) as error:
+        raise QuadcrawlError(f"scheduler {shown!r}: unknown host {host!r} ({error})") from error
+    return address
+
 
 
 def _run_dask(todo: list[RunSpec], runner: str, address: str,
@@ -655,12 +770,12 @@ def _run_dask(todo: list[RunSpec], runner: str, address: str,
     try:
         from dask.distributed import Client, as_completed
     except ImportError as error:
-        raise QuadcrawlError("--scheduler needs Dask: pip install 'quadcrawl[cluster]' "
+        raise QuadcrawlError("`scheduler` needs Dask: pip install 'quadcrawl[cluster]' "
                              "(dask[distributed])") from error
     try:
         client = Client(address, set_as_default=False, timeout=f"{CONNECT_TIMEOUT_S}s")
-    except (OSError, TimeoutError) as error:
-        raise QuadcrawlError(f"--scheduler {address}: cannot connect ({error})") from error
+    except (OSError, TimeoutError, ValueError) as error:
+        raise QuadcrawlError(f"`scheduler={address}`: cannot connect ({error})") from error
     with client:
         specs = {}
         futures = []

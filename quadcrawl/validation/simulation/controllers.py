@@ -21,7 +21,6 @@ buffers the next tick overwrites.
 
 from __future__ import annotations
 
-import functools
 import warnings
 from dataclasses import replace
 from typing import Any
@@ -29,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, FpfcSettings
+from quadcrawl.control.fpfc import FLAG_ON, INPUT_NAMES, OUTPUT_NAMES, FpfcSettings
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import SimulationError
 from quadcrawl.kinematics.equations import CYLINDERS
@@ -68,8 +67,8 @@ def check_controller(name: str) -> str:
     return name
 
 
-@functools.lru_cache(maxsize=8)
 def _fpfc_functions(design: Design, compiled: bool) -> Any:
+    """A new FPFC function set of ``design`` with its own buffers (the C from the cache)."""
     from quadcrawl.export import CasadiFunctions, load_functions
     from quadcrawl.export.codegen import model_of
 
@@ -164,28 +163,31 @@ class FpfcLoop(Controller):
         if compiled and self.backend != "c":
             warnings.warn(f"the FPFC runs as {self.backend!r} functions, not as compiled C "
                           "(no C compiler found)", stacklevel=2)
+        # the function set's own vectors, written and read in place every tick
+        self._state, self._u, self._out = self._functions.fpfc_buffers()
         index = {n: i for i, n in enumerate(INPUT_NAMES)}
-        self._u = np.zeros(len(INPUT_NAMES))
+        self._u[:] = 0.0
         self._u[index["use_contact"]], self._u[index["use_attitude"]] = flags
         self._slots = (index["t"], index["roll"], index["pitch"])
-        self._forces = slice(index[f"{LEGS[0]}_force"], index[f"{LEGS[-1]}_force"] + 1)
+        self._forces = self._u[index[f"{LEGS[0]}_force"]:index[f"{LEGS[-1]}_force"] + 1]
         first, last = f"{LEGS[0]}_{CYLINDERS[0]}", f"{LEGS[-1]}_{CYLINDERS[-1]}"
-        self._lengths = slice(index[first], index[last] + 1)
+        self._lengths = self._u[index[first]:index[last] + 1]
         out = {n: i for i, n in enumerate(OUTPUT_NAMES)}
-        self._commands = slice(out[f"{first}_cmd"], out[f"{last}_cmd"] + 1)
-        self._rates = slice(out[f"{first}_rate"], out[f"{last}_rate"] + 1)
+        self._commands = self._out[out[f"{first}_cmd"]:out[f"{last}_cmd"] + 1]
+        self._rates = self._out[out[f"{first}_rate"]:out[f"{last}_rate"] + 1]
         self._active = out["attitude_active"]
+        self._scales = self._out[out[f"{LEGS[0]}_force_scale"]:
+                                 out[f"{LEGS[-1]}_force_scale"] + 1, None]
         self._stalled, self._timeout = out["stalled"], out["stall_timeout"]
         self.stall_timeouts = 0
-        self._scales = slice(out[f"{LEGS[0]}_force_scale"], out[f"{LEGS[-1]}_force_scale"] + 1)
         self.force_scale = np.ones(N_JOINTS)
         # the cylinder joints of each leg, a view into force_scale written every tick
         self._cylinder_scales = self.force_scale.reshape(len(LEGS), -1)[:, :_CYLINDER_JOINTS]
-        self._state = self._functions.fpfc_initial_state(0.0)
+        self._state[:] = self._functions.fpfc_initial_state(0.0)
         self._timed_out = 0.0
 
     def start(self) -> None:  # noqa: D102
-        self._state = self._functions.fpfc_initial_state(0.0)
+        self._state[:] = self._functions.fpfc_initial_state(0.0)
         self.attitude_active = 0.0
         self.stalled = 0.0
         self.stall_timeouts = 0
@@ -200,16 +202,16 @@ class FpfcLoop(Controller):
         u[i_t] = t
         u[i_roll] = roll
         u[i_pitch] = pitch
-        u[self._forces] = forces
-        u[self._lengths] = lengths
-        self._state, out = self._functions.fpfc_step(self._state, u)
-        self.attitude_active = float(out[self._active])
-        self.stalled = float(out[self._stalled])
-        timeout = float(out[self._timeout])
-        self.stall_timeouts += int(timeout > 0.5 and self._timed_out < 0.5)  # new timeouts
+        self._forces[:] = forces
+        self._lengths[:] = lengths
+        self._functions.fpfc_tick()
+        self.attitude_active = float(self._out[self._active])
+        self.stalled = float(self._out[self._stalled])
+        timeout = float(self._out[self._timeout])
+        self.stall_timeouts += int(timeout > FLAG_ON and self._timed_out < FLAG_ON)  # new ones
         self._timed_out = timeout
-        self._cylinder_scales[:] = np.asarray(out[self._scales])[:, None]
-        return out[self._commands], out[self._rates]
+        self._cylinder_scales[:] = self._scales
+        return self._commands, self._rates
 
 
 def make_controller(design: Design, name: str, duration: float, rate: float,

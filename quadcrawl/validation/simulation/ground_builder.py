@@ -4,7 +4,7 @@ The plane is cut into cells at the base ground's breakpoints
 (:func:`~quadcrawl.validation.simulation.ground.breakpoints`), the holes' edges and, with
 rough ground, its heightfield's rectangle. In each cell the base ground is linear in x and
 constant in y, so a cell is one block of
-:data:`~quadcrawl.validation.simulation.terrain.BLOCK_DEPTH`: a box on a step, a convex
+:data:`~quadcrawl.validation.simulation.terrain_builder.BLOCK_DEPTH`: a box on a step, a convex
 prism with vertical ends on a ramp (its top face exactly the ground). A hole's cells sit
 ``depth`` lower; a box hump is the same blocks raised by its height; a bump and rough
 ground are heightfields of the ground with the base included.
@@ -16,10 +16,11 @@ import itertools
 import math
 
 import numpy as np
-import pybullet
 
 from quadcrawl.validation.simulation.ground import base_heights, breakpoints
-from quadcrawl.validation.simulation.terrain import (
+from quadcrawl.validation.simulation.pybullet_import import pybullet
+from quadcrawl.validation.simulation.terrain import Terrain
+from quadcrawl.validation.simulation.terrain_builder import (
     BLOCK_DEPTH,
     BUMP_CELL,
     GROUND_COLOUR,
@@ -28,7 +29,6 @@ from quadcrawl.validation.simulation.terrain import (
     MARGIN,
     ROUGH_CELL,
     Heightfield,
-    Terrain,
     _grid,
     _heightfield,
     sample,

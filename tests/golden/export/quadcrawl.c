@@ -3,7 +3,7 @@
  * Clean entry points over the CasADi-generated functions (static work arrays).
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:6d01e7b685778ba5
+ * Design hash: sha256:e09a9d1e2bdf2a68
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
@@ -21,13 +21,17 @@
 int quadcrawl_leg_ik(const double p[3], double cy[3]) {
   static casadi_int iw[qc_leg_ik_SZ_IW + 1];
   static casadi_real w[qc_leg_ik_SZ_W + 1];
+  static casadi_real code[1];
+  int status;
   static casadi_real in0[3];
   const casadi_real* arg[qc_leg_ik_SZ_ARG + 1];
   casadi_real* res[qc_leg_ik_SZ_RES + 1];
   memcpy(in0, p, sizeof in0);
   arg[0] = in0;
   res[0] = cy;
-  return qc_leg_ik(arg, res, iw, w, 0);
+  res[1] = code;
+  status = qc_leg_ik(arg, res, iw, w, 0);
+  return status ? status : (int)code[0];
 }
 
 int quadcrawl_leg_fk(const double cy[3], double p[3]) {
@@ -119,7 +123,7 @@ int quadcrawl_layout(int* n_state, int* n_input, int* n_output) {
 }
 
 const char* quadcrawl_design_hash(void) {
-  return "sha256:6d01e7b685778ba5";
+  return "sha256:e09a9d1e2bdf2a68";
 }
 
 const char* quadcrawl_generator(void) {

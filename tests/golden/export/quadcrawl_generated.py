@@ -2,7 +2,7 @@
 # Dependency-free NumPy module of the exported functions (needs only numpy).
 # Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
 # Source: <reference>
-# Design hash: sha256:6d01e7b685778ba5
+# Design hash: sha256:e09a9d1e2bdf2a68
 # FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
 #   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
 #   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
@@ -26,62 +26,137 @@ def _vector(value, size, name):
 
 
 def _leg_ik(x0):
-    """Leg IK (eqs 1-14): foot tip p [m] (leg frame) -> cylinders (up, dn, sw) [m]."""
+    """Leg IK (eqs 1-14): foot tip p [m] (leg frame) -> cylinders (up, dn, sw) [m], code."""
     arg0 = _vector(x0, 3, 'p')
     shape = np.broadcast_shapes(arg0.shape[:-1])
     res0 = np.empty(shape + (3,))
+    res1 = np.empty(shape + (1,))
     with np.errstate(all='ignore'):
-        w0 = np.float64(0.145)
-        w1 = np.float64(0.105)
-        w2 = np.float64(3.141592653589793)
-        w3 = np.float64(1.7453292519943295)
-        w4 = arg0[..., 1]
-        w5 = -w4
-        w6 = arg0[..., 2]
-        w5 = np.arctan2(w5, w6)
-        w7 = np.cos(w5)
-        w7 = w7 * w6
-        w6 = np.sin(w5)
-        w6 = w6 * w4
-        w7 = w7 - w6
-        w6 = arg0[..., 0]
-        w4 = np.arctan2(w7, w6)
-        w6 = w6 * w6
-        w7 = w7 * w7
-        w6 = w6 + w7
-        w6 = np.sqrt(w6)
-        w7 = np.float64(0.05)
-        w6 = w6 - w7
-        w6 = np.arccos(w6)
-        w8 = w4 - w6
-        w3 = w3 - w8
-        w2 = w2 - w3
-        w3 = np.float64(0.6981317007977318)
-        w2 = w2 - w3
-        w2 = np.cos(w2)
-        w2 = w1 * w2
-        w2 = w0 - w2
-        w2 = np.sqrt(w2)
-        res0[..., 0] = w2
-        w2 = np.float64(3.490658503988659)
-        w4 = w4 + w6
-        w2 = w2 - w4
-        w4 = np.float64(0.3490658503988659)
-        w2 = w2 + w4
-        w2 = np.cos(w2)
-        w1 = w1 * w2
-        w0 = w0 - w1
-        w0 = np.sqrt(w0)
-        res0[..., 1] = w0
-        w0 = np.float64(0.07250000000000001)
-        w1 = np.float64(1.5707963267948966)
-        w1 = w1 - w5
-        w1 = np.cos(w1)
+        w0 = np.float64(0.0)
+        w1 = arg0[..., 2]
+        w2 = (w0 < w1) * 1.0
+        w3 = arg0[..., 0]
+        w4 = w3 * w3
+        w5 = arg0[..., 1]
+        w6 = -w5
+        w6 = np.arctan2(w6, w1)
+        w7 = np.cos(w6)
         w7 = w7 * w1
-        w0 = w0 - w7
-        w0 = np.sqrt(w0)
-        res0[..., 2] = w0
-    return (res0,)
+        w1 = np.sin(w6)
+        w1 = w1 * w5
+        w7 = w7 - w1
+        w1 = w7 * w7
+        w4 = w4 + w1
+        w4 = np.sqrt(w4)
+        w1 = np.float64(0.05)
+        w4 = w4 - w1
+        w5 = (w0 < w4) * 1.0
+        w8 = np.float64(1.0)
+        w9 = w8 - w4
+        w9 = (w0 < w9) * 1.0
+        w10 = np.float64(3.141592653589793)
+        w11 = np.float64(1.7453292519943295)
+        w7 = np.arctan2(w7, w3)
+        w4 = np.arccos(w4)
+        w3 = w7 - w4
+        w11 = w11 - w3
+        w11 = w10 - w11
+        w3 = np.float64(0.6981317007977318)
+        w11 = w11 - w3
+        w3 = (w0 < w11) * 1.0
+        w12 = w10 - w11
+        w12 = (w0 < w12) * 1.0
+        w13 = np.float64(3.490658503988659)
+        w7 = w7 + w4
+        w13 = w13 - w7
+        w7 = np.float64(0.3490658503988659)
+        w13 = w13 + w7
+        w7 = (w0 < w13) * 1.0
+        w4 = w10 - w13
+        w4 = (w0 < w4) * 1.0
+        w14 = np.float64(1.5707963267948966)
+        w14 = w14 - w6
+        w6 = (w0 < w14) * 1.0
+        w10 = w10 - w14
+        w10 = (w0 < w10) * 1.0
+        w10 = (w10 == 0) * 1.0
+        w15 = np.float64(9.0)
+        w10 = np.where(w10 != 0, w15, 0.0)
+        w10 = np.where(w6 != 0, w10, 0.0)
+        w6 = (w6 == 0) * 1.0
+        w15 = np.float64(8.0)
+        w6 = np.where(w6 != 0, w15, 0.0)
+        w10 = w10 + w6
+        w10 = np.where(w4 != 0, w10, 0.0)
+        w4 = (w4 == 0) * 1.0
+        w6 = np.float64(7.0)
+        w4 = np.where(w4 != 0, w6, 0.0)
+        w10 = w10 + w4
+        w10 = np.where(w7 != 0, w10, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w4 = np.float64(6.0)
+        w7 = np.where(w7 != 0, w4, 0.0)
+        w10 = w10 + w7
+        w10 = np.where(w12 != 0, w10, 0.0)
+        w12 = (w12 == 0) * 1.0
+        w7 = np.float64(5.0)
+        w12 = np.where(w12 != 0, w7, 0.0)
+        w10 = w10 + w12
+        w10 = np.where(w3 != 0, w10, 0.0)
+        w3 = (w3 == 0) * 1.0
+        w12 = np.float64(4.0)
+        w3 = np.where(w3 != 0, w12, 0.0)
+        w10 = w10 + w3
+        w10 = np.where(w9 != 0, w10, 0.0)
+        w9 = (w9 == 0) * 1.0
+        w3 = np.float64(3.0)
+        w9 = np.where(w9 != 0, w3, 0.0)
+        w10 = w10 + w9
+        w10 = np.where(w5 != 0, w10, 0.0)
+        w5 = (w5 == 0) * 1.0
+        w9 = np.float64(2.0)
+        w5 = np.where(w5 != 0, w9, 0.0)
+        w10 = w10 + w5
+        w10 = np.where(w2 != 0, w10, 0.0)
+        w2 = (w2 == 0) * 1.0
+        w2 = np.where(w2 != 0, w8, 0.0)
+        w10 = w10 + w2
+        w2 = (w10 == w0) * 1.0
+        w8 = np.float64(0.145)
+        w5 = np.float64(0.105)
+        w11 = np.cos(w11)
+        w11 = w5 * w11
+        w11 = w8 - w11
+        w11 = np.sqrt(w11)
+        w11 = np.where(w2 != 0, w11, 0.0)
+        w2 = (w2 == 0) * 1.0
+        w9 = np.float64(np.nan)
+        w2 = np.where(w2 != 0, w9, 0.0)
+        w11 = w11 + w2
+        res0[..., 0] = w11
+        w11 = (w10 == w0) * 1.0
+        w13 = np.cos(w13)
+        w5 = w5 * w13
+        w8 = w8 - w5
+        w8 = np.sqrt(w8)
+        w8 = np.where(w11 != 0, w8, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w9, 0.0)
+        w8 = w8 + w11
+        res0[..., 1] = w8
+        w0 = (w10 == w0) * 1.0
+        w8 = np.float64(0.07250000000000001)
+        w14 = np.cos(w14)
+        w1 = w1 * w14
+        w8 = w8 - w1
+        w8 = np.sqrt(w8)
+        w8 = np.where(w0 != 0, w8, 0.0)
+        w0 = (w0 == 0) * 1.0
+        w0 = np.where(w0 != 0, w9, 0.0)
+        w8 = w8 + w0
+        res0[..., 2] = w8
+        res1[..., 0] = w10
+    return (res0, res1,)
 
 
 def _leg_fk(x0):
@@ -980,3581 +1055,4082 @@ def _fpfc_step(x0, x1):
     arg1 = _vector(x1, 21, 'inputs')
     shape = np.broadcast_shapes(arg0.shape[:-1], arg1.shape[:-1])
     res0 = np.empty(shape + (39,))
-    res1 = np.empty(shape + (36,))
+    res1 = np.empty(shape + (37,))
     with np.errstate(all='ignore'):
-        w0 = arg1[..., 0]
-        res0[..., 0] = w0
-        w1 = np.float64(0.5)
-        w2 = arg1[..., 19]
-        w2 = (w1 < w2) * 1.0
-        w3 = np.float64(1.0)
-        w4 = np.where(w2 != 0, w3, 0.0)
-        w5 = (w1 < w4) * 1.0
-        w6 = arg0[..., 35]
-        w7 = arg0[..., 0]
-        w0 = w0 - w7
-        w7 = np.float64(0.0)
-        w8 = (w0 < w7) * 1.0
-        w8 = (w8 == 0) * 1.0
-        w9 = np.float64(50.0)
-        w10 = arg1[..., 5]
-        w11 = (w9 < w10) * 1.0
-        w12 = arg1[..., 4]
-        w13 = (w9 < w12) * 1.0
-        w14 = arg1[..., 3]
-        w15 = (w9 < w14) * 1.0
-        w16 = np.float64(0.02)
-        w17 = np.float64(1e-06)
-        w18 = arg1[..., 2]
-        w19 = np.cos(w18)
-        w20 = np.float64(-0.6981317007977317)
-        w21 = np.float64(0.145)
-        w22 = arg1[..., 10]
-        w23 = np.float64(0.28)
-        w24 = (w22 < w23) * 1.0
-        w25 = np.where(w24 != 0, w23, 0.0)
-        w24 = (w24 == 0) * 1.0
-        w26 = np.float64(0.46)
-        w27 = (w26 < w22) * 1.0
-        w28 = np.where(w27 != 0, w26, 0.0)
-        w27 = (w27 == 0) * 1.0
-        w27 = np.where(w27 != 0, w22, 0.0)
-        w28 = w28 + w27
-        w24 = np.where(w24 != 0, w28, 0.0)
-        w25 = w25 + w24
-        w25 = w25 * w25
-        w25 = w21 - w25
-        w24 = np.float64(0.105)
-        w25 = w25 / w24
-        w25 = np.arccos(w25)
-        w25 = w20 + w25
-        w28 = np.float64(3.839724354387525)
-        w27 = arg1[..., 11]
-        w29 = (w27 < w23) * 1.0
-        w30 = np.where(w29 != 0, w23, 0.0)
-        w29 = (w29 == 0) * 1.0
-        w31 = (w26 < w27) * 1.0
-        w32 = np.where(w31 != 0, w26, 0.0)
-        w31 = (w31 == 0) * 1.0
-        w31 = np.where(w31 != 0, w27, 0.0)
-        w32 = w32 + w31
-        w29 = np.where(w29 != 0, w32, 0.0)
-        w30 = w30 + w29
-        w30 = w30 * w30
-        w30 = w21 - w30
-        w30 = w30 / w24
-        w30 = np.arccos(w30)
-        w30 = w28 - w30
-        w30 = w25 + w30
-        w29 = np.float64(2.0)
-        w30 = w30 / w29
-        w25 = w30 - w25
-        w25 = np.cos(w25)
-        w32 = np.float64(0.05)
-        w25 = w25 + w32
-        w31 = np.cos(w30)
-        w31 = w25 * w31
-        w33 = np.float64(0.6)
-        w31 = w31 + w33
-        w31 = w19 * w31
-        w34 = np.sin(w18)
-        w35 = arg1[..., 1]
-        w36 = np.sin(w35)
-        w37 = w34 * w36
-        w38 = np.float64(1.5707963267948966)
-        w39 = np.float64(0.07250000000000001)
-        w40 = arg1[..., 12]
-        w41 = np.float64(0.22)
-        w42 = (w40 < w41) * 1.0
-        w43 = np.where(w42 != 0, w41, 0.0)
+        w0 = np.float64(0.5)
+        w1 = np.float64(1.0)
+        w2 = arg1[..., 20]
+        w3 = (w2 <= w1) * 1.0
+        w4 = np.float64(0.0)
+        w5 = (w4 <= w2) * 1.0
+        w6 = arg1[..., 19]
+        w7 = (w6 <= w1) * 1.0
+        w8 = (w4 <= w6) * 1.0
+        w9 = arg1[..., 18]
+        w10 = np.float64(0.4)
+        w11 = (w9 <= w10) * 1.0
+        w12 = np.float64(0.13)
+        w13 = (w12 <= w9) * 1.0
+        w14 = arg1[..., 17]
+        w15 = np.float64(0.64)
+        w16 = (w14 <= w15) * 1.0
+        w17 = np.float64(0.10000000000000003)
+        w18 = (w17 <= w14) * 1.0
+        w19 = arg1[..., 16]
+        w20 = (w19 <= w15) * 1.0
+        w21 = (w17 <= w19) * 1.0
+        w22 = arg1[..., 15]
+        w23 = (w22 <= w10) * 1.0
+        w24 = (w12 <= w22) * 1.0
+        w25 = arg1[..., 14]
+        w26 = (w25 <= w15) * 1.0
+        w27 = (w17 <= w25) * 1.0
+        w28 = arg1[..., 13]
+        w29 = (w28 <= w15) * 1.0
+        w30 = (w17 <= w28) * 1.0
+        w31 = arg1[..., 12]
+        w32 = (w31 <= w10) * 1.0
+        w33 = (w12 <= w31) * 1.0
+        w34 = arg1[..., 11]
+        w35 = (w34 <= w15) * 1.0
+        w36 = (w17 <= w34) * 1.0
+        w37 = arg1[..., 10]
+        w38 = (w37 <= w15) * 1.0
+        w39 = (w17 <= w37) * 1.0
+        w40 = arg1[..., 9]
+        w10 = (w40 <= w10) * 1.0
+        w12 = (w12 <= w40) * 1.0
+        w41 = arg1[..., 8]
+        w42 = (w41 <= w15) * 1.0
+        w43 = (w17 <= w41) * 1.0
+        w44 = arg1[..., 7]
+        w15 = (w44 <= w15) * 1.0
+        w17 = (w17 <= w44) * 1.0
+        w45 = arg1[..., 6]
+        w46 = np.float64(10000000.0)
+        w47 = (w45 <= w46) * 1.0
+        w48 = np.float64(-10000000.0)
+        w49 = (w48 <= w45) * 1.0
+        w50 = arg1[..., 5]
+        w51 = (w50 <= w46) * 1.0
+        w52 = (w48 <= w50) * 1.0
+        w53 = arg1[..., 4]
+        w54 = (w53 <= w46) * 1.0
+        w55 = (w48 <= w53) * 1.0
+        w56 = arg1[..., 3]
+        w57 = (w56 <= w46) * 1.0
+        w58 = (w48 <= w56) * 1.0
+        w59 = arg1[..., 2]
+        w60 = np.float64(1.5707963267948966)
+        w61 = (w59 <= w60) * 1.0
+        w62 = np.float64(-1.5707963267948966)
+        w63 = (w62 <= w59) * 1.0
+        w64 = arg1[..., 1]
+        w65 = (w64 <= w60) * 1.0
+        w62 = (w62 <= w64) * 1.0
+        w66 = arg1[..., 0]
+        w46 = (w66 <= w46) * 1.0
+        w48 = (w48 <= w66) * 1.0
+        w67 = np.where(w48 != 0, w1, 0.0)
+        w67 = np.where(w46 != 0, w67, 0.0)
+        w67 = np.where(w62 != 0, w67, 0.0)
+        w67 = np.where(w65 != 0, w67, 0.0)
+        w67 = np.where(w63 != 0, w67, 0.0)
+        w67 = np.where(w61 != 0, w67, 0.0)
+        w67 = np.where(w58 != 0, w67, 0.0)
+        w67 = np.where(w57 != 0, w67, 0.0)
+        w67 = np.where(w55 != 0, w67, 0.0)
+        w67 = np.where(w54 != 0, w67, 0.0)
+        w67 = np.where(w52 != 0, w67, 0.0)
+        w67 = np.where(w51 != 0, w67, 0.0)
+        w67 = np.where(w49 != 0, w67, 0.0)
+        w67 = np.where(w47 != 0, w67, 0.0)
+        w67 = np.where(w17 != 0, w67, 0.0)
+        w67 = np.where(w15 != 0, w67, 0.0)
+        w67 = np.where(w43 != 0, w67, 0.0)
+        w67 = np.where(w42 != 0, w67, 0.0)
+        w67 = np.where(w12 != 0, w67, 0.0)
+        w67 = np.where(w10 != 0, w67, 0.0)
+        w67 = np.where(w39 != 0, w67, 0.0)
+        w67 = np.where(w38 != 0, w67, 0.0)
+        w67 = np.where(w36 != 0, w67, 0.0)
+        w67 = np.where(w35 != 0, w67, 0.0)
+        w67 = np.where(w33 != 0, w67, 0.0)
+        w67 = np.where(w32 != 0, w67, 0.0)
+        w67 = np.where(w30 != 0, w67, 0.0)
+        w67 = np.where(w29 != 0, w67, 0.0)
+        w67 = np.where(w27 != 0, w67, 0.0)
+        w67 = np.where(w26 != 0, w67, 0.0)
+        w67 = np.where(w24 != 0, w67, 0.0)
+        w67 = np.where(w23 != 0, w67, 0.0)
+        w67 = np.where(w21 != 0, w67, 0.0)
+        w67 = np.where(w20 != 0, w67, 0.0)
+        w67 = np.where(w18 != 0, w67, 0.0)
+        w67 = np.where(w16 != 0, w67, 0.0)
+        w67 = np.where(w13 != 0, w67, 0.0)
+        w67 = np.where(w11 != 0, w67, 0.0)
+        w67 = np.where(w8 != 0, w67, 0.0)
+        w67 = np.where(w7 != 0, w67, 0.0)
+        w67 = np.where(w5 != 0, w67, 0.0)
+        w67 = np.where(w3 != 0, w67, 0.0)
+        w67 = w1 - w67
+        w68 = (w0 < w67) * 1.0
+        w69 = arg0[..., 0]
+        w70 = np.where(w68 != 0, w69, 0.0)
+        w68 = (w68 == 0) * 1.0
+        w71 = (w0 < w67) * 1.0
+        w72 = np.where(w71 != 0, w69, 0.0)
+        w71 = (w71 == 0) * 1.0
+        w48 = np.where(w48 != 0, w1, 0.0)
+        w46 = np.where(w46 != 0, w48, 0.0)
+        w46 = (w0 < w46) * 1.0
+        w66 = np.where(w46 != 0, w66, 0.0)
+        w46 = (w46 == 0) * 1.0
+        w46 = np.where(w46 != 0, w69, 0.0)
+        w66 = w66 + w46
+        w71 = np.where(w71 != 0, w66, 0.0)
+        w72 = w72 + w71
+        w68 = np.where(w68 != 0, w72, 0.0)
+        w70 = w70 + w68
+        res0[..., 0] = w70
+        w70 = (w0 < w67) * 1.0
+        w68 = arg0[..., 1]
+        w71 = np.where(w70 != 0, w68, 0.0)
+        w70 = (w70 == 0) * 1.0
+        w8 = np.where(w8 != 0, w1, 0.0)
+        w7 = np.where(w7 != 0, w8, 0.0)
+        w7 = (w0 < w7) * 1.0
+        w7 = np.where(w7 != 0, w6, 0.0)
+        w7 = (w0 < w7) * 1.0
+        w6 = np.where(w7 != 0, w1, 0.0)
+        w8 = (w0 < w6) * 1.0
+        w66 = arg0[..., 35]
+        w72 = w72 - w69
+        w69 = (w72 < w4) * 1.0
+        w69 = (w69 == 0) * 1.0
+        w46 = np.float64(50.0)
+        w52 = np.where(w52 != 0, w1, 0.0)
+        w51 = np.where(w51 != 0, w52, 0.0)
+        w51 = (w0 < w51) * 1.0
+        w51 = np.where(w51 != 0, w50, 0.0)
+        w50 = (w46 < w51) * 1.0
+        w55 = np.where(w55 != 0, w1, 0.0)
+        w54 = np.where(w54 != 0, w55, 0.0)
+        w54 = (w0 < w54) * 1.0
+        w54 = np.where(w54 != 0, w53, 0.0)
+        w53 = (w46 < w54) * 1.0
+        w58 = np.where(w58 != 0, w1, 0.0)
+        w57 = np.where(w57 != 0, w58, 0.0)
+        w57 = (w0 < w57) * 1.0
+        w57 = np.where(w57 != 0, w56, 0.0)
+        w56 = (w46 < w57) * 1.0
+        w58 = np.float64(0.02)
+        w55 = np.float64(1e-06)
+        w63 = np.where(w63 != 0, w1, 0.0)
+        w61 = np.where(w61 != 0, w63, 0.0)
+        w61 = (w0 < w61) * 1.0
+        w63 = np.where(w61 != 0, w59, 0.0)
+        w52 = np.cos(w63)
+        w48 = np.float64(-0.6981317007977317)
+        w73 = np.float64(0.145)
+        w39 = np.where(w39 != 0, w1, 0.0)
+        w38 = np.where(w38 != 0, w39, 0.0)
+        w38 = (w0 < w38) * 1.0
+        w37 = np.where(w38 != 0, w37, 0.0)
+        w38 = (w38 == 0) * 1.0
+        w39 = np.float64(0.37)
+        w38 = np.where(w38 != 0, w39, 0.0)
+        w37 = w37 + w38
+        w38 = np.float64(0.28)
+        w74 = (w37 < w38) * 1.0
+        w75 = np.where(w74 != 0, w38, 0.0)
+        w74 = (w74 == 0) * 1.0
+        w76 = np.float64(0.46)
+        w77 = (w76 < w37) * 1.0
+        w78 = np.where(w77 != 0, w76, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w37, 0.0)
+        w78 = w78 + w77
+        w74 = np.where(w74 != 0, w78, 0.0)
+        w75 = w75 + w74
+        w75 = w75 * w75
+        w75 = w73 - w75
+        w74 = np.float64(0.105)
+        w75 = w75 / w74
+        w75 = np.arccos(w75)
+        w75 = w48 + w75
+        w78 = np.float64(3.839724354387525)
+        w36 = np.where(w36 != 0, w1, 0.0)
+        w35 = np.where(w35 != 0, w36, 0.0)
+        w35 = (w0 < w35) * 1.0
+        w34 = np.where(w35 != 0, w34, 0.0)
+        w35 = (w35 == 0) * 1.0
+        w35 = np.where(w35 != 0, w39, 0.0)
+        w34 = w34 + w35
+        w35 = (w34 < w38) * 1.0
+        w36 = np.where(w35 != 0, w38, 0.0)
+        w35 = (w35 == 0) * 1.0
+        w77 = (w76 < w34) * 1.0
+        w79 = np.where(w77 != 0, w76, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w34, 0.0)
+        w79 = w79 + w77
+        w35 = np.where(w35 != 0, w79, 0.0)
+        w36 = w36 + w35
+        w36 = w36 * w36
+        w36 = w73 - w36
+        w36 = w36 / w74
+        w36 = np.arccos(w36)
+        w36 = w78 - w36
+        w36 = w75 + w36
+        w35 = np.float64(2.0)
+        w36 = w36 / w35
+        w75 = w36 - w75
+        w75 = np.cos(w75)
+        w79 = np.float64(0.05)
+        w75 = w75 + w79
+        w77 = np.cos(w36)
+        w77 = w75 * w77
+        w80 = np.float64(0.6)
+        w77 = w77 + w80
+        w77 = w52 * w77
+        w81 = np.sin(w63)
+        w62 = np.where(w62 != 0, w1, 0.0)
+        w65 = np.where(w65 != 0, w62, 0.0)
+        w65 = (w0 < w65) * 1.0
+        w62 = np.where(w65 != 0, w64, 0.0)
+        w82 = np.sin(w62)
+        w83 = w81 * w82
+        w84 = np.float64(0.07250000000000001)
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w32 = np.where(w32 != 0, w33, 0.0)
+        w32 = (w0 < w32) * 1.0
+        w31 = np.where(w32 != 0, w31, 0.0)
+        w32 = (w32 == 0) * 1.0
+        w33 = np.float64(0.265)
+        w32 = np.where(w32 != 0, w33, 0.0)
+        w31 = w31 + w32
+        w32 = np.float64(0.22)
+        w85 = (w31 < w32) * 1.0
+        w86 = np.where(w85 != 0, w32, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w87 = np.float64(0.31)
+        w88 = (w87 < w31) * 1.0
+        w89 = np.where(w88 != 0, w87, 0.0)
+        w88 = (w88 == 0) * 1.0
+        w88 = np.where(w88 != 0, w31, 0.0)
+        w89 = w89 + w88
+        w85 = np.where(w85 != 0, w89, 0.0)
+        w86 = w86 + w85
+        w86 = w86 * w86
+        w86 = w84 - w86
+        w86 = w86 / w79
+        w86 = np.arccos(w86)
+        w86 = w60 - w86
+        w85 = np.sin(w86)
+        w36 = np.sin(w36)
+        w75 = w75 * w36
+        w85 = w85 * w75
+        w36 = np.float64(-0.3)
+        w85 = w85 + w36
+        w83 = w83 * w85
+        w77 = w77 + w83
+        w83 = np.cos(w62)
+        w89 = w81 * w83
+        w86 = np.cos(w86)
+        w86 = w86 * w75
+        w89 = w89 * w86
+        w77 = w77 - w89
+        w17 = np.where(w17 != 0, w1, 0.0)
+        w15 = np.where(w15 != 0, w17, 0.0)
+        w15 = (w0 < w15) * 1.0
+        w44 = np.where(w15 != 0, w44, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w44 = w44 + w15
+        w15 = (w44 < w38) * 1.0
+        w17 = np.where(w15 != 0, w38, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w89 = (w76 < w44) * 1.0
+        w75 = np.where(w89 != 0, w76, 0.0)
+        w89 = (w89 == 0) * 1.0
+        w89 = np.where(w89 != 0, w44, 0.0)
+        w75 = w75 + w89
+        w15 = np.where(w15 != 0, w75, 0.0)
+        w17 = w17 + w15
+        w17 = w17 * w17
+        w17 = w73 - w17
+        w17 = w17 / w74
+        w17 = np.arccos(w17)
+        w17 = w48 + w17
+        w43 = np.where(w43 != 0, w1, 0.0)
+        w42 = np.where(w42 != 0, w43, 0.0)
+        w42 = (w0 < w42) * 1.0
+        w41 = np.where(w42 != 0, w41, 0.0)
         w42 = (w42 == 0) * 1.0
-        w44 = np.float64(0.31)
-        w45 = (w44 < w40) * 1.0
-        w46 = np.where(w45 != 0, w44, 0.0)
-        w45 = (w45 == 0) * 1.0
-        w45 = np.where(w45 != 0, w40, 0.0)
-        w46 = w46 + w45
-        w42 = np.where(w42 != 0, w46, 0.0)
+        w42 = np.where(w42 != 0, w39, 0.0)
+        w41 = w41 + w42
+        w42 = (w41 < w38) * 1.0
+        w43 = np.where(w42 != 0, w38, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w15 = (w76 < w41) * 1.0
+        w75 = np.where(w15 != 0, w76, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w41, 0.0)
+        w75 = w75 + w15
+        w42 = np.where(w42 != 0, w75, 0.0)
         w43 = w43 + w42
         w43 = w43 * w43
-        w43 = w39 - w43
-        w43 = w43 / w32
+        w43 = w73 - w43
+        w43 = w43 / w74
         w43 = np.arccos(w43)
-        w43 = w38 - w43
-        w42 = np.sin(w43)
-        w30 = np.sin(w30)
-        w25 = w25 * w30
-        w42 = w42 * w25
-        w30 = np.float64(-0.3)
-        w42 = w42 + w30
-        w37 = w37 * w42
-        w31 = w31 + w37
-        w37 = np.cos(w35)
-        w46 = w34 * w37
-        w43 = np.cos(w43)
-        w43 = w43 * w25
-        w46 = w46 * w43
-        w31 = w31 - w46
-        w46 = arg1[..., 7]
-        w25 = (w46 < w23) * 1.0
-        w45 = np.where(w25 != 0, w23, 0.0)
-        w25 = (w25 == 0) * 1.0
-        w47 = (w26 < w46) * 1.0
-        w48 = np.where(w47 != 0, w26, 0.0)
-        w47 = (w47 == 0) * 1.0
-        w47 = np.where(w47 != 0, w46, 0.0)
-        w48 = w48 + w47
-        w25 = np.where(w25 != 0, w48, 0.0)
-        w45 = w45 + w25
-        w45 = w45 * w45
-        w45 = w21 - w45
-        w45 = w45 / w24
-        w45 = np.arccos(w45)
-        w45 = w20 + w45
-        w25 = arg1[..., 8]
-        w48 = (w25 < w23) * 1.0
-        w47 = np.where(w48 != 0, w23, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w49 = (w26 < w25) * 1.0
-        w50 = np.where(w49 != 0, w26, 0.0)
+        w43 = w78 - w43
+        w43 = w17 + w43
+        w43 = w43 / w35
+        w17 = w43 - w17
+        w17 = np.cos(w17)
+        w17 = w17 + w79
+        w42 = np.cos(w43)
+        w42 = w17 * w42
+        w42 = w42 + w80
+        w42 = w52 * w42
+        w75 = w81 * w82
+        w12 = np.where(w12 != 0, w1, 0.0)
+        w10 = np.where(w10 != 0, w12, 0.0)
+        w10 = (w0 < w10) * 1.0
+        w40 = np.where(w10 != 0, w40, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w33, 0.0)
+        w40 = w40 + w10
+        w10 = (w40 < w32) * 1.0
+        w12 = np.where(w10 != 0, w32, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w15 = (w87 < w40) * 1.0
+        w89 = np.where(w15 != 0, w87, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w40, 0.0)
+        w89 = w89 + w15
+        w10 = np.where(w10 != 0, w89, 0.0)
+        w12 = w12 + w10
+        w12 = w12 * w12
+        w12 = w84 - w12
+        w12 = w12 / w79
+        w12 = np.arccos(w12)
+        w12 = w60 - w12
+        w10 = np.sin(w12)
+        w43 = np.sin(w43)
+        w17 = w17 * w43
+        w10 = w10 * w17
+        w43 = np.float64(0.3)
+        w10 = w10 + w43
+        w75 = w75 * w10
+        w42 = w42 + w75
+        w75 = w81 * w83
+        w12 = np.cos(w12)
+        w12 = w12 * w17
+        w75 = w75 * w12
+        w42 = w42 - w75
+        w75 = w77 - w42
+        w24 = np.where(w24 != 0, w1, 0.0)
+        w23 = np.where(w23 != 0, w24, 0.0)
+        w23 = (w0 < w23) * 1.0
+        w22 = np.where(w23 != 0, w22, 0.0)
+        w23 = (w23 == 0) * 1.0
+        w23 = np.where(w23 != 0, w33, 0.0)
+        w22 = w22 + w23
+        w23 = (w22 < w32) * 1.0
+        w24 = np.where(w23 != 0, w32, 0.0)
+        w23 = (w23 == 0) * 1.0
+        w17 = (w87 < w22) * 1.0
+        w89 = np.where(w17 != 0, w87, 0.0)
+        w17 = (w17 == 0) * 1.0
+        w17 = np.where(w17 != 0, w22, 0.0)
+        w89 = w89 + w17
+        w23 = np.where(w23 != 0, w89, 0.0)
+        w24 = w24 + w23
+        w24 = w24 * w24
+        w24 = w84 - w24
+        w24 = w24 / w79
+        w24 = np.arccos(w24)
+        w24 = w60 - w24
+        w23 = np.sin(w24)
+        w30 = np.where(w30 != 0, w1, 0.0)
+        w29 = np.where(w29 != 0, w30, 0.0)
+        w29 = (w0 < w29) * 1.0
+        w28 = np.where(w29 != 0, w28, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w39, 0.0)
+        w28 = w28 + w29
+        w29 = (w28 < w38) * 1.0
+        w30 = np.where(w29 != 0, w38, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w89 = (w76 < w28) * 1.0
+        w17 = np.where(w89 != 0, w76, 0.0)
+        w89 = (w89 == 0) * 1.0
+        w89 = np.where(w89 != 0, w28, 0.0)
+        w17 = w17 + w89
+        w29 = np.where(w29 != 0, w17, 0.0)
+        w30 = w30 + w29
+        w30 = w30 * w30
+        w30 = w73 - w30
+        w30 = w30 / w74
+        w30 = np.arccos(w30)
+        w30 = w48 + w30
+        w27 = np.where(w27 != 0, w1, 0.0)
+        w26 = np.where(w26 != 0, w27, 0.0)
+        w26 = (w0 < w26) * 1.0
+        w25 = np.where(w26 != 0, w25, 0.0)
+        w26 = (w26 == 0) * 1.0
+        w26 = np.where(w26 != 0, w39, 0.0)
+        w25 = w25 + w26
+        w26 = (w25 < w38) * 1.0
+        w27 = np.where(w26 != 0, w38, 0.0)
+        w26 = (w26 == 0) * 1.0
+        w29 = (w76 < w25) * 1.0
+        w17 = np.where(w29 != 0, w76, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w25, 0.0)
+        w17 = w17 + w29
+        w26 = np.where(w26 != 0, w17, 0.0)
+        w27 = w27 + w26
+        w27 = w27 * w27
+        w27 = w73 - w27
+        w27 = w27 / w74
+        w27 = np.arccos(w27)
+        w27 = w78 - w27
+        w27 = w30 + w27
+        w27 = w27 / w35
+        w30 = w27 - w30
+        w30 = np.cos(w30)
+        w30 = w30 + w79
+        w26 = np.sin(w27)
+        w26 = w30 * w26
+        w23 = w23 * w26
+        w23 = w23 + w43
+        w17 = w83 * w23
+        w24 = np.cos(w24)
+        w24 = w24 * w26
+        w26 = w82 * w24
+        w17 = w17 + w26
+        w10 = w83 * w10
+        w12 = w82 * w12
+        w10 = w10 + w12
+        w12 = w17 - w10
+        w75 = w75 * w12
+        w85 = w83 * w85
+        w86 = w82 * w86
+        w85 = w85 + w86
+        w86 = w85 - w10
+        w27 = np.cos(w27)
+        w30 = w30 * w27
+        w27 = np.float64(-0.6)
+        w30 = w30 + w27
+        w30 = w52 * w30
+        w12 = w81 * w82
+        w12 = w12 * w23
+        w30 = w30 + w12
+        w12 = w81 * w83
+        w12 = w12 * w24
+        w30 = w30 - w12
+        w12 = w30 - w42
+        w86 = w86 * w12
+        w75 = w75 - w86
+        w86 = (w4 < w75) * 1.0
+        w86 = np.where(w86 != 0, w1, 0.0)
+        w86 = (w0 < w86) * 1.0
+        w12 = np.where(w86 != 0, w1, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w24 = np.float64(-1.0)
+        w86 = np.where(w86 != 0, w24, 0.0)
+        w12 = w12 + w86
+        w75 = w12 * w75
+        w75 = (w55 < w75) * 1.0
+        w75 = np.where(w75 != 0, w1, 0.0)
+        w75 = (w0 < w75) * 1.0
+        w86 = w77 - w42
+        w23 = np.float64(0.044915722123671564)
+        w26 = w23 * w82
+        w29 = w26 + w10
+        w86 = w86 * w29
+        w29 = w85 - w10
+        w89 = np.float64(0.006035912716906464)
+        w89 = w89 * w52
+        w15 = w81 * w83
+        w23 = w23 * w15
+        w89 = w89 + w23
+        w23 = w89 - w42
+        w29 = w29 * w23
+        w86 = w86 + w29
+        w86 = w12 * w86
+        w29 = w77 - w42
+        w29 = w29 * w29
+        w23 = w85 - w10
+        w23 = w23 * w23
+        w29 = w29 + w23
+        w23 = np.float64(1e-12)
+        w29 = w29 + w23
+        w29 = np.sqrt(w29)
+        w86 = w86 / w29
+        w86 = -w86
+        w29 = w30 - w77
+        w15 = w26 + w85
+        w29 = w29 * w15
+        w15 = w17 - w85
+        w88 = w89 - w77
+        w15 = w15 * w88
+        w29 = w29 + w15
+        w29 = w12 * w29
+        w15 = w30 - w77
+        w15 = w15 * w15
+        w88 = w17 - w85
+        w88 = w88 * w88
+        w15 = w15 + w88
+        w15 = w15 + w23
+        w15 = np.sqrt(w15)
+        w29 = w29 / w15
+        w29 = -w29
+        w15 = (w86 < w29) * 1.0
+        w86 = np.where(w15 != 0, w86, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w29, 0.0)
+        w86 = w86 + w15
+        w15 = w42 - w30
+        w29 = w26 + w17
+        w15 = w15 * w29
+        w29 = w10 - w17
+        w88 = w89 - w30
+        w29 = w29 * w88
+        w15 = w15 + w29
+        w12 = w12 * w15
+        w15 = w42 - w30
+        w15 = w15 * w15
+        w29 = w10 - w17
+        w29 = w29 * w29
+        w15 = w15 + w29
+        w15 = w15 + w23
+        w15 = np.sqrt(w15)
+        w12 = w12 / w15
+        w12 = -w12
+        w15 = (w86 < w12) * 1.0
+        w86 = np.where(w15 != 0, w86, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w12, 0.0)
+        w86 = w86 + w15
+        w86 = np.where(w75 != 0, w86, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w15 = np.float64(-1000.0)
+        w75 = np.where(w75 != 0, w15, 0.0)
+        w86 = w86 + w75
+        w86 = (w58 <= w86) * 1.0
+        w75 = (w46 < w57) * 1.0
+        w12 = (w0 < w68) * 1.0
+        w12 = np.where(w12 != 0, w1, 0.0)
+        w75 = np.where(w75 != 0, w12, 0.0)
+        w86 = np.where(w86 != 0, w75, 0.0)
+        w56 = np.where(w56 != 0, w86, 0.0)
+        w53 = np.where(w53 != 0, w56, 0.0)
+        w50 = np.where(w50 != 0, w53, 0.0)
+        w50 = (w0 < w50) * 1.0
+        w49 = np.where(w49 != 0, w1, 0.0)
+        w47 = np.where(w47 != 0, w49, 0.0)
+        w47 = (w0 < w47) * 1.0
+        w47 = np.where(w47 != 0, w45, 0.0)
+        w45 = (w46 < w47) * 1.0
+        w49 = (w46 < w54) * 1.0
+        w53 = (w46 < w57) * 1.0
+        w56 = w77 - w42
+        w13 = np.where(w13 != 0, w1, 0.0)
+        w11 = np.where(w11 != 0, w13, 0.0)
+        w11 = (w0 < w11) * 1.0
+        w9 = np.where(w11 != 0, w9, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w33, 0.0)
+        w9 = w9 + w11
+        w11 = (w9 < w32) * 1.0
+        w33 = np.where(w11 != 0, w32, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w13 = (w87 < w9) * 1.0
+        w86 = np.where(w13 != 0, w87, 0.0)
+        w13 = (w13 == 0) * 1.0
+        w13 = np.where(w13 != 0, w9, 0.0)
+        w86 = w86 + w13
+        w11 = np.where(w11 != 0, w86, 0.0)
+        w33 = w33 + w11
+        w33 = w33 * w33
+        w33 = w84 - w33
+        w33 = w33 / w79
+        w33 = np.arccos(w33)
+        w33 = w60 - w33
+        w11 = np.sin(w33)
+        w21 = np.where(w21 != 0, w1, 0.0)
+        w20 = np.where(w20 != 0, w21, 0.0)
+        w20 = (w0 < w20) * 1.0
+        w19 = np.where(w20 != 0, w19, 0.0)
+        w20 = (w20 == 0) * 1.0
+        w20 = np.where(w20 != 0, w39, 0.0)
+        w19 = w19 + w20
+        w20 = (w19 < w38) * 1.0
+        w21 = np.where(w20 != 0, w38, 0.0)
+        w20 = (w20 == 0) * 1.0
+        w86 = (w76 < w19) * 1.0
+        w13 = np.where(w86 != 0, w76, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w86 = np.where(w86 != 0, w19, 0.0)
+        w13 = w13 + w86
+        w20 = np.where(w20 != 0, w13, 0.0)
+        w21 = w21 + w20
+        w21 = w21 * w21
+        w21 = w73 - w21
+        w21 = w21 / w74
+        w21 = np.arccos(w21)
+        w21 = w48 + w21
+        w18 = np.where(w18 != 0, w1, 0.0)
+        w16 = np.where(w16 != 0, w18, 0.0)
+        w16 = (w0 < w16) * 1.0
+        w14 = np.where(w16 != 0, w14, 0.0)
+        w16 = (w16 == 0) * 1.0
+        w16 = np.where(w16 != 0, w39, 0.0)
+        w14 = w14 + w16
+        w16 = (w14 < w38) * 1.0
+        w39 = np.where(w16 != 0, w38, 0.0)
+        w16 = (w16 == 0) * 1.0
+        w18 = (w76 < w14) * 1.0
+        w20 = np.where(w18 != 0, w76, 0.0)
+        w18 = (w18 == 0) * 1.0
+        w18 = np.where(w18 != 0, w14, 0.0)
+        w20 = w20 + w18
+        w16 = np.where(w16 != 0, w20, 0.0)
+        w39 = w39 + w16
+        w39 = w39 * w39
+        w39 = w73 - w39
+        w39 = w39 / w74
+        w39 = np.arccos(w39)
+        w39 = w78 - w39
+        w39 = w21 + w39
+        w39 = w39 / w35
+        w21 = w39 - w21
+        w21 = np.cos(w21)
+        w21 = w21 + w79
+        w16 = np.sin(w39)
+        w16 = w21 * w16
+        w11 = w11 * w16
+        w11 = w11 + w36
+        w20 = w83 * w11
+        w33 = np.cos(w33)
+        w33 = w33 * w16
+        w16 = w82 * w33
+        w20 = w20 + w16
+        w16 = w20 - w10
+        w56 = w56 * w16
+        w16 = w85 - w10
+        w39 = np.cos(w39)
+        w21 = w21 * w39
+        w21 = w21 + w27
+        w21 = w52 * w21
+        w39 = w81 * w82
+        w39 = w39 * w11
+        w21 = w21 + w39
+        w39 = w81 * w83
+        w39 = w39 * w33
+        w21 = w21 - w39
+        w39 = w21 - w42
+        w16 = w16 * w39
+        w56 = w56 - w16
+        w16 = (w4 < w56) * 1.0
+        w16 = np.where(w16 != 0, w1, 0.0)
+        w16 = (w0 < w16) * 1.0
+        w39 = np.where(w16 != 0, w1, 0.0)
+        w16 = (w16 == 0) * 1.0
+        w16 = np.where(w16 != 0, w24, 0.0)
+        w39 = w39 + w16
+        w56 = w39 * w56
+        w56 = (w55 < w56) * 1.0
+        w56 = np.where(w56 != 0, w1, 0.0)
+        w56 = (w0 < w56) * 1.0
+        w16 = w77 - w42
+        w33 = w26 + w10
+        w16 = w16 * w33
+        w33 = w85 - w10
+        w11 = w89 - w42
+        w33 = w33 * w11
+        w16 = w16 + w33
+        w16 = w39 * w16
+        w33 = w77 - w42
+        w33 = w33 * w33
+        w11 = w85 - w10
+        w11 = w11 * w11
+        w33 = w33 + w11
+        w33 = w33 + w23
+        w33 = np.sqrt(w33)
+        w16 = w16 / w33
+        w16 = -w16
+        w33 = w21 - w77
+        w11 = w26 + w85
+        w33 = w33 * w11
+        w11 = w20 - w85
+        w18 = w89 - w77
+        w11 = w11 * w18
+        w33 = w33 + w11
+        w33 = w39 * w33
+        w11 = w21 - w77
+        w11 = w11 * w11
+        w18 = w20 - w85
+        w18 = w18 * w18
+        w11 = w11 + w18
+        w11 = w11 + w23
+        w11 = np.sqrt(w11)
+        w33 = w33 / w11
+        w33 = -w33
+        w11 = (w16 < w33) * 1.0
+        w16 = np.where(w11 != 0, w16, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w33, 0.0)
+        w16 = w16 + w11
+        w11 = w42 - w21
+        w33 = w26 + w20
+        w11 = w11 * w33
+        w33 = w10 - w20
+        w18 = w89 - w21
+        w33 = w33 * w18
+        w11 = w11 + w33
+        w39 = w39 * w11
+        w11 = w42 - w21
+        w11 = w11 * w11
+        w33 = w10 - w20
+        w33 = w33 * w33
+        w11 = w11 + w33
+        w11 = w11 + w23
+        w11 = np.sqrt(w11)
+        w39 = w39 / w11
+        w39 = -w39
+        w11 = (w16 < w39) * 1.0
+        w16 = np.where(w11 != 0, w16, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w39, 0.0)
+        w16 = w16 + w11
+        w16 = np.where(w56 != 0, w16, 0.0)
+        w56 = (w56 == 0) * 1.0
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w16 = w16 + w56
+        w16 = (w58 <= w16) * 1.0
+        w56 = (w46 < w54) * 1.0
+        w11 = arg0[..., 9]
+        w39 = (w0 < w11) * 1.0
+        w39 = np.where(w39 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w39, 0.0)
+        w16 = np.where(w16 != 0, w56, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w49 = np.where(w49 != 0, w53, 0.0)
+        w45 = np.where(w45 != 0, w49, 0.0)
+        w45 = (w0 < w45) * 1.0
+        w49 = (w46 < w47) * 1.0
+        w53 = (w46 < w51) * 1.0
+        w16 = (w46 < w57) * 1.0
+        w56 = w30 - w42
+        w39 = w20 - w10
+        w56 = w56 * w39
+        w39 = w17 - w10
+        w33 = w21 - w42
+        w39 = w39 * w33
+        w56 = w56 - w39
+        w39 = (w4 < w56) * 1.0
+        w39 = np.where(w39 != 0, w1, 0.0)
+        w39 = (w0 < w39) * 1.0
+        w33 = np.where(w39 != 0, w1, 0.0)
+        w39 = (w39 == 0) * 1.0
+        w39 = np.where(w39 != 0, w24, 0.0)
+        w33 = w33 + w39
+        w56 = w33 * w56
+        w56 = (w55 < w56) * 1.0
+        w56 = np.where(w56 != 0, w1, 0.0)
+        w56 = (w0 < w56) * 1.0
+        w39 = w30 - w42
+        w18 = w26 + w10
+        w39 = w39 * w18
+        w18 = w17 - w10
+        w13 = w89 - w42
+        w18 = w18 * w13
+        w39 = w39 + w18
+        w39 = w33 * w39
+        w18 = w30 - w42
+        w18 = w18 * w18
+        w13 = w17 - w10
+        w13 = w13 * w13
+        w18 = w18 + w13
+        w18 = w18 + w23
+        w18 = np.sqrt(w18)
+        w39 = w39 / w18
+        w39 = -w39
+        w18 = w21 - w30
+        w13 = w26 + w17
+        w18 = w18 * w13
+        w13 = w20 - w17
+        w86 = w89 - w30
+        w13 = w13 * w86
+        w18 = w18 + w13
+        w18 = w33 * w18
+        w13 = w21 - w30
+        w13 = w13 * w13
+        w86 = w20 - w17
+        w86 = w86 * w86
+        w13 = w13 + w86
+        w13 = w13 + w23
+        w13 = np.sqrt(w13)
+        w18 = w18 / w13
+        w18 = -w18
+        w13 = (w39 < w18) * 1.0
+        w39 = np.where(w13 != 0, w39, 0.0)
+        w13 = (w13 == 0) * 1.0
+        w13 = np.where(w13 != 0, w18, 0.0)
+        w39 = w39 + w13
+        w13 = w42 - w21
+        w18 = w26 + w20
+        w13 = w13 * w18
+        w18 = w10 - w20
+        w86 = w89 - w21
+        w18 = w18 * w86
+        w13 = w13 + w18
+        w33 = w33 * w13
+        w42 = w42 - w21
+        w42 = w42 * w42
+        w10 = w10 - w20
+        w10 = w10 * w10
+        w42 = w42 + w10
+        w42 = w42 + w23
+        w42 = np.sqrt(w42)
+        w33 = w33 / w42
+        w33 = -w33
+        w42 = (w39 < w33) * 1.0
+        w39 = np.where(w42 != 0, w39, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w42 = np.where(w42 != 0, w33, 0.0)
+        w39 = w39 + w42
+        w39 = np.where(w56 != 0, w39, 0.0)
+        w56 = (w56 == 0) * 1.0
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w39 = w39 + w56
+        w39 = (w58 <= w39) * 1.0
+        w56 = (w46 < w47) * 1.0
+        w42 = arg0[..., 25]
+        w33 = (w0 < w42) * 1.0
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w33, 0.0)
+        w39 = np.where(w39 != 0, w56, 0.0)
+        w16 = np.where(w16 != 0, w39, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w49 = np.where(w49 != 0, w53, 0.0)
+        w49 = (w0 < w49) * 1.0
+        w53 = (w46 < w47) * 1.0
+        w16 = (w46 < w51) * 1.0
+        w39 = (w46 < w54) * 1.0
+        w56 = w30 - w77
+        w33 = w20 - w85
+        w56 = w56 * w33
+        w33 = w17 - w85
+        w10 = w21 - w77
+        w33 = w33 * w10
+        w56 = w56 - w33
+        w33 = (w4 < w56) * 1.0
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w33 = (w0 < w33) * 1.0
+        w10 = np.where(w33 != 0, w1, 0.0)
+        w33 = (w33 == 0) * 1.0
+        w33 = np.where(w33 != 0, w24, 0.0)
+        w10 = w10 + w33
+        w56 = w10 * w56
+        w55 = (w55 < w56) * 1.0
+        w55 = np.where(w55 != 0, w1, 0.0)
+        w55 = (w0 < w55) * 1.0
+        w56 = w30 - w77
+        w33 = w26 + w85
+        w56 = w56 * w33
+        w33 = w17 - w85
+        w24 = w89 - w77
+        w33 = w33 * w24
+        w56 = w56 + w33
+        w56 = w10 * w56
+        w33 = w30 - w77
+        w33 = w33 * w33
+        w24 = w17 - w85
+        w24 = w24 * w24
+        w33 = w33 + w24
+        w33 = w33 + w23
+        w33 = np.sqrt(w33)
+        w56 = w56 / w33
+        w56 = -w56
+        w33 = w21 - w30
+        w24 = w26 + w17
+        w33 = w33 * w24
+        w24 = w20 - w17
+        w13 = w89 - w30
+        w24 = w24 * w13
+        w33 = w33 + w24
+        w33 = w10 * w33
+        w30 = w21 - w30
+        w30 = w30 * w30
+        w17 = w20 - w17
+        w17 = w17 * w17
+        w30 = w30 + w17
+        w30 = w30 + w23
+        w30 = np.sqrt(w30)
+        w33 = w33 / w30
+        w33 = -w33
+        w30 = (w56 < w33) * 1.0
+        w56 = np.where(w30 != 0, w56, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w30 = np.where(w30 != 0, w33, 0.0)
+        w56 = w56 + w30
+        w30 = w77 - w21
+        w26 = w26 + w20
+        w30 = w30 * w26
+        w26 = w85 - w20
+        w89 = w89 - w21
+        w26 = w26 * w89
+        w30 = w30 + w26
+        w10 = w10 * w30
+        w77 = w77 - w21
+        w77 = w77 * w77
+        w85 = w85 - w20
+        w85 = w85 * w85
+        w77 = w77 + w85
+        w77 = w77 + w23
+        w77 = np.sqrt(w77)
+        w10 = w10 / w77
+        w10 = -w10
+        w77 = (w56 < w10) * 1.0
+        w56 = np.where(w77 != 0, w56, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w10, 0.0)
+        w56 = w56 + w77
+        w56 = np.where(w55 != 0, w56, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w55 = np.where(w55 != 0, w15, 0.0)
+        w56 = w56 + w55
+        w58 = (w58 <= w56) * 1.0
+        w56 = (w46 < w51) * 1.0
+        w55 = arg0[..., 17]
+        w15 = (w0 < w55) * 1.0
+        w15 = np.where(w15 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w58 = np.where(w58 != 0, w56, 0.0)
+        w39 = np.where(w39 != 0, w58, 0.0)
+        w16 = np.where(w16 != 0, w39, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w53 = (w0 < w53) * 1.0
+        w16 = np.float64(1000.0)
+        w39 = np.where(w53 != 0, w16, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w58 = -w66
+        w56 = np.float64(4.0)
+        w58 = np.fmod(w58, w56)
+        w58 = w58 + w56
+        w58 = np.fmod(w58, w56)
+        w15 = (w16 < w58) * 1.0
+        w16 = np.where(w15 != 0, w16, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w58, 0.0)
+        w16 = w16 + w15
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w39 = w39 + w53
+        w53 = np.where(w49 != 0, w39, 0.0)
         w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w25, 0.0)
-        w50 = w50 + w49
-        w48 = np.where(w48 != 0, w50, 0.0)
-        w47 = w47 + w48
-        w47 = w47 * w47
-        w47 = w21 - w47
-        w47 = w47 / w24
-        w47 = np.arccos(w47)
-        w47 = w28 - w47
-        w47 = w45 + w47
-        w47 = w47 / w29
-        w45 = w47 - w45
-        w45 = np.cos(w45)
-        w45 = w45 + w32
-        w48 = np.cos(w47)
-        w48 = w45 * w48
-        w48 = w48 + w33
-        w48 = w19 * w48
-        w50 = w34 * w36
-        w49 = arg1[..., 9]
-        w51 = (w49 < w41) * 1.0
-        w52 = np.where(w51 != 0, w41, 0.0)
-        w51 = (w51 == 0) * 1.0
-        w53 = (w44 < w49) * 1.0
-        w54 = np.where(w53 != 0, w44, 0.0)
+        w16 = w35 - w66
+        w16 = np.fmod(w16, w56)
+        w16 = w16 + w56
+        w16 = np.fmod(w16, w56)
+        w15 = (w39 < w16) * 1.0
+        w39 = np.where(w15 != 0, w39, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w16, 0.0)
+        w39 = w39 + w15
+        w49 = np.where(w49 != 0, w39, 0.0)
+        w53 = w53 + w49
+        w49 = np.where(w45 != 0, w53, 0.0)
+        w45 = (w45 == 0) * 1.0
+        w39 = np.float64(3.0)
+        w39 = w39 - w66
+        w39 = np.fmod(w39, w56)
+        w39 = w39 + w56
+        w39 = np.fmod(w39, w56)
+        w15 = (w53 < w39) * 1.0
+        w53 = np.where(w15 != 0, w53, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w53 = w53 + w15
+        w45 = np.where(w45 != 0, w53, 0.0)
+        w49 = w49 + w45
+        w45 = np.where(w50 != 0, w49, 0.0)
+        w50 = (w50 == 0) * 1.0
+        w53 = w1 - w66
+        w53 = np.fmod(w53, w56)
+        w53 = w53 + w56
+        w53 = np.fmod(w53, w56)
+        w15 = (w49 < w53) * 1.0
+        w49 = np.where(w15 != 0, w49, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w53, 0.0)
+        w49 = w49 + w15
+        w50 = np.where(w50 != 0, w49, 0.0)
+        w45 = w45 + w50
+        w50 = np.float64(0.15)
+        w49 = w45 / w50
+        w15 = (w49 < w4) * 1.0
+        w15 = (w15 == 0) * 1.0
+        w53 = (w1 < w49) * 1.0
+        w39 = np.where(w53 != 0, w1, 0.0)
         w53 = (w53 == 0) * 1.0
         w53 = np.where(w53 != 0, w49, 0.0)
-        w54 = w54 + w53
-        w51 = np.where(w51 != 0, w54, 0.0)
-        w52 = w52 + w51
-        w52 = w52 * w52
-        w52 = w39 - w52
-        w52 = w52 / w32
-        w52 = np.arccos(w52)
-        w52 = w38 - w52
-        w51 = np.sin(w52)
-        w47 = np.sin(w47)
-        w45 = w45 * w47
-        w51 = w51 * w45
-        w47 = np.float64(0.3)
-        w51 = w51 + w47
-        w50 = w50 * w51
-        w48 = w48 + w50
-        w50 = w34 * w37
-        w52 = np.cos(w52)
-        w52 = w52 * w45
-        w50 = w50 * w52
-        w48 = w48 - w50
-        w50 = w31 - w48
-        w45 = arg1[..., 15]
-        w54 = (w45 < w41) * 1.0
-        w53 = np.where(w54 != 0, w41, 0.0)
-        w54 = (w54 == 0) * 1.0
-        w55 = (w44 < w45) * 1.0
-        w56 = np.where(w55 != 0, w44, 0.0)
-        w55 = (w55 == 0) * 1.0
-        w55 = np.where(w55 != 0, w45, 0.0)
-        w56 = w56 + w55
-        w54 = np.where(w54 != 0, w56, 0.0)
-        w53 = w53 + w54
-        w53 = w53 * w53
-        w53 = w39 - w53
-        w53 = w53 / w32
-        w53 = np.arccos(w53)
-        w53 = w38 - w53
-        w54 = np.sin(w53)
-        w56 = arg1[..., 13]
-        w55 = (w56 < w23) * 1.0
-        w57 = np.where(w55 != 0, w23, 0.0)
-        w55 = (w55 == 0) * 1.0
-        w58 = (w26 < w56) * 1.0
-        w59 = np.where(w58 != 0, w26, 0.0)
+        w39 = w39 + w53
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w39 = arg0[..., 36]
+        w53 = (w79 < w72) * 1.0
+        w49 = np.where(w53 != 0, w79, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w53 = np.where(w53 != 0, w72, 0.0)
+        w49 = w49 + w53
+        w53 = np.where(w69 != 0, w49, 0.0)
+        w72 = w53 / w43
+        w16 = w39 - w72
+        w58 = (w15 < w16) * 1.0
+        w16 = np.where(w58 != 0, w16, 0.0)
         w58 = (w58 == 0) * 1.0
-        w58 = np.where(w58 != 0, w56, 0.0)
-        w59 = w59 + w58
-        w55 = np.where(w55 != 0, w59, 0.0)
-        w57 = w57 + w55
-        w57 = w57 * w57
-        w57 = w21 - w57
-        w57 = w57 / w24
-        w57 = np.arccos(w57)
-        w57 = w20 + w57
-        w55 = arg1[..., 14]
-        w59 = (w55 < w23) * 1.0
-        w58 = np.where(w59 != 0, w23, 0.0)
-        w59 = (w59 == 0) * 1.0
-        w60 = (w26 < w55) * 1.0
-        w61 = np.where(w60 != 0, w26, 0.0)
-        w60 = (w60 == 0) * 1.0
-        w60 = np.where(w60 != 0, w55, 0.0)
-        w61 = w61 + w60
-        w59 = np.where(w59 != 0, w61, 0.0)
-        w58 = w58 + w59
-        w58 = w58 * w58
-        w58 = w21 - w58
-        w58 = w58 / w24
-        w58 = np.arccos(w58)
-        w58 = w28 - w58
-        w58 = w57 + w58
-        w58 = w58 / w29
-        w57 = w58 - w57
-        w57 = np.cos(w57)
-        w57 = w57 + w32
-        w59 = np.sin(w58)
-        w59 = w57 * w59
-        w54 = w54 * w59
-        w54 = w54 + w47
-        w61 = w37 * w54
-        w53 = np.cos(w53)
-        w53 = w53 * w59
-        w59 = w36 * w53
-        w61 = w61 + w59
-        w51 = w37 * w51
-        w52 = w36 * w52
-        w51 = w51 + w52
-        w52 = w61 - w51
-        w50 = w50 * w52
-        w42 = w37 * w42
-        w43 = w36 * w43
-        w42 = w42 + w43
-        w43 = w42 - w51
-        w58 = np.cos(w58)
-        w57 = w57 * w58
-        w58 = np.float64(-0.6)
-        w57 = w57 + w58
-        w57 = w19 * w57
-        w52 = w34 * w36
-        w52 = w52 * w54
-        w57 = w57 + w52
-        w52 = w34 * w37
-        w52 = w52 * w53
-        w57 = w57 - w52
-        w52 = w57 - w48
-        w43 = w43 * w52
-        w50 = w50 - w43
-        w43 = (w7 < w50) * 1.0
-        w43 = np.where(w43 != 0, w3, 0.0)
-        w43 = (w1 < w43) * 1.0
-        w52 = np.where(w43 != 0, w3, 0.0)
-        w43 = (w43 == 0) * 1.0
-        w53 = np.float64(-1.0)
-        w43 = np.where(w43 != 0, w53, 0.0)
-        w52 = w52 + w43
-        w50 = w52 * w50
-        w50 = (w17 < w50) * 1.0
-        w50 = np.where(w50 != 0, w3, 0.0)
-        w50 = (w1 < w50) * 1.0
-        w43 = w31 - w48
-        w54 = np.float64(0.044915722123671564)
-        w59 = w54 * w36
-        w60 = w59 + w51
-        w43 = w43 * w60
-        w60 = w42 - w51
-        w62 = np.float64(0.006035912716906464)
-        w62 = w62 * w19
-        w63 = w34 * w37
-        w54 = w54 * w63
-        w62 = w62 + w54
-        w54 = w62 - w48
-        w60 = w60 * w54
-        w43 = w43 + w60
-        w43 = w52 * w43
-        w60 = w31 - w48
-        w60 = w60 * w60
-        w54 = w42 - w51
-        w54 = w54 * w54
-        w60 = w60 + w54
-        w54 = np.float64(1e-12)
-        w60 = w60 + w54
-        w60 = np.sqrt(w60)
-        w43 = w43 / w60
-        w43 = -w43
-        w60 = w57 - w31
-        w63 = w59 + w42
-        w60 = w60 * w63
-        w63 = w61 - w42
-        w64 = w62 - w31
-        w63 = w63 * w64
-        w60 = w60 + w63
-        w60 = w52 * w60
-        w63 = w57 - w31
-        w63 = w63 * w63
-        w64 = w61 - w42
-        w64 = w64 * w64
-        w63 = w63 + w64
-        w63 = w63 + w54
-        w63 = np.sqrt(w63)
-        w60 = w60 / w63
-        w60 = -w60
-        w63 = (w43 < w60) * 1.0
-        w43 = np.where(w63 != 0, w43, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w60, 0.0)
-        w43 = w43 + w63
-        w63 = w48 - w57
-        w60 = w59 + w61
-        w63 = w63 * w60
-        w60 = w51 - w61
-        w64 = w62 - w57
-        w60 = w60 * w64
-        w63 = w63 + w60
-        w52 = w52 * w63
-        w63 = w48 - w57
-        w63 = w63 * w63
-        w60 = w51 - w61
-        w60 = w60 * w60
-        w63 = w63 + w60
-        w63 = w63 + w54
-        w63 = np.sqrt(w63)
-        w52 = w52 / w63
-        w52 = -w52
-        w63 = (w43 < w52) * 1.0
-        w43 = np.where(w63 != 0, w43, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w52, 0.0)
-        w43 = w43 + w63
-        w43 = np.where(w50 != 0, w43, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w63 = np.float64(-1000.0)
-        w50 = np.where(w50 != 0, w63, 0.0)
-        w43 = w43 + w50
-        w43 = (w16 <= w43) * 1.0
-        w50 = (w9 < w14) * 1.0
-        w52 = arg0[..., 1]
-        w60 = (w1 < w52) * 1.0
-        w60 = np.where(w60 != 0, w3, 0.0)
-        w50 = np.where(w50 != 0, w60, 0.0)
-        w43 = np.where(w43 != 0, w50, 0.0)
-        w15 = np.where(w15 != 0, w43, 0.0)
-        w13 = np.where(w13 != 0, w15, 0.0)
-        w11 = np.where(w11 != 0, w13, 0.0)
-        w11 = (w1 < w11) * 1.0
-        w13 = arg1[..., 6]
-        w15 = (w9 < w13) * 1.0
-        w43 = (w9 < w12) * 1.0
-        w50 = (w9 < w14) * 1.0
-        w60 = w31 - w48
-        w64 = arg1[..., 18]
-        w65 = (w64 < w41) * 1.0
-        w66 = np.where(w65 != 0, w41, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w67 = (w44 < w64) * 1.0
-        w68 = np.where(w67 != 0, w44, 0.0)
-        w67 = (w67 == 0) * 1.0
-        w67 = np.where(w67 != 0, w64, 0.0)
-        w68 = w68 + w67
-        w65 = np.where(w65 != 0, w68, 0.0)
-        w66 = w66 + w65
-        w66 = w66 * w66
-        w66 = w39 - w66
-        w66 = w66 / w32
-        w66 = np.arccos(w66)
-        w66 = w38 - w66
-        w65 = np.sin(w66)
-        w68 = arg1[..., 16]
-        w67 = (w68 < w23) * 1.0
-        w69 = np.where(w67 != 0, w23, 0.0)
-        w67 = (w67 == 0) * 1.0
-        w70 = (w26 < w68) * 1.0
-        w71 = np.where(w70 != 0, w26, 0.0)
-        w70 = (w70 == 0) * 1.0
-        w70 = np.where(w70 != 0, w68, 0.0)
-        w71 = w71 + w70
-        w67 = np.where(w67 != 0, w71, 0.0)
-        w69 = w69 + w67
-        w69 = w69 * w69
-        w69 = w21 - w69
-        w69 = w69 / w24
-        w69 = np.arccos(w69)
-        w69 = w20 + w69
-        w67 = arg1[..., 17]
-        w71 = (w67 < w23) * 1.0
-        w70 = np.where(w71 != 0, w23, 0.0)
-        w71 = (w71 == 0) * 1.0
-        w72 = (w26 < w67) * 1.0
-        w73 = np.where(w72 != 0, w26, 0.0)
+        w72 = w39 + w72
+        w77 = (w72 < w15) * 1.0
+        w72 = np.where(w77 != 0, w72, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w15, 0.0)
+        w72 = w72 + w77
+        w58 = np.where(w58 != 0, w72, 0.0)
+        w16 = w16 + w58
+        w58 = (w16 < w4) * 1.0
+        w58 = (w58 == 0) * 1.0
+        w72 = (w1 < w16) * 1.0
+        w77 = np.where(w72 != 0, w1, 0.0)
         w72 = (w72 == 0) * 1.0
-        w72 = np.where(w72 != 0, w67, 0.0)
-        w73 = w73 + w72
-        w71 = np.where(w71 != 0, w73, 0.0)
-        w70 = w70 + w71
-        w70 = w70 * w70
-        w70 = w21 - w70
-        w70 = w70 / w24
-        w70 = np.arccos(w70)
-        w70 = w28 - w70
-        w70 = w69 + w70
-        w70 = w70 / w29
-        w69 = w70 - w69
-        w69 = np.cos(w69)
-        w69 = w69 + w32
-        w71 = np.sin(w70)
-        w71 = w69 * w71
-        w65 = w65 * w71
-        w65 = w65 + w30
-        w73 = w37 * w65
-        w66 = np.cos(w66)
-        w66 = w66 * w71
-        w71 = w36 * w66
-        w73 = w73 + w71
-        w71 = w73 - w51
-        w60 = w60 * w71
-        w71 = w42 - w51
-        w70 = np.cos(w70)
-        w69 = w69 * w70
-        w69 = w69 + w58
-        w69 = w19 * w69
-        w70 = w34 * w36
-        w70 = w70 * w65
-        w69 = w69 + w70
-        w70 = w34 * w37
-        w70 = w70 * w66
-        w69 = w69 - w70
-        w70 = w69 - w48
-        w71 = w71 * w70
-        w60 = w60 - w71
-        w71 = (w7 < w60) * 1.0
-        w71 = np.where(w71 != 0, w3, 0.0)
-        w71 = (w1 < w71) * 1.0
-        w70 = np.where(w71 != 0, w3, 0.0)
-        w71 = (w71 == 0) * 1.0
-        w71 = np.where(w71 != 0, w53, 0.0)
-        w70 = w70 + w71
-        w60 = w70 * w60
-        w60 = (w17 < w60) * 1.0
-        w60 = np.where(w60 != 0, w3, 0.0)
-        w60 = (w1 < w60) * 1.0
-        w71 = w31 - w48
-        w66 = w59 + w51
-        w71 = w71 * w66
-        w66 = w42 - w51
-        w65 = w62 - w48
-        w66 = w66 * w65
-        w71 = w71 + w66
-        w71 = w70 * w71
-        w66 = w31 - w48
-        w66 = w66 * w66
-        w65 = w42 - w51
-        w65 = w65 * w65
-        w66 = w66 + w65
-        w66 = w66 + w54
-        w66 = np.sqrt(w66)
-        w71 = w71 / w66
-        w71 = -w71
-        w66 = w69 - w31
-        w65 = w59 + w42
-        w66 = w66 * w65
-        w65 = w73 - w42
-        w72 = w62 - w31
-        w65 = w65 * w72
-        w66 = w66 + w65
-        w66 = w70 * w66
-        w65 = w69 - w31
-        w65 = w65 * w65
-        w72 = w73 - w42
-        w72 = w72 * w72
-        w65 = w65 + w72
-        w65 = w65 + w54
-        w65 = np.sqrt(w65)
-        w66 = w66 / w65
-        w66 = -w66
-        w65 = (w71 < w66) * 1.0
-        w71 = np.where(w65 != 0, w71, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w65 = np.where(w65 != 0, w66, 0.0)
-        w71 = w71 + w65
-        w65 = w48 - w69
-        w66 = w59 + w73
-        w65 = w65 * w66
-        w66 = w51 - w73
-        w72 = w62 - w69
-        w66 = w66 * w72
-        w65 = w65 + w66
-        w70 = w70 * w65
-        w65 = w48 - w69
-        w65 = w65 * w65
-        w66 = w51 - w73
-        w66 = w66 * w66
-        w65 = w65 + w66
-        w65 = w65 + w54
-        w65 = np.sqrt(w65)
-        w70 = w70 / w65
-        w70 = -w70
-        w65 = (w71 < w70) * 1.0
-        w71 = np.where(w65 != 0, w71, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w65 = np.where(w65 != 0, w70, 0.0)
-        w71 = w71 + w65
-        w71 = np.where(w60 != 0, w71, 0.0)
-        w60 = (w60 == 0) * 1.0
-        w60 = np.where(w60 != 0, w63, 0.0)
-        w71 = w71 + w60
-        w71 = (w16 <= w71) * 1.0
-        w60 = (w9 < w12) * 1.0
-        w65 = arg0[..., 9]
-        w70 = (w1 < w65) * 1.0
-        w70 = np.where(w70 != 0, w3, 0.0)
-        w60 = np.where(w60 != 0, w70, 0.0)
-        w71 = np.where(w71 != 0, w60, 0.0)
-        w50 = np.where(w50 != 0, w71, 0.0)
-        w43 = np.where(w43 != 0, w50, 0.0)
-        w15 = np.where(w15 != 0, w43, 0.0)
-        w15 = (w1 < w15) * 1.0
-        w43 = (w9 < w13) * 1.0
-        w50 = (w9 < w10) * 1.0
-        w71 = (w9 < w14) * 1.0
-        w60 = w57 - w48
-        w70 = w73 - w51
-        w60 = w60 * w70
-        w70 = w61 - w51
-        w66 = w69 - w48
-        w70 = w70 * w66
-        w60 = w60 - w70
-        w70 = (w7 < w60) * 1.0
-        w70 = np.where(w70 != 0, w3, 0.0)
-        w70 = (w1 < w70) * 1.0
-        w66 = np.where(w70 != 0, w3, 0.0)
-        w70 = (w70 == 0) * 1.0
-        w70 = np.where(w70 != 0, w53, 0.0)
-        w66 = w66 + w70
-        w60 = w66 * w60
-        w60 = (w17 < w60) * 1.0
-        w60 = np.where(w60 != 0, w3, 0.0)
-        w60 = (w1 < w60) * 1.0
-        w70 = w57 - w48
-        w72 = w59 + w51
-        w70 = w70 * w72
-        w72 = w61 - w51
-        w74 = w62 - w48
-        w72 = w72 * w74
-        w70 = w70 + w72
-        w70 = w66 * w70
-        w72 = w57 - w48
-        w72 = w72 * w72
-        w74 = w61 - w51
-        w74 = w74 * w74
-        w72 = w72 + w74
-        w72 = w72 + w54
-        w72 = np.sqrt(w72)
-        w70 = w70 / w72
-        w70 = -w70
-        w72 = w69 - w57
-        w74 = w59 + w61
-        w72 = w72 * w74
-        w74 = w73 - w61
-        w75 = w62 - w57
-        w74 = w74 * w75
-        w72 = w72 + w74
-        w72 = w66 * w72
-        w74 = w69 - w57
-        w74 = w74 * w74
-        w75 = w73 - w61
-        w75 = w75 * w75
-        w74 = w74 + w75
-        w74 = w74 + w54
-        w74 = np.sqrt(w74)
-        w72 = w72 / w74
-        w72 = -w72
-        w74 = (w70 < w72) * 1.0
-        w70 = np.where(w74 != 0, w70, 0.0)
-        w74 = (w74 == 0) * 1.0
-        w74 = np.where(w74 != 0, w72, 0.0)
-        w70 = w70 + w74
-        w74 = w48 - w69
-        w72 = w59 + w73
-        w74 = w74 * w72
-        w72 = w51 - w73
-        w75 = w62 - w69
-        w72 = w72 * w75
-        w74 = w74 + w72
-        w66 = w66 * w74
-        w48 = w48 - w69
-        w48 = w48 * w48
-        w51 = w51 - w73
-        w51 = w51 * w51
-        w48 = w48 + w51
-        w48 = w48 + w54
-        w48 = np.sqrt(w48)
-        w66 = w66 / w48
-        w66 = -w66
-        w48 = (w70 < w66) * 1.0
-        w70 = np.where(w48 != 0, w70, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w48 = np.where(w48 != 0, w66, 0.0)
-        w70 = w70 + w48
-        w70 = np.where(w60 != 0, w70, 0.0)
-        w60 = (w60 == 0) * 1.0
-        w60 = np.where(w60 != 0, w63, 0.0)
-        w70 = w70 + w60
-        w70 = (w16 <= w70) * 1.0
-        w60 = (w9 < w13) * 1.0
-        w48 = arg0[..., 25]
-        w66 = (w1 < w48) * 1.0
-        w66 = np.where(w66 != 0, w3, 0.0)
-        w60 = np.where(w60 != 0, w66, 0.0)
-        w70 = np.where(w70 != 0, w60, 0.0)
-        w71 = np.where(w71 != 0, w70, 0.0)
-        w50 = np.where(w50 != 0, w71, 0.0)
-        w43 = np.where(w43 != 0, w50, 0.0)
-        w43 = (w1 < w43) * 1.0
-        w50 = (w9 < w13) * 1.0
-        w71 = (w9 < w10) * 1.0
-        w70 = (w9 < w12) * 1.0
-        w60 = w57 - w31
-        w66 = w73 - w42
-        w60 = w60 * w66
-        w66 = w61 - w42
-        w51 = w69 - w31
-        w66 = w66 * w51
-        w60 = w60 - w66
-        w66 = (w7 < w60) * 1.0
-        w66 = np.where(w66 != 0, w3, 0.0)
-        w66 = (w1 < w66) * 1.0
-        w51 = np.where(w66 != 0, w3, 0.0)
-        w66 = (w66 == 0) * 1.0
-        w66 = np.where(w66 != 0, w53, 0.0)
-        w51 = w51 + w66
-        w60 = w51 * w60
-        w17 = (w17 < w60) * 1.0
-        w17 = np.where(w17 != 0, w3, 0.0)
-        w17 = (w1 < w17) * 1.0
-        w60 = w57 - w31
-        w66 = w59 + w42
-        w60 = w60 * w66
-        w66 = w61 - w42
-        w53 = w62 - w31
-        w66 = w66 * w53
-        w60 = w60 + w66
-        w60 = w51 * w60
-        w66 = w57 - w31
-        w66 = w66 * w66
-        w53 = w61 - w42
-        w53 = w53 * w53
-        w66 = w66 + w53
-        w66 = w66 + w54
-        w66 = np.sqrt(w66)
-        w60 = w60 / w66
-        w60 = -w60
-        w66 = w69 - w57
-        w53 = w59 + w61
-        w66 = w66 * w53
-        w53 = w73 - w61
-        w74 = w62 - w57
-        w53 = w53 * w74
-        w66 = w66 + w53
-        w66 = w51 * w66
-        w57 = w69 - w57
-        w57 = w57 * w57
-        w61 = w73 - w61
-        w61 = w61 * w61
-        w57 = w57 + w61
-        w57 = w57 + w54
-        w57 = np.sqrt(w57)
-        w66 = w66 / w57
-        w66 = -w66
-        w57 = (w60 < w66) * 1.0
-        w60 = np.where(w57 != 0, w60, 0.0)
-        w57 = (w57 == 0) * 1.0
-        w57 = np.where(w57 != 0, w66, 0.0)
-        w60 = w60 + w57
-        w57 = w31 - w69
-        w59 = w59 + w73
-        w57 = w57 * w59
-        w59 = w42 - w73
-        w62 = w62 - w69
-        w59 = w59 * w62
-        w57 = w57 + w59
-        w51 = w51 * w57
-        w31 = w31 - w69
-        w31 = w31 * w31
-        w42 = w42 - w73
-        w42 = w42 * w42
-        w31 = w31 + w42
-        w31 = w31 + w54
-        w31 = np.sqrt(w31)
-        w51 = w51 / w31
-        w51 = -w51
-        w31 = (w60 < w51) * 1.0
-        w60 = np.where(w31 != 0, w60, 0.0)
-        w31 = (w31 == 0) * 1.0
-        w31 = np.where(w31 != 0, w51, 0.0)
-        w60 = w60 + w31
-        w60 = np.where(w17 != 0, w60, 0.0)
-        w17 = (w17 == 0) * 1.0
-        w17 = np.where(w17 != 0, w63, 0.0)
-        w60 = w60 + w17
-        w16 = (w16 <= w60) * 1.0
-        w60 = (w9 < w10) * 1.0
-        w17 = arg0[..., 17]
-        w63 = (w1 < w17) * 1.0
-        w63 = np.where(w63 != 0, w3, 0.0)
-        w60 = np.where(w60 != 0, w63, 0.0)
-        w16 = np.where(w16 != 0, w60, 0.0)
-        w70 = np.where(w70 != 0, w16, 0.0)
-        w71 = np.where(w71 != 0, w70, 0.0)
-        w50 = np.where(w50 != 0, w71, 0.0)
-        w50 = (w1 < w50) * 1.0
-        w71 = np.float64(1000.0)
-        w70 = np.where(w50 != 0, w71, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w16 = -w6
-        w60 = np.float64(4.0)
-        w16 = np.fmod(w16, w60)
-        w16 = w16 + w60
-        w16 = np.fmod(w16, w60)
-        w63 = (w71 < w16) * 1.0
-        w71 = np.where(w63 != 0, w71, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w16, 0.0)
-        w71 = w71 + w63
-        w50 = np.where(w50 != 0, w71, 0.0)
-        w70 = w70 + w50
-        w50 = np.where(w43 != 0, w70, 0.0)
-        w43 = (w43 == 0) * 1.0
-        w71 = w29 - w6
-        w71 = np.fmod(w71, w60)
-        w71 = w71 + w60
-        w71 = np.fmod(w71, w60)
-        w63 = (w70 < w71) * 1.0
-        w70 = np.where(w63 != 0, w70, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w71, 0.0)
-        w70 = w70 + w63
-        w43 = np.where(w43 != 0, w70, 0.0)
-        w50 = w50 + w43
-        w43 = np.where(w15 != 0, w50, 0.0)
-        w15 = (w15 == 0) * 1.0
-        w70 = np.float64(3.0)
-        w70 = w70 - w6
-        w70 = np.fmod(w70, w60)
-        w70 = w70 + w60
-        w70 = np.fmod(w70, w60)
-        w63 = (w50 < w70) * 1.0
-        w50 = np.where(w63 != 0, w50, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w70, 0.0)
-        w50 = w50 + w63
-        w15 = np.where(w15 != 0, w50, 0.0)
-        w43 = w43 + w15
-        w15 = np.where(w11 != 0, w43, 0.0)
-        w11 = (w11 == 0) * 1.0
-        w50 = w3 - w6
-        w50 = np.fmod(w50, w60)
-        w50 = w50 + w60
-        w50 = np.fmod(w50, w60)
-        w63 = (w43 < w50) * 1.0
-        w43 = np.where(w63 != 0, w43, 0.0)
-        w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w50, 0.0)
-        w43 = w43 + w63
-        w11 = np.where(w11 != 0, w43, 0.0)
-        w15 = w15 + w11
-        w11 = np.float64(0.15)
-        w43 = w15 / w11
-        w63 = (w43 < w7) * 1.0
-        w63 = (w63 == 0) * 1.0
-        w50 = (w3 < w43) * 1.0
-        w70 = np.where(w50 != 0, w3, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w50 = np.where(w50 != 0, w43, 0.0)
-        w70 = w70 + w50
-        w63 = np.where(w63 != 0, w70, 0.0)
-        w70 = arg0[..., 36]
-        w50 = (w32 < w0) * 1.0
-        w43 = np.where(w50 != 0, w32, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w50 = np.where(w50 != 0, w0, 0.0)
-        w43 = w43 + w50
-        w50 = np.where(w8 != 0, w43, 0.0)
-        w0 = w50 / w47
-        w71 = w70 - w0
-        w16 = (w63 < w71) * 1.0
-        w71 = np.where(w16 != 0, w71, 0.0)
+        w72 = np.where(w72 != 0, w16, 0.0)
+        w77 = w77 + w72
+        w72 = w77 * w49
+        w72 = np.where(w58 != 0, w72, 0.0)
+        w72 = np.where(w69 != 0, w72, 0.0)
+        w45 = w0 * w45
+        w16 = (w72 < w45) * 1.0
+        w72 = np.where(w16 != 0, w72, 0.0)
         w16 = (w16 == 0) * 1.0
-        w70 = w70 + w0
-        w0 = (w70 < w63) * 1.0
-        w70 = np.where(w0 != 0, w70, 0.0)
-        w0 = (w0 == 0) * 1.0
-        w0 = np.where(w0 != 0, w63, 0.0)
-        w70 = w70 + w0
-        w16 = np.where(w16 != 0, w70, 0.0)
-        w71 = w71 + w16
-        w16 = (w71 < w7) * 1.0
-        w16 = (w16 == 0) * 1.0
-        w70 = (w3 < w71) * 1.0
-        w0 = np.where(w70 != 0, w3, 0.0)
-        w70 = (w70 == 0) * 1.0
-        w70 = np.where(w70 != 0, w71, 0.0)
-        w0 = w0 + w70
-        w70 = w0 * w43
-        w70 = np.where(w16 != 0, w70, 0.0)
-        w70 = np.where(w8 != 0, w70, 0.0)
-        w15 = w1 * w15
-        w71 = (w70 < w15) * 1.0
-        w70 = np.where(w71 != 0, w70, 0.0)
-        w71 = (w71 == 0) * 1.0
-        w71 = np.where(w71 != 0, w15, 0.0)
-        w70 = w70 + w71
-        w6 = w6 + w70
-        w70 = w6 / w60
-        w71 = np.floor(w70)
-        w70 = w70 - w71
-        w71 = np.float64(0.15000000000000002)
-        w15 = (w70 < w71) * 1.0
-        w31 = np.where(w15 != 0, w3, 0.0)
-        w31 = (w1 < w31) * 1.0
-        w51 = arg0[..., 8]
-        w51 = (w1 < w51) * 1.0
-        w51 = np.where(w51 != 0, w3, 0.0)
-        w51 = w3 - w51
-        w51 = np.where(w31 != 0, w51, 0.0)
-        w54 = (w1 < w51) * 1.0
-        w54 = (w54 == 0) * 1.0
-        w42 = (w1 < w52) * 1.0
-        w73 = np.where(w42 != 0, w3, 0.0)
-        w73 = np.where(w54 != 0, w73, 0.0)
-        w69 = (w9 < w14) * 1.0
-        w57 = w3 - w73
-        w59 = np.where(w31 != 0, w3, 0.0)
-        w62 = w3 - w59
-        w66 = w70 / w71
-        w66 = np.where(w15 != 0, w66, 0.0)
-        w15 = (w15 == 0) * 1.0
-        w70 = w70 - w71
-        w61 = np.float64(0.85)
-        w70 = w70 / w61
-        w15 = np.where(w15 != 0, w70, 0.0)
-        w66 = w66 + w15
-        w15 = (w1 <= w66) * 1.0
-        w70 = np.where(w15 != 0, w3, 0.0)
-        w70 = w62 + w70
-        w15 = np.where(w15 != 0, w62, 0.0)
-        w70 = w70 - w15
-        w57 = w57 * w70
-        w15 = np.where(w69 != 0, w57, 0.0)
-        w73 = w73 + w15
-        w42 = np.where(w42 != 0, w57, 0.0)
-        w54 = np.where(w54 != 0, w42, 0.0)
-        w54 = np.where(w69 != 0, w54, 0.0)
-        w73 = w73 - w54
-        w54 = np.where(w5 != 0, w73, 0.0)
-        w5 = (w5 == 0) * 1.0
-        w42 = w3 - w59
-        w5 = np.where(w5 != 0, w42, 0.0)
-        w54 = w54 + w5
-        res0[..., 1] = w54
-        w54 = (w1 < w4) * 1.0
-        w15 = (w1 < w15) * 1.0
-        w5 = w19 * w36
-        w42 = (w49 < w41) * 1.0
-        w57 = np.where(w42 != 0, w41, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w62 = (w44 < w49) * 1.0
-        w53 = np.where(w62 != 0, w44, 0.0)
-        w62 = (w62 == 0) * 1.0
-        w62 = np.where(w62 != 0, w49, 0.0)
-        w53 = w53 + w62
-        w42 = np.where(w42 != 0, w53, 0.0)
-        w57 = w57 + w42
-        w57 = w57 * w57
-        w57 = w39 - w57
-        w57 = w57 / w32
-        w57 = np.arccos(w57)
-        w57 = w38 - w57
-        w42 = np.sin(w57)
-        w53 = (w46 < w23) * 1.0
-        w62 = np.where(w53 != 0, w23, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w49 = (w26 < w46) * 1.0
-        w74 = np.where(w49 != 0, w26, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w46, 0.0)
-        w74 = w74 + w49
-        w53 = np.where(w53 != 0, w74, 0.0)
-        w62 = w62 + w53
-        w62 = w62 * w62
-        w62 = w21 - w62
-        w62 = w62 / w24
-        w62 = np.arccos(w62)
-        w62 = w20 + w62
-        w53 = (w25 < w23) * 1.0
-        w74 = np.where(w53 != 0, w23, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w49 = (w26 < w25) * 1.0
-        w46 = np.where(w49 != 0, w26, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w25, 0.0)
-        w46 = w46 + w49
-        w53 = np.where(w53 != 0, w46, 0.0)
-        w74 = w74 + w53
-        w74 = w74 * w74
-        w74 = w21 - w74
-        w74 = w74 / w24
-        w74 = np.arccos(w74)
-        w74 = w28 - w74
-        w74 = w62 + w74
-        w74 = w74 / w29
-        w62 = w74 - w62
-        w62 = np.cos(w62)
-        w62 = w62 + w32
-        w53 = np.sin(w74)
-        w53 = w62 * w53
-        w42 = w42 * w53
-        w42 = w42 + w47
-        w5 = w5 * w42
-        w74 = np.cos(w74)
-        w62 = w62 * w74
-        w62 = w62 + w33
-        w62 = w34 * w62
-        w5 = w5 - w62
-        w62 = w19 * w37
-        w57 = np.cos(w57)
-        w57 = w57 * w53
-        w62 = w62 * w57
-        w5 = w5 - w62
-        w62 = np.float64(-0.85)
-        w5 = w5 - w62
-        w57 = (w1 < w4) * 1.0
-        w53 = arg0[..., 38]
-        w74 = arg0[..., 2]
-        w42 = arg0[..., 10]
-        w46 = w74 + w42
-        w49 = arg0[..., 18]
-        w46 = w46 + w49
-        w25 = arg0[..., 26]
-        w46 = w46 + w25
-        w46 = w46 / w60
-        w72 = w46 - w53
-        w75 = (w50 < w3) * 1.0
-        w76 = np.where(w75 != 0, w50, 0.0)
-        w75 = (w75 == 0) * 1.0
-        w75 = np.where(w75 != 0, w3, 0.0)
-        w76 = w76 + w75
-        w72 = w72 * w76
-        w72 = w53 + w72
-        w57 = np.where(w57 != 0, w72, 0.0)
-        w5 = w5 + w57
-        w5 = np.where(w15 != 0, w5, 0.0)
-        w15 = (w15 == 0) * 1.0
-        w15 = np.where(w15 != 0, w74, 0.0)
-        w5 = w5 + w15
-        w15 = np.float64(0.09900000000000002)
-        w72 = w25 - w42
-        w15 = w15 * w72
-        w72 = np.float64(-1.2)
-        w76 = w49 - w42
-        w76 = w72 * w76
-        w75 = w25 - w42
-        w75 = w72 * w75
-        w76 = w76 - w75
-        w76 = w33 * w76
-        w15 = w15 + w76
-        w76 = np.float64(0.72)
-        w15 = w15 / w76
-        w15 = w42 - w15
-        w75 = (w42 < w49) * 1.0
-        w77 = np.where(w75 != 0, w42, 0.0)
-        w75 = (w75 == 0) * 1.0
-        w75 = np.where(w75 != 0, w49, 0.0)
-        w77 = w77 + w75
-        w75 = (w77 < w25) * 1.0
-        w77 = np.where(w75 != 0, w77, 0.0)
-        w75 = (w75 == 0) * 1.0
-        w75 = np.where(w75 != 0, w25, 0.0)
-        w77 = w77 + w75
-        w75 = (w15 < w77) * 1.0
-        w77 = np.where(w75 != 0, w77, 0.0)
-        w75 = (w75 == 0) * 1.0
-        w78 = (w49 < w42) * 1.0
-        w79 = np.where(w78 != 0, w42, 0.0)
-        w78 = (w78 == 0) * 1.0
-        w78 = np.where(w78 != 0, w49, 0.0)
-        w79 = w79 + w78
-        w78 = (w25 < w79) * 1.0
-        w79 = np.where(w78 != 0, w79, 0.0)
-        w78 = (w78 == 0) * 1.0
-        w78 = np.where(w78 != 0, w25, 0.0)
-        w79 = w79 + w78
-        w78 = (w79 < w15) * 1.0
-        w79 = np.where(w78 != 0, w79, 0.0)
-        w78 = (w78 == 0) * 1.0
-        w78 = np.where(w78 != 0, w15, 0.0)
-        w79 = w79 + w78
-        w75 = np.where(w75 != 0, w79, 0.0)
-        w77 = w77 + w75
-        w75 = np.float64(0.08)
-        w79 = w77 - w75
-        w78 = (w5 < w79) * 1.0
-        w15 = np.where(w78 != 0, w5, 0.0)
-        w78 = (w78 == 0) * 1.0
-        w78 = np.where(w78 != 0, w79, 0.0)
-        w15 = w15 + w78
-        w78 = w3 - w59
-        w78 = w78 * w73
-        w79 = np.where(w69 != 0, w3, 0.0)
-        w79 = w3 - w79
-        w78 = w78 * w79
-        w79 = (w1 < w78) * 1.0
-        w80 = arg0[..., 5]
-        w80 = w80 + w50
-        w79 = np.where(w79 != 0, w80, 0.0)
-        w80 = (w11 < w79) * 1.0
-        w81 = np.float64(0.1)
-        w82 = w81 * w43
-        w82 = w82 * w78
-        w82 = np.where(w8 != 0, w82, 0.0)
-        w82 = np.where(w80 != 0, w82, 0.0)
-        w5 = w5 - w82
-        w82 = (w1 < w48) * 1.0
-        w83 = (w1 < w17) * 1.0
-        w84 = (w1 < w65) * 1.0
-        w52 = (w1 < w52) * 1.0
-        w2 = np.where(w2 != 0, w3, 0.0)
-        w52 = np.where(w52 != 0, w2, 0.0)
-        w84 = np.where(w84 != 0, w52, 0.0)
-        w83 = np.where(w83 != 0, w84, 0.0)
-        w82 = np.where(w82 != 0, w83, 0.0)
-        w82 = (w1 < w82) * 1.0
-        w83 = np.float64(1.5e-06)
-        w14 = w14 + w13
-        w84 = w12 + w10
-        w14 = w14 - w84
-        w83 = w83 * w14
-        w14 = np.float64(-0.01)
-        w84 = (w83 < w14) * 1.0
-        w14 = np.where(w84 != 0, w14, 0.0)
-        w84 = (w84 == 0) * 1.0
-        w52 = np.float64(0.01)
-        w2 = (w52 < w83) * 1.0
-        w85 = np.where(w2 != 0, w52, 0.0)
-        w2 = (w2 == 0) * 1.0
-        w2 = np.where(w2 != 0, w83, 0.0)
-        w85 = w85 + w2
-        w84 = np.where(w84 != 0, w85, 0.0)
-        w14 = w14 + w84
-        w84 = w14 * w43
-        w84 = np.where(w82 != 0, w84, 0.0)
-        w84 = np.where(w8 != 0, w84, 0.0)
-        w5 = w5 + w84
-        w84 = (w15 < w5) * 1.0
-        w5 = np.where(w84 != 0, w5, 0.0)
-        w84 = (w84 == 0) * 1.0
-        w84 = np.where(w84 != 0, w15, 0.0)
-        w5 = w5 + w84
-        w54 = np.where(w54 != 0, w5, 0.0)
-        res0[..., 2] = w54
-        w54 = (w1 < w4) * 1.0
-        w84 = (w1 < w51) * 1.0
-        w15 = np.where(w84 != 0, w74, 0.0)
-        w84 = (w84 == 0) * 1.0
-        w85 = arg0[..., 3]
-        w84 = np.where(w84 != 0, w85, 0.0)
-        w15 = w15 + w84
-        w54 = np.where(w54 != 0, w15, 0.0)
-        res0[..., 3] = w54
-        w54 = (w1 < w4) * 1.0
-        w84 = w3 - w59
-        w85 = w3 - w73
-        w84 = w84 * w85
-        w84 = (w1 < w84) * 1.0
-        w85 = arg0[..., 4]
-        w2 = w11 * w43
-        w2 = np.where(w8 != 0, w2, 0.0)
-        w85 = w85 + w2
-        w2 = (w85 < w75) * 1.0
-        w85 = np.where(w2 != 0, w85, 0.0)
-        w2 = (w2 == 0) * 1.0
-        w2 = np.where(w2 != 0, w75, 0.0)
-        w85 = w85 + w2
-        w84 = np.where(w84 != 0, w85, 0.0)
-        w54 = np.where(w54 != 0, w84, 0.0)
-        res0[..., 4] = w54
-        w54 = (w1 < w4) * 1.0
-        w54 = np.where(w54 != 0, w79, 0.0)
-        res0[..., 5] = w54
-        w54 = (w1 < w4) * 1.0
-        w79 = (w1 < w59) * 1.0
-        w85 = (w1 < w51) * 1.0
-        w85 = (w85 == 0) * 1.0
-        w2 = arg0[..., 6]
-        w85 = np.where(w85 != 0, w2, 0.0)
-        w2 = (w81 <= w66) * 1.0
-        w83 = w33 * w43
-        w70 = w3 - w70
-        w83 = w83 * w70
-        w83 = np.where(w8 != 0, w83, 0.0)
-        w83 = np.where(w31 != 0, w83, 0.0)
-        w83 = np.where(w2 != 0, w83, 0.0)
-        w83 = np.where(w69 != 0, w83, 0.0)
-        w85 = w85 + w83
-        w79 = np.where(w79 != 0, w85, 0.0)
-        w54 = np.where(w54 != 0, w79, 0.0)
-        res0[..., 6] = w54
-        w54 = (w1 < w4) * 1.0
-        w85 = (w1 < w59) * 1.0
-        w51 = (w1 < w51) * 1.0
-        w51 = (w51 == 0) * 1.0
-        w83 = arg0[..., 7]
-        w51 = np.where(w51 != 0, w83, 0.0)
-        w83 = w70 * w43
-        w86 = w6 / w60
-        w87 = np.floor(w86)
-        w86 = w86 - w87
-        w87 = (w86 < w71) * 1.0
-        w88 = np.float64(509.2592592592589)
-        w89 = w88 * w86
-        w90 = np.float64(-152.7777777777777)
-        w89 = w89 + w90
-        w91 = w60 * w86
-        w89 = w89 * w91
-        w92 = np.float64(45.833333333333314)
-        w89 = w89 + w92
-        w89 = w89 * w91
-        w89 = w89 * w91
-        w93 = np.float64(0.0825)
-        w89 = w89 - w93
-        w89 = np.where(w87 != 0, w89, 0.0)
-        w94 = (w87 == 0) * 1.0
-        w95 = np.float64(-0.0825)
-        w94 = np.where(w94 != 0, w95, 0.0)
-        w89 = w89 + w94
-        w89 = w89 * w0
-        w94 = w93 * w0
-        w94 = w89 + w94
-        w83 = w83 * w94
-        w83 = np.where(w31 != 0, w83, 0.0)
-        w83 = np.where(w2 != 0, w83, 0.0)
-        w83 = np.where(w69 != 0, w83, 0.0)
-        w83 = np.where(w8 != 0, w83, 0.0)
-        w83 = np.where(w16 != 0, w83, 0.0)
-        w96 = np.float64(6.0)
-        w97 = w96 * w66
-        w98 = np.float64(-15.0)
-        w97 = w97 + w98
-        w97 = w97 * w66
-        w99 = np.float64(10.0)
-        w97 = w97 + w99
-        w97 = w97 * w66
-        w97 = w97 * w66
-        w97 = w97 * w66
-        w100 = w3 - w97
-        w101 = (w32 < w100) * 1.0
-        w100 = np.where(w101 != 0, w100, 0.0)
-        w101 = (w101 == 0) * 1.0
-        w101 = np.where(w101 != 0, w32, 0.0)
-        w100 = w100 + w101
-        w83 = w83 / w100
-        w51 = w51 + w83
-        w83 = np.where(w85 != 0, w51, 0.0)
-        w54 = np.where(w54 != 0, w83, 0.0)
-        res0[..., 7] = w54
-        res0[..., 8] = w59
-        w54 = (w1 < w4) * 1.0
-        w83 = w6 / w60
-        w83 = w83 - w1
-        w100 = np.floor(w83)
-        w83 = w83 - w100
-        w100 = (w83 < w71) * 1.0
-        w101 = np.where(w100 != 0, w3, 0.0)
-        w101 = (w1 < w101) * 1.0
-        w102 = arg0[..., 16]
-        w102 = (w1 < w102) * 1.0
-        w102 = np.where(w102 != 0, w3, 0.0)
-        w102 = w3 - w102
-        w102 = np.where(w101 != 0, w102, 0.0)
-        w103 = (w1 < w102) * 1.0
-        w103 = (w103 == 0) * 1.0
-        w65 = (w1 < w65) * 1.0
-        w104 = np.where(w65 != 0, w3, 0.0)
-        w104 = np.where(w103 != 0, w104, 0.0)
-        w12 = (w9 < w12) * 1.0
-        w105 = w3 - w104
-        w106 = np.where(w101 != 0, w3, 0.0)
-        w107 = w3 - w106
-        w108 = w83 / w71
-        w108 = np.where(w100 != 0, w108, 0.0)
-        w100 = (w100 == 0) * 1.0
-        w83 = w83 - w71
-        w83 = w83 / w61
-        w100 = np.where(w100 != 0, w83, 0.0)
-        w108 = w108 + w100
-        w100 = (w1 <= w108) * 1.0
-        w83 = np.where(w100 != 0, w3, 0.0)
-        w83 = w107 + w83
-        w100 = np.where(w100 != 0, w107, 0.0)
-        w83 = w83 - w100
-        w105 = w105 * w83
-        w100 = np.where(w12 != 0, w105, 0.0)
-        w104 = w104 + w100
-        w65 = np.where(w65 != 0, w105, 0.0)
-        w103 = np.where(w103 != 0, w65, 0.0)
-        w103 = np.where(w12 != 0, w103, 0.0)
-        w104 = w104 - w103
-        w103 = np.where(w54 != 0, w104, 0.0)
-        w54 = (w54 == 0) * 1.0
-        w65 = w3 - w106
-        w54 = np.where(w54 != 0, w65, 0.0)
-        w103 = w103 + w54
-        res0[..., 9] = w103
-        w103 = (w1 < w4) * 1.0
-        w100 = (w1 < w100) * 1.0
-        w54 = w19 * w36
-        w65 = (w40 < w41) * 1.0
-        w105 = np.where(w65 != 0, w41, 0.0)
-        w65 = (w65 == 0) * 1.0
-        w107 = (w44 < w40) * 1.0
-        w109 = np.where(w107 != 0, w44, 0.0)
-        w107 = (w107 == 0) * 1.0
-        w107 = np.where(w107 != 0, w40, 0.0)
-        w109 = w109 + w107
-        w65 = np.where(w65 != 0, w109, 0.0)
-        w105 = w105 + w65
-        w105 = w105 * w105
-        w105 = w39 - w105
-        w105 = w105 / w32
-        w105 = np.arccos(w105)
-        w105 = w38 - w105
-        w65 = np.sin(w105)
-        w109 = (w22 < w23) * 1.0
-        w107 = np.where(w109 != 0, w23, 0.0)
-        w109 = (w109 == 0) * 1.0
-        w40 = (w26 < w22) * 1.0
-        w110 = np.where(w40 != 0, w26, 0.0)
-        w40 = (w40 == 0) * 1.0
-        w40 = np.where(w40 != 0, w22, 0.0)
-        w110 = w110 + w40
-        w109 = np.where(w109 != 0, w110, 0.0)
-        w107 = w107 + w109
-        w107 = w107 * w107
-        w107 = w21 - w107
-        w107 = w107 / w24
-        w107 = np.arccos(w107)
-        w107 = w20 + w107
-        w109 = (w27 < w23) * 1.0
-        w110 = np.where(w109 != 0, w23, 0.0)
-        w109 = (w109 == 0) * 1.0
-        w40 = (w26 < w27) * 1.0
-        w22 = np.where(w40 != 0, w26, 0.0)
-        w40 = (w40 == 0) * 1.0
-        w40 = np.where(w40 != 0, w27, 0.0)
-        w22 = w22 + w40
-        w109 = np.where(w109 != 0, w22, 0.0)
-        w110 = w110 + w109
-        w110 = w110 * w110
-        w110 = w21 - w110
-        w110 = w110 / w24
-        w110 = np.arccos(w110)
-        w110 = w28 - w110
-        w110 = w107 + w110
-        w110 = w110 / w29
-        w107 = w110 - w107
-        w107 = np.cos(w107)
-        w107 = w107 + w32
-        w109 = np.sin(w110)
-        w109 = w107 * w109
-        w65 = w65 * w109
-        w65 = w65 + w30
-        w54 = w54 * w65
-        w110 = np.cos(w110)
-        w107 = w107 * w110
-        w107 = w107 + w33
-        w107 = w34 * w107
-        w54 = w54 - w107
-        w107 = w19 * w37
-        w105 = np.cos(w105)
-        w105 = w105 * w109
-        w107 = w107 * w105
-        w54 = w54 - w107
-        w54 = w54 - w62
-        w54 = w54 + w57
-        w54 = np.where(w100 != 0, w54, 0.0)
-        w100 = (w100 == 0) * 1.0
-        w100 = np.where(w100 != 0, w42, 0.0)
-        w54 = w54 + w100
-        w100 = w49 - w74
-        w100 = w72 * w100
-        w107 = w25 - w74
-        w72 = w72 * w107
-        w100 = w100 - w72
-        w100 = w58 * w100
-        w72 = np.float64(-0.09900000000000002)
-        w107 = w49 - w74
-        w72 = w72 * w107
-        w100 = w100 - w72
-        w100 = w100 / w76
-        w100 = w74 - w100
-        w72 = (w74 < w49) * 1.0
-        w107 = np.where(w72 != 0, w74, 0.0)
-        w72 = (w72 == 0) * 1.0
-        w72 = np.where(w72 != 0, w49, 0.0)
-        w107 = w107 + w72
-        w72 = (w107 < w25) * 1.0
-        w107 = np.where(w72 != 0, w107, 0.0)
-        w72 = (w72 == 0) * 1.0
-        w72 = np.where(w72 != 0, w25, 0.0)
-        w107 = w107 + w72
-        w72 = (w100 < w107) * 1.0
-        w107 = np.where(w72 != 0, w107, 0.0)
-        w72 = (w72 == 0) * 1.0
-        w105 = (w49 < w74) * 1.0
-        w109 = np.where(w105 != 0, w74, 0.0)
-        w105 = (w105 == 0) * 1.0
-        w105 = np.where(w105 != 0, w49, 0.0)
-        w109 = w109 + w105
-        w105 = (w25 < w109) * 1.0
-        w109 = np.where(w105 != 0, w109, 0.0)
-        w105 = (w105 == 0) * 1.0
-        w105 = np.where(w105 != 0, w25, 0.0)
-        w109 = w109 + w105
-        w105 = (w109 < w100) * 1.0
-        w109 = np.where(w105 != 0, w109, 0.0)
-        w105 = (w105 == 0) * 1.0
-        w105 = np.where(w105 != 0, w100, 0.0)
-        w109 = w109 + w105
-        w72 = np.where(w72 != 0, w109, 0.0)
-        w107 = w107 + w72
-        w72 = w107 - w75
-        w109 = (w54 < w72) * 1.0
-        w105 = np.where(w109 != 0, w54, 0.0)
-        w109 = (w109 == 0) * 1.0
-        w109 = np.where(w109 != 0, w72, 0.0)
-        w105 = w105 + w109
-        w109 = w3 - w106
-        w109 = w109 * w104
-        w72 = np.where(w12 != 0, w3, 0.0)
-        w72 = w3 - w72
-        w109 = w109 * w72
-        w72 = (w1 < w109) * 1.0
-        w100 = arg0[..., 13]
-        w100 = w100 + w50
-        w72 = np.where(w72 != 0, w100, 0.0)
-        w100 = (w11 < w72) * 1.0
-        w110 = w81 * w43
-        w110 = w110 * w109
-        w110 = np.where(w8 != 0, w110, 0.0)
-        w110 = np.where(w100 != 0, w110, 0.0)
-        w54 = w54 - w110
-        w110 = w14 * w43
-        w110 = np.where(w82 != 0, w110, 0.0)
-        w110 = -w110
-        w110 = np.where(w8 != 0, w110, 0.0)
-        w54 = w54 + w110
-        w110 = (w105 < w54) * 1.0
-        w54 = np.where(w110 != 0, w54, 0.0)
-        w110 = (w110 == 0) * 1.0
-        w110 = np.where(w110 != 0, w105, 0.0)
-        w54 = w54 + w110
-        w103 = np.where(w103 != 0, w54, 0.0)
-        res0[..., 10] = w103
-        w103 = (w1 < w4) * 1.0
-        w110 = (w1 < w102) * 1.0
-        w105 = np.where(w110 != 0, w42, 0.0)
-        w110 = (w110 == 0) * 1.0
-        w65 = arg0[..., 11]
-        w110 = np.where(w110 != 0, w65, 0.0)
-        w105 = w105 + w110
-        w103 = np.where(w103 != 0, w105, 0.0)
-        res0[..., 11] = w103
-        w103 = (w1 < w4) * 1.0
-        w110 = w3 - w106
-        w65 = w3 - w104
-        w110 = w110 * w65
-        w110 = (w1 < w110) * 1.0
-        w65 = arg0[..., 12]
-        w22 = w11 * w43
-        w22 = np.where(w8 != 0, w22, 0.0)
-        w65 = w65 + w22
-        w22 = (w65 < w75) * 1.0
-        w65 = np.where(w22 != 0, w65, 0.0)
-        w22 = (w22 == 0) * 1.0
-        w22 = np.where(w22 != 0, w75, 0.0)
-        w65 = w65 + w22
-        w110 = np.where(w110 != 0, w65, 0.0)
-        w103 = np.where(w103 != 0, w110, 0.0)
-        res0[..., 12] = w103
-        w103 = (w1 < w4) * 1.0
-        w103 = np.where(w103 != 0, w72, 0.0)
-        res0[..., 13] = w103
-        w103 = (w1 < w4) * 1.0
-        w72 = (w1 < w106) * 1.0
-        w65 = (w1 < w102) * 1.0
-        w65 = (w65 == 0) * 1.0
-        w22 = arg0[..., 14]
-        w65 = np.where(w65 != 0, w22, 0.0)
-        w22 = (w81 <= w108) * 1.0
-        w40 = w33 * w43
-        w83 = w3 - w83
-        w40 = w40 * w83
-        w40 = np.where(w8 != 0, w40, 0.0)
-        w40 = np.where(w101 != 0, w40, 0.0)
-        w40 = np.where(w22 != 0, w40, 0.0)
-        w40 = np.where(w12 != 0, w40, 0.0)
-        w65 = w65 + w40
-        w72 = np.where(w72 != 0, w65, 0.0)
-        w103 = np.where(w103 != 0, w72, 0.0)
-        res0[..., 14] = w103
-        w103 = (w1 < w4) * 1.0
-        w65 = (w1 < w106) * 1.0
-        w102 = (w1 < w102) * 1.0
-        w102 = (w102 == 0) * 1.0
-        w40 = arg0[..., 15]
-        w102 = np.where(w102 != 0, w40, 0.0)
-        w40 = w83 * w43
-        w27 = w6 / w60
-        w27 = w27 - w1
-        w111 = np.floor(w27)
-        w27 = w27 - w111
-        w111 = (w27 < w71) * 1.0
-        w112 = w88 * w27
-        w112 = w112 + w90
-        w113 = w60 * w27
-        w112 = w112 * w113
-        w112 = w112 + w92
-        w112 = w112 * w113
-        w112 = w112 * w113
-        w112 = w112 - w93
-        w112 = np.where(w111 != 0, w112, 0.0)
-        w114 = (w111 == 0) * 1.0
-        w114 = np.where(w114 != 0, w95, 0.0)
-        w112 = w112 + w114
-        w112 = w112 * w0
-        w114 = w93 * w0
-        w114 = w112 + w114
-        w40 = w40 * w114
-        w40 = np.where(w101 != 0, w40, 0.0)
-        w40 = np.where(w22 != 0, w40, 0.0)
-        w40 = np.where(w12 != 0, w40, 0.0)
-        w40 = np.where(w8 != 0, w40, 0.0)
-        w40 = np.where(w16 != 0, w40, 0.0)
-        w115 = w96 * w108
-        w115 = w115 + w98
-        w115 = w115 * w108
-        w115 = w115 + w99
-        w115 = w115 * w108
-        w115 = w115 * w108
-        w115 = w115 * w108
-        w116 = w3 - w115
-        w117 = (w32 < w116) * 1.0
-        w116 = np.where(w117 != 0, w116, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w117 = np.where(w117 != 0, w32, 0.0)
-        w116 = w116 + w117
-        w40 = w40 / w116
-        w102 = w102 + w40
-        w40 = np.where(w65 != 0, w102, 0.0)
-        w103 = np.where(w103 != 0, w40, 0.0)
-        res0[..., 15] = w103
-        res0[..., 16] = w106
-        w103 = (w1 < w4) * 1.0
-        w40 = w6 / w60
-        w116 = np.float64(0.75)
-        w40 = w40 - w116
-        w117 = np.floor(w40)
-        w40 = w40 - w117
-        w117 = (w40 < w71) * 1.0
-        w118 = np.where(w117 != 0, w3, 0.0)
-        w118 = (w1 < w118) * 1.0
-        w119 = arg0[..., 24]
-        w119 = (w1 < w119) * 1.0
-        w119 = np.where(w119 != 0, w3, 0.0)
-        w119 = w3 - w119
-        w119 = np.where(w118 != 0, w119, 0.0)
-        w120 = (w1 < w119) * 1.0
-        w120 = (w120 == 0) * 1.0
-        w17 = (w1 < w17) * 1.0
-        w121 = np.where(w17 != 0, w3, 0.0)
-        w121 = np.where(w120 != 0, w121, 0.0)
-        w10 = (w9 < w10) * 1.0
-        w122 = w3 - w121
-        w123 = np.where(w118 != 0, w3, 0.0)
-        w124 = w3 - w123
-        w125 = w40 / w71
-        w125 = np.where(w117 != 0, w125, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w40 = w40 - w71
-        w40 = w40 / w61
-        w117 = np.where(w117 != 0, w40, 0.0)
-        w125 = w125 + w117
-        w117 = (w1 <= w125) * 1.0
-        w40 = np.where(w117 != 0, w3, 0.0)
-        w40 = w124 + w40
-        w117 = np.where(w117 != 0, w124, 0.0)
-        w40 = w40 - w117
-        w122 = w122 * w40
-        w117 = np.where(w10 != 0, w122, 0.0)
-        w121 = w121 + w117
-        w17 = np.where(w17 != 0, w122, 0.0)
-        w120 = np.where(w120 != 0, w17, 0.0)
-        w120 = np.where(w10 != 0, w120, 0.0)
-        w121 = w121 - w120
-        w120 = np.where(w103 != 0, w121, 0.0)
-        w103 = (w103 == 0) * 1.0
-        w17 = w3 - w123
-        w103 = np.where(w103 != 0, w17, 0.0)
-        w120 = w120 + w103
-        res0[..., 17] = w120
-        w120 = (w1 < w4) * 1.0
-        w117 = (w1 < w117) * 1.0
-        w103 = w19 * w36
-        w17 = (w45 < w41) * 1.0
-        w122 = np.where(w17 != 0, w41, 0.0)
-        w17 = (w17 == 0) * 1.0
-        w124 = (w44 < w45) * 1.0
-        w126 = np.where(w124 != 0, w44, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w124 = np.where(w124 != 0, w45, 0.0)
-        w126 = w126 + w124
-        w17 = np.where(w17 != 0, w126, 0.0)
-        w122 = w122 + w17
-        w122 = w122 * w122
-        w122 = w39 - w122
-        w122 = w122 / w32
-        w122 = np.arccos(w122)
-        w122 = w38 - w122
-        w17 = np.sin(w122)
-        w126 = (w56 < w23) * 1.0
-        w124 = np.where(w126 != 0, w23, 0.0)
-        w126 = (w126 == 0) * 1.0
-        w45 = (w26 < w56) * 1.0
-        w127 = np.where(w45 != 0, w26, 0.0)
-        w45 = (w45 == 0) * 1.0
-        w45 = np.where(w45 != 0, w56, 0.0)
-        w127 = w127 + w45
-        w126 = np.where(w126 != 0, w127, 0.0)
-        w124 = w124 + w126
-        w124 = w124 * w124
-        w124 = w21 - w124
-        w124 = w124 / w24
-        w124 = np.arccos(w124)
-        w124 = w20 + w124
-        w126 = (w55 < w23) * 1.0
-        w127 = np.where(w126 != 0, w23, 0.0)
-        w126 = (w126 == 0) * 1.0
-        w45 = (w26 < w55) * 1.0
-        w56 = np.where(w45 != 0, w26, 0.0)
-        w45 = (w45 == 0) * 1.0
-        w45 = np.where(w45 != 0, w55, 0.0)
-        w56 = w56 + w45
-        w126 = np.where(w126 != 0, w56, 0.0)
-        w127 = w127 + w126
-        w127 = w127 * w127
-        w127 = w21 - w127
-        w127 = w127 / w24
-        w127 = np.arccos(w127)
-        w127 = w28 - w127
-        w127 = w124 + w127
-        w127 = w127 / w29
-        w124 = w127 - w124
-        w124 = np.cos(w124)
-        w124 = w124 + w32
-        w126 = np.sin(w127)
-        w126 = w124 * w126
-        w17 = w17 * w126
-        w17 = w17 + w47
-        w103 = w103 * w17
-        w127 = np.cos(w127)
-        w124 = w124 * w127
-        w124 = w124 + w58
-        w124 = w34 * w124
-        w103 = w103 - w124
-        w124 = w19 * w37
-        w122 = np.cos(w122)
-        w122 = w122 * w126
-        w124 = w124 * w122
-        w103 = w103 - w124
-        w103 = w103 - w62
-        w103 = w103 + w57
-        w103 = np.where(w117 != 0, w103, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w117 = np.where(w117 != 0, w49, 0.0)
-        w103 = w103 + w117
-        w117 = np.float64(-1.035)
-        w124 = w25 - w74
-        w124 = w58 * w124
-        w122 = w42 - w74
-        w122 = w58 * w122
-        w124 = w124 - w122
-        w117 = w117 * w124
-        w124 = np.float64(-0.72)
-        w117 = w117 / w124
-        w117 = w74 - w117
-        w122 = (w74 < w42) * 1.0
-        w126 = np.where(w122 != 0, w74, 0.0)
-        w122 = (w122 == 0) * 1.0
-        w122 = np.where(w122 != 0, w42, 0.0)
-        w126 = w126 + w122
-        w122 = (w126 < w25) * 1.0
-        w126 = np.where(w122 != 0, w126, 0.0)
-        w122 = (w122 == 0) * 1.0
-        w122 = np.where(w122 != 0, w25, 0.0)
-        w126 = w126 + w122
-        w122 = (w117 < w126) * 1.0
-        w126 = np.where(w122 != 0, w126, 0.0)
-        w122 = (w122 == 0) * 1.0
-        w127 = (w42 < w74) * 1.0
-        w17 = np.where(w127 != 0, w74, 0.0)
-        w127 = (w127 == 0) * 1.0
-        w127 = np.where(w127 != 0, w42, 0.0)
-        w17 = w17 + w127
-        w127 = (w25 < w17) * 1.0
-        w17 = np.where(w127 != 0, w17, 0.0)
-        w127 = (w127 == 0) * 1.0
-        w127 = np.where(w127 != 0, w25, 0.0)
-        w17 = w17 + w127
-        w127 = (w17 < w117) * 1.0
-        w17 = np.where(w127 != 0, w17, 0.0)
-        w127 = (w127 == 0) * 1.0
-        w127 = np.where(w127 != 0, w117, 0.0)
-        w17 = w17 + w127
-        w122 = np.where(w122 != 0, w17, 0.0)
-        w126 = w126 + w122
-        w122 = w126 - w75
-        w17 = (w103 < w122) * 1.0
-        w127 = np.where(w17 != 0, w103, 0.0)
-        w17 = (w17 == 0) * 1.0
-        w17 = np.where(w17 != 0, w122, 0.0)
-        w127 = w127 + w17
-        w17 = w3 - w123
-        w17 = w17 * w121
-        w122 = np.where(w10 != 0, w3, 0.0)
-        w122 = w3 - w122
-        w17 = w17 * w122
-        w122 = (w1 < w17) * 1.0
-        w117 = arg0[..., 21]
-        w117 = w117 + w50
-        w122 = np.where(w122 != 0, w117, 0.0)
-        w117 = (w11 < w122) * 1.0
-        w56 = w81 * w43
-        w56 = w56 * w17
-        w56 = np.where(w8 != 0, w56, 0.0)
-        w56 = np.where(w117 != 0, w56, 0.0)
-        w103 = w103 - w56
-        w56 = w14 * w43
-        w56 = np.where(w82 != 0, w56, 0.0)
-        w56 = -w56
-        w56 = np.where(w8 != 0, w56, 0.0)
-        w103 = w103 + w56
-        w56 = (w127 < w103) * 1.0
-        w103 = np.where(w56 != 0, w103, 0.0)
-        w56 = (w56 == 0) * 1.0
-        w56 = np.where(w56 != 0, w127, 0.0)
-        w103 = w103 + w56
-        w120 = np.where(w120 != 0, w103, 0.0)
-        res0[..., 18] = w120
-        w120 = (w1 < w4) * 1.0
-        w56 = (w1 < w119) * 1.0
-        w127 = np.where(w56 != 0, w49, 0.0)
-        w56 = (w56 == 0) * 1.0
-        w45 = arg0[..., 19]
-        w56 = np.where(w56 != 0, w45, 0.0)
-        w127 = w127 + w56
-        w120 = np.where(w120 != 0, w127, 0.0)
-        res0[..., 19] = w120
-        w120 = (w1 < w4) * 1.0
-        w56 = w3 - w123
-        w45 = w3 - w121
-        w56 = w56 * w45
-        w56 = (w1 < w56) * 1.0
-        w45 = arg0[..., 20]
-        w55 = w11 * w43
-        w55 = np.where(w8 != 0, w55, 0.0)
-        w45 = w45 + w55
-        w55 = (w45 < w75) * 1.0
-        w45 = np.where(w55 != 0, w45, 0.0)
-        w55 = (w55 == 0) * 1.0
-        w55 = np.where(w55 != 0, w75, 0.0)
-        w45 = w45 + w55
-        w56 = np.where(w56 != 0, w45, 0.0)
-        w120 = np.where(w120 != 0, w56, 0.0)
-        res0[..., 20] = w120
-        w120 = (w1 < w4) * 1.0
-        w120 = np.where(w120 != 0, w122, 0.0)
-        res0[..., 21] = w120
-        w120 = (w1 < w4) * 1.0
-        w122 = (w1 < w123) * 1.0
-        w45 = (w1 < w119) * 1.0
-        w45 = (w45 == 0) * 1.0
-        w55 = arg0[..., 22]
-        w45 = np.where(w45 != 0, w55, 0.0)
-        w55 = (w81 <= w125) * 1.0
-        w128 = w33 * w43
-        w40 = w3 - w40
-        w128 = w128 * w40
-        w128 = np.where(w8 != 0, w128, 0.0)
-        w128 = np.where(w118 != 0, w128, 0.0)
-        w128 = np.where(w55 != 0, w128, 0.0)
-        w128 = np.where(w10 != 0, w128, 0.0)
-        w45 = w45 + w128
-        w122 = np.where(w122 != 0, w45, 0.0)
-        w120 = np.where(w120 != 0, w122, 0.0)
-        res0[..., 22] = w120
-        w120 = (w1 < w4) * 1.0
-        w45 = (w1 < w123) * 1.0
-        w119 = (w1 < w119) * 1.0
-        w119 = (w119 == 0) * 1.0
-        w128 = arg0[..., 23]
-        w119 = np.where(w119 != 0, w128, 0.0)
-        w128 = w40 * w43
-        w129 = w6 / w60
-        w129 = w129 - w116
-        w116 = np.floor(w129)
-        w129 = w129 - w116
-        w116 = (w129 < w71) * 1.0
-        w130 = w88 * w129
-        w130 = w130 + w90
-        w131 = w60 * w129
-        w130 = w130 * w131
-        w130 = w130 + w92
-        w130 = w130 * w131
-        w130 = w130 * w131
-        w130 = w130 - w93
-        w130 = np.where(w116 != 0, w130, 0.0)
-        w132 = (w116 == 0) * 1.0
-        w132 = np.where(w132 != 0, w95, 0.0)
-        w130 = w130 + w132
-        w130 = w130 * w0
-        w132 = w93 * w0
-        w132 = w130 + w132
-        w128 = w128 * w132
-        w128 = np.where(w118 != 0, w128, 0.0)
-        w128 = np.where(w55 != 0, w128, 0.0)
-        w128 = np.where(w10 != 0, w128, 0.0)
-        w128 = np.where(w8 != 0, w128, 0.0)
-        w128 = np.where(w16 != 0, w128, 0.0)
-        w133 = w96 * w125
-        w133 = w133 + w98
-        w133 = w133 * w125
-        w133 = w133 + w99
-        w133 = w133 * w125
-        w133 = w133 * w125
-        w133 = w133 * w125
-        w134 = w3 - w133
-        w135 = (w32 < w134) * 1.0
-        w134 = np.where(w135 != 0, w134, 0.0)
-        w135 = (w135 == 0) * 1.0
-        w135 = np.where(w135 != 0, w32, 0.0)
-        w134 = w134 + w135
-        w128 = w128 / w134
-        w119 = w119 + w128
-        w128 = np.where(w45 != 0, w119, 0.0)
-        w120 = np.where(w120 != 0, w128, 0.0)
-        res0[..., 23] = w120
-        res0[..., 24] = w123
-        w120 = (w1 < w4) * 1.0
-        w128 = w6 / w60
-        w134 = np.float64(0.25)
-        w128 = w128 - w134
-        w135 = np.floor(w128)
-        w128 = w128 - w135
-        w135 = (w128 < w71) * 1.0
-        w136 = np.where(w135 != 0, w3, 0.0)
-        w136 = (w1 < w136) * 1.0
-        w137 = arg0[..., 32]
-        w137 = (w1 < w137) * 1.0
-        w137 = np.where(w137 != 0, w3, 0.0)
-        w137 = w3 - w137
-        w137 = np.where(w136 != 0, w137, 0.0)
-        w138 = (w1 < w137) * 1.0
-        w138 = (w138 == 0) * 1.0
-        w48 = (w1 < w48) * 1.0
-        w139 = np.where(w48 != 0, w3, 0.0)
-        w139 = np.where(w138 != 0, w139, 0.0)
-        w9 = (w9 < w13) * 1.0
-        w13 = w3 - w139
-        w140 = np.where(w136 != 0, w3, 0.0)
-        w141 = w3 - w140
-        w142 = w128 / w71
-        w142 = np.where(w135 != 0, w142, 0.0)
-        w135 = (w135 == 0) * 1.0
-        w128 = w128 - w71
-        w128 = w128 / w61
-        w135 = np.where(w135 != 0, w128, 0.0)
-        w142 = w142 + w135
-        w135 = (w1 <= w142) * 1.0
-        w128 = np.where(w135 != 0, w3, 0.0)
-        w128 = w141 + w128
-        w135 = np.where(w135 != 0, w141, 0.0)
-        w128 = w128 - w135
-        w13 = w13 * w128
-        w135 = np.where(w9 != 0, w13, 0.0)
-        w139 = w139 + w135
-        w48 = np.where(w48 != 0, w13, 0.0)
-        w138 = np.where(w138 != 0, w48, 0.0)
-        w138 = np.where(w9 != 0, w138, 0.0)
-        w139 = w139 - w138
-        w138 = np.where(w120 != 0, w139, 0.0)
-        w120 = (w120 == 0) * 1.0
-        w48 = w3 - w140
-        w120 = np.where(w120 != 0, w48, 0.0)
-        w138 = w138 + w120
-        res0[..., 25] = w138
-        w138 = (w1 < w4) * 1.0
-        w135 = (w1 < w135) * 1.0
-        w36 = w19 * w36
-        w120 = (w64 < w41) * 1.0
-        w48 = np.where(w120 != 0, w41, 0.0)
-        w120 = (w120 == 0) * 1.0
-        w13 = (w44 < w64) * 1.0
-        w141 = np.where(w13 != 0, w44, 0.0)
-        w13 = (w13 == 0) * 1.0
-        w13 = np.where(w13 != 0, w64, 0.0)
-        w141 = w141 + w13
-        w120 = np.where(w120 != 0, w141, 0.0)
-        w48 = w48 + w120
-        w48 = w48 * w48
-        w48 = w39 - w48
-        w48 = w48 / w32
-        w48 = np.arccos(w48)
-        w48 = w38 - w48
-        w120 = np.sin(w48)
-        w141 = (w68 < w23) * 1.0
-        w13 = np.where(w141 != 0, w23, 0.0)
-        w141 = (w141 == 0) * 1.0
-        w64 = (w26 < w68) * 1.0
-        w61 = np.where(w64 != 0, w26, 0.0)
-        w64 = (w64 == 0) * 1.0
-        w64 = np.where(w64 != 0, w68, 0.0)
-        w61 = w61 + w64
-        w141 = np.where(w141 != 0, w61, 0.0)
-        w13 = w13 + w141
-        w13 = w13 * w13
-        w13 = w21 - w13
-        w13 = w13 / w24
-        w13 = np.arccos(w13)
-        w20 = w20 + w13
-        w13 = (w67 < w23) * 1.0
-        w141 = np.where(w13 != 0, w23, 0.0)
-        w13 = (w13 == 0) * 1.0
-        w61 = (w26 < w67) * 1.0
-        w64 = np.where(w61 != 0, w26, 0.0)
-        w61 = (w61 == 0) * 1.0
-        w61 = np.where(w61 != 0, w67, 0.0)
-        w64 = w64 + w61
-        w13 = np.where(w13 != 0, w64, 0.0)
-        w141 = w141 + w13
-        w141 = w141 * w141
-        w141 = w21 - w141
-        w141 = w141 / w24
-        w141 = np.arccos(w141)
-        w28 = w28 - w141
-        w28 = w20 + w28
-        w28 = w28 / w29
-        w20 = w28 - w20
-        w20 = np.cos(w20)
-        w20 = w20 + w32
-        w141 = np.sin(w28)
-        w141 = w20 * w141
-        w120 = w120 * w141
-        w120 = w120 + w30
-        w36 = w36 * w120
-        w28 = np.cos(w28)
-        w20 = w20 * w28
-        w20 = w20 + w58
-        w34 = w34 * w20
-        w36 = w36 - w34
-        w19 = w19 * w37
-        w48 = np.cos(w48)
-        w48 = w48 * w141
-        w19 = w19 * w48
-        w36 = w36 - w19
-        w36 = w36 - w62
-        w36 = w36 + w57
-        w36 = np.where(w135 != 0, w36, 0.0)
-        w135 = (w135 == 0) * 1.0
-        w135 = np.where(w135 != 0, w25, 0.0)
-        w36 = w36 + w135
-        w135 = np.float64(0.6209999999999999)
-        w19 = w49 - w74
-        w135 = w135 * w19
-        w19 = w42 - w74
-        w76 = w76 * w19
-        w135 = w135 + w76
-        w135 = w135 / w124
-        w135 = w74 - w135
-        w124 = (w74 < w42) * 1.0
-        w76 = np.where(w124 != 0, w74, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w124 = np.where(w124 != 0, w42, 0.0)
-        w76 = w76 + w124
-        w124 = (w76 < w49) * 1.0
-        w76 = np.where(w124 != 0, w76, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w124 = np.where(w124 != 0, w49, 0.0)
-        w76 = w76 + w124
-        w124 = (w135 < w76) * 1.0
-        w76 = np.where(w124 != 0, w76, 0.0)
-        w124 = (w124 == 0) * 1.0
-        w19 = (w42 < w74) * 1.0
-        w74 = np.where(w19 != 0, w74, 0.0)
-        w19 = (w19 == 0) * 1.0
-        w19 = np.where(w19 != 0, w42, 0.0)
-        w74 = w74 + w19
-        w19 = (w49 < w74) * 1.0
-        w74 = np.where(w19 != 0, w74, 0.0)
-        w19 = (w19 == 0) * 1.0
-        w19 = np.where(w19 != 0, w49, 0.0)
-        w74 = w74 + w19
-        w19 = (w74 < w135) * 1.0
-        w74 = np.where(w19 != 0, w74, 0.0)
-        w19 = (w19 == 0) * 1.0
-        w19 = np.where(w19 != 0, w135, 0.0)
-        w74 = w74 + w19
-        w124 = np.where(w124 != 0, w74, 0.0)
-        w76 = w76 + w124
-        w124 = w76 - w75
-        w74 = (w36 < w124) * 1.0
-        w19 = np.where(w74 != 0, w36, 0.0)
-        w74 = (w74 == 0) * 1.0
-        w74 = np.where(w74 != 0, w124, 0.0)
-        w19 = w19 + w74
-        w74 = w3 - w140
-        w74 = w74 * w139
-        w124 = np.where(w9 != 0, w3, 0.0)
-        w124 = w3 - w124
-        w74 = w74 * w124
-        w124 = (w1 < w74) * 1.0
-        w135 = arg0[..., 29]
-        w135 = w135 + w50
-        w124 = np.where(w124 != 0, w135, 0.0)
-        w135 = (w11 < w124) * 1.0
-        w49 = w81 * w43
-        w49 = w49 * w74
-        w49 = np.where(w8 != 0, w49, 0.0)
-        w49 = np.where(w135 != 0, w49, 0.0)
-        w36 = w36 - w49
-        w49 = w14 * w43
-        w49 = np.where(w82 != 0, w49, 0.0)
-        w49 = np.where(w8 != 0, w49, 0.0)
-        w36 = w36 + w49
-        w49 = (w19 < w36) * 1.0
-        w36 = np.where(w49 != 0, w36, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w19, 0.0)
-        w36 = w36 + w49
-        w138 = np.where(w138 != 0, w36, 0.0)
-        res0[..., 26] = w138
-        w138 = (w1 < w4) * 1.0
-        w49 = (w1 < w137) * 1.0
-        w25 = np.where(w49 != 0, w25, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w19 = arg0[..., 27]
-        w49 = np.where(w49 != 0, w19, 0.0)
-        w25 = w25 + w49
-        w138 = np.where(w138 != 0, w25, 0.0)
-        res0[..., 27] = w138
-        w138 = (w1 < w4) * 1.0
-        w49 = w3 - w140
-        w19 = w3 - w139
-        w49 = w49 * w19
-        w49 = (w1 < w49) * 1.0
-        w19 = arg0[..., 28]
-        w42 = w11 * w43
-        w42 = np.where(w8 != 0, w42, 0.0)
-        w19 = w19 + w42
-        w42 = (w19 < w75) * 1.0
-        w19 = np.where(w42 != 0, w19, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w42 = np.where(w42 != 0, w75, 0.0)
-        w19 = w19 + w42
-        w49 = np.where(w49 != 0, w19, 0.0)
-        w138 = np.where(w138 != 0, w49, 0.0)
-        res0[..., 28] = w138
-        w138 = (w1 < w4) * 1.0
-        w138 = np.where(w138 != 0, w124, 0.0)
-        res0[..., 29] = w138
-        w138 = (w1 < w4) * 1.0
-        w124 = (w1 < w140) * 1.0
-        w19 = (w1 < w137) * 1.0
-        w19 = (w19 == 0) * 1.0
-        w42 = arg0[..., 30]
-        w19 = np.where(w19 != 0, w42, 0.0)
-        w42 = (w81 <= w142) * 1.0
-        w48 = w33 * w43
-        w128 = w3 - w128
-        w48 = w48 * w128
-        w48 = np.where(w8 != 0, w48, 0.0)
-        w48 = np.where(w136 != 0, w48, 0.0)
-        w48 = np.where(w42 != 0, w48, 0.0)
-        w48 = np.where(w9 != 0, w48, 0.0)
-        w19 = w19 + w48
-        w124 = np.where(w124 != 0, w19, 0.0)
-        w138 = np.where(w138 != 0, w124, 0.0)
-        res0[..., 30] = w138
-        w138 = (w1 < w4) * 1.0
-        w19 = (w1 < w140) * 1.0
-        w137 = (w1 < w137) * 1.0
-        w137 = (w137 == 0) * 1.0
-        w48 = arg0[..., 31]
-        w137 = np.where(w137 != 0, w48, 0.0)
-        w48 = w128 * w43
-        w141 = w6 / w60
-        w141 = w141 - w134
-        w134 = np.floor(w141)
-        w141 = w141 - w134
-        w71 = (w141 < w71) * 1.0
-        w88 = w88 * w141
-        w88 = w88 + w90
-        w60 = w60 * w141
-        w88 = w88 * w60
-        w88 = w88 + w92
-        w88 = w88 * w60
-        w88 = w88 * w60
-        w88 = w88 - w93
-        w88 = np.where(w71 != 0, w88, 0.0)
-        w92 = (w71 == 0) * 1.0
-        w92 = np.where(w92 != 0, w95, 0.0)
-        w88 = w88 + w92
-        w88 = w88 * w0
-        w92 = w93 * w0
-        w92 = w88 + w92
-        w48 = w48 * w92
-        w48 = np.where(w136 != 0, w48, 0.0)
-        w48 = np.where(w42 != 0, w48, 0.0)
-        w48 = np.where(w9 != 0, w48, 0.0)
-        w48 = np.where(w8 != 0, w48, 0.0)
-        w48 = np.where(w16 != 0, w48, 0.0)
-        w96 = w96 * w142
-        w96 = w96 + w98
-        w96 = w96 * w142
-        w96 = w96 + w99
-        w96 = w96 * w142
-        w96 = w96 * w142
-        w96 = w96 * w142
-        w99 = w3 - w96
-        w98 = (w32 < w99) * 1.0
-        w99 = np.where(w98 != 0, w99, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w98 = np.where(w98 != 0, w32, 0.0)
-        w99 = w99 + w98
-        w48 = w48 / w99
-        w137 = w137 + w48
-        w48 = np.where(w19 != 0, w137, 0.0)
-        w138 = np.where(w138 != 0, w48, 0.0)
-        res0[..., 31] = w138
-        res0[..., 32] = w140
-        w138 = arg1[..., 20]
-        w138 = (w1 < w138) * 1.0
-        w48 = np.where(w138 != 0, w3, 0.0)
-        w99 = (w1 < w48) * 1.0
-        w98 = arg0[..., 33]
-        w95 = w43 * w35
-        w95 = np.where(w8 != 0, w95, 0.0)
-        w98 = w98 + w95
-        w95 = np.float64(-0.1)
-        w90 = (w98 < w95) * 1.0
-        w134 = np.where(w90 != 0, w95, 0.0)
-        w90 = (w90 == 0) * 1.0
-        w37 = (w81 < w98) * 1.0
-        w34 = np.where(w37 != 0, w81, 0.0)
-        w37 = (w37 == 0) * 1.0
-        w37 = np.where(w37 != 0, w98, 0.0)
-        w34 = w34 + w37
-        w90 = np.where(w90 != 0, w34, 0.0)
-        w134 = w134 + w90
-        w90 = np.where(w99 != 0, w134, 0.0)
-        res0[..., 33] = w90
-        w90 = (w1 < w48) * 1.0
-        w34 = arg0[..., 34]
-        w43 = w43 * w18
-        w8 = np.where(w8 != 0, w43, 0.0)
-        w34 = w34 + w8
-        w8 = (w34 < w95) * 1.0
-        w95 = np.where(w8 != 0, w95, 0.0)
+        w16 = np.where(w16 != 0, w45, 0.0)
+        w72 = w72 + w16
+        w72 = w66 + w72
+        w16 = w72 / w56
+        w45 = np.floor(w16)
+        w16 = w16 - w45
+        w45 = np.float64(0.15000000000000002)
+        w10 = (w16 < w45) * 1.0
+        w23 = np.where(w10 != 0, w1, 0.0)
+        w23 = (w0 < w23) * 1.0
+        w85 = arg0[..., 8]
+        w20 = (w0 < w85) * 1.0
+        w20 = np.where(w20 != 0, w1, 0.0)
+        w20 = w1 - w20
+        w20 = np.where(w23 != 0, w20, 0.0)
+        w21 = (w0 < w20) * 1.0
+        w21 = (w21 == 0) * 1.0
+        w30 = (w0 < w68) * 1.0
+        w26 = np.where(w30 != 0, w1, 0.0)
+        w26 = np.where(w21 != 0, w26, 0.0)
+        w89 = (w46 < w57) * 1.0
+        w33 = w1 - w26
+        w17 = np.where(w23 != 0, w1, 0.0)
+        w24 = w1 - w17
+        w13 = w16 / w45
+        w13 = np.where(w10 != 0, w13, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w16 = w16 - w45
+        w18 = np.float64(0.85)
+        w16 = w16 / w18
+        w10 = np.where(w10 != 0, w16, 0.0)
+        w13 = w13 + w10
+        w10 = (w0 <= w13) * 1.0
+        w16 = np.where(w10 != 0, w1, 0.0)
+        w16 = w24 + w16
+        w10 = np.where(w10 != 0, w24, 0.0)
+        w16 = w16 - w10
+        w33 = w33 * w16
+        w10 = np.where(w89 != 0, w33, 0.0)
+        w26 = w26 + w10
+        w30 = np.where(w30 != 0, w33, 0.0)
+        w21 = np.where(w21 != 0, w30, 0.0)
+        w21 = np.where(w89 != 0, w21, 0.0)
+        w26 = w26 - w21
+        w21 = np.where(w8 != 0, w26, 0.0)
         w8 = (w8 == 0) * 1.0
-        w43 = (w81 < w34) * 1.0
-        w37 = np.where(w43 != 0, w81, 0.0)
-        w43 = (w43 == 0) * 1.0
-        w43 = np.where(w43 != 0, w34, 0.0)
-        w37 = w37 + w43
-        w8 = np.where(w8 != 0, w37, 0.0)
-        w95 = w95 + w8
-        w8 = np.where(w90 != 0, w95, 0.0)
-        res0[..., 34] = w8
-        res0[..., 35] = w6
-        w8 = np.where(w16 != 0, w0, 0.0)
-        res0[..., 36] = w8
-        w63 = (w63 < w3) * 1.0
-        w63 = np.where(w63 != 0, w3, 0.0)
-        w8 = (w1 < w63) * 1.0
-        w37 = arg0[..., 37]
-        w37 = w37 + w50
-        w8 = np.where(w8 != 0, w37, 0.0)
-        res0[..., 37] = w8
-        res0[..., 38] = w57
-        w37 = np.float64(3.141592653589793)
-        w50 = np.float64(1.7453292519943295)
-        w43 = (w1 < w4) * 1.0
-        w34 = (w1 < w59) * 1.0
-        w98 = (w1 < w73) * 1.0
-        w20 = w62 + w5
-        w20 = w20 - w57
-        w20 = np.where(w98 != 0, w20, 0.0)
+        w30 = w1 - w17
+        w8 = np.where(w8 != 0, w30, 0.0)
+        w21 = w21 + w8
+        w70 = np.where(w70 != 0, w21, 0.0)
+        w71 = w71 + w70
+        res0[..., 1] = w71
+        w71 = (w0 < w67) * 1.0
+        w70 = arg0[..., 2]
+        w21 = np.where(w71 != 0, w70, 0.0)
+        w71 = (w71 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w10 = (w0 < w10) * 1.0
+        w30 = w52 * w82
+        w33 = (w40 < w32) * 1.0
+        w24 = np.where(w33 != 0, w32, 0.0)
+        w33 = (w33 == 0) * 1.0
+        w86 = (w87 < w40) * 1.0
+        w75 = np.where(w86 != 0, w87, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w86 = np.where(w86 != 0, w40, 0.0)
+        w75 = w75 + w86
+        w33 = np.where(w33 != 0, w75, 0.0)
+        w24 = w24 + w33
+        w24 = w24 * w24
+        w24 = w84 - w24
+        w24 = w24 / w79
+        w24 = np.arccos(w24)
+        w24 = w60 - w24
+        w33 = np.sin(w24)
+        w75 = (w44 < w38) * 1.0
+        w86 = np.where(w75 != 0, w38, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w40 = (w76 < w44) * 1.0
+        w12 = np.where(w40 != 0, w76, 0.0)
+        w40 = (w40 == 0) * 1.0
+        w40 = np.where(w40 != 0, w44, 0.0)
+        w12 = w12 + w40
+        w75 = np.where(w75 != 0, w12, 0.0)
+        w86 = w86 + w75
+        w86 = w86 * w86
+        w86 = w73 - w86
+        w86 = w86 / w74
+        w86 = np.arccos(w86)
+        w86 = w48 + w86
+        w75 = (w41 < w38) * 1.0
+        w12 = np.where(w75 != 0, w38, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w40 = (w76 < w41) * 1.0
+        w44 = np.where(w40 != 0, w76, 0.0)
+        w40 = (w40 == 0) * 1.0
+        w40 = np.where(w40 != 0, w41, 0.0)
+        w44 = w44 + w40
+        w75 = np.where(w75 != 0, w44, 0.0)
+        w12 = w12 + w75
+        w12 = w12 * w12
+        w12 = w73 - w12
+        w12 = w12 / w74
+        w12 = np.arccos(w12)
+        w12 = w78 - w12
+        w12 = w86 + w12
+        w12 = w12 / w35
+        w86 = w12 - w86
+        w86 = np.cos(w86)
+        w86 = w86 + w79
+        w75 = np.sin(w12)
+        w75 = w86 * w75
+        w33 = w33 * w75
+        w33 = w33 + w43
+        w30 = w30 * w33
+        w12 = np.cos(w12)
+        w86 = w86 * w12
+        w86 = w86 + w80
+        w86 = w81 * w86
+        w30 = w30 - w86
+        w86 = w52 * w83
+        w24 = np.cos(w24)
+        w24 = w24 * w75
+        w86 = w86 * w24
+        w30 = w30 - w86
+        w86 = np.float64(-0.85)
+        w30 = w30 - w86
+        w24 = (w0 < w6) * 1.0
+        w75 = arg0[..., 38]
+        w12 = arg0[..., 10]
+        w33 = w70 + w12
+        w44 = arg0[..., 18]
+        w33 = w33 + w44
+        w40 = arg0[..., 26]
+        w33 = w33 + w40
+        w33 = w33 / w56
+        w41 = w33 - w75
+        w29 = (w53 < w1) * 1.0
+        w88 = np.where(w29 != 0, w53, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w1, 0.0)
+        w88 = w88 + w29
+        w41 = w41 * w88
+        w41 = w75 + w41
+        w24 = np.where(w24 != 0, w41, 0.0)
+        w30 = w30 + w24
+        w30 = np.where(w10 != 0, w30, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w70, 0.0)
+        w30 = w30 + w10
+        w10 = np.float64(0.09900000000000002)
+        w41 = w40 - w12
+        w10 = w10 * w41
+        w41 = np.float64(-1.2)
+        w88 = w44 - w12
+        w88 = w41 * w88
+        w29 = w40 - w12
+        w29 = w41 * w29
+        w88 = w88 - w29
+        w88 = w80 * w88
+        w10 = w10 + w88
+        w88 = np.float64(0.72)
+        w10 = w10 / w88
+        w10 = w12 - w10
+        w29 = (w12 < w44) * 1.0
+        w90 = np.where(w29 != 0, w12, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w44, 0.0)
+        w90 = w90 + w29
+        w29 = (w90 < w40) * 1.0
+        w90 = np.where(w29 != 0, w90, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w40, 0.0)
+        w90 = w90 + w29
+        w29 = (w10 < w90) * 1.0
+        w90 = np.where(w29 != 0, w90, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w91 = (w44 < w12) * 1.0
+        w92 = np.where(w91 != 0, w12, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w44, 0.0)
+        w92 = w92 + w91
+        w91 = (w40 < w92) * 1.0
+        w92 = np.where(w91 != 0, w92, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w40, 0.0)
+        w92 = w92 + w91
+        w91 = (w92 < w10) * 1.0
+        w92 = np.where(w91 != 0, w92, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w10, 0.0)
+        w92 = w92 + w91
+        w29 = np.where(w29 != 0, w92, 0.0)
+        w90 = w90 + w29
+        w29 = np.float64(0.08)
+        w92 = w90 - w29
+        w91 = (w30 < w92) * 1.0
+        w10 = np.where(w91 != 0, w30, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w92, 0.0)
+        w10 = w10 + w91
+        w91 = w1 - w17
+        w91 = w91 * w26
+        w92 = np.where(w89 != 0, w1, 0.0)
+        w92 = w1 - w92
+        w91 = w91 * w92
+        w92 = (w0 < w91) * 1.0
+        w93 = arg0[..., 5]
+        w94 = w93 + w53
+        w92 = np.where(w92 != 0, w94, 0.0)
+        w94 = (w50 < w92) * 1.0
+        w95 = np.float64(0.1)
+        w96 = w95 * w49
+        w96 = w96 * w91
+        w96 = np.where(w69 != 0, w96, 0.0)
+        w96 = np.where(w94 != 0, w96, 0.0)
+        w30 = w30 - w96
+        w96 = (w0 < w42) * 1.0
+        w97 = (w0 < w55) * 1.0
+        w98 = (w0 < w11) * 1.0
+        w68 = (w0 < w68) * 1.0
+        w7 = np.where(w7 != 0, w1, 0.0)
+        w68 = np.where(w68 != 0, w7, 0.0)
+        w98 = np.where(w98 != 0, w68, 0.0)
+        w97 = np.where(w97 != 0, w98, 0.0)
+        w96 = np.where(w96 != 0, w97, 0.0)
+        w96 = (w0 < w96) * 1.0
+        w97 = np.float64(1.5e-06)
+        w57 = w57 + w47
+        w98 = w54 + w51
+        w57 = w57 - w98
+        w97 = w97 * w57
+        w57 = np.float64(-0.01)
+        w98 = (w97 < w57) * 1.0
+        w57 = np.where(w98 != 0, w57, 0.0)
         w98 = (w98 == 0) * 1.0
-        w28 = np.float64(0.30000000000000004)
-        w120 = (w91 < w28) * 1.0
-        w13 = np.float64(987.6543209876538)
-        w64 = w13 * w86
-        w61 = np.float64(-185.1851851851851)
-        w64 = w64 + w61
-        w64 = w64 * w91
-        w67 = np.float64(37.037037037037024)
-        w64 = w64 + w67
-        w64 = w64 * w91
-        w64 = w64 * w91
-        w64 = w64 * w91
-        w64 = np.where(w120 != 0, w64, 0.0)
-        w120 = (w120 == 0) * 1.0
-        w68 = np.float64(-246.91358024691345)
-        w143 = w91 - w28
-        w144 = w68 * w143
-        w145 = np.float64(185.1851851851851)
-        w144 = w144 + w145
-        w144 = w144 * w143
-        w146 = np.float64(-37.037037037037024)
-        w144 = w144 + w146
-        w144 = w144 * w143
-        w144 = w144 * w143
-        w144 = w144 * w143
-        w144 = w144 + w81
-        w120 = np.where(w120 != 0, w144, 0.0)
-        w64 = w64 + w120
-        w64 = np.where(w87 != 0, w64, 0.0)
-        w64 = w62 + w64
-        w120 = w15 + w79
-        w144 = w3 - w97
-        w120 = w120 * w144
-        w120 = w64 + w120
-        w144 = w77 - w52
-        w144 = w144 * w97
-        w120 = w120 + w144
-        w120 = w120 - w57
-        w98 = np.where(w98 != 0, w120, 0.0)
-        w20 = w20 + w98
-        w20 = np.where(w34 != 0, w20, 0.0)
-        w34 = (w34 == 0) * 1.0
-        w98 = (w1 < w73) * 1.0
-        w5 = w64 + w5
-        w5 = w5 - w57
-        w5 = np.where(w98 != 0, w5, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w120 = w64 + w77
-        w120 = w120 - w52
-        w120 = w120 - w84
-        w120 = w120 - w57
-        w98 = np.where(w98 != 0, w120, 0.0)
-        w5 = w5 + w98
-        w34 = np.where(w34 != 0, w5, 0.0)
-        w20 = w20 + w34
-        w20 = np.where(w43 != 0, w20, 0.0)
-        w43 = (w43 == 0) * 1.0
-        w43 = np.where(w43 != 0, w64, 0.0)
-        w20 = w20 + w43
-        w43 = (w1 < w48) * 1.0
-        w64 = np.float64(0.03490658503988659)
-        w34 = (w18 < w7) * 1.0
-        w5 = -w18
-        w5 = np.where(w34 != 0, w5, 0.0)
-        w34 = (w34 == 0) * 1.0
-        w34 = np.where(w34 != 0, w18, 0.0)
-        w5 = w5 + w34
-        w5 = (w64 <= w5) * 1.0
-        w34 = np.where(w5 != 0, w3, 0.0)
-        w98 = (w35 < w7) * 1.0
-        w120 = -w35
-        w120 = np.where(w98 != 0, w120, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w98 = np.where(w98 != 0, w35, 0.0)
-        w120 = w120 + w98
-        w64 = (w64 <= w120) * 1.0
-        w120 = np.where(w64 != 0, w3, 0.0)
-        w34 = w34 + w120
-        w5 = np.where(w5 != 0, w3, 0.0)
-        w64 = np.where(w64 != 0, w5, 0.0)
-        w34 = w34 - w64
-        w64 = (w1 < w34) * 1.0
-        w5 = w30 * w35
-        w120 = w33 * w18
-        w5 = w5 + w120
-        w64 = np.where(w64 != 0, w5, 0.0)
-        w5 = w30 * w134
-        w5 = np.where(w99 != 0, w5, 0.0)
-        w120 = w33 * w95
-        w120 = np.where(w90 != 0, w120, 0.0)
-        w5 = w5 + w120
-        w64 = w64 + w5
-        w43 = np.where(w43 != 0, w64, 0.0)
-        w20 = w20 - w43
-        w64 = np.float64(1.0487502603949663)
-        w5 = (w1 < w4) * 1.0
-        w120 = np.float64(0.45975)
-        w98 = np.float64(101.85185185185178)
-        w144 = w98 * w86
-        w147 = np.float64(-38.19444444444442)
-        w144 = w144 + w147
-        w144 = w144 * w91
-        w148 = np.float64(15.277777777777771)
-        w144 = w144 + w148
-        w144 = w144 * w91
-        w144 = w144 * w91
-        w144 = w144 * w91
-        w144 = w120 + w144
-        w149 = np.float64(0.33)
-        w150 = w149 * w86
-        w144 = w144 - w150
-        w144 = np.where(w87 != 0, w144, 0.0)
-        w150 = (w87 == 0) * 1.0
-        w151 = np.float64(0.74025)
-        w152 = np.float64(0.6000000000000001)
-        w153 = w91 - w152
-        w153 = w93 * w153
-        w153 = w151 - w153
-        w150 = np.where(w150 != 0, w153, 0.0)
-        w144 = w144 + w150
-        w150 = w3 - w97
-        w150 = w51 * w150
-        w150 = np.where(w85 != 0, w150, 0.0)
-        w150 = w144 - w150
-        w150 = np.where(w5 != 0, w150, 0.0)
-        w5 = (w5 == 0) * 1.0
-        w5 = np.where(w5 != 0, w144, 0.0)
-        w150 = w150 + w5
-        w150 = w150 - w33
-        w5 = w150 * w150
-        w144 = w20 * w20
-        w5 = w5 + w144
-        w5 = np.sqrt(w5)
-        w144 = (w64 < w5) * 1.0
-        w144 = np.where(w144 != 0, w3, 0.0)
-        w153 = (w1 < w144) * 1.0
-        w5 = w64 / w5
-        w5 = np.where(w153 != 0, w5, 0.0)
-        w153 = (w153 == 0) * 1.0
-        w153 = np.where(w153 != 0, w3, 0.0)
-        w5 = w5 + w153
-        w20 = w20 * w5
-        w153 = -w20
-        w153 = np.arctan2(w7, w153)
-        w154 = np.cos(w153)
-        w20 = w154 * w20
-        w155 = -w20
-        w150 = w150 * w5
-        w5 = np.arctan2(w155, w150)
-        w156 = w150 * w150
-        w157 = w20 * w20
-        w156 = w156 + w157
-        w156 = np.sqrt(w156)
-        w157 = w156 - w32
-        w158 = np.arccos(w157)
-        w159 = w5 - w158
-        w159 = w50 - w159
-        w159 = w37 - w159
-        w160 = np.float64(0.6981317007977318)
-        w159 = w159 - w160
-        w161 = np.cos(w159)
-        w161 = w24 * w161
-        w161 = w21 - w161
-        w161 = np.sqrt(w161)
-        w162 = (w161 < w23) * 1.0
-        w163 = np.where(w162 != 0, w23, 0.0)
-        w162 = (w162 == 0) * 1.0
-        w164 = (w26 < w161) * 1.0
-        w165 = np.where(w164 != 0, w26, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w164 = np.where(w164 != 0, w161, 0.0)
-        w165 = w165 + w164
-        w162 = np.where(w162 != 0, w165, 0.0)
-        w163 = w163 + w162
-        res1[..., 0] = w163
-        w163 = np.float64(3.490658503988659)
-        w5 = w5 + w158
-        w5 = w163 - w5
-        w158 = np.float64(0.3490658503988659)
-        w5 = w5 + w158
-        w162 = np.cos(w5)
-        w162 = w24 * w162
-        w162 = w21 - w162
-        w162 = np.sqrt(w162)
-        w165 = (w162 < w23) * 1.0
-        w164 = np.where(w165 != 0, w23, 0.0)
-        w165 = (w165 == 0) * 1.0
-        w166 = (w26 < w162) * 1.0
-        w167 = np.where(w166 != 0, w26, 0.0)
-        w166 = (w166 == 0) * 1.0
-        w166 = np.where(w166 != 0, w162, 0.0)
-        w167 = w167 + w166
-        w165 = np.where(w165 != 0, w167, 0.0)
-        w164 = w164 + w165
-        res1[..., 1] = w164
-        w153 = w38 - w153
-        w153 = np.cos(w153)
-        w153 = w32 * w153
-        w153 = w39 - w153
-        w153 = np.sqrt(w153)
-        w164 = (w153 < w41) * 1.0
-        w165 = np.where(w164 != 0, w41, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w167 = (w44 < w153) * 1.0
-        w166 = np.where(w167 != 0, w44, 0.0)
-        w167 = (w167 == 0) * 1.0
-        w167 = np.where(w167 != 0, w153, 0.0)
-        w166 = w166 + w167
-        w164 = np.where(w164 != 0, w166, 0.0)
-        w165 = w165 + w164
-        res1[..., 2] = w165
-        w165 = (w1 < w4) * 1.0
-        w164 = (w1 < w106) * 1.0
-        w166 = (w1 < w104) * 1.0
-        w167 = w62 + w54
-        w167 = w167 - w57
-        w167 = np.where(w166 != 0, w167, 0.0)
-        w166 = (w166 == 0) * 1.0
-        w153 = (w113 < w28) * 1.0
-        w168 = w13 * w27
-        w168 = w168 + w61
-        w168 = w168 * w113
-        w168 = w168 + w67
-        w168 = w168 * w113
-        w168 = w168 * w113
-        w168 = w168 * w113
-        w168 = np.where(w153 != 0, w168, 0.0)
-        w153 = (w153 == 0) * 1.0
-        w169 = w113 - w28
-        w170 = w68 * w169
-        w170 = w170 + w145
-        w170 = w170 * w169
-        w170 = w170 + w146
-        w170 = w170 * w169
-        w170 = w170 * w169
-        w170 = w170 * w169
-        w170 = w170 + w81
-        w153 = np.where(w153 != 0, w170, 0.0)
-        w168 = w168 + w153
-        w168 = np.where(w111 != 0, w168, 0.0)
-        w168 = w62 + w168
-        w153 = w105 + w72
-        w170 = w3 - w115
-        w153 = w153 * w170
-        w153 = w168 + w153
-        w170 = w107 - w52
-        w170 = w170 * w115
-        w153 = w153 + w170
-        w153 = w153 - w57
-        w166 = np.where(w166 != 0, w153, 0.0)
-        w167 = w167 + w166
-        w167 = np.where(w164 != 0, w167, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w166 = (w1 < w104) * 1.0
-        w54 = w168 + w54
-        w54 = w54 - w57
-        w54 = np.where(w166 != 0, w54, 0.0)
-        w166 = (w166 == 0) * 1.0
-        w153 = w168 + w107
-        w153 = w153 - w52
-        w153 = w153 - w110
-        w153 = w153 - w57
-        w166 = np.where(w166 != 0, w153, 0.0)
-        w54 = w54 + w166
-        w164 = np.where(w164 != 0, w54, 0.0)
-        w167 = w167 + w164
-        w167 = np.where(w165 != 0, w167, 0.0)
-        w165 = (w165 == 0) * 1.0
-        w165 = np.where(w165 != 0, w168, 0.0)
-        w167 = w167 + w165
-        w165 = (w1 < w48) * 1.0
-        w168 = (w1 < w34) * 1.0
-        w164 = w47 * w35
-        w54 = w33 * w18
-        w164 = w164 + w54
-        w168 = np.where(w168 != 0, w164, 0.0)
-        w164 = w47 * w134
-        w164 = np.where(w99 != 0, w164, 0.0)
-        w54 = w33 * w95
-        w54 = np.where(w90 != 0, w54, 0.0)
-        w164 = w164 + w54
-        w168 = w168 + w164
-        w165 = np.where(w165 != 0, w168, 0.0)
-        w167 = w167 - w165
-        w168 = (w1 < w4) * 1.0
-        w164 = w98 * w27
-        w164 = w164 + w147
-        w164 = w164 * w113
-        w164 = w164 + w148
-        w164 = w164 * w113
-        w164 = w164 * w113
-        w164 = w164 * w113
-        w120 = w120 + w164
-        w164 = w149 * w27
-        w120 = w120 - w164
-        w120 = np.where(w111 != 0, w120, 0.0)
-        w164 = (w111 == 0) * 1.0
-        w54 = w113 - w152
-        w54 = w93 * w54
-        w151 = w151 - w54
-        w164 = np.where(w164 != 0, w151, 0.0)
-        w120 = w120 + w164
-        w164 = w3 - w115
-        w164 = w102 * w164
-        w164 = np.where(w65 != 0, w164, 0.0)
-        w164 = w120 - w164
-        w164 = np.where(w168 != 0, w164, 0.0)
-        w168 = (w168 == 0) * 1.0
-        w168 = np.where(w168 != 0, w120, 0.0)
-        w164 = w164 + w168
-        w164 = w164 - w33
-        w168 = w164 * w164
-        w120 = w167 * w167
-        w168 = w168 + w120
-        w168 = np.sqrt(w168)
-        w120 = (w64 < w168) * 1.0
-        w120 = np.where(w120 != 0, w3, 0.0)
-        w151 = (w1 < w120) * 1.0
-        w168 = w64 / w168
-        w168 = np.where(w151 != 0, w168, 0.0)
-        w151 = (w151 == 0) * 1.0
-        w151 = np.where(w151 != 0, w3, 0.0)
-        w168 = w168 + w151
-        w167 = w167 * w168
-        w151 = -w167
-        w151 = np.arctan2(w7, w151)
-        w54 = np.cos(w151)
-        w167 = w54 * w167
-        w166 = -w167
-        w164 = w164 * w168
-        w168 = np.arctan2(w166, w164)
-        w153 = w164 * w164
-        w170 = w167 * w167
-        w153 = w153 + w170
-        w153 = np.sqrt(w153)
-        w170 = w153 - w32
-        w171 = np.arccos(w170)
-        w172 = w168 - w171
-        w172 = w50 - w172
-        w172 = w37 - w172
-        w172 = w172 - w160
-        w173 = np.cos(w172)
-        w173 = w24 * w173
-        w173 = w21 - w173
-        w173 = np.sqrt(w173)
-        w174 = (w173 < w23) * 1.0
-        w175 = np.where(w174 != 0, w23, 0.0)
-        w174 = (w174 == 0) * 1.0
-        w176 = (w26 < w173) * 1.0
-        w177 = np.where(w176 != 0, w26, 0.0)
-        w176 = (w176 == 0) * 1.0
-        w176 = np.where(w176 != 0, w173, 0.0)
-        w177 = w177 + w176
-        w174 = np.where(w174 != 0, w177, 0.0)
-        w175 = w175 + w174
-        res1[..., 3] = w175
-        w168 = w168 + w171
-        w168 = w163 - w168
-        w168 = w168 + w158
-        w171 = np.cos(w168)
-        w171 = w24 * w171
-        w171 = w21 - w171
-        w171 = np.sqrt(w171)
-        w175 = (w171 < w23) * 1.0
-        w174 = np.where(w175 != 0, w23, 0.0)
-        w175 = (w175 == 0) * 1.0
-        w177 = (w26 < w171) * 1.0
-        w176 = np.where(w177 != 0, w26, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w177 = np.where(w177 != 0, w171, 0.0)
-        w176 = w176 + w177
-        w175 = np.where(w175 != 0, w176, 0.0)
-        w174 = w174 + w175
-        res1[..., 4] = w174
-        w151 = w38 - w151
-        w151 = np.cos(w151)
-        w151 = w32 * w151
-        w151 = w39 - w151
-        w151 = np.sqrt(w151)
-        w174 = (w151 < w41) * 1.0
-        w175 = np.where(w174 != 0, w41, 0.0)
-        w174 = (w174 == 0) * 1.0
-        w176 = (w44 < w151) * 1.0
-        w177 = np.where(w176 != 0, w44, 0.0)
-        w176 = (w176 == 0) * 1.0
-        w176 = np.where(w176 != 0, w151, 0.0)
-        w177 = w177 + w176
-        w174 = np.where(w174 != 0, w177, 0.0)
-        w175 = w175 + w174
-        res1[..., 5] = w175
-        w175 = (w1 < w4) * 1.0
-        w174 = (w1 < w123) * 1.0
-        w177 = (w1 < w121) * 1.0
-        w176 = w62 + w103
-        w176 = w176 - w57
-        w176 = np.where(w177 != 0, w176, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w151 = (w131 < w28) * 1.0
-        w178 = w13 * w129
-        w178 = w178 + w61
-        w178 = w178 * w131
-        w178 = w178 + w67
-        w178 = w178 * w131
-        w178 = w178 * w131
-        w178 = w178 * w131
-        w178 = np.where(w151 != 0, w178, 0.0)
-        w151 = (w151 == 0) * 1.0
-        w179 = w131 - w28
-        w180 = w68 * w179
-        w180 = w180 + w145
-        w180 = w180 * w179
-        w180 = w180 + w146
-        w180 = w180 * w179
-        w180 = w180 * w179
-        w180 = w180 * w179
-        w180 = w180 + w81
-        w151 = np.where(w151 != 0, w180, 0.0)
-        w178 = w178 + w151
-        w178 = np.where(w116 != 0, w178, 0.0)
-        w178 = w62 + w178
-        w151 = w127 + w122
-        w180 = w3 - w133
-        w151 = w151 * w180
-        w151 = w178 + w151
-        w180 = w126 - w52
-        w180 = w180 * w133
-        w151 = w151 + w180
-        w151 = w151 - w57
-        w177 = np.where(w177 != 0, w151, 0.0)
-        w176 = w176 + w177
-        w176 = np.where(w174 != 0, w176, 0.0)
-        w174 = (w174 == 0) * 1.0
-        w177 = (w1 < w121) * 1.0
-        w103 = w178 + w103
-        w103 = w103 - w57
-        w103 = np.where(w177 != 0, w103, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w151 = w178 + w126
-        w151 = w151 - w52
-        w151 = w151 - w56
-        w151 = w151 - w57
-        w177 = np.where(w177 != 0, w151, 0.0)
-        w103 = w103 + w177
-        w174 = np.where(w174 != 0, w103, 0.0)
-        w176 = w176 + w174
-        w176 = np.where(w175 != 0, w176, 0.0)
-        w175 = (w175 == 0) * 1.0
-        w175 = np.where(w175 != 0, w178, 0.0)
-        w176 = w176 + w175
-        w175 = (w1 < w48) * 1.0
-        w178 = (w1 < w34) * 1.0
-        w174 = w30 * w35
-        w103 = w58 * w18
-        w174 = w174 + w103
-        w178 = np.where(w178 != 0, w174, 0.0)
-        w30 = w30 * w134
-        w30 = np.where(w99 != 0, w30, 0.0)
-        w174 = w58 * w95
-        w174 = np.where(w90 != 0, w174, 0.0)
-        w30 = w30 + w174
-        w178 = w178 + w30
-        w175 = np.where(w175 != 0, w178, 0.0)
-        w176 = w176 - w175
-        w178 = (w1 < w4) * 1.0
-        w30 = np.float64(-0.74025)
-        w174 = w98 * w129
-        w174 = w174 + w147
-        w174 = w174 * w131
-        w174 = w174 + w148
-        w174 = w174 * w131
-        w174 = w174 * w131
-        w174 = w174 * w131
-        w174 = w30 + w174
-        w103 = w149 * w129
-        w174 = w174 - w103
-        w174 = np.where(w116 != 0, w174, 0.0)
-        w103 = (w116 == 0) * 1.0
-        w177 = np.float64(-0.45975)
-        w151 = w131 - w152
-        w151 = w93 * w151
-        w151 = w177 - w151
-        w103 = np.where(w103 != 0, w151, 0.0)
-        w174 = w174 + w103
-        w103 = w3 - w133
-        w103 = w119 * w103
-        w103 = np.where(w45 != 0, w103, 0.0)
-        w103 = w174 - w103
-        w103 = np.where(w178 != 0, w103, 0.0)
-        w178 = (w178 == 0) * 1.0
-        w178 = np.where(w178 != 0, w174, 0.0)
-        w103 = w103 + w178
-        w103 = w103 - w58
-        w178 = w103 * w103
-        w174 = w176 * w176
-        w178 = w178 + w174
-        w178 = np.sqrt(w178)
-        w174 = (w64 < w178) * 1.0
-        w174 = np.where(w174 != 0, w3, 0.0)
-        w151 = (w1 < w174) * 1.0
-        w178 = w64 / w178
-        w178 = np.where(w151 != 0, w178, 0.0)
-        w151 = (w151 == 0) * 1.0
-        w151 = np.where(w151 != 0, w3, 0.0)
-        w178 = w178 + w151
-        w176 = w176 * w178
-        w151 = -w176
-        w151 = np.arctan2(w7, w151)
-        w180 = np.cos(w151)
-        w176 = w180 * w176
-        w181 = -w176
-        w103 = w103 * w178
-        w178 = np.arctan2(w181, w103)
-        w182 = w103 * w103
-        w183 = w176 * w176
-        w182 = w182 + w183
-        w182 = np.sqrt(w182)
-        w183 = w182 - w32
-        w184 = np.arccos(w183)
-        w185 = w178 - w184
-        w185 = w50 - w185
-        w185 = w37 - w185
-        w185 = w185 - w160
-        w186 = np.cos(w185)
-        w186 = w24 * w186
-        w186 = w21 - w186
-        w186 = np.sqrt(w186)
-        w187 = (w186 < w23) * 1.0
-        w188 = np.where(w187 != 0, w23, 0.0)
-        w187 = (w187 == 0) * 1.0
-        w189 = (w26 < w186) * 1.0
-        w190 = np.where(w189 != 0, w26, 0.0)
-        w189 = (w189 == 0) * 1.0
-        w189 = np.where(w189 != 0, w186, 0.0)
-        w190 = w190 + w189
-        w187 = np.where(w187 != 0, w190, 0.0)
-        w188 = w188 + w187
-        res1[..., 6] = w188
-        w178 = w178 + w184
-        w178 = w163 - w178
-        w178 = w178 + w158
-        w184 = np.cos(w178)
-        w184 = w24 * w184
-        w184 = w21 - w184
-        w184 = np.sqrt(w184)
-        w188 = (w184 < w23) * 1.0
-        w187 = np.where(w188 != 0, w23, 0.0)
-        w188 = (w188 == 0) * 1.0
-        w190 = (w26 < w184) * 1.0
-        w189 = np.where(w190 != 0, w26, 0.0)
-        w190 = (w190 == 0) * 1.0
-        w190 = np.where(w190 != 0, w184, 0.0)
-        w189 = w189 + w190
-        w188 = np.where(w188 != 0, w189, 0.0)
-        w187 = w187 + w188
-        res1[..., 7] = w187
-        w151 = w38 - w151
-        w151 = np.cos(w151)
-        w151 = w32 * w151
-        w151 = w39 - w151
-        w151 = np.sqrt(w151)
-        w187 = (w151 < w41) * 1.0
-        w188 = np.where(w187 != 0, w41, 0.0)
-        w187 = (w187 == 0) * 1.0
-        w189 = (w44 < w151) * 1.0
-        w190 = np.where(w189 != 0, w44, 0.0)
-        w189 = (w189 == 0) * 1.0
-        w189 = np.where(w189 != 0, w151, 0.0)
-        w190 = w190 + w189
-        w187 = np.where(w187 != 0, w190, 0.0)
-        w188 = w188 + w187
-        res1[..., 8] = w188
-        w188 = (w1 < w4) * 1.0
-        w187 = (w1 < w140) * 1.0
-        w190 = (w1 < w139) * 1.0
-        w189 = w62 + w36
-        w189 = w189 - w57
-        w189 = np.where(w190 != 0, w189, 0.0)
-        w190 = (w190 == 0) * 1.0
-        w151 = (w60 < w28) * 1.0
-        w13 = w13 * w141
-        w13 = w13 + w61
-        w13 = w13 * w60
-        w13 = w13 + w67
-        w13 = w13 * w60
-        w13 = w13 * w60
-        w13 = w13 * w60
-        w13 = np.where(w151 != 0, w13, 0.0)
-        w151 = (w151 == 0) * 1.0
-        w67 = w60 - w28
-        w68 = w68 * w67
-        w68 = w68 + w145
-        w68 = w68 * w67
-        w68 = w68 + w146
-        w68 = w68 * w67
-        w68 = w68 * w67
-        w68 = w68 * w67
-        w68 = w68 + w81
-        w151 = np.where(w151 != 0, w68, 0.0)
-        w13 = w13 + w151
-        w13 = np.where(w71 != 0, w13, 0.0)
-        w62 = w62 + w13
-        w13 = w25 + w124
-        w151 = w3 - w96
-        w13 = w13 * w151
-        w13 = w62 + w13
-        w151 = w76 - w52
-        w151 = w151 * w96
-        w13 = w13 + w151
-        w13 = w13 - w57
-        w190 = np.where(w190 != 0, w13, 0.0)
-        w189 = w189 + w190
-        w189 = np.where(w187 != 0, w189, 0.0)
-        w187 = (w187 == 0) * 1.0
-        w190 = (w1 < w139) * 1.0
-        w36 = w62 + w36
-        w36 = w36 - w57
-        w36 = np.where(w190 != 0, w36, 0.0)
-        w190 = (w190 == 0) * 1.0
-        w13 = w62 + w76
-        w13 = w13 - w52
-        w13 = w13 - w49
-        w13 = w13 - w57
-        w190 = np.where(w190 != 0, w13, 0.0)
-        w36 = w36 + w190
-        w187 = np.where(w187 != 0, w36, 0.0)
-        w189 = w189 + w187
-        w189 = np.where(w188 != 0, w189, 0.0)
-        w188 = (w188 == 0) * 1.0
-        w188 = np.where(w188 != 0, w62, 0.0)
-        w189 = w189 + w188
-        w48 = (w1 < w48) * 1.0
-        w188 = (w1 < w34) * 1.0
-        w35 = w47 * w35
-        w18 = w58 * w18
-        w35 = w35 + w18
-        w188 = np.where(w188 != 0, w35, 0.0)
-        w47 = w47 * w134
-        w99 = np.where(w99 != 0, w47, 0.0)
-        w95 = w58 * w95
-        w90 = np.where(w90 != 0, w95, 0.0)
-        w99 = w99 + w90
-        w188 = w188 + w99
-        w48 = np.where(w48 != 0, w188, 0.0)
-        w189 = w189 - w48
-        w188 = (w1 < w4) * 1.0
-        w98 = w98 * w141
-        w98 = w98 + w147
-        w98 = w98 * w60
-        w98 = w98 + w148
-        w98 = w98 * w60
-        w98 = w98 * w60
-        w98 = w98 * w60
+        w68 = np.float64(0.01)
+        w7 = (w68 < w97) * 1.0
+        w99 = np.where(w7 != 0, w68, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w7 = np.where(w7 != 0, w97, 0.0)
+        w99 = w99 + w7
+        w98 = np.where(w98 != 0, w99, 0.0)
+        w57 = w57 + w98
+        w98 = w57 * w49
+        w98 = np.where(w96 != 0, w98, 0.0)
+        w98 = np.where(w69 != 0, w98, 0.0)
         w30 = w30 + w98
-        w149 = w149 * w141
-        w30 = w30 - w149
-        w30 = np.where(w71 != 0, w30, 0.0)
-        w149 = (w71 == 0) * 1.0
-        w98 = w60 - w152
-        w93 = w93 * w98
-        w177 = w177 - w93
-        w149 = np.where(w149 != 0, w177, 0.0)
-        w30 = w30 + w149
-        w149 = w3 - w96
-        w149 = w137 * w149
-        w149 = np.where(w19 != 0, w149, 0.0)
-        w149 = w30 - w149
-        w149 = np.where(w188 != 0, w149, 0.0)
-        w188 = (w188 == 0) * 1.0
-        w188 = np.where(w188 != 0, w30, 0.0)
-        w149 = w149 + w188
-        w149 = w149 - w58
-        w58 = w149 * w149
-        w188 = w189 * w189
-        w58 = w58 + w188
-        w58 = np.sqrt(w58)
-        w188 = (w64 < w58) * 1.0
-        w188 = np.where(w188 != 0, w3, 0.0)
-        w30 = (w1 < w188) * 1.0
-        w64 = w64 / w58
-        w64 = np.where(w30 != 0, w64, 0.0)
-        w30 = (w30 == 0) * 1.0
-        w30 = np.where(w30 != 0, w3, 0.0)
-        w64 = w64 + w30
-        w189 = w189 * w64
-        w30 = -w189
-        w30 = np.arctan2(w7, w30)
-        w58 = np.cos(w30)
-        w189 = w58 * w189
-        w177 = -w189
-        w149 = w149 * w64
-        w64 = np.arctan2(w177, w149)
-        w93 = w149 * w149
-        w98 = w189 * w189
+        w98 = (w10 < w30) * 1.0
+        w30 = np.where(w98 != 0, w30, 0.0)
+        w98 = (w98 == 0) * 1.0
+        w98 = np.where(w98 != 0, w10, 0.0)
+        w30 = w30 + w98
+        w8 = np.where(w8 != 0, w30, 0.0)
+        w71 = np.where(w71 != 0, w8, 0.0)
+        w21 = w21 + w71
+        res0[..., 2] = w21
+        w21 = (w0 < w67) * 1.0
+        w71 = arg0[..., 3]
+        w8 = np.where(w21 != 0, w71, 0.0)
+        w21 = (w21 == 0) * 1.0
+        w98 = (w0 < w6) * 1.0
+        w10 = (w0 < w20) * 1.0
+        w99 = np.where(w10 != 0, w70, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w71, 0.0)
+        w99 = w99 + w10
+        w98 = np.where(w98 != 0, w99, 0.0)
+        w21 = np.where(w21 != 0, w98, 0.0)
+        w8 = w8 + w21
+        res0[..., 3] = w8
+        w8 = (w0 < w67) * 1.0
+        w21 = arg0[..., 4]
+        w98 = np.where(w8 != 0, w21, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w10 = (w0 < w6) * 1.0
+        w71 = w1 - w17
+        w7 = w1 - w26
+        w71 = w71 * w7
+        w71 = (w0 < w71) * 1.0
+        w7 = w50 * w49
+        w7 = np.where(w69 != 0, w7, 0.0)
+        w21 = w21 + w7
+        w7 = (w21 < w29) * 1.0
+        w21 = np.where(w7 != 0, w21, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w7 = np.where(w7 != 0, w29, 0.0)
+        w21 = w21 + w7
+        w71 = np.where(w71 != 0, w21, 0.0)
+        w10 = np.where(w10 != 0, w71, 0.0)
+        w8 = np.where(w8 != 0, w10, 0.0)
+        w98 = w98 + w8
+        res0[..., 4] = w98
+        w98 = (w0 < w67) * 1.0
+        w93 = np.where(w98 != 0, w93, 0.0)
+        w98 = (w98 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w8 = np.where(w8 != 0, w92, 0.0)
+        w98 = np.where(w98 != 0, w8, 0.0)
         w93 = w93 + w98
-        w93 = np.sqrt(w93)
-        w98 = w93 - w32
-        w148 = np.arccos(w98)
-        w147 = w64 - w148
-        w50 = w50 - w147
-        w37 = w37 - w50
-        w37 = w37 - w160
-        w160 = np.cos(w37)
-        w160 = w24 * w160
-        w160 = w21 - w160
-        w160 = np.sqrt(w160)
-        w50 = (w160 < w23) * 1.0
-        w147 = np.where(w50 != 0, w23, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w99 = (w26 < w160) * 1.0
-        w90 = np.where(w99 != 0, w26, 0.0)
-        w99 = (w99 == 0) * 1.0
-        w99 = np.where(w99 != 0, w160, 0.0)
-        w90 = w90 + w99
-        w50 = np.where(w50 != 0, w90, 0.0)
-        w147 = w147 + w50
-        res1[..., 9] = w147
-        w64 = w64 + w148
-        w163 = w163 - w64
-        w163 = w163 + w158
-        w158 = np.cos(w163)
-        w158 = w24 * w158
-        w21 = w21 - w158
-        w21 = np.sqrt(w21)
-        w158 = (w21 < w23) * 1.0
-        w64 = np.where(w158 != 0, w23, 0.0)
-        w158 = (w158 == 0) * 1.0
-        w148 = (w26 < w21) * 1.0
-        w147 = np.where(w148 != 0, w26, 0.0)
-        w148 = (w148 == 0) * 1.0
-        w148 = np.where(w148 != 0, w21, 0.0)
-        w147 = w147 + w148
-        w158 = np.where(w158 != 0, w147, 0.0)
-        w64 = w64 + w158
-        res1[..., 10] = w64
-        w38 = w38 - w30
-        w38 = np.cos(w38)
-        w32 = w32 * w38
-        w39 = w39 - w32
-        w39 = np.sqrt(w39)
-        w32 = (w39 < w41) * 1.0
-        w41 = np.where(w32 != 0, w41, 0.0)
-        w32 = (w32 == 0) * 1.0
-        w38 = (w44 < w39) * 1.0
-        w44 = np.where(w38 != 0, w44, 0.0)
-        w38 = (w38 == 0) * 1.0
-        w38 = np.where(w38 != 0, w39, 0.0)
-        w44 = w44 + w38
-        w32 = np.where(w32 != 0, w44, 0.0)
-        w41 = w41 + w32
-        res1[..., 11] = w41
-        w41 = (w161 < w23) * 1.0
-        w32 = np.where(w41 != 0, w3, 0.0)
-        w44 = (w26 < w161) * 1.0
-        w38 = np.where(w44 != 0, w3, 0.0)
-        w32 = w32 + w38
-        w41 = np.where(w41 != 0, w3, 0.0)
-        w44 = np.where(w44 != 0, w41, 0.0)
-        w32 = w32 - w44
-        w32 = (w1 < w32) * 1.0
-        w32 = (w32 == 0) * 1.0
-        w159 = np.sin(w159)
-        w44 = (w1 < w144) * 1.0
-        w44 = (w44 == 0) * 1.0
-        w41 = (w1 < w4) * 1.0
-        w59 = (w1 < w59) * 1.0
-        w38 = (w1 < w73) * 1.0
-        w82 = np.where(w82 != 0, w14, 0.0)
-        w14 = (w1 < w4) * 1.0
-        w39 = np.float64(1e-09)
-        w30 = w46 - w53
-        w64 = (w30 < w7) * 1.0
-        w158 = -w30
-        w158 = np.where(w64 != 0, w158, 0.0)
-        w64 = (w64 == 0) * 1.0
-        w64 = np.where(w64 != 0, w30, 0.0)
-        w158 = w158 + w64
-        w39 = (w39 < w158) * 1.0
-        w39 = np.where(w39 != 0, w3, 0.0)
-        w39 = (w1 < w39) * 1.0
-        w46 = w46 - w53
-        w39 = np.where(w39 != 0, w46, 0.0)
-        w14 = np.where(w14 != 0, w39, 0.0)
-        w39 = w82 - w14
-        w39 = np.where(w38 != 0, w39, 0.0)
-        w38 = (w38 == 0) * 1.0
-        w46 = (w91 < w28) * 1.0
-        w53 = np.float64(4938.271604938269)
-        w86 = w53 * w86
-        w158 = np.float64(-740.7407407407404)
-        w86 = w86 + w158
-        w86 = w86 * w91
-        w64 = np.float64(111.11111111111107)
-        w86 = w86 + w64
-        w86 = w86 * w91
-        w86 = w86 * w91
-        w86 = np.where(w46 != 0, w86, 0.0)
-        w46 = (w46 == 0) * 1.0
-        w91 = np.float64(-1234.5679012345672)
-        w30 = w91 * w143
-        w147 = np.float64(740.7407407407404)
-        w30 = w30 + w147
-        w30 = w30 * w143
-        w148 = np.float64(-111.11111111111107)
-        w30 = w30 + w148
-        w30 = w30 * w143
-        w30 = w30 * w143
-        w46 = np.where(w46 != 0, w30, 0.0)
-        w86 = w86 + w46
-        w86 = w86 * w0
-        w87 = np.where(w87 != 0, w86, 0.0)
-        w87 = np.where(w16 != 0, w87, 0.0)
-        w15 = w15 + w79
-        w15 = w15 - w77
-        w15 = w15 + w52
-        w77 = np.float64(30.0)
-        w79 = w77 * w66
-        w86 = np.float64(-60.0)
-        w79 = w79 + w86
-        w79 = w79 * w66
-        w79 = w79 + w77
-        w79 = w79 * w66
-        w79 = w79 * w66
-        w79 = w79 * w0
-        w79 = np.where(w16 != 0, w79, 0.0)
-        w79 = w79 / w152
-        w15 = w15 * w79
-        w15 = w87 - w15
-        w66 = w33 * w70
-        w97 = w3 - w97
-        w66 = w66 * w97
-        w66 = np.where(w31 != 0, w66, 0.0)
-        w66 = np.where(w2 != 0, w66, 0.0)
-        w66 = np.where(w69 != 0, w66, 0.0)
-        w15 = w15 + w66
-        w15 = w15 - w14
-        w38 = np.where(w38 != 0, w15, 0.0)
-        w39 = w39 + w38
-        w39 = np.where(w59 != 0, w39, 0.0)
-        w59 = (w59 == 0) * 1.0
-        w73 = (w1 < w73) * 1.0
-        w78 = w81 * w78
-        w80 = np.where(w80 != 0, w78, 0.0)
-        w80 = w87 - w80
-        w80 = w80 - w14
-        w80 = w80 + w82
-        w80 = np.where(w73 != 0, w80, 0.0)
-        w73 = (w73 == 0) * 1.0
-        w84 = (w84 < w75) * 1.0
-        w84 = np.where(w84 != 0, w3, 0.0)
-        w84 = (w1 < w84) * 1.0
-        w84 = np.where(w84 != 0, w11, 0.0)
-        w84 = w87 - w84
-        w84 = w84 - w14
-        w73 = np.where(w73 != 0, w84, 0.0)
-        w80 = w80 + w73
-        w59 = np.where(w59 != 0, w80, 0.0)
-        w39 = w39 + w59
-        w39 = np.where(w41 != 0, w39, 0.0)
-        w41 = (w41 == 0) * 1.0
-        w41 = np.where(w41 != 0, w87, 0.0)
-        w39 = w39 + w41
-        w154 = w154 * w39
-        w39 = w150 * w154
-        w39 = -w39
-        w39 = np.where(w44 != 0, w39, 0.0)
-        w144 = (w1 < w144) * 1.0
-        w144 = (w144 == 0) * 1.0
-        w41 = (w1 < w4) * 1.0
-        w89 = np.where(w16 != 0, w89, 0.0)
-        w70 = w70 * w94
-        w70 = np.where(w31 != 0, w70, 0.0)
-        w2 = np.where(w2 != 0, w70, 0.0)
-        w69 = np.where(w69 != 0, w2, 0.0)
-        w69 = np.where(w16 != 0, w69, 0.0)
-        w69 = w89 - w69
-        w51 = w51 * w79
-        w85 = np.where(w85 != 0, w51, 0.0)
-        w69 = w69 + w85
-        w69 = np.where(w41 != 0, w69, 0.0)
-        w41 = (w41 == 0) * 1.0
-        w41 = np.where(w41 != 0, w89, 0.0)
-        w69 = w69 + w41
-        w41 = w20 * w69
-        w41 = -w41
-        w41 = np.where(w144 != 0, w41, 0.0)
-        w39 = w39 - w41
-        w20 = w20 * w20
-        w41 = w150 * w150
-        w20 = w20 + w41
-        w39 = w39 / w20
-        w150 = 2.0 * w150
-        w150 = w150 * w69
-        w144 = np.where(w144 != 0, w150, 0.0)
-        w155 = 2.0 * w155
-        w155 = w155 * w154
-        w155 = -w155
-        w44 = np.where(w44 != 0, w155, 0.0)
-        w144 = w144 + w44
-        w156 = 2.0 * w156
-        w144 = w144 / w156
-        w157 = w157 * w157
-        w157 = w3 - w157
-        w157 = np.sqrt(w157)
-        w144 = w144 / w157
-        w157 = w39 + w144
-        w159 = w159 * w157
-        w159 = w24 * w159
-        w161 = 2.0 * w161
-        w159 = w159 / w161
-        w32 = np.where(w32 != 0, w159, 0.0)
-        res1[..., 12] = w32
-        w32 = (w162 < w23) * 1.0
-        w159 = np.where(w32 != 0, w3, 0.0)
-        w161 = (w26 < w162) * 1.0
-        w157 = np.where(w161 != 0, w3, 0.0)
-        w159 = w159 + w157
-        w32 = np.where(w32 != 0, w3, 0.0)
-        w161 = np.where(w161 != 0, w32, 0.0)
-        w159 = w159 - w161
-        w159 = (w1 < w159) * 1.0
-        w159 = (w159 == 0) * 1.0
-        w5 = np.sin(w5)
-        w39 = w39 - w144
-        w5 = w5 * w39
-        w5 = w24 * w5
-        w162 = 2.0 * w162
-        w5 = w5 / w162
-        w5 = -w5
-        w159 = np.where(w159 != 0, w5, 0.0)
-        res1[..., 13] = w159
-        res1[..., 14] = w7
-        w159 = (w173 < w23) * 1.0
-        w5 = np.where(w159 != 0, w3, 0.0)
-        w162 = (w26 < w173) * 1.0
-        w39 = np.where(w162 != 0, w3, 0.0)
-        w5 = w5 + w39
-        w159 = np.where(w159 != 0, w3, 0.0)
-        w162 = np.where(w162 != 0, w159, 0.0)
-        w5 = w5 - w162
-        w5 = (w1 < w5) * 1.0
-        w5 = (w5 == 0) * 1.0
-        w172 = np.sin(w172)
-        w162 = (w1 < w120) * 1.0
-        w162 = (w162 == 0) * 1.0
-        w159 = (w1 < w4) * 1.0
-        w106 = (w1 < w106) * 1.0
-        w39 = (w1 < w104) * 1.0
-        w144 = w14 + w82
-        w144 = -w144
-        w144 = np.where(w39 != 0, w144, 0.0)
-        w39 = (w39 == 0) * 1.0
-        w161 = (w113 < w28) * 1.0
-        w27 = w53 * w27
-        w27 = w27 + w158
-        w27 = w27 * w113
-        w27 = w27 + w64
-        w27 = w27 * w113
-        w27 = w27 * w113
-        w27 = np.where(w161 != 0, w27, 0.0)
-        w161 = (w161 == 0) * 1.0
-        w113 = w91 * w169
-        w113 = w113 + w147
-        w113 = w113 * w169
-        w113 = w113 + w148
-        w113 = w113 * w169
-        w113 = w113 * w169
-        w161 = np.where(w161 != 0, w113, 0.0)
-        w27 = w27 + w161
-        w27 = w27 * w0
-        w111 = np.where(w111 != 0, w27, 0.0)
-        w111 = np.where(w16 != 0, w111, 0.0)
-        w105 = w105 + w72
-        w105 = w105 - w107
-        w105 = w105 + w52
-        w107 = w77 * w108
-        w107 = w107 + w86
-        w107 = w107 * w108
-        w107 = w107 + w77
-        w107 = w107 * w108
-        w107 = w107 * w108
-        w107 = w107 * w0
-        w107 = np.where(w16 != 0, w107, 0.0)
-        w107 = w107 / w152
-        w105 = w105 * w107
-        w105 = w111 - w105
-        w108 = w33 * w83
-        w115 = w3 - w115
-        w108 = w108 * w115
-        w108 = np.where(w101 != 0, w108, 0.0)
-        w108 = np.where(w22 != 0, w108, 0.0)
-        w108 = np.where(w12 != 0, w108, 0.0)
-        w105 = w105 + w108
-        w105 = w105 - w14
-        w39 = np.where(w39 != 0, w105, 0.0)
-        w144 = w144 + w39
-        w144 = np.where(w106 != 0, w144, 0.0)
-        w106 = (w106 == 0) * 1.0
-        w104 = (w1 < w104) * 1.0
-        w109 = w81 * w109
-        w100 = np.where(w100 != 0, w109, 0.0)
-        w100 = w111 - w100
-        w100 = w100 - w14
-        w100 = w100 - w82
-        w100 = np.where(w104 != 0, w100, 0.0)
-        w104 = (w104 == 0) * 1.0
-        w110 = (w110 < w75) * 1.0
-        w110 = np.where(w110 != 0, w3, 0.0)
-        w110 = (w1 < w110) * 1.0
-        w110 = np.where(w110 != 0, w11, 0.0)
-        w110 = w111 - w110
-        w110 = w110 - w14
-        w104 = np.where(w104 != 0, w110, 0.0)
-        w100 = w100 + w104
-        w106 = np.where(w106 != 0, w100, 0.0)
-        w144 = w144 + w106
-        w144 = np.where(w159 != 0, w144, 0.0)
-        w159 = (w159 == 0) * 1.0
-        w159 = np.where(w159 != 0, w111, 0.0)
-        w144 = w144 + w159
-        w54 = w54 * w144
-        w144 = w164 * w54
-        w144 = -w144
-        w144 = np.where(w162 != 0, w144, 0.0)
-        w120 = (w1 < w120) * 1.0
+        res0[..., 5] = w93
+        w93 = (w0 < w67) * 1.0
+        w98 = arg0[..., 6]
+        w8 = np.where(w93 != 0, w98, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w92 = (w0 < w6) * 1.0
+        w10 = (w0 < w17) * 1.0
+        w21 = (w0 < w20) * 1.0
+        w21 = (w21 == 0) * 1.0
+        w21 = np.where(w21 != 0, w98, 0.0)
+        w98 = (w95 <= w13) * 1.0
+        w7 = w80 * w49
+        w16 = w1 - w16
+        w7 = w7 * w16
+        w7 = np.where(w69 != 0, w7, 0.0)
+        w7 = np.where(w23 != 0, w7, 0.0)
+        w7 = np.where(w98 != 0, w7, 0.0)
+        w7 = np.where(w89 != 0, w7, 0.0)
+        w21 = w21 + w7
+        w10 = np.where(w10 != 0, w21, 0.0)
+        w92 = np.where(w92 != 0, w10, 0.0)
+        w93 = np.where(w93 != 0, w92, 0.0)
+        w8 = w8 + w93
+        res0[..., 6] = w8
+        w8 = (w0 < w67) * 1.0
+        w93 = arg0[..., 7]
+        w92 = np.where(w8 != 0, w93, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w21 = (w0 < w6) * 1.0
+        w7 = (w0 < w17) * 1.0
+        w20 = (w0 < w20) * 1.0
+        w20 = (w20 == 0) * 1.0
+        w20 = np.where(w20 != 0, w93, 0.0)
+        w93 = w16 * w49
+        w97 = w72 / w56
+        w100 = np.floor(w97)
+        w97 = w97 - w100
+        w100 = (w97 < w45) * 1.0
+        w101 = np.float64(509.2592592592589)
+        w102 = w101 * w97
+        w103 = np.float64(-152.7777777777777)
+        w102 = w102 + w103
+        w104 = w56 * w97
+        w102 = w102 * w104
+        w105 = np.float64(45.833333333333314)
+        w102 = w102 + w105
+        w102 = w102 * w104
+        w102 = w102 * w104
+        w106 = np.float64(0.0825)
+        w102 = w102 - w106
+        w102 = np.where(w100 != 0, w102, 0.0)
+        w107 = (w100 == 0) * 1.0
+        w108 = np.float64(-0.0825)
+        w107 = np.where(w107 != 0, w108, 0.0)
+        w102 = w102 + w107
+        w102 = w102 * w77
+        w107 = w106 * w77
+        w107 = w102 + w107
+        w93 = w93 * w107
+        w93 = np.where(w23 != 0, w93, 0.0)
+        w93 = np.where(w98 != 0, w93, 0.0)
+        w93 = np.where(w89 != 0, w93, 0.0)
+        w93 = np.where(w69 != 0, w93, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w109 = np.float64(6.0)
+        w110 = w109 * w13
+        w111 = np.float64(-15.0)
+        w110 = w110 + w111
+        w110 = w110 * w13
+        w112 = np.float64(10.0)
+        w110 = w110 + w112
+        w110 = w110 * w13
+        w110 = w110 * w13
+        w110 = w110 * w13
+        w113 = w1 - w110
+        w114 = (w79 < w113) * 1.0
+        w113 = np.where(w114 != 0, w113, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w114 = np.where(w114 != 0, w79, 0.0)
+        w113 = w113 + w114
+        w93 = w93 / w113
+        w20 = w20 + w93
+        w93 = np.where(w7 != 0, w20, 0.0)
+        w21 = np.where(w21 != 0, w93, 0.0)
+        w8 = np.where(w8 != 0, w21, 0.0)
+        w92 = w92 + w8
+        res0[..., 7] = w92
+        w92 = (w0 < w67) * 1.0
+        w85 = np.where(w92 != 0, w85, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w92 = np.where(w92 != 0, w17, 0.0)
+        w85 = w85 + w92
+        res0[..., 8] = w85
+        w85 = (w0 < w67) * 1.0
+        w92 = np.where(w85 != 0, w11, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w21 = w72 / w56
+        w21 = w21 - w0
+        w93 = np.floor(w21)
+        w21 = w21 - w93
+        w93 = (w21 < w45) * 1.0
+        w113 = np.where(w93 != 0, w1, 0.0)
+        w113 = (w0 < w113) * 1.0
+        w114 = arg0[..., 16]
+        w115 = (w0 < w114) * 1.0
+        w115 = np.where(w115 != 0, w1, 0.0)
+        w115 = w1 - w115
+        w115 = np.where(w113 != 0, w115, 0.0)
+        w116 = (w0 < w115) * 1.0
+        w116 = (w116 == 0) * 1.0
+        w11 = (w0 < w11) * 1.0
+        w117 = np.where(w11 != 0, w1, 0.0)
+        w117 = np.where(w116 != 0, w117, 0.0)
+        w54 = (w46 < w54) * 1.0
+        w118 = w1 - w117
+        w119 = np.where(w113 != 0, w1, 0.0)
+        w120 = w1 - w119
+        w121 = w21 / w45
+        w121 = np.where(w93 != 0, w121, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w21 = w21 - w45
+        w21 = w21 / w18
+        w93 = np.where(w93 != 0, w21, 0.0)
+        w121 = w121 + w93
+        w93 = (w0 <= w121) * 1.0
+        w21 = np.where(w93 != 0, w1, 0.0)
+        w21 = w120 + w21
+        w93 = np.where(w93 != 0, w120, 0.0)
+        w21 = w21 - w93
+        w118 = w118 * w21
+        w93 = np.where(w54 != 0, w118, 0.0)
+        w117 = w117 + w93
+        w11 = np.where(w11 != 0, w118, 0.0)
+        w116 = np.where(w116 != 0, w11, 0.0)
+        w116 = np.where(w54 != 0, w116, 0.0)
+        w117 = w117 - w116
+        w116 = np.where(w8 != 0, w117, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w11 = w1 - w119
+        w8 = np.where(w8 != 0, w11, 0.0)
+        w116 = w116 + w8
+        w85 = np.where(w85 != 0, w116, 0.0)
+        w92 = w92 + w85
+        res0[..., 9] = w92
+        w92 = (w0 < w67) * 1.0
+        w85 = np.where(w92 != 0, w12, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w93 = (w0 < w93) * 1.0
+        w8 = w52 * w82
+        w11 = (w31 < w32) * 1.0
+        w118 = np.where(w11 != 0, w32, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w120 = (w87 < w31) * 1.0
+        w122 = np.where(w120 != 0, w87, 0.0)
         w120 = (w120 == 0) * 1.0
-        w159 = (w1 < w4) * 1.0
-        w112 = np.where(w16 != 0, w112, 0.0)
-        w83 = w83 * w114
-        w83 = np.where(w101 != 0, w83, 0.0)
-        w22 = np.where(w22 != 0, w83, 0.0)
-        w12 = np.where(w12 != 0, w22, 0.0)
-        w12 = np.where(w16 != 0, w12, 0.0)
-        w12 = w112 - w12
-        w102 = w102 * w107
-        w65 = np.where(w65 != 0, w102, 0.0)
-        w12 = w12 + w65
-        w12 = np.where(w159 != 0, w12, 0.0)
-        w159 = (w159 == 0) * 1.0
-        w159 = np.where(w159 != 0, w112, 0.0)
-        w12 = w12 + w159
-        w159 = w167 * w12
-        w159 = -w159
-        w159 = np.where(w120 != 0, w159, 0.0)
-        w144 = w144 - w159
-        w167 = w167 * w167
-        w159 = w164 * w164
-        w167 = w167 + w159
-        w144 = w144 / w167
-        w164 = 2.0 * w164
-        w164 = w164 * w12
-        w120 = np.where(w120 != 0, w164, 0.0)
-        w166 = 2.0 * w166
-        w166 = w166 * w54
-        w166 = -w166
-        w162 = np.where(w162 != 0, w166, 0.0)
-        w120 = w120 + w162
-        w153 = 2.0 * w153
-        w120 = w120 / w153
-        w170 = w170 * w170
-        w170 = w3 - w170
-        w170 = np.sqrt(w170)
-        w120 = w120 / w170
-        w170 = w144 + w120
-        w172 = w172 * w170
-        w172 = w24 * w172
-        w173 = 2.0 * w173
-        w172 = w172 / w173
-        w5 = np.where(w5 != 0, w172, 0.0)
-        res1[..., 15] = w5
-        w5 = (w171 < w23) * 1.0
-        w172 = np.where(w5 != 0, w3, 0.0)
-        w173 = (w26 < w171) * 1.0
-        w170 = np.where(w173 != 0, w3, 0.0)
-        w172 = w172 + w170
-        w5 = np.where(w5 != 0, w3, 0.0)
-        w173 = np.where(w173 != 0, w5, 0.0)
-        w172 = w172 - w173
-        w172 = (w1 < w172) * 1.0
-        w172 = (w172 == 0) * 1.0
-        w168 = np.sin(w168)
-        w144 = w144 - w120
-        w168 = w168 * w144
-        w168 = w24 * w168
-        w171 = 2.0 * w171
-        w168 = w168 / w171
-        w168 = -w168
-        w172 = np.where(w172 != 0, w168, 0.0)
-        res1[..., 16] = w172
-        res1[..., 17] = w7
-        w172 = (w186 < w23) * 1.0
-        w168 = np.where(w172 != 0, w3, 0.0)
-        w171 = (w26 < w186) * 1.0
-        w144 = np.where(w171 != 0, w3, 0.0)
-        w168 = w168 + w144
-        w172 = np.where(w172 != 0, w3, 0.0)
-        w171 = np.where(w171 != 0, w172, 0.0)
-        w168 = w168 - w171
-        w168 = (w1 < w168) * 1.0
-        w168 = (w168 == 0) * 1.0
-        w185 = np.sin(w185)
-        w171 = (w1 < w174) * 1.0
-        w171 = (w171 == 0) * 1.0
-        w172 = (w1 < w4) * 1.0
-        w123 = (w1 < w123) * 1.0
-        w144 = (w1 < w121) * 1.0
-        w120 = w14 + w82
-        w120 = -w120
-        w120 = np.where(w144 != 0, w120, 0.0)
-        w144 = (w144 == 0) * 1.0
-        w173 = (w131 < w28) * 1.0
-        w129 = w53 * w129
-        w129 = w129 + w158
-        w129 = w129 * w131
-        w129 = w129 + w64
-        w129 = w129 * w131
-        w129 = w129 * w131
-        w129 = np.where(w173 != 0, w129, 0.0)
-        w173 = (w173 == 0) * 1.0
-        w131 = w91 * w179
-        w131 = w131 + w147
-        w131 = w131 * w179
-        w131 = w131 + w148
-        w131 = w131 * w179
-        w131 = w131 * w179
-        w173 = np.where(w173 != 0, w131, 0.0)
-        w129 = w129 + w173
-        w129 = w129 * w0
-        w116 = np.where(w116 != 0, w129, 0.0)
-        w116 = np.where(w16 != 0, w116, 0.0)
-        w127 = w127 + w122
-        w127 = w127 - w126
-        w127 = w127 + w52
-        w126 = w77 * w125
-        w126 = w126 + w86
-        w126 = w126 * w125
-        w126 = w126 + w77
-        w126 = w126 * w125
-        w126 = w126 * w125
-        w126 = w126 * w0
-        w126 = np.where(w16 != 0, w126, 0.0)
-        w126 = w126 / w152
-        w127 = w127 * w126
-        w127 = w116 - w127
-        w125 = w33 * w40
-        w133 = w3 - w133
-        w125 = w125 * w133
-        w125 = np.where(w118 != 0, w125, 0.0)
-        w125 = np.where(w55 != 0, w125, 0.0)
-        w125 = np.where(w10 != 0, w125, 0.0)
-        w127 = w127 + w125
-        w127 = w127 - w14
-        w144 = np.where(w144 != 0, w127, 0.0)
-        w120 = w120 + w144
-        w120 = np.where(w123 != 0, w120, 0.0)
-        w123 = (w123 == 0) * 1.0
-        w121 = (w1 < w121) * 1.0
-        w17 = w81 * w17
-        w117 = np.where(w117 != 0, w17, 0.0)
-        w117 = w116 - w117
-        w117 = w117 - w14
-        w117 = w117 - w82
-        w117 = np.where(w121 != 0, w117, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w56 = (w56 < w75) * 1.0
-        w56 = np.where(w56 != 0, w3, 0.0)
-        w56 = (w1 < w56) * 1.0
-        w56 = np.where(w56 != 0, w11, 0.0)
-        w56 = w116 - w56
-        w56 = w56 - w14
-        w121 = np.where(w121 != 0, w56, 0.0)
-        w117 = w117 + w121
-        w123 = np.where(w123 != 0, w117, 0.0)
-        w120 = w120 + w123
-        w120 = np.where(w172 != 0, w120, 0.0)
-        w172 = (w172 == 0) * 1.0
-        w172 = np.where(w172 != 0, w116, 0.0)
-        w120 = w120 + w172
-        w180 = w180 * w120
-        w120 = w103 * w180
-        w120 = -w120
-        w120 = np.where(w171 != 0, w120, 0.0)
-        w174 = (w1 < w174) * 1.0
-        w174 = (w174 == 0) * 1.0
-        w172 = (w1 < w4) * 1.0
-        w130 = np.where(w16 != 0, w130, 0.0)
-        w40 = w40 * w132
-        w40 = np.where(w118 != 0, w40, 0.0)
-        w55 = np.where(w55 != 0, w40, 0.0)
-        w10 = np.where(w10 != 0, w55, 0.0)
-        w10 = np.where(w16 != 0, w10, 0.0)
-        w10 = w130 - w10
-        w119 = w119 * w126
-        w45 = np.where(w45 != 0, w119, 0.0)
-        w10 = w10 + w45
-        w10 = np.where(w172 != 0, w10, 0.0)
-        w172 = (w172 == 0) * 1.0
-        w172 = np.where(w172 != 0, w130, 0.0)
-        w10 = w10 + w172
-        w172 = w176 * w10
-        w172 = -w172
-        w172 = np.where(w174 != 0, w172, 0.0)
-        w120 = w120 - w172
-        w176 = w176 * w176
-        w172 = w103 * w103
-        w176 = w176 + w172
-        w120 = w120 / w176
-        w103 = 2.0 * w103
-        w103 = w103 * w10
-        w174 = np.where(w174 != 0, w103, 0.0)
-        w181 = 2.0 * w181
-        w181 = w181 * w180
-        w181 = -w181
-        w171 = np.where(w171 != 0, w181, 0.0)
-        w174 = w174 + w171
-        w182 = 2.0 * w182
-        w174 = w174 / w182
-        w183 = w183 * w183
-        w183 = w3 - w183
-        w183 = np.sqrt(w183)
-        w174 = w174 / w183
-        w183 = w120 + w174
-        w185 = w185 * w183
-        w185 = w24 * w185
-        w186 = 2.0 * w186
-        w185 = w185 / w186
-        w168 = np.where(w168 != 0, w185, 0.0)
-        res1[..., 18] = w168
-        w168 = (w184 < w23) * 1.0
-        w185 = np.where(w168 != 0, w3, 0.0)
-        w186 = (w26 < w184) * 1.0
-        w183 = np.where(w186 != 0, w3, 0.0)
-        w185 = w185 + w183
-        w168 = np.where(w168 != 0, w3, 0.0)
-        w186 = np.where(w186 != 0, w168, 0.0)
-        w185 = w185 - w186
-        w185 = (w1 < w185) * 1.0
-        w185 = (w185 == 0) * 1.0
-        w178 = np.sin(w178)
-        w120 = w120 - w174
-        w178 = w178 * w120
-        w178 = w24 * w178
-        w184 = 2.0 * w184
-        w178 = w178 / w184
-        w178 = -w178
-        w185 = np.where(w185 != 0, w178, 0.0)
-        res1[..., 19] = w185
-        res1[..., 20] = w7
-        w185 = (w160 < w23) * 1.0
-        w178 = np.where(w185 != 0, w3, 0.0)
-        w184 = (w26 < w160) * 1.0
-        w120 = np.where(w184 != 0, w3, 0.0)
-        w178 = w178 + w120
-        w185 = np.where(w185 != 0, w3, 0.0)
-        w184 = np.where(w184 != 0, w185, 0.0)
-        w178 = w178 - w184
-        w178 = (w1 < w178) * 1.0
-        w178 = (w178 == 0) * 1.0
-        w37 = np.sin(w37)
-        w184 = (w1 < w188) * 1.0
-        w184 = (w184 == 0) * 1.0
-        w185 = (w1 < w4) * 1.0
-        w140 = (w1 < w140) * 1.0
-        w120 = (w1 < w139) * 1.0
-        w174 = w82 - w14
-        w174 = np.where(w120 != 0, w174, 0.0)
-        w120 = (w120 == 0) * 1.0
-        w28 = (w60 < w28) * 1.0
-        w53 = w53 * w141
-        w53 = w53 + w158
-        w53 = w53 * w60
-        w53 = w53 + w64
-        w53 = w53 * w60
-        w53 = w53 * w60
-        w53 = np.where(w28 != 0, w53, 0.0)
-        w28 = (w28 == 0) * 1.0
-        w91 = w91 * w67
-        w91 = w91 + w147
-        w91 = w91 * w67
-        w91 = w91 + w148
-        w91 = w91 * w67
-        w91 = w91 * w67
-        w28 = np.where(w28 != 0, w91, 0.0)
-        w53 = w53 + w28
-        w53 = w53 * w0
-        w71 = np.where(w71 != 0, w53, 0.0)
-        w71 = np.where(w16 != 0, w71, 0.0)
-        w25 = w25 + w124
-        w25 = w25 - w76
-        w25 = w25 + w52
-        w52 = w77 * w142
-        w52 = w52 + w86
-        w52 = w52 * w142
-        w52 = w52 + w77
-        w52 = w52 * w142
-        w52 = w52 * w142
-        w52 = w52 * w0
-        w52 = np.where(w16 != 0, w52, 0.0)
-        w52 = w52 / w152
-        w25 = w25 * w52
-        w25 = w71 - w25
-        w33 = w33 * w128
-        w96 = w3 - w96
-        w33 = w33 * w96
-        w33 = np.where(w136 != 0, w33, 0.0)
-        w33 = np.where(w42 != 0, w33, 0.0)
-        w33 = np.where(w9 != 0, w33, 0.0)
-        w25 = w25 + w33
-        w25 = w25 - w14
-        w120 = np.where(w120 != 0, w25, 0.0)
-        w174 = w174 + w120
-        w174 = np.where(w140 != 0, w174, 0.0)
-        w140 = (w140 == 0) * 1.0
-        w139 = (w1 < w139) * 1.0
-        w81 = w81 * w74
-        w135 = np.where(w135 != 0, w81, 0.0)
-        w135 = w71 - w135
-        w135 = w135 - w14
-        w135 = w135 + w82
-        w135 = np.where(w139 != 0, w135, 0.0)
+        w120 = np.where(w120 != 0, w31, 0.0)
+        w122 = w122 + w120
+        w11 = np.where(w11 != 0, w122, 0.0)
+        w118 = w118 + w11
+        w118 = w118 * w118
+        w118 = w84 - w118
+        w118 = w118 / w79
+        w118 = np.arccos(w118)
+        w118 = w60 - w118
+        w11 = np.sin(w118)
+        w122 = (w37 < w38) * 1.0
+        w120 = np.where(w122 != 0, w38, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w31 = (w76 < w37) * 1.0
+        w123 = np.where(w31 != 0, w76, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w37, 0.0)
+        w123 = w123 + w31
+        w122 = np.where(w122 != 0, w123, 0.0)
+        w120 = w120 + w122
+        w120 = w120 * w120
+        w120 = w73 - w120
+        w120 = w120 / w74
+        w120 = np.arccos(w120)
+        w120 = w48 + w120
+        w122 = (w34 < w38) * 1.0
+        w123 = np.where(w122 != 0, w38, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w31 = (w76 < w34) * 1.0
+        w37 = np.where(w31 != 0, w76, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w34, 0.0)
+        w37 = w37 + w31
+        w122 = np.where(w122 != 0, w37, 0.0)
+        w123 = w123 + w122
+        w123 = w123 * w123
+        w123 = w73 - w123
+        w123 = w123 / w74
+        w123 = np.arccos(w123)
+        w123 = w78 - w123
+        w123 = w120 + w123
+        w123 = w123 / w35
+        w120 = w123 - w120
+        w120 = np.cos(w120)
+        w120 = w120 + w79
+        w122 = np.sin(w123)
+        w122 = w120 * w122
+        w11 = w11 * w122
+        w11 = w11 + w36
+        w8 = w8 * w11
+        w123 = np.cos(w123)
+        w120 = w120 * w123
+        w120 = w120 + w80
+        w120 = w81 * w120
+        w8 = w8 - w120
+        w120 = w52 * w83
+        w118 = np.cos(w118)
+        w118 = w118 * w122
+        w120 = w120 * w118
+        w8 = w8 - w120
+        w8 = w8 - w86
+        w8 = w8 + w24
+        w8 = np.where(w93 != 0, w8, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w93 = np.where(w93 != 0, w12, 0.0)
+        w8 = w8 + w93
+        w93 = w44 - w70
+        w93 = w41 * w93
+        w120 = w40 - w70
+        w41 = w41 * w120
+        w93 = w93 - w41
+        w93 = w27 * w93
+        w41 = np.float64(-0.09900000000000002)
+        w120 = w44 - w70
+        w41 = w41 * w120
+        w93 = w93 - w41
+        w93 = w93 / w88
+        w93 = w70 - w93
+        w41 = (w70 < w44) * 1.0
+        w120 = np.where(w41 != 0, w70, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w44, 0.0)
+        w120 = w120 + w41
+        w41 = (w120 < w40) * 1.0
+        w120 = np.where(w41 != 0, w120, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w40, 0.0)
+        w120 = w120 + w41
+        w41 = (w93 < w120) * 1.0
+        w120 = np.where(w41 != 0, w120, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w118 = (w44 < w70) * 1.0
+        w122 = np.where(w118 != 0, w70, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w44, 0.0)
+        w122 = w122 + w118
+        w118 = (w40 < w122) * 1.0
+        w122 = np.where(w118 != 0, w122, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w40, 0.0)
+        w122 = w122 + w118
+        w118 = (w122 < w93) * 1.0
+        w122 = np.where(w118 != 0, w122, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w93, 0.0)
+        w122 = w122 + w118
+        w41 = np.where(w41 != 0, w122, 0.0)
+        w120 = w120 + w41
+        w41 = w120 - w29
+        w122 = (w8 < w41) * 1.0
+        w118 = np.where(w122 != 0, w8, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w122 = np.where(w122 != 0, w41, 0.0)
+        w118 = w118 + w122
+        w122 = w1 - w119
+        w122 = w122 * w117
+        w41 = np.where(w54 != 0, w1, 0.0)
+        w41 = w1 - w41
+        w122 = w122 * w41
+        w41 = (w0 < w122) * 1.0
+        w93 = arg0[..., 13]
+        w123 = w93 + w53
+        w41 = np.where(w41 != 0, w123, 0.0)
+        w123 = (w50 < w41) * 1.0
+        w11 = w95 * w49
+        w11 = w11 * w122
+        w11 = np.where(w69 != 0, w11, 0.0)
+        w11 = np.where(w123 != 0, w11, 0.0)
+        w8 = w8 - w11
+        w11 = w57 * w49
+        w11 = np.where(w96 != 0, w11, 0.0)
+        w11 = -w11
+        w11 = np.where(w69 != 0, w11, 0.0)
+        w8 = w8 + w11
+        w11 = (w118 < w8) * 1.0
+        w8 = np.where(w11 != 0, w8, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w118, 0.0)
+        w8 = w8 + w11
+        w116 = np.where(w116 != 0, w8, 0.0)
+        w92 = np.where(w92 != 0, w116, 0.0)
+        w85 = w85 + w92
+        res0[..., 10] = w85
+        w85 = (w0 < w67) * 1.0
+        w92 = arg0[..., 11]
+        w116 = np.where(w85 != 0, w92, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w11 = (w0 < w6) * 1.0
+        w118 = (w0 < w115) * 1.0
+        w37 = np.where(w118 != 0, w12, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w92, 0.0)
+        w37 = w37 + w118
+        w11 = np.where(w11 != 0, w37, 0.0)
+        w85 = np.where(w85 != 0, w11, 0.0)
+        w116 = w116 + w85
+        res0[..., 11] = w116
+        w116 = (w0 < w67) * 1.0
+        w85 = arg0[..., 12]
+        w11 = np.where(w116 != 0, w85, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w118 = (w0 < w6) * 1.0
+        w92 = w1 - w119
+        w31 = w1 - w117
+        w92 = w92 * w31
+        w92 = (w0 < w92) * 1.0
+        w31 = w50 * w49
+        w31 = np.where(w69 != 0, w31, 0.0)
+        w85 = w85 + w31
+        w31 = (w85 < w29) * 1.0
+        w85 = np.where(w31 != 0, w85, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w29, 0.0)
+        w85 = w85 + w31
+        w92 = np.where(w92 != 0, w85, 0.0)
+        w118 = np.where(w118 != 0, w92, 0.0)
+        w116 = np.where(w116 != 0, w118, 0.0)
+        w11 = w11 + w116
+        res0[..., 12] = w11
+        w11 = (w0 < w67) * 1.0
+        w93 = np.where(w11 != 0, w93, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w116 = np.where(w116 != 0, w41, 0.0)
+        w11 = np.where(w11 != 0, w116, 0.0)
+        w93 = w93 + w11
+        res0[..., 13] = w93
+        w93 = (w0 < w67) * 1.0
+        w11 = arg0[..., 14]
+        w116 = np.where(w93 != 0, w11, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w41 = (w0 < w6) * 1.0
+        w118 = (w0 < w119) * 1.0
+        w85 = (w0 < w115) * 1.0
+        w85 = (w85 == 0) * 1.0
+        w85 = np.where(w85 != 0, w11, 0.0)
+        w11 = (w95 <= w121) * 1.0
+        w31 = w80 * w49
+        w21 = w1 - w21
+        w31 = w31 * w21
+        w31 = np.where(w69 != 0, w31, 0.0)
+        w31 = np.where(w113 != 0, w31, 0.0)
+        w31 = np.where(w11 != 0, w31, 0.0)
+        w31 = np.where(w54 != 0, w31, 0.0)
+        w85 = w85 + w31
+        w118 = np.where(w118 != 0, w85, 0.0)
+        w41 = np.where(w41 != 0, w118, 0.0)
+        w93 = np.where(w93 != 0, w41, 0.0)
+        w116 = w116 + w93
+        res0[..., 14] = w116
+        w116 = (w0 < w67) * 1.0
+        w93 = arg0[..., 15]
+        w41 = np.where(w116 != 0, w93, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w85 = (w0 < w6) * 1.0
+        w31 = (w0 < w119) * 1.0
+        w115 = (w0 < w115) * 1.0
+        w115 = (w115 == 0) * 1.0
+        w115 = np.where(w115 != 0, w93, 0.0)
+        w93 = w21 * w49
+        w34 = w72 / w56
+        w34 = w34 - w0
+        w124 = np.floor(w34)
+        w34 = w34 - w124
+        w124 = (w34 < w45) * 1.0
+        w125 = w101 * w34
+        w125 = w125 + w103
+        w126 = w56 * w34
+        w125 = w125 * w126
+        w125 = w125 + w105
+        w125 = w125 * w126
+        w125 = w125 * w126
+        w125 = w125 - w106
+        w125 = np.where(w124 != 0, w125, 0.0)
+        w127 = (w124 == 0) * 1.0
+        w127 = np.where(w127 != 0, w108, 0.0)
+        w125 = w125 + w127
+        w125 = w125 * w77
+        w127 = w106 * w77
+        w127 = w125 + w127
+        w93 = w93 * w127
+        w93 = np.where(w113 != 0, w93, 0.0)
+        w93 = np.where(w11 != 0, w93, 0.0)
+        w93 = np.where(w54 != 0, w93, 0.0)
+        w93 = np.where(w69 != 0, w93, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w128 = w109 * w121
+        w128 = w128 + w111
+        w128 = w128 * w121
+        w128 = w128 + w112
+        w128 = w128 * w121
+        w128 = w128 * w121
+        w128 = w128 * w121
+        w129 = w1 - w128
+        w130 = (w79 < w129) * 1.0
+        w129 = np.where(w130 != 0, w129, 0.0)
+        w130 = (w130 == 0) * 1.0
+        w130 = np.where(w130 != 0, w79, 0.0)
+        w129 = w129 + w130
+        w93 = w93 / w129
+        w115 = w115 + w93
+        w93 = np.where(w31 != 0, w115, 0.0)
+        w85 = np.where(w85 != 0, w93, 0.0)
+        w116 = np.where(w116 != 0, w85, 0.0)
+        w41 = w41 + w116
+        res0[..., 15] = w41
+        w41 = (w0 < w67) * 1.0
+        w114 = np.where(w41 != 0, w114, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w119, 0.0)
+        w114 = w114 + w41
+        res0[..., 16] = w114
+        w114 = (w0 < w67) * 1.0
+        w41 = np.where(w114 != 0, w55, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w85 = w72 / w56
+        w93 = np.float64(0.75)
+        w85 = w85 - w93
+        w129 = np.floor(w85)
+        w85 = w85 - w129
+        w129 = (w85 < w45) * 1.0
+        w130 = np.where(w129 != 0, w1, 0.0)
+        w130 = (w0 < w130) * 1.0
+        w131 = arg0[..., 24]
+        w132 = (w0 < w131) * 1.0
+        w132 = np.where(w132 != 0, w1, 0.0)
+        w132 = w1 - w132
+        w132 = np.where(w130 != 0, w132, 0.0)
+        w133 = (w0 < w132) * 1.0
+        w133 = (w133 == 0) * 1.0
+        w55 = (w0 < w55) * 1.0
+        w134 = np.where(w55 != 0, w1, 0.0)
+        w134 = np.where(w133 != 0, w134, 0.0)
+        w51 = (w46 < w51) * 1.0
+        w135 = w1 - w134
+        w136 = np.where(w130 != 0, w1, 0.0)
+        w137 = w1 - w136
+        w138 = w85 / w45
+        w138 = np.where(w129 != 0, w138, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w85 = w85 - w45
+        w85 = w85 / w18
+        w129 = np.where(w129 != 0, w85, 0.0)
+        w138 = w138 + w129
+        w129 = (w0 <= w138) * 1.0
+        w85 = np.where(w129 != 0, w1, 0.0)
+        w85 = w137 + w85
+        w129 = np.where(w129 != 0, w137, 0.0)
+        w85 = w85 - w129
+        w135 = w135 * w85
+        w129 = np.where(w51 != 0, w135, 0.0)
+        w134 = w134 + w129
+        w55 = np.where(w55 != 0, w135, 0.0)
+        w133 = np.where(w133 != 0, w55, 0.0)
+        w133 = np.where(w51 != 0, w133, 0.0)
+        w134 = w134 - w133
+        w133 = np.where(w116 != 0, w134, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w55 = w1 - w136
+        w116 = np.where(w116 != 0, w55, 0.0)
+        w133 = w133 + w116
+        w114 = np.where(w114 != 0, w133, 0.0)
+        w41 = w41 + w114
+        res0[..., 17] = w41
+        w41 = (w0 < w67) * 1.0
+        w114 = np.where(w41 != 0, w44, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w129 = (w0 < w129) * 1.0
+        w116 = w52 * w82
+        w55 = (w22 < w32) * 1.0
+        w135 = np.where(w55 != 0, w32, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w137 = (w87 < w22) * 1.0
+        w139 = np.where(w137 != 0, w87, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w22, 0.0)
+        w139 = w139 + w137
+        w55 = np.where(w55 != 0, w139, 0.0)
+        w135 = w135 + w55
+        w135 = w135 * w135
+        w135 = w84 - w135
+        w135 = w135 / w79
+        w135 = np.arccos(w135)
+        w135 = w60 - w135
+        w55 = np.sin(w135)
+        w139 = (w28 < w38) * 1.0
+        w137 = np.where(w139 != 0, w38, 0.0)
         w139 = (w139 == 0) * 1.0
-        w49 = (w49 < w75) * 1.0
-        w49 = np.where(w49 != 0, w3, 0.0)
-        w49 = (w1 < w49) * 1.0
-        w49 = np.where(w49 != 0, w11, 0.0)
-        w49 = w71 - w49
-        w49 = w49 - w14
-        w139 = np.where(w139 != 0, w49, 0.0)
-        w135 = w135 + w139
-        w140 = np.where(w140 != 0, w135, 0.0)
-        w174 = w174 + w140
-        w174 = np.where(w185 != 0, w174, 0.0)
-        w185 = (w185 == 0) * 1.0
-        w185 = np.where(w185 != 0, w71, 0.0)
-        w174 = w174 + w185
-        w58 = w58 * w174
-        w174 = w149 * w58
-        w174 = -w174
-        w174 = np.where(w184 != 0, w174, 0.0)
-        w188 = (w1 < w188) * 1.0
-        w188 = (w188 == 0) * 1.0
-        w4 = (w1 < w4) * 1.0
-        w88 = np.where(w16 != 0, w88, 0.0)
-        w128 = w128 * w92
-        w128 = np.where(w136 != 0, w128, 0.0)
-        w42 = np.where(w42 != 0, w128, 0.0)
-        w9 = np.where(w9 != 0, w42, 0.0)
-        w16 = np.where(w16 != 0, w9, 0.0)
-        w16 = w88 - w16
-        w137 = w137 * w52
-        w19 = np.where(w19 != 0, w137, 0.0)
-        w16 = w16 + w19
-        w16 = np.where(w4 != 0, w16, 0.0)
-        w4 = (w4 == 0) * 1.0
-        w4 = np.where(w4 != 0, w88, 0.0)
-        w16 = w16 + w4
-        w4 = w189 * w16
-        w4 = -w4
-        w4 = np.where(w188 != 0, w4, 0.0)
-        w174 = w174 - w4
-        w189 = w189 * w189
-        w4 = w149 * w149
-        w189 = w189 + w4
-        w174 = w174 / w189
-        w149 = 2.0 * w149
-        w149 = w149 * w16
-        w188 = np.where(w188 != 0, w149, 0.0)
-        w177 = 2.0 * w177
-        w177 = w177 * w58
-        w177 = -w177
-        w184 = np.where(w184 != 0, w177, 0.0)
-        w188 = w188 + w184
-        w93 = 2.0 * w93
-        w188 = w188 / w93
-        w98 = w98 * w98
-        w98 = w3 - w98
-        w98 = np.sqrt(w98)
-        w188 = w188 / w98
-        w98 = w174 + w188
-        w37 = w37 * w98
-        w37 = w24 * w37
+        w22 = (w76 < w28) * 1.0
+        w140 = np.where(w22 != 0, w76, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w28, 0.0)
+        w140 = w140 + w22
+        w139 = np.where(w139 != 0, w140, 0.0)
+        w137 = w137 + w139
+        w137 = w137 * w137
+        w137 = w73 - w137
+        w137 = w137 / w74
+        w137 = np.arccos(w137)
+        w137 = w48 + w137
+        w139 = (w25 < w38) * 1.0
+        w140 = np.where(w139 != 0, w38, 0.0)
+        w139 = (w139 == 0) * 1.0
+        w22 = (w76 < w25) * 1.0
+        w28 = np.where(w22 != 0, w76, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w25, 0.0)
+        w28 = w28 + w22
+        w139 = np.where(w139 != 0, w28, 0.0)
+        w140 = w140 + w139
+        w140 = w140 * w140
+        w140 = w73 - w140
+        w140 = w140 / w74
+        w140 = np.arccos(w140)
+        w140 = w78 - w140
+        w140 = w137 + w140
+        w140 = w140 / w35
+        w137 = w140 - w137
+        w137 = np.cos(w137)
+        w137 = w137 + w79
+        w139 = np.sin(w140)
+        w139 = w137 * w139
+        w55 = w55 * w139
+        w55 = w55 + w43
+        w116 = w116 * w55
+        w140 = np.cos(w140)
+        w137 = w137 * w140
+        w137 = w137 + w27
+        w137 = w81 * w137
+        w116 = w116 - w137
+        w137 = w52 * w83
+        w135 = np.cos(w135)
+        w135 = w135 * w139
+        w137 = w137 * w135
+        w116 = w116 - w137
+        w116 = w116 - w86
+        w116 = w116 + w24
+        w116 = np.where(w129 != 0, w116, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w129 = np.where(w129 != 0, w44, 0.0)
+        w116 = w116 + w129
+        w129 = np.float64(-1.035)
+        w137 = w40 - w70
+        w137 = w27 * w137
+        w135 = w12 - w70
+        w135 = w27 * w135
+        w137 = w137 - w135
+        w129 = w129 * w137
+        w137 = np.float64(-0.72)
+        w129 = w129 / w137
+        w129 = w70 - w129
+        w135 = (w70 < w12) * 1.0
+        w139 = np.where(w135 != 0, w70, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w12, 0.0)
+        w139 = w139 + w135
+        w135 = (w139 < w40) * 1.0
+        w139 = np.where(w135 != 0, w139, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w40, 0.0)
+        w139 = w139 + w135
+        w135 = (w129 < w139) * 1.0
+        w139 = np.where(w135 != 0, w139, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w140 = (w12 < w70) * 1.0
+        w55 = np.where(w140 != 0, w70, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w12, 0.0)
+        w55 = w55 + w140
+        w140 = (w40 < w55) * 1.0
+        w55 = np.where(w140 != 0, w55, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w40, 0.0)
+        w55 = w55 + w140
+        w140 = (w55 < w129) * 1.0
+        w55 = np.where(w140 != 0, w55, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w129, 0.0)
+        w55 = w55 + w140
+        w135 = np.where(w135 != 0, w55, 0.0)
+        w139 = w139 + w135
+        w135 = w139 - w29
+        w55 = (w116 < w135) * 1.0
+        w140 = np.where(w55 != 0, w116, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w55 = np.where(w55 != 0, w135, 0.0)
+        w140 = w140 + w55
+        w55 = w1 - w136
+        w55 = w55 * w134
+        w135 = np.where(w51 != 0, w1, 0.0)
+        w135 = w1 - w135
+        w55 = w55 * w135
+        w135 = (w0 < w55) * 1.0
+        w129 = arg0[..., 21]
+        w28 = w129 + w53
+        w135 = np.where(w135 != 0, w28, 0.0)
+        w28 = (w50 < w135) * 1.0
+        w22 = w95 * w49
+        w22 = w22 * w55
+        w22 = np.where(w69 != 0, w22, 0.0)
+        w22 = np.where(w28 != 0, w22, 0.0)
+        w116 = w116 - w22
+        w22 = w57 * w49
+        w22 = np.where(w96 != 0, w22, 0.0)
+        w22 = -w22
+        w22 = np.where(w69 != 0, w22, 0.0)
+        w116 = w116 + w22
+        w22 = (w140 < w116) * 1.0
+        w116 = np.where(w22 != 0, w116, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w140, 0.0)
+        w116 = w116 + w22
+        w133 = np.where(w133 != 0, w116, 0.0)
+        w41 = np.where(w41 != 0, w133, 0.0)
+        w114 = w114 + w41
+        res0[..., 18] = w114
+        w114 = (w0 < w67) * 1.0
+        w41 = arg0[..., 19]
+        w133 = np.where(w114 != 0, w41, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w22 = (w0 < w6) * 1.0
+        w140 = (w0 < w132) * 1.0
+        w25 = np.where(w140 != 0, w44, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w41, 0.0)
+        w25 = w25 + w140
+        w22 = np.where(w22 != 0, w25, 0.0)
+        w114 = np.where(w114 != 0, w22, 0.0)
+        w133 = w133 + w114
+        res0[..., 19] = w133
+        w133 = (w0 < w67) * 1.0
+        w114 = arg0[..., 20]
+        w22 = np.where(w133 != 0, w114, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w140 = (w0 < w6) * 1.0
+        w41 = w1 - w136
+        w141 = w1 - w134
+        w41 = w41 * w141
+        w41 = (w0 < w41) * 1.0
+        w141 = w50 * w49
+        w141 = np.where(w69 != 0, w141, 0.0)
+        w114 = w114 + w141
+        w141 = (w114 < w29) * 1.0
+        w114 = np.where(w141 != 0, w114, 0.0)
+        w141 = (w141 == 0) * 1.0
+        w141 = np.where(w141 != 0, w29, 0.0)
+        w114 = w114 + w141
+        w41 = np.where(w41 != 0, w114, 0.0)
+        w140 = np.where(w140 != 0, w41, 0.0)
+        w133 = np.where(w133 != 0, w140, 0.0)
+        w22 = w22 + w133
+        res0[..., 20] = w22
+        w22 = (w0 < w67) * 1.0
+        w129 = np.where(w22 != 0, w129, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w133 = np.where(w133 != 0, w135, 0.0)
+        w22 = np.where(w22 != 0, w133, 0.0)
+        w129 = w129 + w22
+        res0[..., 21] = w129
+        w129 = (w0 < w67) * 1.0
+        w22 = arg0[..., 22]
+        w133 = np.where(w129 != 0, w22, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w135 = (w0 < w6) * 1.0
+        w140 = (w0 < w136) * 1.0
+        w114 = (w0 < w132) * 1.0
+        w114 = (w114 == 0) * 1.0
+        w114 = np.where(w114 != 0, w22, 0.0)
+        w22 = (w95 <= w138) * 1.0
+        w141 = w80 * w49
+        w85 = w1 - w85
+        w141 = w141 * w85
+        w141 = np.where(w69 != 0, w141, 0.0)
+        w141 = np.where(w130 != 0, w141, 0.0)
+        w141 = np.where(w22 != 0, w141, 0.0)
+        w141 = np.where(w51 != 0, w141, 0.0)
+        w114 = w114 + w141
+        w140 = np.where(w140 != 0, w114, 0.0)
+        w135 = np.where(w135 != 0, w140, 0.0)
+        w129 = np.where(w129 != 0, w135, 0.0)
+        w133 = w133 + w129
+        res0[..., 22] = w133
+        w133 = (w0 < w67) * 1.0
+        w129 = arg0[..., 23]
+        w135 = np.where(w133 != 0, w129, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w114 = (w0 < w6) * 1.0
+        w141 = (w0 < w136) * 1.0
+        w132 = (w0 < w132) * 1.0
+        w132 = (w132 == 0) * 1.0
+        w132 = np.where(w132 != 0, w129, 0.0)
+        w129 = w85 * w49
+        w142 = w72 / w56
+        w142 = w142 - w93
+        w93 = np.floor(w142)
+        w142 = w142 - w93
+        w93 = (w142 < w45) * 1.0
+        w143 = w101 * w142
+        w143 = w143 + w103
+        w144 = w56 * w142
+        w143 = w143 * w144
+        w143 = w143 + w105
+        w143 = w143 * w144
+        w143 = w143 * w144
+        w143 = w143 - w106
+        w143 = np.where(w93 != 0, w143, 0.0)
+        w145 = (w93 == 0) * 1.0
+        w145 = np.where(w145 != 0, w108, 0.0)
+        w143 = w143 + w145
+        w143 = w143 * w77
+        w145 = w106 * w77
+        w145 = w143 + w145
+        w129 = w129 * w145
+        w129 = np.where(w130 != 0, w129, 0.0)
+        w129 = np.where(w22 != 0, w129, 0.0)
+        w129 = np.where(w51 != 0, w129, 0.0)
+        w129 = np.where(w69 != 0, w129, 0.0)
+        w129 = np.where(w58 != 0, w129, 0.0)
+        w146 = w109 * w138
+        w146 = w146 + w111
+        w146 = w146 * w138
+        w146 = w146 + w112
+        w146 = w146 * w138
+        w146 = w146 * w138
+        w146 = w146 * w138
+        w147 = w1 - w146
+        w148 = (w79 < w147) * 1.0
+        w147 = np.where(w148 != 0, w147, 0.0)
+        w148 = (w148 == 0) * 1.0
+        w148 = np.where(w148 != 0, w79, 0.0)
+        w147 = w147 + w148
+        w129 = w129 / w147
+        w132 = w132 + w129
+        w129 = np.where(w141 != 0, w132, 0.0)
+        w114 = np.where(w114 != 0, w129, 0.0)
+        w133 = np.where(w133 != 0, w114, 0.0)
+        w135 = w135 + w133
+        res0[..., 23] = w135
+        w135 = (w0 < w67) * 1.0
+        w131 = np.where(w135 != 0, w131, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w136, 0.0)
+        w131 = w131 + w135
+        res0[..., 24] = w131
+        w131 = (w0 < w67) * 1.0
+        w135 = np.where(w131 != 0, w42, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w114 = w72 / w56
+        w129 = np.float64(0.25)
+        w114 = w114 - w129
+        w147 = np.floor(w114)
+        w114 = w114 - w147
+        w147 = (w114 < w45) * 1.0
+        w148 = np.where(w147 != 0, w1, 0.0)
+        w148 = (w0 < w148) * 1.0
+        w149 = arg0[..., 32]
+        w150 = (w0 < w149) * 1.0
+        w150 = np.where(w150 != 0, w1, 0.0)
+        w150 = w1 - w150
+        w150 = np.where(w148 != 0, w150, 0.0)
+        w151 = (w0 < w150) * 1.0
+        w151 = (w151 == 0) * 1.0
+        w42 = (w0 < w42) * 1.0
+        w152 = np.where(w42 != 0, w1, 0.0)
+        w152 = np.where(w151 != 0, w152, 0.0)
+        w46 = (w46 < w47) * 1.0
+        w47 = w1 - w152
+        w153 = np.where(w148 != 0, w1, 0.0)
+        w154 = w1 - w153
+        w155 = w114 / w45
+        w155 = np.where(w147 != 0, w155, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w114 = w114 - w45
+        w114 = w114 / w18
+        w147 = np.where(w147 != 0, w114, 0.0)
+        w155 = w155 + w147
+        w147 = (w0 <= w155) * 1.0
+        w114 = np.where(w147 != 0, w1, 0.0)
+        w114 = w154 + w114
+        w147 = np.where(w147 != 0, w154, 0.0)
+        w114 = w114 - w147
+        w47 = w47 * w114
+        w147 = np.where(w46 != 0, w47, 0.0)
+        w152 = w152 + w147
+        w42 = np.where(w42 != 0, w47, 0.0)
+        w151 = np.where(w151 != 0, w42, 0.0)
+        w151 = np.where(w46 != 0, w151, 0.0)
+        w152 = w152 - w151
+        w151 = np.where(w133 != 0, w152, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w42 = w1 - w153
+        w133 = np.where(w133 != 0, w42, 0.0)
+        w151 = w151 + w133
+        w131 = np.where(w131 != 0, w151, 0.0)
+        w135 = w135 + w131
+        res0[..., 25] = w135
+        w135 = (w0 < w67) * 1.0
+        w131 = np.where(w135 != 0, w40, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w151 = (w0 < w6) * 1.0
+        w147 = (w0 < w147) * 1.0
+        w82 = w52 * w82
+        w133 = (w9 < w32) * 1.0
+        w42 = np.where(w133 != 0, w32, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w47 = (w87 < w9) * 1.0
+        w154 = np.where(w47 != 0, w87, 0.0)
+        w47 = (w47 == 0) * 1.0
+        w47 = np.where(w47 != 0, w9, 0.0)
+        w154 = w154 + w47
+        w133 = np.where(w133 != 0, w154, 0.0)
+        w42 = w42 + w133
+        w42 = w42 * w42
+        w42 = w84 - w42
+        w42 = w42 / w79
+        w42 = np.arccos(w42)
+        w42 = w60 - w42
+        w133 = np.sin(w42)
+        w154 = (w19 < w38) * 1.0
+        w47 = np.where(w154 != 0, w38, 0.0)
+        w154 = (w154 == 0) * 1.0
+        w9 = (w76 < w19) * 1.0
+        w18 = np.where(w9 != 0, w76, 0.0)
+        w9 = (w9 == 0) * 1.0
+        w9 = np.where(w9 != 0, w19, 0.0)
+        w18 = w18 + w9
+        w154 = np.where(w154 != 0, w18, 0.0)
+        w47 = w47 + w154
+        w47 = w47 * w47
+        w47 = w73 - w47
+        w47 = w47 / w74
+        w47 = np.arccos(w47)
+        w48 = w48 + w47
+        w47 = (w14 < w38) * 1.0
+        w154 = np.where(w47 != 0, w38, 0.0)
+        w47 = (w47 == 0) * 1.0
+        w18 = (w76 < w14) * 1.0
+        w9 = np.where(w18 != 0, w76, 0.0)
+        w18 = (w18 == 0) * 1.0
+        w18 = np.where(w18 != 0, w14, 0.0)
+        w9 = w9 + w18
+        w47 = np.where(w47 != 0, w9, 0.0)
+        w154 = w154 + w47
+        w154 = w154 * w154
+        w154 = w73 - w154
+        w154 = w154 / w74
+        w154 = np.arccos(w154)
+        w78 = w78 - w154
+        w78 = w48 + w78
+        w78 = w78 / w35
+        w48 = w78 - w48
+        w48 = np.cos(w48)
+        w48 = w48 + w79
+        w154 = np.sin(w78)
+        w154 = w48 * w154
+        w133 = w133 * w154
+        w133 = w133 + w36
+        w82 = w82 * w133
+        w78 = np.cos(w78)
+        w48 = w48 * w78
+        w48 = w48 + w27
+        w81 = w81 * w48
+        w82 = w82 - w81
+        w52 = w52 * w83
+        w42 = np.cos(w42)
+        w42 = w42 * w154
+        w52 = w52 * w42
+        w82 = w82 - w52
+        w82 = w82 - w86
+        w82 = w82 + w24
+        w82 = np.where(w147 != 0, w82, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w40, 0.0)
+        w82 = w82 + w147
+        w147 = np.float64(0.6209999999999999)
+        w52 = w44 - w70
+        w147 = w147 * w52
+        w52 = w12 - w70
+        w88 = w88 * w52
+        w147 = w147 + w88
+        w147 = w147 / w137
+        w147 = w70 - w147
+        w137 = (w70 < w12) * 1.0
+        w88 = np.where(w137 != 0, w70, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w12, 0.0)
+        w88 = w88 + w137
+        w137 = (w88 < w44) * 1.0
+        w88 = np.where(w137 != 0, w88, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w44, 0.0)
+        w88 = w88 + w137
+        w137 = (w147 < w88) * 1.0
+        w88 = np.where(w137 != 0, w88, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w52 = (w12 < w70) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w12, 0.0)
+        w70 = w70 + w52
+        w52 = (w44 < w70) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w44, 0.0)
+        w70 = w70 + w52
+        w52 = (w70 < w147) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w147, 0.0)
+        w70 = w70 + w52
+        w137 = np.where(w137 != 0, w70, 0.0)
+        w88 = w88 + w137
+        w137 = w88 - w29
+        w70 = (w82 < w137) * 1.0
+        w52 = np.where(w70 != 0, w82, 0.0)
+        w70 = (w70 == 0) * 1.0
+        w70 = np.where(w70 != 0, w137, 0.0)
+        w52 = w52 + w70
+        w70 = w1 - w153
+        w70 = w70 * w152
+        w137 = np.where(w46 != 0, w1, 0.0)
+        w137 = w1 - w137
+        w70 = w70 * w137
+        w137 = (w0 < w70) * 1.0
+        w147 = arg0[..., 29]
+        w44 = w147 + w53
+        w137 = np.where(w137 != 0, w44, 0.0)
+        w44 = (w50 < w137) * 1.0
+        w12 = w95 * w49
+        w12 = w12 * w70
+        w12 = np.where(w69 != 0, w12, 0.0)
+        w12 = np.where(w44 != 0, w12, 0.0)
+        w82 = w82 - w12
+        w12 = w57 * w49
+        w12 = np.where(w96 != 0, w12, 0.0)
+        w12 = np.where(w69 != 0, w12, 0.0)
+        w82 = w82 + w12
+        w12 = (w52 < w82) * 1.0
+        w82 = np.where(w12 != 0, w82, 0.0)
+        w12 = (w12 == 0) * 1.0
+        w12 = np.where(w12 != 0, w52, 0.0)
+        w82 = w82 + w12
+        w151 = np.where(w151 != 0, w82, 0.0)
+        w135 = np.where(w135 != 0, w151, 0.0)
+        w131 = w131 + w135
+        res0[..., 26] = w131
+        w131 = (w0 < w67) * 1.0
+        w135 = arg0[..., 27]
+        w151 = np.where(w131 != 0, w135, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w12 = (w0 < w6) * 1.0
+        w52 = (w0 < w150) * 1.0
+        w40 = np.where(w52 != 0, w40, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w135, 0.0)
+        w40 = w40 + w52
+        w12 = np.where(w12 != 0, w40, 0.0)
+        w131 = np.where(w131 != 0, w12, 0.0)
+        w151 = w151 + w131
+        res0[..., 27] = w151
+        w151 = (w0 < w67) * 1.0
+        w131 = arg0[..., 28]
+        w12 = np.where(w151 != 0, w131, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w52 = (w0 < w6) * 1.0
+        w135 = w1 - w153
+        w42 = w1 - w152
+        w135 = w135 * w42
+        w135 = (w0 < w135) * 1.0
+        w42 = w50 * w49
+        w42 = np.where(w69 != 0, w42, 0.0)
+        w131 = w131 + w42
+        w42 = (w131 < w29) * 1.0
+        w131 = np.where(w42 != 0, w131, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w42 = np.where(w42 != 0, w29, 0.0)
+        w131 = w131 + w42
+        w135 = np.where(w135 != 0, w131, 0.0)
+        w52 = np.where(w52 != 0, w135, 0.0)
+        w151 = np.where(w151 != 0, w52, 0.0)
+        w12 = w12 + w151
+        res0[..., 28] = w12
+        w12 = (w0 < w67) * 1.0
+        w147 = np.where(w12 != 0, w147, 0.0)
+        w12 = (w12 == 0) * 1.0
+        w151 = (w0 < w6) * 1.0
+        w151 = np.where(w151 != 0, w137, 0.0)
+        w12 = np.where(w12 != 0, w151, 0.0)
+        w147 = w147 + w12
+        res0[..., 29] = w147
+        w147 = (w0 < w67) * 1.0
+        w12 = arg0[..., 30]
+        w151 = np.where(w147 != 0, w12, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w137 = (w0 < w6) * 1.0
+        w52 = (w0 < w153) * 1.0
+        w131 = (w0 < w150) * 1.0
+        w131 = (w131 == 0) * 1.0
+        w131 = np.where(w131 != 0, w12, 0.0)
+        w12 = (w95 <= w155) * 1.0
+        w42 = w80 * w49
+        w114 = w1 - w114
+        w42 = w42 * w114
+        w42 = np.where(w69 != 0, w42, 0.0)
+        w42 = np.where(w148 != 0, w42, 0.0)
+        w42 = np.where(w12 != 0, w42, 0.0)
+        w42 = np.where(w46 != 0, w42, 0.0)
+        w131 = w131 + w42
+        w52 = np.where(w52 != 0, w131, 0.0)
+        w137 = np.where(w137 != 0, w52, 0.0)
+        w147 = np.where(w147 != 0, w137, 0.0)
+        w151 = w151 + w147
+        res0[..., 30] = w151
+        w151 = (w0 < w67) * 1.0
+        w147 = arg0[..., 31]
+        w137 = np.where(w151 != 0, w147, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w131 = (w0 < w6) * 1.0
+        w42 = (w0 < w153) * 1.0
+        w150 = (w0 < w150) * 1.0
+        w150 = (w150 == 0) * 1.0
+        w150 = np.where(w150 != 0, w147, 0.0)
+        w147 = w114 * w49
+        w154 = w72 / w56
+        w154 = w154 - w129
+        w129 = np.floor(w154)
+        w154 = w154 - w129
+        w45 = (w154 < w45) * 1.0
+        w101 = w101 * w154
+        w101 = w101 + w103
+        w56 = w56 * w154
+        w101 = w101 * w56
+        w101 = w101 + w105
+        w101 = w101 * w56
+        w101 = w101 * w56
+        w101 = w101 - w106
+        w101 = np.where(w45 != 0, w101, 0.0)
+        w105 = (w45 == 0) * 1.0
+        w105 = np.where(w105 != 0, w108, 0.0)
+        w101 = w101 + w105
+        w101 = w101 * w77
+        w105 = w106 * w77
+        w105 = w101 + w105
+        w147 = w147 * w105
+        w147 = np.where(w148 != 0, w147, 0.0)
+        w147 = np.where(w12 != 0, w147, 0.0)
+        w147 = np.where(w46 != 0, w147, 0.0)
+        w147 = np.where(w69 != 0, w147, 0.0)
+        w147 = np.where(w58 != 0, w147, 0.0)
+        w109 = w109 * w155
+        w109 = w109 + w111
+        w109 = w109 * w155
+        w109 = w109 + w112
+        w109 = w109 * w155
+        w109 = w109 * w155
+        w109 = w109 * w155
+        w112 = w1 - w109
+        w111 = (w79 < w112) * 1.0
+        w112 = np.where(w111 != 0, w112, 0.0)
+        w111 = (w111 == 0) * 1.0
+        w111 = np.where(w111 != 0, w79, 0.0)
+        w112 = w112 + w111
+        w147 = w147 / w112
+        w150 = w150 + w147
+        w147 = np.where(w42 != 0, w150, 0.0)
+        w131 = np.where(w131 != 0, w147, 0.0)
+        w151 = np.where(w151 != 0, w131, 0.0)
+        w137 = w137 + w151
+        res0[..., 31] = w137
+        w137 = (w0 < w67) * 1.0
+        w149 = np.where(w137 != 0, w149, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w153, 0.0)
+        w149 = w149 + w137
+        res0[..., 32] = w149
+        w149 = (w0 < w67) * 1.0
+        w137 = arg0[..., 33]
+        w151 = np.where(w149 != 0, w137, 0.0)
+        w149 = (w149 == 0) * 1.0
+        w5 = np.where(w5 != 0, w1, 0.0)
+        w3 = np.where(w3 != 0, w5, 0.0)
+        w3 = (w0 < w3) * 1.0
+        w3 = np.where(w3 != 0, w2, 0.0)
+        w3 = (w0 < w3) * 1.0
+        w2 = np.where(w3 != 0, w1, 0.0)
+        w5 = (w0 < w2) * 1.0
+        w131 = w49 * w64
+        w131 = np.where(w69 != 0, w131, 0.0)
+        w131 = np.where(w65 != 0, w131, 0.0)
+        w137 = w137 + w131
+        w131 = np.float64(-0.1)
+        w147 = (w137 < w131) * 1.0
+        w112 = np.where(w147 != 0, w131, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w111 = (w95 < w137) * 1.0
+        w108 = np.where(w111 != 0, w95, 0.0)
+        w111 = (w111 == 0) * 1.0
+        w111 = np.where(w111 != 0, w137, 0.0)
+        w108 = w108 + w111
+        w147 = np.where(w147 != 0, w108, 0.0)
+        w112 = w112 + w147
+        w147 = np.where(w5 != 0, w112, 0.0)
+        w149 = np.where(w149 != 0, w147, 0.0)
+        w151 = w151 + w149
+        res0[..., 33] = w151
+        w151 = (w0 < w67) * 1.0
+        w149 = arg0[..., 34]
+        w147 = np.where(w151 != 0, w149, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w108 = (w0 < w2) * 1.0
+        w49 = w49 * w59
+        w69 = np.where(w69 != 0, w49, 0.0)
+        w69 = np.where(w61 != 0, w69, 0.0)
+        w149 = w149 + w69
+        w69 = (w149 < w131) * 1.0
+        w131 = np.where(w69 != 0, w131, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w49 = (w95 < w149) * 1.0
+        w111 = np.where(w49 != 0, w95, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w49 = np.where(w49 != 0, w149, 0.0)
+        w111 = w111 + w49
+        w69 = np.where(w69 != 0, w111, 0.0)
+        w131 = w131 + w69
+        w69 = np.where(w108 != 0, w131, 0.0)
+        w151 = np.where(w151 != 0, w69, 0.0)
+        w147 = w147 + w151
+        res0[..., 34] = w147
+        w147 = (w0 < w67) * 1.0
+        w66 = np.where(w147 != 0, w66, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w72, 0.0)
+        w66 = w66 + w147
+        res0[..., 35] = w66
+        w66 = (w0 < w67) * 1.0
+        w39 = np.where(w66 != 0, w39, 0.0)
+        w66 = (w66 == 0) * 1.0
+        w147 = np.where(w58 != 0, w77, 0.0)
+        w66 = np.where(w66 != 0, w147, 0.0)
+        w39 = w39 + w66
+        res0[..., 36] = w39
+        w39 = (w0 < w67) * 1.0
+        w66 = arg0[..., 37]
+        w147 = np.where(w39 != 0, w66, 0.0)
+        w39 = (w39 == 0) * 1.0
+        w15 = (w15 < w1) * 1.0
+        w15 = np.where(w15 != 0, w1, 0.0)
+        w151 = (w0 < w15) * 1.0
+        w66 = w66 + w53
+        w151 = np.where(w151 != 0, w66, 0.0)
+        w39 = np.where(w39 != 0, w151, 0.0)
+        w147 = w147 + w39
+        res0[..., 37] = w147
+        w147 = (w0 < w67) * 1.0
+        w39 = np.where(w147 != 0, w75, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w24, 0.0)
+        w39 = w39 + w147
+        res0[..., 38] = w39
+        w39 = np.float64(3.141592653589793)
+        w147 = np.float64(1.7453292519943295)
+        w66 = (w0 < w6) * 1.0
+        w53 = (w0 < w17) * 1.0
+        w69 = (w0 < w26) * 1.0
+        w111 = w86 + w30
+        w111 = w111 - w24
+        w111 = np.where(w69 != 0, w111, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w49 = np.float64(0.30000000000000004)
+        w149 = (w104 < w49) * 1.0
+        w137 = np.float64(987.6543209876538)
+        w103 = w137 * w97
+        w129 = np.float64(-185.1851851851851)
+        w103 = w103 + w129
+        w103 = w103 * w104
+        w83 = np.float64(37.037037037037024)
+        w103 = w103 + w83
+        w103 = w103 * w104
+        w103 = w103 * w104
+        w103 = w103 * w104
+        w103 = np.where(w149 != 0, w103, 0.0)
+        w149 = (w149 == 0) * 1.0
+        w81 = np.float64(-246.91358024691345)
+        w48 = w104 - w49
+        w78 = w81 * w48
+        w133 = np.float64(185.1851851851851)
+        w78 = w78 + w133
+        w78 = w78 * w48
+        w47 = np.float64(-37.037037037037024)
+        w78 = w78 + w47
+        w78 = w78 * w48
+        w78 = w78 * w48
+        w78 = w78 * w48
+        w78 = w78 + w95
+        w149 = np.where(w149 != 0, w78, 0.0)
+        w103 = w103 + w149
+        w103 = np.where(w100 != 0, w103, 0.0)
+        w103 = w86 + w103
+        w149 = w99 + w10
+        w78 = w1 - w110
+        w149 = w149 * w78
+        w149 = w103 + w149
+        w78 = w90 - w68
+        w78 = w78 * w110
+        w149 = w149 + w78
+        w149 = w149 - w24
+        w69 = np.where(w69 != 0, w149, 0.0)
+        w111 = w111 + w69
+        w111 = np.where(w53 != 0, w111, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w69 = (w0 < w26) * 1.0
+        w30 = w103 + w30
+        w30 = w30 - w24
+        w30 = np.where(w69 != 0, w30, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w149 = w103 + w90
+        w149 = w149 - w68
+        w149 = w149 - w71
+        w149 = w149 - w24
+        w69 = np.where(w69 != 0, w149, 0.0)
+        w30 = w30 + w69
+        w53 = np.where(w53 != 0, w30, 0.0)
+        w111 = w111 + w53
+        w111 = np.where(w66 != 0, w111, 0.0)
+        w66 = (w66 == 0) * 1.0
+        w66 = np.where(w66 != 0, w103, 0.0)
+        w111 = w111 + w66
+        w66 = (w0 < w2) * 1.0
+        w103 = np.float64(0.03490658503988659)
+        w53 = (w63 < w4) * 1.0
+        w30 = -w63
+        w30 = np.where(w53 != 0, w30, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w53 = np.where(w53 != 0, w63, 0.0)
+        w30 = w30 + w53
+        w30 = (w103 <= w30) * 1.0
+        w53 = np.where(w30 != 0, w1, 0.0)
+        w63 = (w62 < w4) * 1.0
+        w69 = -w62
+        w69 = np.where(w63 != 0, w69, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w63 = np.where(w63 != 0, w62, 0.0)
+        w69 = w69 + w63
+        w103 = (w103 <= w69) * 1.0
+        w69 = np.where(w103 != 0, w1, 0.0)
+        w53 = w53 + w69
+        w30 = np.where(w30 != 0, w1, 0.0)
+        w103 = np.where(w103 != 0, w30, 0.0)
+        w53 = w53 - w103
+        w103 = (w0 < w53) * 1.0
+        w30 = w36 * w64
+        w30 = np.where(w65 != 0, w30, 0.0)
+        w69 = w80 * w59
+        w69 = np.where(w61 != 0, w69, 0.0)
+        w30 = w30 + w69
+        w103 = np.where(w103 != 0, w30, 0.0)
+        w30 = w36 * w112
+        w30 = np.where(w5 != 0, w30, 0.0)
+        w69 = w80 * w131
+        w69 = np.where(w108 != 0, w69, 0.0)
+        w30 = w30 + w69
+        w103 = w103 + w30
+        w66 = np.where(w66 != 0, w103, 0.0)
+        w103 = np.float64(-0.6154824218749999)
+        w30 = (w66 < w103) * 1.0
+        w69 = np.where(w30 != 0, w103, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w63 = np.float64(0.19993847656250002)
+        w62 = (w63 < w66) * 1.0
+        w149 = np.where(w62 != 0, w63, 0.0)
+        w62 = (w62 == 0) * 1.0
+        w62 = np.where(w62 != 0, w66, 0.0)
+        w149 = w149 + w62
+        w30 = np.where(w30 != 0, w149, 0.0)
+        w69 = w69 + w30
+        w111 = w111 - w69
+        w30 = np.float64(1.0487502603949663)
+        w149 = (w0 < w6) * 1.0
+        w62 = np.float64(0.45975)
+        w66 = np.float64(101.85185185185178)
+        w78 = w66 * w97
+        w9 = np.float64(-38.19444444444442)
+        w78 = w78 + w9
+        w78 = w78 * w104
+        w18 = np.float64(15.277777777777771)
+        w78 = w78 + w18
+        w78 = w78 * w104
+        w78 = w78 * w104
+        w78 = w78 * w104
+        w78 = w62 + w78
+        w14 = np.float64(0.33)
+        w19 = w14 * w97
+        w78 = w78 - w19
+        w78 = np.where(w100 != 0, w78, 0.0)
+        w19 = (w100 == 0) * 1.0
+        w156 = np.float64(0.74025)
+        w157 = np.float64(0.6000000000000001)
+        w158 = w104 - w157
+        w158 = w106 * w158
+        w158 = w156 - w158
+        w19 = np.where(w19 != 0, w158, 0.0)
+        w78 = w78 + w19
+        w19 = w1 - w110
+        w19 = w20 * w19
+        w19 = np.where(w7 != 0, w19, 0.0)
+        w19 = w78 - w19
+        w19 = np.where(w149 != 0, w19, 0.0)
+        w149 = (w149 == 0) * 1.0
+        w149 = np.where(w149 != 0, w78, 0.0)
+        w19 = w19 + w149
+        w19 = w19 - w80
+        w149 = w19 * w19
+        w78 = w111 * w111
+        w149 = w149 + w78
+        w149 = np.sqrt(w149)
+        w78 = (w30 < w149) * 1.0
+        w78 = np.where(w78 != 0, w1, 0.0)
+        w158 = (w0 < w78) * 1.0
+        w149 = w30 / w149
+        w149 = np.where(w158 != 0, w149, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w158 = np.where(w158 != 0, w1, 0.0)
+        w149 = w149 + w158
+        w111 = w111 * w149
+        w158 = -w111
+        w158 = np.arctan2(w4, w158)
+        w159 = np.cos(w158)
+        w111 = w159 * w111
+        w160 = -w111
+        w19 = w19 * w149
+        w149 = np.arctan2(w160, w19)
+        w161 = w19 * w19
+        w162 = w111 * w111
+        w161 = w161 + w162
+        w161 = np.sqrt(w161)
+        w162 = w161 - w79
+        w163 = np.arccos(w162)
+        w164 = w149 - w163
+        w164 = w147 - w164
+        w164 = w39 - w164
+        w165 = np.float64(0.6981317007977318)
+        w164 = w164 - w165
+        w166 = np.cos(w164)
+        w166 = w74 * w166
+        w166 = w73 - w166
+        w166 = np.sqrt(w166)
+        w167 = (w166 < w38) * 1.0
+        w168 = np.where(w167 != 0, w38, 0.0)
+        w167 = (w167 == 0) * 1.0
+        w169 = (w76 < w166) * 1.0
+        w170 = np.where(w169 != 0, w76, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w169 = np.where(w169 != 0, w166, 0.0)
+        w170 = w170 + w169
+        w167 = np.where(w167 != 0, w170, 0.0)
+        w168 = w168 + w167
+        res1[..., 0] = w168
+        w168 = np.float64(3.490658503988659)
+        w149 = w149 + w163
+        w149 = w168 - w149
+        w163 = np.float64(0.3490658503988659)
+        w149 = w149 + w163
+        w167 = np.cos(w149)
+        w167 = w74 * w167
+        w167 = w73 - w167
+        w167 = np.sqrt(w167)
+        w170 = (w167 < w38) * 1.0
+        w169 = np.where(w170 != 0, w38, 0.0)
+        w170 = (w170 == 0) * 1.0
+        w171 = (w76 < w167) * 1.0
+        w172 = np.where(w171 != 0, w76, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w171 = np.where(w171 != 0, w167, 0.0)
+        w172 = w172 + w171
+        w170 = np.where(w170 != 0, w172, 0.0)
+        w169 = w169 + w170
+        res1[..., 1] = w169
+        w158 = w60 - w158
+        w158 = np.cos(w158)
+        w158 = w79 * w158
+        w158 = w84 - w158
+        w158 = np.sqrt(w158)
+        w169 = (w158 < w32) * 1.0
+        w170 = np.where(w169 != 0, w32, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w172 = (w87 < w158) * 1.0
+        w171 = np.where(w172 != 0, w87, 0.0)
+        w172 = (w172 == 0) * 1.0
+        w172 = np.where(w172 != 0, w158, 0.0)
+        w171 = w171 + w172
+        w169 = np.where(w169 != 0, w171, 0.0)
+        w170 = w170 + w169
+        res1[..., 2] = w170
+        w170 = (w0 < w6) * 1.0
+        w169 = (w0 < w119) * 1.0
+        w171 = (w0 < w117) * 1.0
+        w172 = w86 + w8
+        w172 = w172 - w24
+        w172 = np.where(w171 != 0, w172, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w158 = (w126 < w49) * 1.0
+        w173 = w137 * w34
+        w173 = w173 + w129
+        w173 = w173 * w126
+        w173 = w173 + w83
+        w173 = w173 * w126
+        w173 = w173 * w126
+        w173 = w173 * w126
+        w173 = np.where(w158 != 0, w173, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w174 = w126 - w49
+        w175 = w81 * w174
+        w175 = w175 + w133
+        w175 = w175 * w174
+        w175 = w175 + w47
+        w175 = w175 * w174
+        w175 = w175 * w174
+        w175 = w175 * w174
+        w175 = w175 + w95
+        w158 = np.where(w158 != 0, w175, 0.0)
+        w173 = w173 + w158
+        w173 = np.where(w124 != 0, w173, 0.0)
+        w173 = w86 + w173
+        w158 = w37 + w118
+        w175 = w1 - w128
+        w158 = w158 * w175
+        w158 = w173 + w158
+        w175 = w120 - w68
+        w175 = w175 * w128
+        w158 = w158 + w175
+        w158 = w158 - w24
+        w171 = np.where(w171 != 0, w158, 0.0)
+        w172 = w172 + w171
+        w172 = np.where(w169 != 0, w172, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w171 = (w0 < w117) * 1.0
+        w8 = w173 + w8
+        w8 = w8 - w24
+        w8 = np.where(w171 != 0, w8, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w158 = w173 + w120
+        w158 = w158 - w68
+        w158 = w158 - w92
+        w158 = w158 - w24
+        w171 = np.where(w171 != 0, w158, 0.0)
+        w8 = w8 + w171
+        w169 = np.where(w169 != 0, w8, 0.0)
+        w172 = w172 + w169
+        w172 = np.where(w170 != 0, w172, 0.0)
+        w170 = (w170 == 0) * 1.0
+        w170 = np.where(w170 != 0, w173, 0.0)
+        w172 = w172 + w170
+        w170 = (w0 < w2) * 1.0
+        w173 = (w0 < w53) * 1.0
+        w169 = w43 * w64
+        w169 = np.where(w65 != 0, w169, 0.0)
+        w8 = w80 * w59
+        w8 = np.where(w61 != 0, w8, 0.0)
+        w169 = w169 + w8
+        w173 = np.where(w173 != 0, w169, 0.0)
+        w169 = w43 * w112
+        w169 = np.where(w5 != 0, w169, 0.0)
+        w8 = w80 * w131
+        w8 = np.where(w108 != 0, w8, 0.0)
+        w169 = w169 + w8
+        w173 = w173 + w169
+        w170 = np.where(w170 != 0, w173, 0.0)
+        w173 = (w170 < w103) * 1.0
+        w169 = np.where(w173 != 0, w103, 0.0)
+        w173 = (w173 == 0) * 1.0
+        w8 = (w63 < w170) * 1.0
+        w171 = np.where(w8 != 0, w63, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w8 = np.where(w8 != 0, w170, 0.0)
+        w171 = w171 + w8
+        w173 = np.where(w173 != 0, w171, 0.0)
+        w169 = w169 + w173
+        w172 = w172 - w169
+        w173 = (w0 < w6) * 1.0
+        w171 = w66 * w34
+        w171 = w171 + w9
+        w171 = w171 * w126
+        w171 = w171 + w18
+        w171 = w171 * w126
+        w171 = w171 * w126
+        w171 = w171 * w126
+        w62 = w62 + w171
+        w171 = w14 * w34
+        w62 = w62 - w171
+        w62 = np.where(w124 != 0, w62, 0.0)
+        w171 = (w124 == 0) * 1.0
+        w8 = w126 - w157
+        w8 = w106 * w8
+        w156 = w156 - w8
+        w171 = np.where(w171 != 0, w156, 0.0)
+        w62 = w62 + w171
+        w171 = w1 - w128
+        w171 = w115 * w171
+        w171 = np.where(w31 != 0, w171, 0.0)
+        w171 = w62 - w171
+        w171 = np.where(w173 != 0, w171, 0.0)
+        w173 = (w173 == 0) * 1.0
+        w173 = np.where(w173 != 0, w62, 0.0)
+        w171 = w171 + w173
+        w171 = w171 - w80
+        w173 = w171 * w171
+        w62 = w172 * w172
+        w173 = w173 + w62
+        w173 = np.sqrt(w173)
+        w62 = (w30 < w173) * 1.0
+        w62 = np.where(w62 != 0, w1, 0.0)
+        w156 = (w0 < w62) * 1.0
+        w173 = w30 / w173
+        w173 = np.where(w156 != 0, w173, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w156 = np.where(w156 != 0, w1, 0.0)
+        w173 = w173 + w156
+        w172 = w172 * w173
+        w156 = -w172
+        w156 = np.arctan2(w4, w156)
+        w8 = np.cos(w156)
+        w172 = w8 * w172
+        w170 = -w172
+        w171 = w171 * w173
+        w173 = np.arctan2(w170, w171)
+        w158 = w171 * w171
+        w175 = w172 * w172
+        w158 = w158 + w175
+        w158 = np.sqrt(w158)
+        w175 = w158 - w79
+        w176 = np.arccos(w175)
+        w177 = w173 - w176
+        w177 = w147 - w177
+        w177 = w39 - w177
+        w177 = w177 - w165
+        w178 = np.cos(w177)
+        w178 = w74 * w178
+        w178 = w73 - w178
+        w178 = np.sqrt(w178)
+        w179 = (w178 < w38) * 1.0
+        w180 = np.where(w179 != 0, w38, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w181 = (w76 < w178) * 1.0
+        w182 = np.where(w181 != 0, w76, 0.0)
+        w181 = (w181 == 0) * 1.0
+        w181 = np.where(w181 != 0, w178, 0.0)
+        w182 = w182 + w181
+        w179 = np.where(w179 != 0, w182, 0.0)
+        w180 = w180 + w179
+        res1[..., 3] = w180
+        w173 = w173 + w176
+        w173 = w168 - w173
+        w173 = w173 + w163
+        w176 = np.cos(w173)
+        w176 = w74 * w176
+        w176 = w73 - w176
+        w176 = np.sqrt(w176)
+        w180 = (w176 < w38) * 1.0
+        w179 = np.where(w180 != 0, w38, 0.0)
+        w180 = (w180 == 0) * 1.0
+        w182 = (w76 < w176) * 1.0
+        w181 = np.where(w182 != 0, w76, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w182 = np.where(w182 != 0, w176, 0.0)
+        w181 = w181 + w182
+        w180 = np.where(w180 != 0, w181, 0.0)
+        w179 = w179 + w180
+        res1[..., 4] = w179
+        w156 = w60 - w156
+        w156 = np.cos(w156)
+        w156 = w79 * w156
+        w156 = w84 - w156
+        w156 = np.sqrt(w156)
+        w179 = (w156 < w32) * 1.0
+        w180 = np.where(w179 != 0, w32, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w181 = (w87 < w156) * 1.0
+        w182 = np.where(w181 != 0, w87, 0.0)
+        w181 = (w181 == 0) * 1.0
+        w181 = np.where(w181 != 0, w156, 0.0)
+        w182 = w182 + w181
+        w179 = np.where(w179 != 0, w182, 0.0)
+        w180 = w180 + w179
+        res1[..., 5] = w180
+        w180 = (w0 < w6) * 1.0
+        w179 = (w0 < w136) * 1.0
+        w182 = (w0 < w134) * 1.0
+        w181 = w86 + w116
+        w181 = w181 - w24
+        w181 = np.where(w182 != 0, w181, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w156 = (w144 < w49) * 1.0
+        w183 = w137 * w142
+        w183 = w183 + w129
+        w183 = w183 * w144
+        w183 = w183 + w83
+        w183 = w183 * w144
+        w183 = w183 * w144
+        w183 = w183 * w144
+        w183 = np.where(w156 != 0, w183, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w184 = w144 - w49
+        w185 = w81 * w184
+        w185 = w185 + w133
+        w185 = w185 * w184
+        w185 = w185 + w47
+        w185 = w185 * w184
+        w185 = w185 * w184
+        w185 = w185 * w184
+        w185 = w185 + w95
+        w156 = np.where(w156 != 0, w185, 0.0)
+        w183 = w183 + w156
+        w183 = np.where(w93 != 0, w183, 0.0)
+        w183 = w86 + w183
+        w156 = w25 + w140
+        w185 = w1 - w146
+        w156 = w156 * w185
+        w156 = w183 + w156
+        w185 = w139 - w68
+        w185 = w185 * w146
+        w156 = w156 + w185
+        w156 = w156 - w24
+        w182 = np.where(w182 != 0, w156, 0.0)
+        w181 = w181 + w182
+        w181 = np.where(w179 != 0, w181, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w182 = (w0 < w134) * 1.0
+        w116 = w183 + w116
+        w116 = w116 - w24
+        w116 = np.where(w182 != 0, w116, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w156 = w183 + w139
+        w156 = w156 - w68
+        w156 = w156 - w41
+        w156 = w156 - w24
+        w182 = np.where(w182 != 0, w156, 0.0)
+        w116 = w116 + w182
+        w179 = np.where(w179 != 0, w116, 0.0)
+        w181 = w181 + w179
+        w181 = np.where(w180 != 0, w181, 0.0)
+        w180 = (w180 == 0) * 1.0
+        w180 = np.where(w180 != 0, w183, 0.0)
+        w181 = w181 + w180
+        w180 = (w0 < w2) * 1.0
+        w183 = (w0 < w53) * 1.0
+        w179 = w36 * w64
+        w179 = np.where(w65 != 0, w179, 0.0)
+        w116 = w27 * w59
+        w116 = np.where(w61 != 0, w116, 0.0)
+        w179 = w179 + w116
+        w183 = np.where(w183 != 0, w179, 0.0)
+        w36 = w36 * w112
+        w36 = np.where(w5 != 0, w36, 0.0)
+        w179 = w27 * w131
+        w179 = np.where(w108 != 0, w179, 0.0)
+        w36 = w36 + w179
+        w183 = w183 + w36
+        w180 = np.where(w180 != 0, w183, 0.0)
+        w183 = (w180 < w103) * 1.0
+        w36 = np.where(w183 != 0, w103, 0.0)
+        w183 = (w183 == 0) * 1.0
+        w179 = (w63 < w180) * 1.0
+        w116 = np.where(w179 != 0, w63, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w179 = np.where(w179 != 0, w180, 0.0)
+        w116 = w116 + w179
+        w183 = np.where(w183 != 0, w116, 0.0)
+        w36 = w36 + w183
+        w181 = w181 - w36
+        w183 = (w0 < w6) * 1.0
+        w116 = np.float64(-0.74025)
+        w179 = w66 * w142
+        w179 = w179 + w9
+        w179 = w179 * w144
+        w179 = w179 + w18
+        w179 = w179 * w144
+        w179 = w179 * w144
+        w179 = w179 * w144
+        w179 = w116 + w179
+        w180 = w14 * w142
+        w179 = w179 - w180
+        w179 = np.where(w93 != 0, w179, 0.0)
+        w180 = (w93 == 0) * 1.0
+        w182 = np.float64(-0.45975)
+        w156 = w144 - w157
+        w156 = w106 * w156
+        w156 = w182 - w156
+        w180 = np.where(w180 != 0, w156, 0.0)
+        w179 = w179 + w180
+        w180 = w1 - w146
+        w180 = w132 * w180
+        w180 = np.where(w141 != 0, w180, 0.0)
+        w180 = w179 - w180
+        w180 = np.where(w183 != 0, w180, 0.0)
+        w183 = (w183 == 0) * 1.0
+        w183 = np.where(w183 != 0, w179, 0.0)
+        w180 = w180 + w183
+        w180 = w180 - w27
+        w183 = w180 * w180
+        w179 = w181 * w181
+        w183 = w183 + w179
+        w183 = np.sqrt(w183)
+        w179 = (w30 < w183) * 1.0
+        w179 = np.where(w179 != 0, w1, 0.0)
+        w156 = (w0 < w179) * 1.0
+        w183 = w30 / w183
+        w183 = np.where(w156 != 0, w183, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w156 = np.where(w156 != 0, w1, 0.0)
+        w183 = w183 + w156
+        w181 = w181 * w183
+        w156 = -w181
+        w156 = np.arctan2(w4, w156)
+        w185 = np.cos(w156)
+        w181 = w185 * w181
+        w186 = -w181
+        w180 = w180 * w183
+        w183 = np.arctan2(w186, w180)
+        w187 = w180 * w180
+        w188 = w181 * w181
+        w187 = w187 + w188
+        w187 = np.sqrt(w187)
+        w188 = w187 - w79
+        w189 = np.arccos(w188)
+        w190 = w183 - w189
+        w190 = w147 - w190
+        w190 = w39 - w190
+        w190 = w190 - w165
+        w191 = np.cos(w190)
+        w191 = w74 * w191
+        w191 = w73 - w191
+        w191 = np.sqrt(w191)
+        w192 = (w191 < w38) * 1.0
+        w193 = np.where(w192 != 0, w38, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w194 = (w76 < w191) * 1.0
+        w195 = np.where(w194 != 0, w76, 0.0)
+        w194 = (w194 == 0) * 1.0
+        w194 = np.where(w194 != 0, w191, 0.0)
+        w195 = w195 + w194
+        w192 = np.where(w192 != 0, w195, 0.0)
+        w193 = w193 + w192
+        res1[..., 6] = w193
+        w183 = w183 + w189
+        w183 = w168 - w183
+        w183 = w183 + w163
+        w189 = np.cos(w183)
+        w189 = w74 * w189
+        w189 = w73 - w189
+        w189 = np.sqrt(w189)
+        w193 = (w189 < w38) * 1.0
+        w192 = np.where(w193 != 0, w38, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w195 = (w76 < w189) * 1.0
+        w194 = np.where(w195 != 0, w76, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w195 = np.where(w195 != 0, w189, 0.0)
+        w194 = w194 + w195
+        w193 = np.where(w193 != 0, w194, 0.0)
+        w192 = w192 + w193
+        res1[..., 7] = w192
+        w156 = w60 - w156
+        w156 = np.cos(w156)
+        w156 = w79 * w156
+        w156 = w84 - w156
+        w156 = np.sqrt(w156)
+        w192 = (w156 < w32) * 1.0
+        w193 = np.where(w192 != 0, w32, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w194 = (w87 < w156) * 1.0
+        w195 = np.where(w194 != 0, w87, 0.0)
+        w194 = (w194 == 0) * 1.0
+        w194 = np.where(w194 != 0, w156, 0.0)
+        w195 = w195 + w194
+        w192 = np.where(w192 != 0, w195, 0.0)
+        w193 = w193 + w192
+        res1[..., 8] = w193
+        w193 = (w0 < w6) * 1.0
+        w192 = (w0 < w153) * 1.0
+        w195 = (w0 < w152) * 1.0
+        w194 = w86 + w82
+        w194 = w194 - w24
+        w194 = np.where(w195 != 0, w194, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w156 = (w56 < w49) * 1.0
+        w137 = w137 * w154
+        w137 = w137 + w129
+        w137 = w137 * w56
+        w137 = w137 + w83
+        w137 = w137 * w56
+        w137 = w137 * w56
+        w137 = w137 * w56
+        w137 = np.where(w156 != 0, w137, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w83 = w56 - w49
+        w81 = w81 * w83
+        w81 = w81 + w133
+        w81 = w81 * w83
+        w81 = w81 + w47
+        w81 = w81 * w83
+        w81 = w81 * w83
+        w81 = w81 * w83
+        w81 = w81 + w95
+        w156 = np.where(w156 != 0, w81, 0.0)
+        w137 = w137 + w156
+        w137 = np.where(w45 != 0, w137, 0.0)
+        w86 = w86 + w137
+        w137 = w40 + w52
+        w156 = w1 - w109
+        w137 = w137 * w156
+        w137 = w86 + w137
+        w156 = w88 - w68
+        w156 = w156 * w109
+        w137 = w137 + w156
+        w137 = w137 - w24
+        w195 = np.where(w195 != 0, w137, 0.0)
+        w194 = w194 + w195
+        w194 = np.where(w192 != 0, w194, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w195 = (w0 < w152) * 1.0
+        w82 = w86 + w82
+        w82 = w82 - w24
+        w82 = np.where(w195 != 0, w82, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w137 = w86 + w88
+        w137 = w137 - w68
+        w137 = w137 - w135
+        w137 = w137 - w24
+        w195 = np.where(w195 != 0, w137, 0.0)
+        w82 = w82 + w195
+        w192 = np.where(w192 != 0, w82, 0.0)
+        w194 = w194 + w192
+        w194 = np.where(w193 != 0, w194, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w193 = np.where(w193 != 0, w86, 0.0)
+        w194 = w194 + w193
+        w2 = (w0 < w2) * 1.0
+        w193 = (w0 < w53) * 1.0
+        w64 = w43 * w64
+        w65 = np.where(w65 != 0, w64, 0.0)
+        w59 = w27 * w59
+        w61 = np.where(w61 != 0, w59, 0.0)
+        w65 = w65 + w61
+        w193 = np.where(w193 != 0, w65, 0.0)
+        w43 = w43 * w112
+        w5 = np.where(w5 != 0, w43, 0.0)
+        w131 = w27 * w131
+        w108 = np.where(w108 != 0, w131, 0.0)
+        w5 = w5 + w108
+        w193 = w193 + w5
+        w2 = np.where(w2 != 0, w193, 0.0)
+        w193 = (w2 < w103) * 1.0
+        w103 = np.where(w193 != 0, w103, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w5 = (w63 < w2) * 1.0
+        w63 = np.where(w5 != 0, w63, 0.0)
+        w5 = (w5 == 0) * 1.0
+        w5 = np.where(w5 != 0, w2, 0.0)
+        w63 = w63 + w5
+        w193 = np.where(w193 != 0, w63, 0.0)
+        w103 = w103 + w193
+        w194 = w194 - w103
+        w193 = (w0 < w6) * 1.0
+        w66 = w66 * w154
+        w66 = w66 + w9
+        w66 = w66 * w56
+        w66 = w66 + w18
+        w66 = w66 * w56
+        w66 = w66 * w56
+        w66 = w66 * w56
+        w116 = w116 + w66
+        w14 = w14 * w154
+        w116 = w116 - w14
+        w116 = np.where(w45 != 0, w116, 0.0)
+        w14 = (w45 == 0) * 1.0
+        w66 = w56 - w157
+        w106 = w106 * w66
+        w182 = w182 - w106
+        w14 = np.where(w14 != 0, w182, 0.0)
+        w116 = w116 + w14
+        w14 = w1 - w109
+        w14 = w150 * w14
+        w14 = np.where(w42 != 0, w14, 0.0)
+        w14 = w116 - w14
+        w14 = np.where(w193 != 0, w14, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w193 = np.where(w193 != 0, w116, 0.0)
+        w14 = w14 + w193
+        w14 = w14 - w27
+        w27 = w14 * w14
+        w193 = w194 * w194
+        w27 = w27 + w193
+        w27 = np.sqrt(w27)
+        w193 = (w30 < w27) * 1.0
+        w193 = np.where(w193 != 0, w1, 0.0)
+        w116 = (w0 < w193) * 1.0
+        w30 = w30 / w27
+        w30 = np.where(w116 != 0, w30, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w116 = np.where(w116 != 0, w1, 0.0)
+        w30 = w30 + w116
+        w194 = w194 * w30
+        w116 = -w194
+        w116 = np.arctan2(w4, w116)
+        w27 = np.cos(w116)
+        w194 = w27 * w194
+        w182 = -w194
+        w14 = w14 * w30
+        w30 = np.arctan2(w182, w14)
+        w106 = w14 * w14
+        w66 = w194 * w194
+        w106 = w106 + w66
+        w106 = np.sqrt(w106)
+        w66 = w106 - w79
+        w18 = np.arccos(w66)
+        w9 = w30 - w18
+        w147 = w147 - w9
+        w39 = w39 - w147
+        w39 = w39 - w165
+        w165 = np.cos(w39)
+        w165 = w74 * w165
+        w165 = w73 - w165
+        w165 = np.sqrt(w165)
+        w147 = (w165 < w38) * 1.0
+        w9 = np.where(w147 != 0, w38, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w63 = (w76 < w165) * 1.0
+        w5 = np.where(w63 != 0, w76, 0.0)
+        w63 = (w63 == 0) * 1.0
+        w63 = np.where(w63 != 0, w165, 0.0)
+        w5 = w5 + w63
+        w147 = np.where(w147 != 0, w5, 0.0)
+        w9 = w9 + w147
+        res1[..., 9] = w9
+        w30 = w30 + w18
+        w168 = w168 - w30
+        w168 = w168 + w163
+        w163 = np.cos(w168)
+        w163 = w74 * w163
+        w73 = w73 - w163
+        w73 = np.sqrt(w73)
+        w163 = (w73 < w38) * 1.0
+        w30 = np.where(w163 != 0, w38, 0.0)
+        w163 = (w163 == 0) * 1.0
+        w18 = (w76 < w73) * 1.0
+        w9 = np.where(w18 != 0, w76, 0.0)
+        w18 = (w18 == 0) * 1.0
+        w18 = np.where(w18 != 0, w73, 0.0)
+        w9 = w9 + w18
+        w163 = np.where(w163 != 0, w9, 0.0)
+        w30 = w30 + w163
+        res1[..., 10] = w30
+        w60 = w60 - w116
+        w60 = np.cos(w60)
+        w79 = w79 * w60
+        w84 = w84 - w79
+        w84 = np.sqrt(w84)
+        w79 = (w84 < w32) * 1.0
+        w32 = np.where(w79 != 0, w32, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w60 = (w87 < w84) * 1.0
+        w87 = np.where(w60 != 0, w87, 0.0)
+        w60 = (w60 == 0) * 1.0
+        w60 = np.where(w60 != 0, w84, 0.0)
+        w87 = w87 + w60
+        w79 = np.where(w79 != 0, w87, 0.0)
+        w32 = w32 + w79
+        res1[..., 11] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w79 = (w166 < w38) * 1.0
+        w87 = np.where(w79 != 0, w1, 0.0)
+        w60 = (w76 < w166) * 1.0
+        w84 = np.where(w60 != 0, w1, 0.0)
+        w87 = w87 + w84
+        w79 = np.where(w79 != 0, w1, 0.0)
+        w60 = np.where(w60 != 0, w79, 0.0)
+        w87 = w87 - w60
+        w87 = (w0 < w87) * 1.0
+        w87 = (w87 == 0) * 1.0
+        w164 = np.sin(w164)
+        w60 = (w0 < w78) * 1.0
+        w60 = (w60 == 0) * 1.0
+        w79 = (w0 < w6) * 1.0
+        w17 = (w0 < w17) * 1.0
+        w84 = (w0 < w26) * 1.0
+        w96 = np.where(w96 != 0, w57, 0.0)
+        w57 = (w0 < w6) * 1.0
+        w116 = np.float64(1e-09)
+        w30 = w33 - w75
+        w163 = (w30 < w4) * 1.0
+        w9 = -w30
+        w9 = np.where(w163 != 0, w9, 0.0)
+        w163 = (w163 == 0) * 1.0
+        w163 = np.where(w163 != 0, w30, 0.0)
+        w9 = w9 + w163
+        w116 = (w116 < w9) * 1.0
+        w116 = np.where(w116 != 0, w1, 0.0)
+        w116 = (w0 < w116) * 1.0
+        w33 = w33 - w75
+        w116 = np.where(w116 != 0, w33, 0.0)
+        w57 = np.where(w57 != 0, w116, 0.0)
+        w116 = w96 - w57
+        w116 = np.where(w84 != 0, w116, 0.0)
+        w84 = (w84 == 0) * 1.0
+        w33 = (w104 < w49) * 1.0
+        w75 = np.float64(4938.271604938269)
+        w97 = w75 * w97
+        w9 = np.float64(-740.7407407407404)
+        w97 = w97 + w9
+        w97 = w97 * w104
+        w163 = np.float64(111.11111111111107)
+        w97 = w97 + w163
+        w97 = w97 * w104
+        w97 = w97 * w104
+        w97 = np.where(w33 != 0, w97, 0.0)
+        w33 = (w33 == 0) * 1.0
+        w104 = np.float64(-1234.5679012345672)
+        w30 = w104 * w48
+        w18 = np.float64(740.7407407407404)
+        w30 = w30 + w18
+        w30 = w30 * w48
+        w147 = np.float64(-111.11111111111107)
+        w30 = w30 + w147
+        w30 = w30 * w48
+        w30 = w30 * w48
+        w33 = np.where(w33 != 0, w30, 0.0)
+        w97 = w97 + w33
+        w97 = w97 * w77
+        w100 = np.where(w100 != 0, w97, 0.0)
+        w100 = np.where(w58 != 0, w100, 0.0)
+        w99 = w99 + w10
+        w99 = w99 - w90
+        w99 = w99 + w68
+        w90 = np.float64(30.0)
+        w10 = w90 * w13
+        w97 = np.float64(-60.0)
+        w10 = w10 + w97
+        w10 = w10 * w13
+        w10 = w10 + w90
+        w10 = w10 * w13
+        w10 = w10 * w13
+        w10 = w10 * w77
+        w10 = np.where(w58 != 0, w10, 0.0)
+        w10 = w10 / w157
+        w99 = w99 * w10
+        w99 = w100 - w99
+        w13 = w80 * w16
+        w110 = w1 - w110
+        w13 = w13 * w110
+        w13 = np.where(w23 != 0, w13, 0.0)
+        w13 = np.where(w98 != 0, w13, 0.0)
+        w13 = np.where(w89 != 0, w13, 0.0)
+        w99 = w99 + w13
+        w99 = w99 - w57
+        w84 = np.where(w84 != 0, w99, 0.0)
+        w116 = w116 + w84
+        w116 = np.where(w17 != 0, w116, 0.0)
+        w17 = (w17 == 0) * 1.0
+        w26 = (w0 < w26) * 1.0
+        w91 = w95 * w91
+        w94 = np.where(w94 != 0, w91, 0.0)
+        w94 = w100 - w94
+        w94 = w94 - w57
+        w94 = w94 + w96
+        w94 = np.where(w26 != 0, w94, 0.0)
+        w26 = (w26 == 0) * 1.0
+        w71 = (w71 < w29) * 1.0
+        w71 = np.where(w71 != 0, w1, 0.0)
+        w71 = (w0 < w71) * 1.0
+        w71 = np.where(w71 != 0, w50, 0.0)
+        w71 = w100 - w71
+        w71 = w71 - w57
+        w26 = np.where(w26 != 0, w71, 0.0)
+        w94 = w94 + w26
+        w17 = np.where(w17 != 0, w94, 0.0)
+        w116 = w116 + w17
+        w116 = np.where(w79 != 0, w116, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w100, 0.0)
+        w116 = w116 + w79
+        w159 = w159 * w116
+        w116 = w19 * w159
+        w116 = -w116
+        w116 = np.where(w60 != 0, w116, 0.0)
+        w78 = (w0 < w78) * 1.0
+        w78 = (w78 == 0) * 1.0
+        w79 = (w0 < w6) * 1.0
+        w102 = np.where(w58 != 0, w102, 0.0)
+        w16 = w16 * w107
+        w16 = np.where(w23 != 0, w16, 0.0)
+        w98 = np.where(w98 != 0, w16, 0.0)
+        w89 = np.where(w89 != 0, w98, 0.0)
+        w89 = np.where(w58 != 0, w89, 0.0)
+        w89 = w102 - w89
+        w20 = w20 * w10
+        w7 = np.where(w7 != 0, w20, 0.0)
+        w89 = w89 + w7
+        w89 = np.where(w79 != 0, w89, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w102, 0.0)
+        w89 = w89 + w79
+        w79 = w111 * w89
+        w79 = -w79
+        w79 = np.where(w78 != 0, w79, 0.0)
+        w116 = w116 - w79
+        w111 = w111 * w111
+        w79 = w19 * w19
+        w111 = w111 + w79
+        w116 = w116 / w111
+        w19 = 2.0 * w19
+        w19 = w19 * w89
+        w78 = np.where(w78 != 0, w19, 0.0)
         w160 = 2.0 * w160
-        w37 = w37 / w160
-        w178 = np.where(w178 != 0, w37, 0.0)
-        res1[..., 21] = w178
-        w23 = (w21 < w23) * 1.0
-        w178 = np.where(w23 != 0, w3, 0.0)
-        w26 = (w26 < w21) * 1.0
-        w37 = np.where(w26 != 0, w3, 0.0)
-        w178 = w178 + w37
-        w23 = np.where(w23 != 0, w3, 0.0)
-        w26 = np.where(w26 != 0, w23, 0.0)
-        w178 = w178 - w26
-        w1 = (w1 < w178) * 1.0
-        w1 = (w1 == 0) * 1.0
-        w163 = np.sin(w163)
-        w174 = w174 - w188
-        w163 = w163 * w174
-        w24 = w24 * w163
-        w21 = 2.0 * w21
-        w24 = w24 / w21
-        w24 = -w24
-        w1 = np.where(w1 != 0, w24, 0.0)
-        res1[..., 22] = w1
-        res1[..., 23] = w7
-        w138 = np.where(w138 != 0, w34, 0.0)
-        res1[..., 24] = w138
-        res1[..., 25] = w43
-        res1[..., 26] = w165
-        res1[..., 27] = w175
-        res1[..., 28] = w48
-        w48 = np.float64(0.7)
-        w31 = np.where(w31 != 0, w48, 0.0)
-        w31 = w3 - w31
-        res1[..., 29] = w31
-        w101 = np.where(w101 != 0, w48, 0.0)
-        w101 = w3 - w101
-        res1[..., 30] = w101
-        w118 = np.where(w118 != 0, w48, 0.0)
-        w118 = w3 - w118
-        res1[..., 31] = w118
-        w136 = np.where(w136 != 0, w48, 0.0)
-        w136 = w3 - w136
-        res1[..., 32] = w136
-        res1[..., 33] = w6
-        res1[..., 34] = w63
-        w29 = (w29 < w8) * 1.0
-        w29 = np.where(w29 != 0, w3, 0.0)
-        res1[..., 35] = w29
+        w160 = w160 * w159
+        w160 = -w160
+        w60 = np.where(w60 != 0, w160, 0.0)
+        w78 = w78 + w60
+        w161 = 2.0 * w161
+        w78 = w78 / w161
+        w162 = w162 * w162
+        w162 = w1 - w162
+        w162 = np.sqrt(w162)
+        w78 = w78 / w162
+        w162 = w116 + w78
+        w164 = w164 * w162
+        w164 = w74 * w164
+        w166 = 2.0 * w166
+        w164 = w164 / w166
+        w87 = np.where(w87 != 0, w164, 0.0)
+        w32 = np.where(w32 != 0, w87, 0.0)
+        res1[..., 12] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w87 = (w167 < w38) * 1.0
+        w164 = np.where(w87 != 0, w1, 0.0)
+        w166 = (w76 < w167) * 1.0
+        w162 = np.where(w166 != 0, w1, 0.0)
+        w164 = w164 + w162
+        w87 = np.where(w87 != 0, w1, 0.0)
+        w166 = np.where(w166 != 0, w87, 0.0)
+        w164 = w164 - w166
+        w164 = (w0 < w164) * 1.0
+        w164 = (w164 == 0) * 1.0
+        w149 = np.sin(w149)
+        w116 = w116 - w78
+        w149 = w149 * w116
+        w149 = w74 * w149
+        w167 = 2.0 * w167
+        w149 = w149 / w167
+        w149 = -w149
+        w164 = np.where(w164 != 0, w149, 0.0)
+        w32 = np.where(w32 != 0, w164, 0.0)
+        res1[..., 13] = w32
+        res1[..., 14] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w164 = (w178 < w38) * 1.0
+        w149 = np.where(w164 != 0, w1, 0.0)
+        w167 = (w76 < w178) * 1.0
+        w116 = np.where(w167 != 0, w1, 0.0)
+        w149 = w149 + w116
+        w164 = np.where(w164 != 0, w1, 0.0)
+        w167 = np.where(w167 != 0, w164, 0.0)
+        w149 = w149 - w167
+        w149 = (w0 < w149) * 1.0
+        w149 = (w149 == 0) * 1.0
+        w177 = np.sin(w177)
+        w167 = (w0 < w62) * 1.0
+        w167 = (w167 == 0) * 1.0
+        w164 = (w0 < w6) * 1.0
+        w119 = (w0 < w119) * 1.0
+        w116 = (w0 < w117) * 1.0
+        w78 = w57 + w96
+        w78 = -w78
+        w78 = np.where(w116 != 0, w78, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w166 = (w126 < w49) * 1.0
+        w34 = w75 * w34
+        w34 = w34 + w9
+        w34 = w34 * w126
+        w34 = w34 + w163
+        w34 = w34 * w126
+        w34 = w34 * w126
+        w34 = np.where(w166 != 0, w34, 0.0)
+        w166 = (w166 == 0) * 1.0
+        w126 = w104 * w174
+        w126 = w126 + w18
+        w126 = w126 * w174
+        w126 = w126 + w147
+        w126 = w126 * w174
+        w126 = w126 * w174
+        w166 = np.where(w166 != 0, w126, 0.0)
+        w34 = w34 + w166
+        w34 = w34 * w77
+        w124 = np.where(w124 != 0, w34, 0.0)
+        w124 = np.where(w58 != 0, w124, 0.0)
+        w37 = w37 + w118
+        w37 = w37 - w120
+        w37 = w37 + w68
+        w120 = w90 * w121
+        w120 = w120 + w97
+        w120 = w120 * w121
+        w120 = w120 + w90
+        w120 = w120 * w121
+        w120 = w120 * w121
+        w120 = w120 * w77
+        w120 = np.where(w58 != 0, w120, 0.0)
+        w120 = w120 / w157
+        w37 = w37 * w120
+        w37 = w124 - w37
+        w121 = w80 * w21
+        w128 = w1 - w128
+        w121 = w121 * w128
+        w121 = np.where(w113 != 0, w121, 0.0)
+        w121 = np.where(w11 != 0, w121, 0.0)
+        w121 = np.where(w54 != 0, w121, 0.0)
+        w37 = w37 + w121
+        w37 = w37 - w57
+        w116 = np.where(w116 != 0, w37, 0.0)
+        w78 = w78 + w116
+        w78 = np.where(w119 != 0, w78, 0.0)
+        w119 = (w119 == 0) * 1.0
+        w117 = (w0 < w117) * 1.0
+        w122 = w95 * w122
+        w123 = np.where(w123 != 0, w122, 0.0)
+        w123 = w124 - w123
+        w123 = w123 - w57
+        w123 = w123 - w96
+        w123 = np.where(w117 != 0, w123, 0.0)
+        w117 = (w117 == 0) * 1.0
+        w92 = (w92 < w29) * 1.0
+        w92 = np.where(w92 != 0, w1, 0.0)
+        w92 = (w0 < w92) * 1.0
+        w92 = np.where(w92 != 0, w50, 0.0)
+        w92 = w124 - w92
+        w92 = w92 - w57
+        w117 = np.where(w117 != 0, w92, 0.0)
+        w123 = w123 + w117
+        w119 = np.where(w119 != 0, w123, 0.0)
+        w78 = w78 + w119
+        w78 = np.where(w164 != 0, w78, 0.0)
+        w164 = (w164 == 0) * 1.0
+        w164 = np.where(w164 != 0, w124, 0.0)
+        w78 = w78 + w164
+        w8 = w8 * w78
+        w78 = w171 * w8
+        w78 = -w78
+        w78 = np.where(w167 != 0, w78, 0.0)
+        w62 = (w0 < w62) * 1.0
+        w62 = (w62 == 0) * 1.0
+        w164 = (w0 < w6) * 1.0
+        w125 = np.where(w58 != 0, w125, 0.0)
+        w21 = w21 * w127
+        w21 = np.where(w113 != 0, w21, 0.0)
+        w11 = np.where(w11 != 0, w21, 0.0)
+        w54 = np.where(w54 != 0, w11, 0.0)
+        w54 = np.where(w58 != 0, w54, 0.0)
+        w54 = w125 - w54
+        w115 = w115 * w120
+        w31 = np.where(w31 != 0, w115, 0.0)
+        w54 = w54 + w31
+        w54 = np.where(w164 != 0, w54, 0.0)
+        w164 = (w164 == 0) * 1.0
+        w164 = np.where(w164 != 0, w125, 0.0)
+        w54 = w54 + w164
+        w164 = w172 * w54
+        w164 = -w164
+        w164 = np.where(w62 != 0, w164, 0.0)
+        w78 = w78 - w164
+        w172 = w172 * w172
+        w164 = w171 * w171
+        w172 = w172 + w164
+        w78 = w78 / w172
+        w171 = 2.0 * w171
+        w171 = w171 * w54
+        w62 = np.where(w62 != 0, w171, 0.0)
+        w170 = 2.0 * w170
+        w170 = w170 * w8
+        w170 = -w170
+        w167 = np.where(w167 != 0, w170, 0.0)
+        w62 = w62 + w167
+        w158 = 2.0 * w158
+        w62 = w62 / w158
+        w175 = w175 * w175
+        w175 = w1 - w175
+        w175 = np.sqrt(w175)
+        w62 = w62 / w175
+        w175 = w78 + w62
+        w177 = w177 * w175
+        w177 = w74 * w177
+        w178 = 2.0 * w178
+        w177 = w177 / w178
+        w149 = np.where(w149 != 0, w177, 0.0)
+        w32 = np.where(w32 != 0, w149, 0.0)
+        res1[..., 15] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w149 = (w176 < w38) * 1.0
+        w177 = np.where(w149 != 0, w1, 0.0)
+        w178 = (w76 < w176) * 1.0
+        w175 = np.where(w178 != 0, w1, 0.0)
+        w177 = w177 + w175
+        w149 = np.where(w149 != 0, w1, 0.0)
+        w178 = np.where(w178 != 0, w149, 0.0)
+        w177 = w177 - w178
+        w177 = (w0 < w177) * 1.0
+        w177 = (w177 == 0) * 1.0
+        w173 = np.sin(w173)
+        w78 = w78 - w62
+        w173 = w173 * w78
+        w173 = w74 * w173
+        w176 = 2.0 * w176
+        w173 = w173 / w176
+        w173 = -w173
+        w177 = np.where(w177 != 0, w173, 0.0)
+        w32 = np.where(w32 != 0, w177, 0.0)
+        res1[..., 16] = w32
+        res1[..., 17] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w177 = (w191 < w38) * 1.0
+        w173 = np.where(w177 != 0, w1, 0.0)
+        w176 = (w76 < w191) * 1.0
+        w78 = np.where(w176 != 0, w1, 0.0)
+        w173 = w173 + w78
+        w177 = np.where(w177 != 0, w1, 0.0)
+        w176 = np.where(w176 != 0, w177, 0.0)
+        w173 = w173 - w176
+        w173 = (w0 < w173) * 1.0
+        w173 = (w173 == 0) * 1.0
+        w190 = np.sin(w190)
+        w176 = (w0 < w179) * 1.0
+        w176 = (w176 == 0) * 1.0
+        w177 = (w0 < w6) * 1.0
+        w136 = (w0 < w136) * 1.0
+        w78 = (w0 < w134) * 1.0
+        w62 = w57 + w96
+        w62 = -w62
+        w62 = np.where(w78 != 0, w62, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w178 = (w144 < w49) * 1.0
+        w142 = w75 * w142
+        w142 = w142 + w9
+        w142 = w142 * w144
+        w142 = w142 + w163
+        w142 = w142 * w144
+        w142 = w142 * w144
+        w142 = np.where(w178 != 0, w142, 0.0)
+        w178 = (w178 == 0) * 1.0
+        w144 = w104 * w184
+        w144 = w144 + w18
+        w144 = w144 * w184
+        w144 = w144 + w147
+        w144 = w144 * w184
+        w144 = w144 * w184
+        w178 = np.where(w178 != 0, w144, 0.0)
+        w142 = w142 + w178
+        w142 = w142 * w77
+        w93 = np.where(w93 != 0, w142, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w25 = w25 + w140
+        w25 = w25 - w139
+        w25 = w25 + w68
+        w139 = w90 * w138
+        w139 = w139 + w97
+        w139 = w139 * w138
+        w139 = w139 + w90
+        w139 = w139 * w138
+        w139 = w139 * w138
+        w139 = w139 * w77
+        w139 = np.where(w58 != 0, w139, 0.0)
+        w139 = w139 / w157
+        w25 = w25 * w139
+        w25 = w93 - w25
+        w138 = w80 * w85
+        w146 = w1 - w146
+        w138 = w138 * w146
+        w138 = np.where(w130 != 0, w138, 0.0)
+        w138 = np.where(w22 != 0, w138, 0.0)
+        w138 = np.where(w51 != 0, w138, 0.0)
+        w25 = w25 + w138
+        w25 = w25 - w57
+        w78 = np.where(w78 != 0, w25, 0.0)
+        w62 = w62 + w78
+        w62 = np.where(w136 != 0, w62, 0.0)
+        w136 = (w136 == 0) * 1.0
+        w134 = (w0 < w134) * 1.0
+        w55 = w95 * w55
+        w28 = np.where(w28 != 0, w55, 0.0)
+        w28 = w93 - w28
+        w28 = w28 - w57
+        w28 = w28 - w96
+        w28 = np.where(w134 != 0, w28, 0.0)
+        w134 = (w134 == 0) * 1.0
+        w41 = (w41 < w29) * 1.0
+        w41 = np.where(w41 != 0, w1, 0.0)
+        w41 = (w0 < w41) * 1.0
+        w41 = np.where(w41 != 0, w50, 0.0)
+        w41 = w93 - w41
+        w41 = w41 - w57
+        w134 = np.where(w134 != 0, w41, 0.0)
+        w28 = w28 + w134
+        w136 = np.where(w136 != 0, w28, 0.0)
+        w62 = w62 + w136
+        w62 = np.where(w177 != 0, w62, 0.0)
+        w177 = (w177 == 0) * 1.0
+        w177 = np.where(w177 != 0, w93, 0.0)
+        w62 = w62 + w177
+        w185 = w185 * w62
+        w62 = w180 * w185
+        w62 = -w62
+        w62 = np.where(w176 != 0, w62, 0.0)
+        w179 = (w0 < w179) * 1.0
+        w179 = (w179 == 0) * 1.0
+        w177 = (w0 < w6) * 1.0
+        w143 = np.where(w58 != 0, w143, 0.0)
+        w85 = w85 * w145
+        w85 = np.where(w130 != 0, w85, 0.0)
+        w22 = np.where(w22 != 0, w85, 0.0)
+        w51 = np.where(w51 != 0, w22, 0.0)
+        w51 = np.where(w58 != 0, w51, 0.0)
+        w51 = w143 - w51
+        w132 = w132 * w139
+        w141 = np.where(w141 != 0, w132, 0.0)
+        w51 = w51 + w141
+        w51 = np.where(w177 != 0, w51, 0.0)
+        w177 = (w177 == 0) * 1.0
+        w177 = np.where(w177 != 0, w143, 0.0)
+        w51 = w51 + w177
+        w177 = w181 * w51
+        w177 = -w177
+        w177 = np.where(w179 != 0, w177, 0.0)
+        w62 = w62 - w177
+        w181 = w181 * w181
+        w177 = w180 * w180
+        w181 = w181 + w177
+        w62 = w62 / w181
+        w180 = 2.0 * w180
+        w180 = w180 * w51
+        w179 = np.where(w179 != 0, w180, 0.0)
+        w186 = 2.0 * w186
+        w186 = w186 * w185
+        w186 = -w186
+        w176 = np.where(w176 != 0, w186, 0.0)
+        w179 = w179 + w176
+        w187 = 2.0 * w187
+        w179 = w179 / w187
+        w188 = w188 * w188
+        w188 = w1 - w188
+        w188 = np.sqrt(w188)
+        w179 = w179 / w188
+        w188 = w62 + w179
+        w190 = w190 * w188
+        w190 = w74 * w190
+        w191 = 2.0 * w191
+        w190 = w190 / w191
+        w173 = np.where(w173 != 0, w190, 0.0)
+        w32 = np.where(w32 != 0, w173, 0.0)
+        res1[..., 18] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w173 = (w189 < w38) * 1.0
+        w190 = np.where(w173 != 0, w1, 0.0)
+        w191 = (w76 < w189) * 1.0
+        w188 = np.where(w191 != 0, w1, 0.0)
+        w190 = w190 + w188
+        w173 = np.where(w173 != 0, w1, 0.0)
+        w191 = np.where(w191 != 0, w173, 0.0)
+        w190 = w190 - w191
+        w190 = (w0 < w190) * 1.0
+        w190 = (w190 == 0) * 1.0
+        w183 = np.sin(w183)
+        w62 = w62 - w179
+        w183 = w183 * w62
+        w183 = w74 * w183
+        w189 = 2.0 * w189
+        w183 = w183 / w189
+        w183 = -w183
+        w190 = np.where(w190 != 0, w183, 0.0)
+        w32 = np.where(w32 != 0, w190, 0.0)
+        res1[..., 19] = w32
+        res1[..., 20] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w190 = (w165 < w38) * 1.0
+        w183 = np.where(w190 != 0, w1, 0.0)
+        w189 = (w76 < w165) * 1.0
+        w62 = np.where(w189 != 0, w1, 0.0)
+        w183 = w183 + w62
+        w190 = np.where(w190 != 0, w1, 0.0)
+        w189 = np.where(w189 != 0, w190, 0.0)
+        w183 = w183 - w189
+        w183 = (w0 < w183) * 1.0
+        w183 = (w183 == 0) * 1.0
+        w39 = np.sin(w39)
+        w189 = (w0 < w193) * 1.0
+        w189 = (w189 == 0) * 1.0
+        w190 = (w0 < w6) * 1.0
+        w153 = (w0 < w153) * 1.0
+        w62 = (w0 < w152) * 1.0
+        w179 = w96 - w57
+        w179 = np.where(w62 != 0, w179, 0.0)
+        w62 = (w62 == 0) * 1.0
+        w49 = (w56 < w49) * 1.0
+        w75 = w75 * w154
+        w75 = w75 + w9
+        w75 = w75 * w56
+        w75 = w75 + w163
+        w75 = w75 * w56
+        w75 = w75 * w56
+        w75 = np.where(w49 != 0, w75, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w104 = w104 * w83
+        w104 = w104 + w18
+        w104 = w104 * w83
+        w104 = w104 + w147
+        w104 = w104 * w83
+        w104 = w104 * w83
+        w49 = np.where(w49 != 0, w104, 0.0)
+        w75 = w75 + w49
+        w75 = w75 * w77
+        w45 = np.where(w45 != 0, w75, 0.0)
+        w45 = np.where(w58 != 0, w45, 0.0)
+        w40 = w40 + w52
+        w40 = w40 - w88
+        w40 = w40 + w68
+        w68 = w90 * w155
+        w68 = w68 + w97
+        w68 = w68 * w155
+        w68 = w68 + w90
+        w68 = w68 * w155
+        w68 = w68 * w155
+        w68 = w68 * w77
+        w68 = np.where(w58 != 0, w68, 0.0)
+        w68 = w68 / w157
+        w40 = w40 * w68
+        w40 = w45 - w40
+        w80 = w80 * w114
+        w109 = w1 - w109
+        w80 = w80 * w109
+        w80 = np.where(w148 != 0, w80, 0.0)
+        w80 = np.where(w12 != 0, w80, 0.0)
+        w80 = np.where(w46 != 0, w80, 0.0)
+        w40 = w40 + w80
+        w40 = w40 - w57
+        w62 = np.where(w62 != 0, w40, 0.0)
+        w179 = w179 + w62
+        w179 = np.where(w153 != 0, w179, 0.0)
+        w153 = (w153 == 0) * 1.0
+        w152 = (w0 < w152) * 1.0
+        w95 = w95 * w70
+        w44 = np.where(w44 != 0, w95, 0.0)
+        w44 = w45 - w44
+        w44 = w44 - w57
+        w44 = w44 + w96
+        w44 = np.where(w152 != 0, w44, 0.0)
+        w152 = (w152 == 0) * 1.0
+        w135 = (w135 < w29) * 1.0
+        w135 = np.where(w135 != 0, w1, 0.0)
+        w135 = (w0 < w135) * 1.0
+        w135 = np.where(w135 != 0, w50, 0.0)
+        w135 = w45 - w135
+        w135 = w135 - w57
+        w152 = np.where(w152 != 0, w135, 0.0)
+        w44 = w44 + w152
+        w153 = np.where(w153 != 0, w44, 0.0)
+        w179 = w179 + w153
+        w179 = np.where(w190 != 0, w179, 0.0)
+        w190 = (w190 == 0) * 1.0
+        w190 = np.where(w190 != 0, w45, 0.0)
+        w179 = w179 + w190
+        w27 = w27 * w179
+        w179 = w14 * w27
+        w179 = -w179
+        w179 = np.where(w189 != 0, w179, 0.0)
+        w193 = (w0 < w193) * 1.0
+        w193 = (w193 == 0) * 1.0
+        w6 = (w0 < w6) * 1.0
+        w101 = np.where(w58 != 0, w101, 0.0)
+        w114 = w114 * w105
+        w114 = np.where(w148 != 0, w114, 0.0)
+        w12 = np.where(w12 != 0, w114, 0.0)
+        w46 = np.where(w46 != 0, w12, 0.0)
+        w58 = np.where(w58 != 0, w46, 0.0)
+        w58 = w101 - w58
+        w150 = w150 * w68
+        w42 = np.where(w42 != 0, w150, 0.0)
+        w58 = w58 + w42
+        w58 = np.where(w6 != 0, w58, 0.0)
+        w6 = (w6 == 0) * 1.0
+        w6 = np.where(w6 != 0, w101, 0.0)
+        w58 = w58 + w6
+        w6 = w194 * w58
+        w6 = -w6
+        w6 = np.where(w193 != 0, w6, 0.0)
+        w179 = w179 - w6
+        w194 = w194 * w194
+        w6 = w14 * w14
+        w194 = w194 + w6
+        w179 = w179 / w194
+        w14 = 2.0 * w14
+        w14 = w14 * w58
+        w193 = np.where(w193 != 0, w14, 0.0)
+        w182 = 2.0 * w182
+        w182 = w182 * w27
+        w182 = -w182
+        w189 = np.where(w189 != 0, w182, 0.0)
+        w193 = w193 + w189
+        w106 = 2.0 * w106
+        w193 = w193 / w106
+        w66 = w66 * w66
+        w66 = w1 - w66
+        w66 = np.sqrt(w66)
+        w193 = w193 / w66
+        w66 = w179 + w193
+        w39 = w39 * w66
+        w39 = w74 * w39
+        w165 = 2.0 * w165
+        w39 = w39 / w165
+        w183 = np.where(w183 != 0, w39, 0.0)
+        w32 = np.where(w32 != 0, w183, 0.0)
+        res1[..., 21] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w38 = (w73 < w38) * 1.0
+        w183 = np.where(w38 != 0, w1, 0.0)
+        w76 = (w76 < w73) * 1.0
+        w39 = np.where(w76 != 0, w1, 0.0)
+        w183 = w183 + w39
+        w38 = np.where(w38 != 0, w1, 0.0)
+        w76 = np.where(w76 != 0, w38, 0.0)
+        w183 = w183 - w76
+        w0 = (w0 < w183) * 1.0
+        w0 = (w0 == 0) * 1.0
+        w168 = np.sin(w168)
+        w179 = w179 - w193
+        w168 = w168 * w179
+        w74 = w74 * w168
+        w73 = 2.0 * w73
+        w74 = w74 / w73
+        w74 = -w74
+        w0 = np.where(w0 != 0, w74, 0.0)
+        w32 = np.where(w32 != 0, w0, 0.0)
+        res1[..., 22] = w32
+        res1[..., 23] = w4
+        w3 = np.where(w3 != 0, w53, 0.0)
+        res1[..., 24] = w3
+        res1[..., 25] = w69
+        res1[..., 26] = w169
+        res1[..., 27] = w36
+        res1[..., 28] = w103
+        w103 = np.float64(0.7)
+        w23 = np.where(w23 != 0, w103, 0.0)
+        w23 = w1 - w23
+        res1[..., 29] = w23
+        w113 = np.where(w113 != 0, w103, 0.0)
+        w113 = w1 - w113
+        res1[..., 30] = w113
+        w130 = np.where(w130 != 0, w103, 0.0)
+        w130 = w1 - w130
+        res1[..., 31] = w130
+        w148 = np.where(w148 != 0, w103, 0.0)
+        w148 = w1 - w148
+        res1[..., 32] = w148
+        res1[..., 33] = w72
+        res1[..., 34] = w15
+        w35 = (w35 < w151) * 1.0
+        w35 = np.where(w35 != 0, w1, 0.0)
+        res1[..., 35] = w35
+        res1[..., 36] = w67
     return (res0, res1,)
 
 
 STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_unloaded', 'LF_climb', 'LF_hold', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_unloaded', 'RF_climb', 'RF_hold', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_unloaded', 'LB_climb', 'LB_hold', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_unloaded', 'RB_climb', 'RB_hold', 'RB_swing', 'level_roll', 'level_pitch', 'gait_t', 'gait_rate', 'stall', 'body_height')
 INPUT_NAMES = ('t', 'roll', 'pitch', 'LF_force', 'RF_force', 'LB_force', 'RB_force', 'LF_cy_up', 'LF_cy_dn', 'LF_cy_sw', 'RF_cy_up', 'RF_cy_dn', 'RF_cy_sw', 'LB_cy_up', 'LB_cy_dn', 'LB_cy_sw', 'RB_cy_up', 'RB_cy_dn', 'RB_cy_sw', 'use_contact', 'use_attitude')
-OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl', 'LF_force_scale', 'RF_force_scale', 'LB_force_scale', 'RB_force_scale', 'gait_time', 'stalled', 'stall_timeout')
-DESIGN_HASH = 'sha256:6d01e7b685778ba5'
+OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl', 'LF_force_scale', 'RF_force_scale', 'LB_force_scale', 'RB_force_scale', 'gait_time', 'stalled', 'stall_timeout', 'fault')
+DESIGN_HASH = 'sha256:e09a9d1e2bdf2a68'
+IK_CONDITIONS = ('z_p > 0: foot tip below the hip (eq 1)', "L_p' > 0: ankle beyond the hip (eq 5)", "L_p' < 4 L: leg not stretched past the acos domain (eq 7)", 'beta_up > 0 (eq 9)', 'beta_up < pi (eq 9)', 'beta_dn > 0 (eq 10)', 'beta_dn < pi (eq 10)', 'beta_sw > 0 (eq 11)', 'beta_sw < pi (eq 11)')
 
 
 def leg_ik(p):
     """Cylinder lengths (up, dn, sw) [m], shape (..., 3), of foot tips p [m], shape (..., 3).
 
     p is in the paper's leg frame (origin at the hip, x forward, y right, z toward the
-    ground). Outside the workspace the result is NaN.
+    ground). Outside the workspace the result is NaN (leg_ik_checked gives the codes).
     """
     return _leg_ik(p)[0]
+
+
+def leg_ik_checked(p):
+    """(cy, code): leg_ik and its code, shape (..., 1): 0 inside the workspace, else the
+    1-based index of the first failed condition of IK_CONDITIONS (cy is then NaN)."""
+    return _leg_ik(p)
 
 
 def leg_fk(cy):

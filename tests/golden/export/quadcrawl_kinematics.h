@@ -3,7 +3,7 @@
  * CasADi 3.8.2 C99 code of: leg_ik, leg_fk, leg_ik_jacobian, leg_fk_jacobian.
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:6d01e7b685778ba5
+ * Design hash: sha256:e09a9d1e2bdf2a68
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
@@ -44,7 +44,7 @@ const casadi_int* qc_leg_ik_sparsity_out(casadi_int i);
 int qc_leg_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int qc_leg_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define qc_leg_ik_SZ_ARG 1
-#define qc_leg_ik_SZ_RES 1
+#define qc_leg_ik_SZ_RES 2
 #define qc_leg_ik_SZ_IW 0
 #define qc_leg_ik_SZ_W 0
 int qc_leg_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
