@@ -33,9 +33,9 @@ from quadcrawl.errors import (
 __version__ = "0.1.0"
 
 #: The public calls, each loaded from ``quadcrawl._api`` on first use.
-_API = ("check_plan", "export_controller", "forward_kinematics", "gait", "hydraulics",
+_API = ("check_plan", "export_controller", "forward_kinematics", "gait",
         "inverse_kinematics", "load_design", "margins", "optimize", "plan_gait", "report",
-        "simulate", "write_urdf")
+        "simulate", "size_hydraulics", "write_urdf")
 
 
 def __getattr__(name: str) -> Any:
@@ -67,7 +67,6 @@ __all__ = [
     "export_controller",
     "forward_kinematics",
     "gait",
-    "hydraulics",
     "inverse_kinematics",
     "load_design",
     "margins",
@@ -75,5 +74,6 @@ __all__ = [
     "plan_gait",
     "report",
     "simulate",
+    "size_hydraulics",
     "write_urdf",
 ]

@@ -201,7 +201,7 @@ def write_urdf(design: Design, out: str | Path) -> list[Path]:
     return write(design, out)
 
 
-def hydraulics(design: Design, walk: CrawlGait | None = None) -> HydraulicSizing:
+def size_hydraulics(design: Design, walk: CrawlGait | None = None) -> HydraulicSizing:
     """Rod forces, oil flow and pump power along the gait: ``quadcrawl hydraulics``.
 
     Args:
@@ -212,9 +212,9 @@ def hydraulics(design: Design, walk: CrawlGait | None = None) -> HydraulicSizing
         The sizing: per-cylinder peaks, flow [m^3/s], power [W], energy per metre [J/m];
         ``.summary()`` is the command's JSON.
     """
-    from quadcrawl.hydraulics import size_hydraulics
+    from quadcrawl.hydraulics import size_hydraulics as size
 
-    return size_hydraulics(design, walk)
+    return size(design, walk)
 
 
 def optimize(design: Design, objective: str = "peak_force",

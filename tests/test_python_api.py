@@ -21,7 +21,7 @@ MATCHES = {"load_design": "--design", "gait": "quadcrawl trajectory",
            "inverse_kinematics": "quadcrawl ik", "forward_kinematics": "quadcrawl fk",
            "margins": "quadcrawl margins", "simulate": "quadcrawl simulate",
            "export_controller": "quadcrawl export", "write_urdf": "quadcrawl urdf",
-           "report": "quadcrawl report", "hydraulics": "quadcrawl hydraulics",
+           "report": "quadcrawl report", "size_hydraulics": "quadcrawl hydraulics",
            "optimize": "quadcrawl optimize"}
 
 
