@@ -13,7 +13,6 @@ from quadcrawl.cli.common import (
     output_dir,
     print_json,
 )
-from quadcrawl.reports.equations import all_equations, latex, markdown
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
     """Write equations.md, equations.tex, equations.json and workspace.json to --out."""
     from quadcrawl.kinematics.workspace import workspace_summary
     from quadcrawl.output import check_writable, write_generated, write_json
+    from quadcrawl.reports.equations import all_equations, latex, markdown
 
     design = design_of(args)
     out: Path = output_dir(args.out)

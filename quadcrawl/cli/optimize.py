@@ -36,7 +36,7 @@ def _keys(text: str) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl optimize``."""
-    from quadcrawl.hydraulics.optimisation import GROUPS, OBJECTIVES
+    from quadcrawl.hydraulics.variables import GROUPS, OBJECTIVES
 
     add_design_argument(parser)
     parser.add_argument("--objective", choices=OBJECTIVES, default="peak_force",

@@ -38,8 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated time of each two-hump run [s] (default: long enough "
                              "to cross both humps)")
     parser.add_argument("--stages", metavar="LIST", default=None,
-                        help="comma-separated subset of derive,gait,margins,export,simulation "
-                             "(default: all)")
+                        help="comma-separated subset of derive,gait,margins,export,"
+                             "hydraulics,simulation (default: all)")
     add_json_argument(parser)
 
 

@@ -53,6 +53,13 @@ from quadcrawl.design.design import LEGS, Cylinder, Design, LegGeometry
 from quadcrawl.errors import OptimisationError, WorkspaceError
 from quadcrawl.hydraulics.flow import smooth_flow
 from quadcrawl.hydraulics.sizing import NAMES, HydraulicSizing, size_hydraulics
+from quadcrawl.hydraulics.variables import (
+    BORE_KEYS,
+    GROUPS,
+    MOUNT_KEYS,
+    OBJECTIVES,
+    STROKE_KEYS,
+)
 from quadcrawl.kinematics.backend import CASADI
 from quadcrawl.kinematics.equations import INVERSE, evaluate
 from quadcrawl.kinematics.frames import vector_body_to_leg
@@ -61,21 +68,6 @@ from quadcrawl.trajectory.gait import CrawlGait
 
 Array = NDArray[np.float64]
 
-#: The objectives of :func:`optimise_design`.
-OBJECTIVES: tuple[str, ...] = ("peak_force", "peak_flow", "energy")
-#: Mount geometry keys (TOML names; angles in degrees in TOML, radians inside).
-MOUNT_KEYS: tuple[str, ...] = (
-    "leg.D_h", "leg.D_up", "leg.D_dn", "leg.D_up_s", "leg.D_dn_s",
-    "leg.lambda_l_deg", "leg.lambda_s_deg", "leg.lambda_up_deg", "leg.lambda_dn_deg",
-    "leg.lambda_up_s_deg", "leg.lambda_dn_s_deg")
-#: Stroke keys.
-STROKE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.{end}" for n in NAMES
-                                     for end in ("min", "max"))
-#: Bore keys (varied by default only for ``peak_flow``).
-BORE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.bore" for n in NAMES)
-#: Names ``--vary`` accepts for groups of keys.
-GROUPS: dict[str, tuple[str, ...]] = {"mounts": MOUNT_KEYS, "strokes": STROKE_KEYS,
-                                      "bores": BORE_KEYS}
 #: Bounds of a variable: lengths in [1 - b, 1 + b] times their start, angles +- b [deg].
 BOUNDS = {"length": 0.5, "angle_deg": 30.0, "bore": 0.5}
 #: The link pins of the up and dn cylinders lie on the links (length 2 L): at most this

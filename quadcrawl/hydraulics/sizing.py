@@ -25,6 +25,7 @@ from quadcrawl.hydraulics.flow import (
     envelope_ratio,
     total_flow,
 )
+from quadcrawl.hydraulics.variables import NAMES
 from quadcrawl.trajectory.gait import CrawlGait
 from quadcrawl.trajectory.loads import foot_loads, rod_forces
 from quadcrawl.trajectory.plan import GaitPlan, plan_gait
@@ -33,8 +34,6 @@ Array = NDArray[np.float64]
 
 #: Default sampling rate of the sizing [Hz].
 DEFAULT_RATE = 200.0
-#: The cylinders by short name, in array order.
-NAMES: tuple[str, str, str] = ("up", "dn", "sw")
 #: How the load is shared when four feet stand (see :mod:`quadcrawl.trajectory.loads`).
 DISTRIBUTION = ("vertical reactions only; 3 feet: statically determinate; 4 feet: minimum "
                 "norm (least sum of squares) of the reactions that balance force and moments")

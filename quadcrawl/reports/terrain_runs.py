@@ -1,4 +1,4 @@
-"""The simulation section's ramp and stairs runs (issue 13): a table and the pitch plots.
+"""The simulation section's ramp and stairs runs: a table and the pitch plots.
 
 :func:`terrain_blocks` runs ``none`` and ``fpfc`` on the named ``ramp`` (6 deg up and
 down) and ``stairs`` (three 6 cm steps) terrains, long enough for the hind feet to cross
@@ -55,13 +55,13 @@ def terrain_blocks(design: Design, duration: float | None = None
         figures.append(Figure(f"simulation_{name}_pitch.png", attitude_figure(runs, "pitch"),
                               f"Body pitch on '{name}' without and with FPFC."))
     blocks: tuple[Block, ...] = (
-        Paragraph("Ramps and stairs (issue 13): `ramp` climbs 6 deg, crosses a 0.5 m "
+        Paragraph("Ramps and stairs: `ramp` climbs 6 deg, crosses a 0.5 m "
                   "plateau and descends 6 deg; `stairs` climbs three 6 cm steps. FPFC "
                   "walks the event-driven crawl (a leg lifts off only when the previous "
                   "one has touched down and the three others carry the centre of mass), "
                   "aims each swing at the ground the other feet stand on and lets the "
-                  "body height follow the ground. `climb` is the body's rise over the "
-                  "run; `support lost` the time with fewer than three loaded feet or the "
+                  "body height follow the ground. `climb` is the body's net rise from "
+                  "start to end (none on `ramp`, which comes back down); `support lost` the time with fewer than three loaded feet or the "
                   "centre of mass outside them; `stall` the time the gait phase held."),
         Table(("terrain", "controller", "peak pitch [deg]", "peak roll [deg]", "fell",
                "distance [m]", "climb [cm]", "min margin [mm]", "support lost [s]",
