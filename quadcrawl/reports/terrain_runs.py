@@ -61,8 +61,9 @@ def terrain_blocks(design: Design, duration: float | None = None
                   "one has touched down and the three others carry the centre of mass), "
                   "aims each swing at the ground the other feet stand on and lets the "
                   "body height follow the ground. `climb` is the body's net rise from "
-                  "start to end (none on `ramp`, which comes back down); `support lost` the time with fewer than three loaded feet or the "
-                  "centre of mass outside them; `stall` the time the gait phase held."),
+                  "start to end (none on `ramp`, which comes back down); `support "
+                  "lost` the time with fewer than three loaded feet or the centre of "
+                  "mass outside them; `stall` the time the gait phase held."),
         Table(("terrain", "controller", "peak pitch [deg]", "peak roll [deg]", "fell",
                "distance [m]", "climb [cm]", "min margin [mm]", "support lost [s]",
                "stall [s]", "attitude active [%]", "saturated [%]"),
