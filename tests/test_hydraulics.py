@@ -236,3 +236,17 @@ def test_report_has_a_hydraulics_section(design):
     over = load_design(overrides={"cylinders.up.max_force": 1000.0})
     (failed,) = run_report(over, stages=("hydraulics",)).stages
     assert failed.status is Status.FAILED and "up" in failed.verdict
+
+
+def test_the_command_exits_1_and_says_so_when_a_cylinder_is_over_its_limits(tmp_path, capsys):
+    from quadcrawl import cli
+
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text("[payload]\nmass = 5000.0\n")
+    code = cli.main(["hydraulics", "--design", str(heavy), "--out", str(tmp_path / "h"),
+                     "--no-figures", "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and not summary["within_limits"] and "up" in summary["over_limits"]
+    assert summary["files"] == ["hydraulics.md", "hydraulics.json", "hydraulics.csv"]
+    assert cli.main(["hydraulics", "--out", str(tmp_path / "r"), "--no-figures"]) == 0
+    assert "WITHIN LIMITS" in capsys.readouterr().out

@@ -112,6 +112,12 @@ class HydraulicSizing:
             "envelope_ratio": float(envelope_ratio(force, speed, c).max()),
         }
 
+    def over_limits(self) -> list[str]:
+        """The cylinders (``up``, ``dn``, ``sw``) beyond a force, speed or valve-envelope limit."""
+        return [name for j, name in enumerate(NAMES)
+                if max(self.cylinder_summary(j)[k] for k in ("force_ratio", "speed_ratio",
+                                                       "envelope_ratio")) > 1.0]
+
     @property
     def peak_force(self) -> float:
         """Largest |rod force| of the twelve cylinders [N]."""

@@ -35,8 +35,7 @@ def hydraulics_stage(design: Design) -> StageResult:
     start = time.perf_counter()
     sizing = size_hydraulics(design)
     s = sizing.summary()
-    over = [name for name, c in s["cylinders"].items()
-            if max(c["force_ratio"], c["speed_ratio"], c["envelope_ratio"]) > 1.0]
+    over = sizing.over_limits()
     verdict = (f"every cylinder within its force, speed and valve limits; pump "
                f"{s['peak_flow_l_min']:.1f} L/min peak at {s['supply_pressure_pa'] / 1e6:g} MPa"
                if not over else f"cylinder(s) {', '.join(over)} beyond a force, speed or "
