@@ -56,3 +56,28 @@ def test_simulated_sweep_report_has_no_label(study, tmp_path):
     text = _markdown(load_study(study), runs, {"runners": ["simulation"], "controllers": {},
                                                "best": [], "worst": [], "errors": []}, [])
     assert "SYNTHETIC" not in text
+
+
+def broken_runner(spec):
+    """A runner that always fails."""
+    raise RuntimeError("no physics here")
+
+
+def test_a_sweep_whose_every_run_fails_exits_1_and_names_its_runner(tmp_path, capsys):
+    import os
+    import sys
+
+    from quadcrawl import cli
+
+    study = tmp_path / "study.toml"
+    study.write_text('duration_s = 1.0\ncontrollers = ["fpfc"]\nterrain = "flat"\n')
+    sys.path.insert(0, os.path.dirname(__file__))
+    try:
+        code = cli.main(["sweep", str(study), "--out", str(tmp_path / "out"), "--workers", "1",
+                         "--runner", "test_sweep_runner:broken_runner"])
+    finally:
+        sys.path.remove(os.path.dirname(__file__))
+    assert code == 1
+    title = (tmp_path / "out" / "report.md").read_text().splitlines()[1]
+    assert "test_sweep_runner:broken_runner" in title and "SYNTHETIC" not in title
+    assert "Warning" not in capsys.readouterr().err

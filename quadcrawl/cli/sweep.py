@@ -13,7 +13,8 @@ done, falls, errors, time left) goes to stderr. At the end the report is written
 runs without running anything.
 
 Exit codes: 0 every run was recorded (falls and failed runs are results, counted in the
-summary); 2 the study, the output folder (another sweep writing there, a report file
+summary); 1 every run failed (nothing was measured; the messages are in results.csv);
+2 the study, the output folder (another sweep writing there, a report file
 quadcrawl did not write) or the cluster is unusable (nothing ran); 130 interrupted by
 Ctrl-C or SIGTERM (the workers are stopped, every finished run is kept; ``--resume``
 continues).
@@ -31,6 +32,9 @@ from typing import Any
 
 from quadcrawl.cli.common import add_json_argument, integer_at_least, print_json
 from quadcrawl.cli.progress import Progress
+
+#: Exit code of a sweep none of whose runs succeeded.
+EXIT_ALL_FAILED = 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -118,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
               f"error(s)")
         if report:
             print(f"report: {args.out}/report.md")
-    return 0
+    return EXIT_ALL_FAILED if summary.total and summary.errors == summary.total else 0
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:

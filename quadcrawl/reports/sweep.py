@@ -238,6 +238,13 @@ def _json_value(value: Any) -> Any:
     return [_json_value(v) for v in value] if isinstance(value, tuple) else value
 
 
+def _not_simulated(summary: dict[str, Any]) -> str:
+    """The title's label of numbers quadcrawl's simulation did not make."""
+    if set(summary["runners"]) == {"synthetic"}:
+        return " (SYNTHETIC numbers, not simulated)"
+    return f" (numbers from runner(s) {', '.join(summary['runners'])}, not quadcrawl's simulation)"
+
+
 def simulated(runs: list[Run]) -> bool:
     """Whether every recorded run's numbers come from the simulation (not a stand-in)."""
     return all(run.runner in MEASURED_RUNNERS for run in runs)
@@ -421,7 +428,8 @@ def terrain_figure(study: Study, runs: list[Run]) -> bytes:
     ax.set_ylabel("peak tilt [deg]")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     failed = sum(r.status == "error" for r in runs)
     ax.set_title(f"{study.name}: peak tilt per terrain (max of |pitch|, |roll| peaks)"
                  + (f"; {failed} failed run(s) not shown" if failed else ""), fontsize=10)
@@ -481,7 +489,8 @@ def effect_figure(study: Study, runs: list[Run], path: str) -> bytes:
     top.axhline(study.tilt_limit_deg, color="crimson", lw=0.8, ls=":")
     top.set_ylabel("peak tilt [deg]")
     top.grid(alpha=0.3)
-    top.legend(fontsize=8)
+    if top.get_legend_handles_labels()[0]:  # no line when every run failed
+        top.legend(fontsize=8)
     bottom.set_ylabel("fall rate [%]")
     bottom.set_ylim(-5, 105)
     bottom.grid(alpha=0.3)
@@ -516,13 +525,12 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
     limit = study.tilt_limit_deg
     lines = [
         f"<!-- {MARKER} (quadcrawl sweep) -->",
-        f"# Sweep report: {study.name}" + ("" if simulated(runs) else
-                                            " (SYNTHETIC numbers, not simulated)"),
+        f"# Sweep report: {study.name}" + ("" if simulated(runs) else _not_simulated(summary)),
         "",
         *([] if simulated(runs) else [
-            f"**The runs were made by the runner(s) {', '.join(summary['runners'])}, a "
-            "stand-in that exercises the sweep without physics: no number below is a "
-            "measurement of the robot.**", ""]),
+            f"**The runs were made by the runner(s) {', '.join(summary['runners'])}, not by "
+            "quadcrawl's simulation: no number below is quadcrawl's measurement of the "
+            "robot.**", ""]),
         f"Study `{study.source}`: base design `{study.design or 'reference robot'}`, "
         f"{study.duration:g} s of simulated time per run, controllers "
         f"{', '.join(study.controllers)}, {len(study.terrains)} terrain(s), seed "
