@@ -33,8 +33,9 @@ from quadcrawl.errors import (
 __version__ = "0.1.0"
 
 #: The public calls, each loaded from ``quadcrawl._api`` on first use.
-_API = ("check_plan", "export_controller", "forward_kinematics", "gait", "inverse_kinematics",
-        "load_design", "margins", "plan_gait", "report", "simulate", "write_urdf")
+_API = ("check_plan", "export_controller", "forward_kinematics", "gait",
+        "inverse_kinematics", "load_design", "margins", "optimize", "plan_gait", "report",
+        "simulate", "size_hydraulics", "write_urdf")
 
 
 def __getattr__(name: str) -> Any:
@@ -69,8 +70,10 @@ __all__ = [
     "inverse_kinematics",
     "load_design",
     "margins",
+    "optimize",
     "plan_gait",
     "report",
     "simulate",
+    "size_hydraulics",
     "write_urdf",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -33,8 +34,10 @@ LF = 0
 @pytest.fixture(scope="module")
 def design(paper_law_design):
     """The step's logic is tested with the paper's law alone; the levelling integral and
-    the reference thresholds have tests of their own below."""
-    return paper_law_design
+    the reference thresholds have tests of their own below. The legs' logic is tested at
+    clock timing (the plan read at the input time); the event timing has its own tests
+    (tests/test_crawl_events.py)."""
+    return replace(paper_law_design, gait=replace(paper_law_design.gait, timing="clock"))
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +93,7 @@ def test_layout_names_are_unique_and_documented():
         for name in names:
             unit, meaning = describe(name)
             assert unit and meaning
-    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (35, 21, 34)
+    assert (len(STATE_NAMES), len(INPUT_NAMES), len(OUTPUT_NAMES)) == (39, 21, 37)
 
 
 def test_nominal_plan_when_contact_and_attitude_are_off(design, controller, gait):
@@ -145,17 +148,21 @@ def test_obstacle_stops_the_descent_where_the_foot_touched(design, controller, g
     assert gait.phase_of("LF", t)[1] > controller.model.settings.latch_progress
     lengths, feet = obstacle_lengths(design, gait, t, height)
     x = state(controller, t, LF_touched=0.0, LF_swing=1.0)
-    new, out = controller.step(x, inputs(t, lengths, forces=(300.0, 500, 500, 500)))
+    forces = (500.0, 500, 500, 500)  # both diagonals alike: no diagonal balance
+    new, out = controller.step(x, inputs(t, lengths, forces=forces))
     assert new[SI["LF_touched"]] == 1.0
     assert new[SI["LF_ground"]] == pytest.approx(height, abs=1e-12)
     commanded = commanded_feet_body(design, gait, unpack_outputs(out)[0])
     assert commanded[LF, 2] == pytest.approx(feet[LF, 2], abs=1e-9)
     # the plan keeps descending, the command stays on the obstacle; in stance too
     for later in (0.55, 0.59, 0.8, 2.0):
-        x, out = controller.step(new, inputs(later, lengths, forces=(300.0, 500, 500, 500)))
+        x, out = controller.step(new, inputs(later, lengths, forces=forces))
         commanded = commanded_feet_body(design, gait, unpack_outputs(out)[0])
         planned = gait.foot("LF", later, "body")[0]
-        assert commanded[LF, 2] == pytest.approx(feet[LF, 2], abs=1e-9)
+        # the body rises by its height offset (a quarter of the 4 cm, low-pass filtered)
+        body = x[SI["body_height"]]
+        assert 0.0 < body <= height / 4 + 1e-12
+        assert commanded[LF, 2] == pytest.approx(feet[LF, 2] - body, abs=1e-9)
         assert commanded[LF, 0] == pytest.approx(planned[0], abs=1e-9)
         assert x[SI["LF_ground"]] == pytest.approx(height, abs=1e-12)
         new = x
@@ -306,14 +313,19 @@ def test_an_unloaded_stance_foot_seeks_its_ground_after_the_delay(design, contro
     unloaded = (0.0, 500.0, 500.0, 500.0)
     early, out_early = controller.step(state(controller, t, LF_unloaded=0.5 * s.seek_delay),
                                        inputs(t, lengths, forces=unloaded))
-    assert early[SI["LF_ground"]] == 0.0  # not yet: a foot unloads for moments in stance
+    # four feet down, the LF-RB diagonal carries 500 N less: the diagonal balance extends
+    # LF at once; the seek waits (a foot unloads for moments in stance)
+    balance = max(-s.balance_speed, 0.5 * s.balance_gain * (0.0 + 500.0 - 1000.0))
+    assert early[SI["LF_ground"]] == pytest.approx(balance * 0.001, abs=1e-15)
     assert early[SI["LF_unloaded"]] == pytest.approx(0.5 * s.seek_delay + 0.001)
     x = state(controller, t, LF_unloaded=2.0 * s.seek_delay, LF_ground=0.02)
     new, out = controller.step(x, inputs(t, lengths, forces=unloaded))
-    assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001, abs=1e-12)
+    assert new[SI["LF_ground"]] == pytest.approx(0.02 - s.seek_speed * 0.001 + balance * 0.001,
+                                                abs=1e-12)
     feet = commanded_feet_body(design, gait, unpack_outputs(out)[0])
     planned = gait.foot("LF", t, "body")[0]
-    assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]], abs=1e-9)
+    assert feet[LF][2] == pytest.approx(planned[2] + new[SI["LF_ground"]]
+                                        - new[SI["body_height"]], abs=1e-9)
     rate = unpack_outputs(out)[1][LF]
     rate_early = unpack_outputs(out_early)[1][LF]
     assert np.linalg.norm(rate - rate_early) > 0.01  # the seek speed is fed forward

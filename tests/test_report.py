@@ -12,7 +12,7 @@ from quadcrawl.design import PAPER_SEQUENCE, load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER
 from quadcrawl.reports import check_stages, page, pipeline
-from quadcrawl.reports.pipeline import Status, run_report, write_report
+from quadcrawl.reports.pipeline import STAGES, Status, run_report, write_report
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +179,9 @@ def test_simulation_stage_runs_both_controllers(design) -> None:
     assert result.status in (Status.PASSED, Status.FAILED), result.verdict
     assert set(result.summary["runs"]) == {"none", "fpfc"}
     names = [b.name for b in result.blocks if isinstance(b, page.Figure)]
-    assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png"]
+    assert names == ["simulation_pitch.png", "simulation_roll.png", "simulation_frames.png",
+                     "simulation_ramp_pitch.png", "simulation_stairs_pitch.png"]
+    assert set(result.summary["terrains"]) == {"ramp", "stairs"}
 
 
 @pytest.mark.slow
@@ -191,6 +193,6 @@ def test_the_whole_report_from_the_command_line(tmp_path, capsys) -> None:
     assert list(statuses) == ["derive", "gait", "margins", "hydraulics", "export",
                              "simulation"]
     assert code == (0 if all(s == "passed" for s in statuses.values()) else 1)
-    assert "[5/5] simulation" in captured.err
+    assert f"[{len(STAGES)}/{len(STAGES)}] simulation" in captured.err
     assert (tmp_path / "derive" / "equations.tex").is_file()
     assert statuses["derive"] == "passed" and statuses["gait"] == "passed"

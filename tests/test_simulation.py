@@ -236,8 +236,9 @@ def test_standing_rod_forces_balance_the_foot_forces():
 
 
 def test_fpfc_with_everything_off_is_the_plan(design):
-    """The generated step with contact and attitude off commands exactly the plan."""
-    loop = FpfcLoop(design, "fpfc")
+    """The generated step with contact and attitude off commands exactly the plan (at
+    clock timing: the event timing would hold the gait, every foot here being unloaded)."""
+    loop = FpfcLoop(design, "fpfc-clock")
     assert loop.backend == "c"
     index = {n: i for i, n in enumerate(INPUT_NAMES)}
     loop._u[index["use_contact"]] = loop._u[index["use_attitude"]] = 0.0
@@ -252,7 +253,7 @@ def test_fpfc_with_everything_off_is_the_plan(design):
 
 
 def test_every_controller_is_known():
-    assert set(CONTROLLERS) == {"none", "fpfc", "contact", "attitude"}
+    assert set(CONTROLLERS) == {"none", "fpfc", "contact", "attitude", "fpfc-clock"}
     with pytest.raises(SimulationError, match="unknown controller 'pid'"):
         simulate(load_design(), "flat", "pid", 1.0)
     with pytest.raises(SimulationError, match="duration"):
@@ -266,6 +267,9 @@ def check_metrics(result):
     assert tuple(result.metrics) == METRIC_KEYS
     json.dumps(result.metrics, allow_nan=False)
     for key, value in result.metrics.items():
+        if key == "min_static_margin_m" and value is None:  # no foot on the ground
+            assert (result.series["support_feet"] < 1).any()
+            continue
         assert isinstance(value, bool) if key == "fell" else isinstance(value, float)
         assert key == "fell" or math.isfinite(value)
     for values in result.series.values():

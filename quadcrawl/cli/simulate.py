@@ -55,11 +55,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the arguments of ``quadcrawl simulate``."""
     add_design_argument(parser)
     parser.add_argument("--terrain", default="paper-humps", metavar="NAME|FILE",
-                        help="flat, paper-humps, paper-bumps, holes, rough, random or a "
+                        help="flat, paper-humps, paper-bumps, holes, rough, random, ramp, "
+                             "stairs, mixed or a "
                              "terrain TOML file (default: paper-humps)")
     parser.add_argument("--controller", type=_controllers, default=BOTH,
                         metavar="LIST", help="comma-separated controllers: none, fpfc, "
-                                             "contact, attitude, or both (= none,fpfc; "
+                                             "contact, attitude, fpfc-clock, or both (= none,fpfc; "
                                              "default)")
     parser.add_argument("--duration", type=DURATION,
                         default=DEFAULT_DURATION, metavar="S",
@@ -104,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
             fell = f", fell at {result.info['fall_time_s']:.1f} s" if m["fell"] else ""
             print(f"{result.controller:>9s}: peak |pitch| {m['peak_pitch_deg']:.2f} deg, "
                   f"peak |roll| {m['peak_roll_deg']:.2f} deg, distance {m['distance_m']:.2f} m, "
-                  f"peak cylinder force {m['peak_cylinder_force_n'] / 1000:.1f} kN{fell}")
+                  f"peak cylinder force {m['peak_cylinder_force_n'] / 1000:.1f} kN, "
+                  f"support lost {m['support_lost_s']:.2f} s{fell}")
         print(f"real-time factor {data['real_time_factor']:.1f} "
               f"({time.perf_counter() - started:.1f} s in all); files in {out}")
     return 0

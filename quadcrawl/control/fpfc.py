@@ -8,6 +8,16 @@ is the SX graph exported to C (:func:`fpfc_function`). Every vector is flat and 
 size (:data:`STATE_NAMES`, :data:`INPUT_NAMES`, :data:`OUTPUT_NAMES`), so the C step
 takes the state in and gives it out, without allocation.
 
+What a tick does first, for the whole body (beyond the paper, issue 13):
+
+* **Gait time.** With ``gait.timing = "events"`` the plan is read at a gait time that is a
+  state and waits for safe lift-offs (:mod:`quadcrawl.control.crawl_events`); with
+  ``"clock"`` at the input time.
+* **Terrain following** (:mod:`quadcrawl.control.terrain_following`, with
+  ``use_contact = 1``): the body height follows the feet's mean ground, a swing aims at
+  the ground the other feet stand on, and with four feet down the loaded diagonal is
+  unloaded.
+
 What a tick does, per leg (legs in the order of :data:`~quadcrawl.design.design.LEGS`):
 
 1. **Nominal plan.** The gait's phase and body-frame foot motion,
@@ -76,7 +86,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quadcrawl.control.attitude import AttitudeLaw, derived_lengths
+from quadcrawl.control.crawl_events import (
+    EVENT_STATE,
+    advance_gait,
+    level_xy,
+    liftoff_permissions,
+    stalled_too_long,
+)
 from quadcrawl.control.guard import bounded_changes, leg_travel, sanitised
+from quadcrawl.control.terrain_following import body_height, diagonal_balance, expected_ground
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.errors import DesignError, QuadcrawlError
 from quadcrawl.kinematics.backend import CASADI, NUMPY, MathBackend
@@ -107,9 +125,11 @@ LEG_STATE: tuple[str, ...] = ("touched", "ground", "liftoff_ground", "hole", "un
 #: Body state entries after the legs: the levelling integrals of roll and pitch [rad].
 LEVEL_STATE: tuple[str, ...] = ("level_roll", "level_pitch")
 #: The state vector: the previous tick's time, :data:`LEG_STATE` per leg, then
-#: :data:`LEVEL_STATE`.
+#: :data:`LEVEL_STATE` and the event timing's
+#: :data:`~quadcrawl.control.crawl_events.EVENT_STATE`.
 STATE_NAMES: tuple[str, ...] = (
-    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE)
+    "t_prev", *(f"{leg}_{name}" for leg in LEGS for name in LEG_STATE), *LEVEL_STATE,
+    *EVENT_STATE, "body_height")
 #: The input vector.
 INPUT_NAMES: tuple[str, ...] = (
     "t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS),
@@ -120,7 +140,7 @@ OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{leg}_{cy}_cmd" for leg in LEGS for cy in CYLINDERS),
     *(f"{leg}_{cy}_rate" for leg in LEGS for cy in CYLINDERS),
     "attitude_active", *(f"{leg}_dl" for leg in LEGS),
-    *(f"{leg}_force_scale" for leg in LEGS), "fault")
+    *(f"{leg}_force_scale" for leg in LEGS), "gait_time", "stalled", "stall_timeout", "fault")
 
 #: Unit and meaning of every entry, by the name's suffix (or whole name).
 DESCRIPTIONS: dict[str, tuple[str, str]] = {
@@ -135,6 +155,14 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "swing": ("flag", "1 if the leg was swinging at the previous tick"),
     "level_roll": ("rad", "levelling integral of the measured roll"),
     "level_pitch": ("rad", "levelling integral of the measured pitch"),
+    "gait_t": ("s", "gait time: where in its plan the gait is (the clock time with "
+               "gait.timing = clock)"),
+    "gait_rate": ("1", "rate of the gait time (1: as planned, 0: held)"),
+    "stall": ("s", "how long the gait phase has been held back"),
+    "body_height": ("m", "body height offset following the feet's mean ground (low-pass)"),
+    "gait_time": ("s", "gait time the plan is read at this tick"),
+    "stalled": ("flag", "1 while a lift-off is not yet allowed and the gait slows or holds"),
+    "stall_timeout": ("flag", "1 while the hold is longer than design.fpfc.stall_timeout_s"),
     "t": ("s", "time since the start of the gait"),
     "roll": ("rad", "measured body roll, REP-103 (positive: left side up)"),
     "pitch": ("rad", "measured body pitch, REP-103 (positive: nose down)"),
@@ -199,6 +227,10 @@ class FpfcSettings:
         climb_speed: Extra lift speed of a swing foot held by an obstacle's face [m/s]
             (it also stops advancing while held).
         level_limit: Largest levelling integral [rad].
+        height_time: Time constant of the body height following the ground [s].
+        balance_gain: Ground rate per newton of diagonal load difference in four-foot
+            support [m/(N s)].
+        balance_speed: Largest ground rate of the diagonal balance [m/s].
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -211,6 +243,9 @@ class FpfcSettings:
     snag_progress: float = _setting(0.1, "", progress=True)
     climb_speed: float = _setting(0.6, "m/s")
     level_limit: float = _setting(0.1, "rad")
+    height_time: float = _setting(1.0, "s")
+    balance_gain: float = _setting(3.0e-6, "m/(N s)")
+    balance_speed: float = _setting(0.01, "m/s")
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -240,6 +275,10 @@ class FpfcModel:
         contact_force: Force above which a foot touches [N].
         settings: The other constants.
         swing_force: Force scale of a swinging leg (``design.hydraulics``).
+        timing: ``design.gait.timing``: ``"events"`` or ``"clock"``.
+        liftoff_margin: ``design.fpfc.liftoff_margin`` [m].
+        stall_timeout: ``design.fpfc.stall_timeout`` [s].
+        com: Centre of mass in the body frame [m] (the design standing on its plan).
     """
 
     gait: CrawlGait
@@ -249,17 +288,23 @@ class FpfcModel:
     contact_force: float
     settings: FpfcSettings = field(default_factory=FpfcSettings)
     swing_force: float = 1.0
+    timing: str = "events"
+    liftoff_margin: float = 0.02
+    stall_timeout: float = 2.0
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_design(cls, design: Design, settings: FpfcSettings | None = None,
                     gait: CrawlGait | None = None) -> FpfcModel:
         """Build the controller of ``design`` (its gait unless ``gait`` is given)."""
-        return cls(gait=CrawlGait.from_design(design) if gait is None else gait,
-                   leg=design.leg, cylinders=design.cylinders,
+        gait = CrawlGait.from_design(design) if gait is None else gait
+        return cls(gait=gait, leg=design.leg, cylinders=design.cylinders,
                    attitude=AttitudeLaw.from_design(design),
                    contact_force=design.fpfc.contact_force,
                    settings=FpfcSettings() if settings is None else settings,
-                   swing_force=design.hydraulics.swing_force_fraction)
+                   swing_force=design.hydraulics.swing_force_fraction,
+                   timing=design.gait.timing, liftoff_margin=design.fpfc.liftoff_margin,
+                   stall_timeout=design.fpfc.stall_timeout, com=_body_com(design, gait))
 
     @property
     def reach(self) -> float:
@@ -270,6 +315,17 @@ class FpfcModel:
 
 #: Eq 23, the hip-to-foot-tip distance of a half-angle between the links (reach guard).
 _REACH_CHAIN = tuple(s for s in FORWARD if s.output == "L_p")
+
+
+def _body_com(design: Design, gait: CrawlGait) -> tuple[float, float, float]:
+    """Centre of mass [m] in the body frame, standing on the plan's feet at t = 0."""
+    from quadcrawl.model.mass_model import robot_model
+
+    model = robot_model(design)
+    body = np.asarray(gait.body(0.0)[0])
+    feet = np.stack([gait.foot(leg, 0.0, "body")[0] for leg in LEGS])
+    com = model.center_of_mass(model.configuration_from_feet(body, feet, False)) - body
+    return (float(com[0]), float(com[1]), float(com[2]))
 
 
 # --- The step, over a math backend ----------------------------------------------------
@@ -330,8 +386,15 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
 
 def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str, Any],
              inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any], swing: Any,
-             progress: Any, ground_z: Any, advance: Any, blend: Any) -> dict[str, Any]:
-    """Run the contact state machine of one leg: lift-off, touchdown latch, hole search."""
+             progress: Any, ground_z: Any, advance: Any, blend: Any,
+             terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)) -> dict[str, Any]:
+    """Run the contact state machine of one leg: lift-off, touchdown latch, hole search.
+
+    ``terrain``: the body height offset [m], its rate [m/s], the ground expected under
+    the foothold [m] and the diagonal balance rate of the ground [m/s]
+    (:mod:`quadcrawl.control.terrain_following`); grounds are latched above the start's
+    nominal ground, so the body height is added to the measurement.
+    """
     s = model.settings
     lift = both(swing, negation(flag(m, old["swing"] > FLAG_ON)))
     touched = select(m, lift, 0.0, flag(m, old["touched"] > FLAG_ON))
@@ -349,8 +412,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
     unloaded = both(both(negation(swing), touched), negation(contact))
     unloaded_time = select(m, unloaded, old["unloaded"] + dt, 0.0 * dt)
     seeking = both(unloaded, flag(m, unloaded_time > s.seek_delay))
-    ground = select(m, latch, measured_ground, old["ground"])
-    floor = smaller(m, ground, -s.hole_depth)
+    ground = select(m, latch, measured_ground + terrain[0], old["ground"])
+    floor = smaller(m, ground, terrain[2] - s.hole_depth)
     return {
         "touched": touched,
         "seeking": seeking,
@@ -360,7 +423,7 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
                        + snag * dt * advance
                        / larger(m, 1.0 - blend, HOLD_FADE_FLOOR), 0.0 * dt),
         "snag": snag,
-        "ground": larger(m, ground - s.seek_speed * dt * seeking, floor),
+        "ground": larger(m, ground - s.seek_speed * dt * seeking + terrain[3] * dt, floor),
         "liftoff_ground": liftoff_ground,
         "hole": select(m, searching, smaller(m, old["hole"] + s.hole_speed * dt, s.hole_depth),
                        0.0),
@@ -369,7 +432,8 @@ def _contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: dict[str,
 
 def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
             nominal: tuple[Any, Any], ground: tuple[Any, Any],
-            new: dict[str, Any]) -> tuple[Any, Any]:
+            new: dict[str, Any], terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)
+            ) -> tuple[Any, Any]:
     """Return the commanded body-frame foot height [m] and its rate [m/s] (contact logic).
 
     Args:
@@ -381,19 +445,25 @@ def _height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, An
         nominal: Planned foot height and its rate.
         ground: Nominal ground height in the body frame and its rate.
         new: The leg's new contact state.
+        terrain: Body height offset [m], its rate [m/s], expected ground [m] (the swing
+            aims at it and searches below it; every target moves down by the offset).
     """
     s = model.settings
     (pz, vz), (ground_z, ground_vz) = nominal, ground
     blend, slope = profile
     lifted = new["liftoff_ground"]
     climb = new["climb"]
-    free = (pz + (lifted + climb) * (1.0 - blend) - s.touchdown_depth * blend,
-            vz - (lifted + climb + s.touchdown_depth) * slope
-            + s.climb_speed * new["snag"] * (1.0 - blend))
-    held = (ground_z + new["ground"], ground_vz)
-    stance = (pz + new["ground"], vz - s.seek_speed * new["seeking"])
-    search = (pz - s.touchdown_depth - new["hole"],
-              vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0))
+    body, body_rate, target, balance = terrain
+    free = (pz + (lifted + climb) * (1.0 - blend) + (target - s.touchdown_depth) * blend
+            - body,
+            vz - (lifted + climb - target + s.touchdown_depth) * slope
+            + s.climb_speed * new["snag"] * (1.0 - blend) - body_rate)
+    held = (ground_z + new["ground"] - body, ground_vz - body_rate + balance)
+    stance = (pz + new["ground"] - body,
+              vz - s.seek_speed * new["seeking"] - body_rate + balance)
+    search = (pz + target - s.touchdown_depth - new["hole"] - body,
+              vz - select(m, flag(m, new["hole"] < s.hole_depth), s.hole_speed, 0.0)
+              - body_rate)
     touched = new["touched"]
     z, rate = (select(m, swing, select(m, touched, h, f), select(m, touched, st, se))
                for h, f, st, se in zip(held, free, stance, search, strict=True))
@@ -412,21 +482,28 @@ def _level(m: MathBackend, model: FpfcModel, dt: Any, state: dict[str, Any],
 
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, t: Any, dt: Any,
               state: dict[str, Any], inputs: dict[str, Any], trig: tuple[Any, Any, Any, Any],
-              use_contact: Any, change: Any) -> tuple[list[Any], list[Any], list[Any]]:
-    """One leg's tick: its new state entries, length commands and rates."""
+              use_contact: Any, change: Any, speed: Any = 1.0,
+              terrain: tuple[Any, ...] = (0.0, 0.0, 0.0, 0.0)
+              ) -> tuple[list[Any], list[Any], list[Any]]:
+    """One leg's tick: its new state entries, length commands and rates.
+
+    ``t`` is the gait time [s] the plan is read at and ``speed`` its rate (the planned
+    velocities are scaled by it); ``terrain`` as :func:`_height`.
+    """
     gait = model.gait
     old = {name: state[f"{leg}_{name}"] for name in LEG_STATE}
     swing_flag, progress = phase(m, gait, leg, t)
     swing = flag(m, swing_flag > FLAG_ON)
     (px, py, pz), (vx, vy, vz), _ = foot_body(m, gait, leg, t)
     (_, _, sway_z), (_, _, sway_vz), _ = body_sway(m, gait, t)
+    vx, vy, vz, sway_vz = vx * speed, vy * speed, vz * speed, sway_vz * speed
     ground = (gait.stance_foot(leg)[2] - sway_z, 0.0 * vz - sway_vz)  # body frame [m, m/s]
-    advance = vx + gait.body_speed  # the foot's speed over the ground [m/s]
+    advance = vx + gait.body_speed * speed  # the foot's speed over the ground [m/s]
     blend, slope = _blend(progress)
-    profile = (blend, slope / gait.swing_duration)
+    profile = (blend, slope * speed / gait.swing_duration)
     new = _contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0], advance,
-                   blend)
-    z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new)
+                   blend, terrain)
+    z, z_rate = _height(m, model, swing, profile, (pz, vz), ground, new, terrain)
     x = select(m, use_contact, px - new["hold"] * (1.0 - blend), px)
     x_rate = select(m, use_contact, vx - new["snag"] * advance + new["hold"] * profile[1], vx)
     z = select(m, use_contact, z, pz) - change
@@ -470,20 +547,62 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     changes = bounded_changes(m, leg_travel(model), [
         select(m, use_attitude, c + c_level, 0.0 * c)
         for c, c_level in zip(changes, levelling, strict=True)])
+    tau, speed, stall, holding = _gait_time(m, model, t, dt, s, u, trig)
+    grounds = {leg: s[f"{leg}_ground"] for leg in LEGS}
+    height, height_rate = body_height(m, s["body_height"], list(grounds.values()), dt,
+                                      model.settings.height_time, use_contact)
+    four = use_contact  # four feet on the ground (a swing foot that landed early counts)
+    for leg in LEGS:
+        four = both(four, flag(m, s[f"{leg}_touched"] > 0.5))
+    balance = diagonal_balance(m, {leg: u[f"{leg}_force"] for leg in LEGS},
+                               (("LF", "RB"), ("RF", "LB")), model.settings.balance_gain,
+                               model.settings.balance_speed, four)
     new_state: list[Any] = [t]
     commands: list[Any] = []
     rates: list[Any] = []
     scales: list[Any] = []
     for leg, change in zip(LEGS, changes, strict=True):
-        new, cmd, rate = _leg_step(m, model, leg, t, dt, s, u, trig, use_contact, change)
+        terrain = (height, height_rate, _expected(m, model, leg, grounds), balance[leg])
+        new, cmd, rate = _leg_step(m, model, leg, tau, dt, s, u, trig, use_contact, change,
+                                   speed, terrain)
         new_state += new
         commands += cmd
         rates += rate
         scales.append(1.0 - (1.0 - model.swing_force) * new[-1])  # new[-1]: the swing flag
-    new_state += level
+    new_state += [*level, tau, speed, stall, height]
     new_state = [select(m, fault, old, new) for old, new in zip(state, new_state, strict=True)]
     rates = [select(m, fault, 0.0 * r, r) for r in rates]
-    return new_state, commands + rates + [active] + list(changes) + scales + [fault]
+    timeout = stalled_too_long(m, stall, model.stall_timeout)
+    return new_state, (commands + rates + [active] + list(changes) + scales
+                       + [tau, holding, timeout, fault])
+
+
+def _expected(m: MathBackend, model: FpfcModel, leg: str, grounds: dict[str, Any]) -> Any:
+    """Ground [m] expected under ``leg``'s foothold from the other three legs' grounds."""
+    gait = model.gait
+    others = [(gait.stance_foot(o)[0], gait.stance_foot(o)[1], grounds[o])
+              for o in LEGS if o != leg]
+    x, y, _ = gait.stance_foot(leg)
+    return expected_ground(m, others, (x + gait.step_length / 2, y))
+
+
+def _gait_time(m: MathBackend, model: FpfcModel, t: Any, dt: Any, s: dict[str, Any],
+               u: dict[str, Any], trig: tuple[Any, Any, Any, Any]
+               ) -> tuple[Any, Any, Any, Any]:
+    """The gait time [s], its rate, the hold [s] and the holding flag of this tick."""
+    if model.timing == "clock":
+        return t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t
+    feet = {}
+    for leg in LEGS:
+        foot = _measured_foot(m, model, leg, [u[f"{leg}_{cy}"] for cy in CYLINDERS])
+        feet[leg] = level_xy(foot, trig)
+    old = {name: s[name] for name in EVENT_STATE}
+    allowed = liftoff_permissions(
+        m, sorted(LEGS, key=model.gait.lift_off), feet, level_xy(model.com, trig),
+        {leg: s[f"{leg}_touched"] for leg in LEGS}, {leg: u[f"{leg}_force"] for leg in LEGS},
+        model.contact_force, model.liftoff_margin)
+    lift_offs = {leg: model.gait.lift_off(leg) for leg in LEGS}
+    return advance_gait(m, lift_offs, model.gait.period, dt, old, allowed)
 
 
 def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
@@ -495,7 +614,7 @@ def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
     for leg in LEGS:
         swing = flag(m, phase(m, model.gait, leg, t)[0] > FLAG_ON)
         out += [negation(swing), *(0.0 * t for _ in LEG_STATE[1:-1]), swing]
-    return out + [0.0 * t for _ in LEVEL_STATE]
+    return out + [0.0 * t for _ in LEVEL_STATE] + [t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t]
 
 
 # --- Evaluation: NumPy reference and CasADi function ---------------------------------

@@ -54,6 +54,8 @@ PAPER_ATTITUDE_LAW: tuple[tuple[str, float], ...] = (
 
 #: FPFC modes: the gains derived from the design, or the paper's.
 FPFC_MODES: tuple[str, ...] = ("derived", "paper")
+#: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
+GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: A crawl keeps at most one foot in the air: duty factor in [0.75, 1).
 DUTY_FACTOR = InRange(0.75, 1.0, "[)", what="a duty factor",
                       note="for a crawl (at most one foot in the air)")
@@ -244,6 +246,9 @@ class Gait:
         stance_height: Hip-to-foot-tip distance along the paper's z in stance [m].
         foot_x: Foot x offset from the hip at mid-stance, body x [m].
         foot_y: Outward foot offset from the hip, body y (positive = away from the body) [m].
+        timing: What advances the gait phase: ``"events"`` (a leg lifts off only after the
+            previous swing leg has touched down and the COM is inside the remaining
+            support triangle; the FPFC holds the phase until then) or ``"clock"`` (time).
     """
 
     sequence: tuple[str, ...] = field(metadata=_meta(None, Permutation(LEGS)))
@@ -257,6 +262,7 @@ class Gait:
     stance_height: float = _length()
     foot_x: float = field(metadata=_meta(None, Number("m")))
     foot_y: float = field(metadata=_meta(None, Number("m")))
+    timing: str = field(default="events", metadata=_meta(None, OneOf(GAIT_TIMINGS)))
 
     @property
     def swing_duration(self) -> float:
@@ -282,6 +288,10 @@ class Fpfc:
         contact_force: Normal force above which a foot counts as touching [N].
         level_rate: Rate of the levelling integral [1/s], which removes the tilt the
             thresholded law leaves (0: the paper's law alone).
+        liftoff_margin: Static margin [m] the measured COM must have over the triangle of
+            the three remaining feet before a leg may lift off (event timing).
+        stall_timeout: Hold of the gait phase [s] past which the stall is reported (the
+            lift-off still waits for its support).
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", THRESHOLD_ANGLE))
@@ -291,6 +301,8 @@ class Fpfc:
     mode: str = field(metadata=_meta(None, OneOf(FPFC_MODES)))
     contact_force: float = field(metadata=_meta(None, Positive("N")))
     level_rate: float = field(metadata=_meta(None, NonNegative("1/s")))
+    liftoff_margin: float = field(default=0.02, metadata=_meta(None, NonNegative("m")))
+    stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,9 @@ NO_SUPPORT_MARGIN = DEFAULT_SETTINGS.no_support_margin
 SAME_TILT_DEG = 0.05
 
 
-def _no_support(value: float) -> bool:
-    return value <= NO_SUPPORT_MARGIN
+def _no_support(value: float | None) -> bool:
+    """A run's smallest margin says "no foot loaded": ``None``, or the recorded sentinel."""
+    return value is None or value <= NO_SUPPORT_MARGIN
 
 
 def margin_cell(result: SimulationResult) -> str:
@@ -35,7 +36,7 @@ def margin_cell(result: SimulationResult) -> str:
         return f"{1e3 * value:.0f}"
     feet, margin, times = (np.asarray(result.series[k]) for k in
                            ("support_feet", "static_margin", "t"))
-    loaded = (feet > 0) & (margin > NO_SUPPORT_MARGIN)
+    loaded = (feet > 0) & np.isfinite(margin) & (margin > NO_SUPPORT_MARGIN)
     when = times[feet == 0]
     at = f" at t = {when[0]:.1f} s" if when.size else ""
     if not loaded.any():

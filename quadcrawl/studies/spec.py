@@ -76,14 +76,16 @@ MAX_RUNS = 100_000
 MAX_SEED = 2**32 - 1
 
 #: Controllers of the simulation (``quadcrawl simulate --controller``).
-CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude")
+CONTROLLERS: tuple[str, ...] = ("none", "fpfc", "contact", "attitude", "fpfc-clock")
 #: Metrics of one simulation run (``SimulationResult.metrics``), in report order.
 METRICS: tuple[str, ...] = (
     "peak_pitch_deg", "peak_roll_deg", "rms_pitch_deg", "rms_roll_deg", "fell",
     "distance_m", "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n",
+    "support_lost_s", "attitude_active_fraction", "stall_s", "saturated_fraction",
 )
 #: Named terrains of the simulation; the seeded ones take a seed.
-TERRAINS: tuple[str, ...] = ("flat", "paper-humps", "paper-bumps", "holes", "rough", "random")
+TERRAINS: tuple[str, ...] = ("flat", "paper-humps", "paper-bumps", "holes", "rough", "random",
+                             "ramp", "stairs", "mixed")
 SEEDED_TERRAINS: tuple[str, ...] = ("rough", "random")
 #: Random draws a parameter can take.
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "choice")

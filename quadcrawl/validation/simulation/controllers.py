@@ -7,7 +7,10 @@
   CasADi function, with a warning), with contact handling and the attitude law;
 * ``contact``: the same step with only the contact logic (early touchdown latch, hole
   search), ``use_attitude = 0``;
-* ``attitude``: the same step with only the thresholded attitude law, ``use_contact = 0``.
+* ``attitude``: the same step with only the thresholded attitude law, ``use_contact = 0``;
+* ``fpfc-clock``: ``fpfc`` with the design's gait timing set to ``"clock"`` (the gait
+  phase follows time, as the paper's; a separate generated step), for comparison with the
+  event-driven crawl.
 
 The ablations are the one generated step with parts switched off through its inputs
 ``use_contact`` and ``use_attitude``, so they cannot drift from ``fpfc``. Every
@@ -25,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, FpfcSettings
+from quadcrawl.control.fpfc import FLAG_ON, INPUT_NAMES, OUTPUT_NAMES, FpfcSettings
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import SimulationError
 from quadcrawl.kinematics.equations import CYLINDERS
@@ -42,7 +45,10 @@ CONTROLLERS: dict[str, tuple[float, float] | None] = {
     "fpfc": (1.0, 1.0),
     "contact": (1.0, 0.0),
     "attitude": (0.0, 1.0),
+    "fpfc-clock": (1.0, 1.0),
 }
+#: Controllers that run the design with ``gait.timing = "clock"``.
+CLOCK_TIMED: frozenset[str] = frozenset({"fpfc-clock"})
 
 _N = len(LEGS) * len(CYLINDERS)
 #: Joints driven by a cylinder, first in each leg's ``JOINTS`` (abduction, hip, knee).
@@ -84,6 +90,10 @@ class Controller:
     name = ""
     backend = ""
     attitude_active = 0.0
+    #: 1.0 while the gait phase holds (the last tick; event-driven timing), else 0.0.
+    stalled = 0.0
+    #: Holds longer than ``design.fpfc.stall_timeout_s`` so far.
+    stall_timeouts = 0
     #: Share of each joint motor's torque limit the controller allows (the last tick; 16
     #: entries, joints of ``JOINTS`` per leg of ``LEGS``): the FPFC's ``<leg>_force_scale``
     #: on the three cylinder joints, 1 on the ankle. The plan runs at full force.
@@ -146,6 +156,8 @@ class FpfcLoop(Controller):
         if flags is None:
             raise SimulationError(f"controller {name!r} is not an FPFC variant")
         self.name = name
+        if name in CLOCK_TIMED:
+            design = replace(design, gait=replace(design.gait, timing="clock"))
         self._functions = _fpfc_functions(design, compiled)
         self.backend = self._functions.backend
         if compiled and self.backend != "c":
@@ -166,14 +178,20 @@ class FpfcLoop(Controller):
         self._active = out["attitude_active"]
         self._scales = self._out[out[f"{LEGS[0]}_force_scale"]:
                                  out[f"{LEGS[-1]}_force_scale"] + 1, None]
+        self._stalled, self._timeout = out["stalled"], out["stall_timeout"]
+        self.stall_timeouts = 0
         self.force_scale = np.ones(N_JOINTS)
         # the cylinder joints of each leg, a view into force_scale written every tick
         self._cylinder_scales = self.force_scale.reshape(len(LEGS), -1)[:, :_CYLINDER_JOINTS]
         self._state[:] = self._functions.fpfc_initial_state(0.0)
+        self._timed_out = 0.0
 
     def start(self) -> None:  # noqa: D102
         self._state[:] = self._functions.fpfc_initial_state(0.0)
         self.attitude_active = 0.0
+        self.stalled = 0.0
+        self.stall_timeouts = 0
+        self._timed_out = 0.0
         self.force_scale[:] = 1.0
 
     def step(self, k: int, t: float, roll: float, pitch: float, forces: list[float],
@@ -188,6 +206,10 @@ class FpfcLoop(Controller):
         self._lengths[:] = lengths
         self._functions.fpfc_tick()
         self.attitude_active = float(self._out[self._active])
+        self.stalled = float(self._out[self._stalled])
+        timeout = float(self._out[self._timeout])
+        self.stall_timeouts += int(timeout > FLAG_ON and self._timed_out < FLAG_ON)  # new ones
+        self._timed_out = timeout
         self._cylinder_scales[:] = self._scales
         return self._commands, self._rates
 

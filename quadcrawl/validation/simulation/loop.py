@@ -24,8 +24,15 @@ tilt past ``fall_tilt_deg``, the body touching the ground, or the body dropping 
 Metrics (:data:`METRIC_KEYS`, JSON-ready, never NaN): peak and RMS of |roll| and |pitch|
 [deg] over the run; ``fell``; ``distance_m``, the body's world x travel; the smallest
 static stability margin [m] of the measured centre of mass over the feet on the ground
-(loaded or not; sampled at ``series_rate``); the largest rod
-force [N] of the 12 cylinders and the 99th percentile over the ticks of the largest one.
+(loaded or not; sampled at ``series_rate``; ``None`` if at some sample no foot was on
+the ground); the largest rod force [N] of the 12 cylinders and the 99th percentile over
+the ticks of the largest one; and, sampled at ``series_rate``
+(:mod:`~quadcrawl.validation.simulation.support`): ``support_lost_s``, the time with fewer
+than three loaded feet (normal force above ``design.fpfc.contact_force``) or the measured
+centre of mass outside their polygon; ``attitude_active_fraction``, the share of the run
+the attitude law acts; ``stall_s``, the time the controller's gait phase held (waiting for
+a touchdown or a safe lift-off); ``saturated_fraction``, the share of the run with some
+cylinder at its force limit or its stroke end.
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ from quadcrawl.validation.simulation.pybullet_import import check_display, pybul
 from quadcrawl.validation.simulation.robot import TOUCH_DISTANCE, SimRobot, euler_roll_pitch
 from quadcrawl.validation.simulation.servo import ServoModel, servo_functions
 from quadcrawl.validation.simulation.settings import DEFAULT_SETTINGS, Camera, SimSettings
+from quadcrawl.validation.simulation.support import loaded_support, saturated, support_lost
 from quadcrawl.validation.simulation.terrain import Terrain, load_terrain
 from quadcrawl.validation.simulation.terrain_builder import build_terrain
 
@@ -66,7 +74,8 @@ PHASES: tuple[str, ...] = ("sensors", "servo", "controller", "actuators", "recor
 #: The keys of :attr:`SimulationResult.metrics`, in order.
 METRIC_KEYS: tuple[str, ...] = (
     "peak_pitch_deg", "peak_roll_deg", "rms_pitch_deg", "rms_roll_deg", "fell", "distance_m",
-    "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n")
+    "min_static_margin_m", "peak_cylinder_force_n", "p99_cylinder_force_n",
+    "support_lost_s", "attitude_active_fraction", "stall_s", "saturated_fraction")
 
 _CYLINDER_NAMES = tuple(f"{leg}_{cy}" for leg in LEGS for cy in CYLINDERS)
 
@@ -85,7 +94,9 @@ class SimulationResult:
             ``<leg>_x/y/z`` (world), ``<leg>_<cy>``
             (measured length), ``<leg>_<cy>_cmd``, ``<leg>_<cy>_force``,
             ``max_cylinder_force`` (largest |rod force| since the previous sample),
-            ``attitude_active``, ``support_feet``, ``static_margin``.
+            ``attitude_active``, ``support_feet``, ``static_margin`` (-1 with no
+            foot on the ground), ``loaded_feet``, ``support_lost``, ``stalled``,
+            ``saturated`` (flags).
         real_time_factor: Simulated time over the loop's wall-clock time.
         info: Further numbers: backends, timings, fall time and reason, saturation.
         frames: Rendered RGB frames (H, W, 3) if requested, with ``info["frame_times"]``.
@@ -165,7 +176,8 @@ class _SeriesRecorder:
         self.force = np.zeros((ticks, len(_CYLINDER_NAMES)))
         self.sample = {name: np.zeros(samples) for name in (
             "t", "roll", "pitch", "body_x", "body_y", "body_z", "attitude_active",
-            "support_feet", "static_margin")}
+            "support_feet", "static_margin", "loaded_feet", "support_lost", "stalled",
+            "saturated")}
         self.pose = np.zeros((samples, 7))  # base centre of mass [m], quaternion (x, y, z, w)
         self.centres = np.zeros((samples, 1 + links, 3))
         self.touching = np.zeros((samples, len(LEGS)), dtype=bool)
@@ -188,6 +200,26 @@ class _SeriesRecorder:
             sample["body_x"][s], sample["body_y"][s], sample["body_z"][s] = origin
             sample["support_feet"][s] = support
             sample["static_margin"][s] = margin
+
+    def loaded_support(self, robot: SimRobot, load: float, force_limits: Array,
+                       strokes: tuple[Array, Array], saturation: float) -> None:
+        """Fill in each sample's loaded feet, lost support and saturation flags.
+
+        Args:
+            robot: The robot (its links' masses give the centre of mass).
+            load: Foot force [N] above which a foot carries load.
+            force_limits: The 12 cylinders' force limits [N].
+            strokes: Their shortest and longest lengths [m].
+            saturation: Fraction of a force limit that counts as saturated.
+        """
+        sample = self.sample
+        for s in range(self.count):
+            com = robot.mass_centre_of(self.centres[s])
+            count, margin = loaded_support(self.tips[s], self.feet[s], com, load)
+            sample["loaded_feet"][s] = count
+            sample["support_lost"][s] = support_lost(count, margin)
+            sample["saturated"][s] = saturated(self.force[s * self.every], force_limits,
+                                               self.lengths[s], *strokes, saturation)
 
     def series(self, ticks: int) -> dict[str, Array]:
         n = self.count
@@ -318,6 +350,27 @@ def simulate(design: Design, terrain: Terrain | str, controller: str, duration: 
     return run.result(terrain, controller, float(duration), setup, seed)
 
 
+def _min_margin(margins: Array, support: Array) -> float | None:
+    """Smallest static margin [m]; ``None`` if some sample had no foot on the ground."""
+    if not margins.size:
+        return 0.0
+    return None if bool((support < 1).any()) else float(margins.min())
+
+
+def _sampled_metrics(sample: dict[str, Array], count: int, dt: float) -> dict[str, float]:
+    """The metrics of the sampled flags (``dt``: the sampling interval [s])."""
+    def flags(name: str) -> Array:
+        return sample[name][:count] > 0.5
+
+    def fraction(name: str) -> float:
+        return float(flags(name).mean()) if count else 0.0
+
+    return {"support_lost_s": float(flags("support_lost").sum() * dt),
+            "attitude_active_fraction": fraction("attitude_active"),
+            "stall_s": float(flags("stalled").sum() * dt),
+            "saturated_fraction": fraction("saturated")}
+
+
 class _Run:
     """The state of one run's loop (kept out of :func:`simulate` for readability)."""
 
@@ -327,8 +380,7 @@ class _Run:
                  settings: SimSettings):
         self.design, self.terrain, self.robot = design, terrain, robot
         self.settings = settings
-        self.highest = max([0.0, *(h.height for h in terrain.humps)]) + (
-            terrain.rough.amplitude if terrain.rough is not None else 0.0)
+        self.highest = terrain.top()
         self.servo, self.control = servo, control
         self.client, self.ticks, self.gui, self.progress = client, ticks, gui, progress
         every = max(1, round(settings.rate / settings.series_rate))
@@ -346,6 +398,10 @@ class _Run:
         self.wall = 0.0
         self.physics = 0.0
         self.phases = dict.fromkeys(PHASES, 0.0)
+        strokes = [c for _ in LEGS for c in design.cylinders.as_tuple()]
+        self.stroke_low = np.array([c.min for c in strokes])
+        self.stroke_high = np.array([c.max for c in strokes])
+        self.force_limit = np.array([c.max_force for c in strokes])
 
     def _fallen(self, position: Any, orientation: Any) -> bool:
         x, y = orientation[0], orientation[1]
@@ -449,6 +505,7 @@ class _Run:
         sample["roll"][s] = roll
         sample["pitch"][s] = pitch
         sample["attitude_active"][s] = self.control.attitude_active
+        sample["stalled"][s] = self.control.stalled
         rec.pose[s, :3] = position
         rec.pose[s, 3:] = orientation
         self.robot.read_links(position, rec.centres[s], rec.tips[s])
@@ -463,6 +520,8 @@ class _Run:
         """Assemble the result (metrics never NaN)."""
         n, rec = self.done, self.recorder
         rec.ground_truth(self.robot, terrain, self.highest, self.settings.no_support_margin)
+        rec.loaded_support(self.robot, self.design.fpfc.contact_force, self.force_limit,
+                           (self.stroke_low, self.stroke_high), self.settings.saturation)
         roll, pitch = np.degrees(rec.roll[:n]), np.degrees(rec.pitch[:n])
         force = np.abs(rec.force[:n])
         peaks = force.max(axis=1) if n else np.zeros(1)
@@ -480,9 +539,10 @@ class _Run:
             "peak_pitch_deg": peak(pitch), "peak_roll_deg": peak(roll),
             "rms_pitch_deg": rms(pitch), "rms_roll_deg": rms(roll), "fell": bool(self.fell),
             "distance_m": self.x_end - self.x0,
-            "min_static_margin_m": float(margins.min()) if margins.size else 0.0,
+            "min_static_margin_m": _min_margin(margins, rec.sample["support_feet"][: rec.count]),
             "peak_cylinder_force_n": float(peaks.max()),
             "p99_cylinder_force_n": float(np.percentile(peaks, 99)),
+            **_sampled_metrics(rec.sample, rec.count, rec.every / settings.rate),
         }
         limits = np.array([c.max_force for _ in LEGS
                            for c in self.design.cylinders.as_tuple()])
@@ -500,6 +560,7 @@ class _Run:
             "peak_tilt_deg": max(metrics["peak_pitch_deg"], metrics["peak_roll_deg"]),
             "peak_force_ratio": float(ratio.max()),
             "force_saturation_fraction": float((ratio.max(axis=1) >= settings.saturation).mean()),
+            "stall_timeouts": int(self.control.stall_timeouts),
             "frame_times": list(self.frame_times),
             "terrain": terrain.summary(), "seed": seed, "design": self.design.source,
         }

@@ -162,6 +162,10 @@ def build_terrain(terrain: Terrain, client: int) -> list[int]:
     """
     bodies: list[int] = []
     try:
+        if terrain.ramps or terrain.stairs:
+            from quadcrawl.validation.simulation.ground_builder import build_based_terrain
+
+            return build_based_terrain(terrain, client)
         if terrain.rough is not None:
             bodies += _rough_ground(client, terrain)
         else:

@@ -3,10 +3,11 @@
  * Clean entry points over the CasADi-generated functions (static work arrays).
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:1d14332b63d45855
+ * Design hash: sha256:e09a9d1e2bdf2a68
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
- *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
+ *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
+ *   balance_gain 3e-06 m/(N s), balance_speed 0.01 m/s.
  * Gait: the design's (CrawlGait.from_design).
  */
 
@@ -101,7 +102,7 @@ int quadcrawl_fpfc_step(const double state[QUADCRAWL_N_STATE],
                         double outputs[QUADCRAWL_N_OUTPUT]) {
   static casadi_int iw[qc_fpfc_step_SZ_IW + 1];
   static casadi_real w[qc_fpfc_step_SZ_W + 1];
-  static casadi_real in0[35];
+  static casadi_real in0[39];
   static casadi_real in1[21];
   const casadi_real* arg[qc_fpfc_step_SZ_ARG + 1];
   casadi_real* res[qc_fpfc_step_SZ_RES + 1];
@@ -122,7 +123,7 @@ int quadcrawl_layout(int* n_state, int* n_input, int* n_output) {
 }
 
 const char* quadcrawl_design_hash(void) {
-  return "sha256:1d14332b63d45855";
+  return "sha256:e09a9d1e2bdf2a68";
 }
 
 const char* quadcrawl_generator(void) {

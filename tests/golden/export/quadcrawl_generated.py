@@ -2,10 +2,11 @@
 # Dependency-free NumPy module of the exported functions (needs only numpy).
 # Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
 # Source: <reference>
-# Design hash: sha256:1d14332b63d45855
+# Design hash: sha256:e09a9d1e2bdf2a68
 # FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.08 m,
 #   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
-#   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad.
+#   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
+#   balance_gain 3e-06 m/(N s), balance_speed 0.01 m/s.
 # Gait: the design's (CrawlGait.from_design).
 
 """The quadcrawl controller and leg kinematics in plain NumPy.
@@ -961,7 +962,7 @@ def _fpfc_initial_state(x0):
     """FPFC state at t [s], standing on nominal ground."""
     arg0 = _vector(x0, 1, 't')
     shape = np.broadcast_shapes(arg0.shape[:-1])
-    res0 = np.empty(shape + (35,))
+    res0 = np.empty(shape + (39,))
     with np.errstate(all='ignore'):
         w0 = arg0[..., 0]
         res0[..., 0] = w0
@@ -1021,17 +1022,17 @@ def _fpfc_initial_state(x0):
         res0[..., 22] = w6
         res0[..., 23] = w6
         res0[..., 24] = w4
-        w0 = w0 / w3
-        w3 = np.float64(0.25)
-        w0 = w0 - w3
-        w3 = np.floor(w0)
-        w0 = w0 - w3
-        w0 = (w0 < w5) * 1.0
-        w0 = np.where(w0 != 0, w1, 0.0)
-        w2 = (w2 < w0) * 1.0
+        w3 = w0 / w3
+        w4 = np.float64(0.25)
+        w3 = w3 - w4
+        w4 = np.floor(w3)
+        w3 = w3 - w4
+        w3 = (w3 < w5) * 1.0
+        w3 = np.where(w3 != 0, w1, 0.0)
+        w2 = (w2 < w3) * 1.0
         w2 = np.where(w2 != 0, w1, 0.0)
-        w1 = w1 - w2
-        res0[..., 25] = w1
+        w3 = w1 - w2
+        res0[..., 25] = w3
         res0[..., 26] = w6
         res0[..., 27] = w6
         res0[..., 28] = w6
@@ -1041,16 +1042,20 @@ def _fpfc_initial_state(x0):
         res0[..., 32] = w2
         res0[..., 33] = w6
         res0[..., 34] = w6
+        res0[..., 35] = w0
+        res0[..., 36] = w1
+        res0[..., 37] = w6
+        res0[..., 38] = w6
     return (res0,)
 
 
 def _fpfc_step(x0, x1):
     """One FPFC tick: (state, inputs) -> (new_state, outputs)."""
-    arg0 = _vector(x0, 35, 'state')
+    arg0 = _vector(x0, 39, 'state')
     arg1 = _vector(x1, 21, 'inputs')
     shape = np.broadcast_shapes(arg0.shape[:-1], arg1.shape[:-1])
-    res0 = np.empty(shape + (35,))
-    res1 = np.empty(shape + (34,))
+    res0 = np.empty(shape + (39,))
+    res1 = np.empty(shape + (37,))
     with np.errstate(all='ignore'):
         w0 = np.float64(0.5)
         w1 = np.float64(1.0)
@@ -1197,762 +1202,255 @@ def _fpfc_step(x0, x1):
         w7 = (w0 < w7) * 1.0
         w7 = np.where(w7 != 0, w6, 0.0)
         w7 = (w0 < w7) * 1.0
-        w7 = np.where(w7 != 0, w1, 0.0)
-        w6 = (w0 < w7) * 1.0
-        w8 = np.float64(4.0)
-        w66 = w72 / w8
-        w46 = np.floor(w66)
-        w66 = w66 - w46
-        w46 = np.float64(0.15000000000000002)
-        w48 = (w66 < w46) * 1.0
-        w73 = np.where(w48 != 0, w1, 0.0)
-        w73 = (w0 < w73) * 1.0
-        w74 = arg0[..., 8]
-        w75 = (w0 < w74) * 1.0
-        w75 = np.where(w75 != 0, w1, 0.0)
-        w75 = w1 - w75
-        w75 = np.where(w73 != 0, w75, 0.0)
-        w76 = (w0 < w75) * 1.0
-        w76 = (w76 == 0) * 1.0
-        w68 = (w0 < w68) * 1.0
-        w77 = np.where(w68 != 0, w1, 0.0)
-        w77 = np.where(w76 != 0, w77, 0.0)
-        w78 = np.float64(50.0)
-        w58 = np.where(w58 != 0, w1, 0.0)
-        w57 = np.where(w57 != 0, w58, 0.0)
-        w57 = (w0 < w57) * 1.0
-        w57 = np.where(w57 != 0, w56, 0.0)
-        w57 = (w78 < w57) * 1.0
-        w56 = w1 - w77
-        w58 = np.where(w73 != 0, w1, 0.0)
-        w79 = w1 - w58
-        w80 = w66 / w46
-        w80 = np.where(w48 != 0, w80, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w66 = w66 - w46
-        w81 = np.float64(0.85)
-        w66 = w66 / w81
-        w48 = np.where(w48 != 0, w66, 0.0)
-        w80 = w80 + w48
-        w48 = (w0 <= w80) * 1.0
-        w66 = np.where(w48 != 0, w1, 0.0)
-        w66 = w79 + w66
-        w48 = np.where(w48 != 0, w79, 0.0)
-        w66 = w66 - w48
-        w56 = w56 * w66
-        w48 = np.where(w57 != 0, w56, 0.0)
-        w77 = w77 + w48
-        w68 = np.where(w68 != 0, w56, 0.0)
-        w76 = np.where(w76 != 0, w68, 0.0)
-        w76 = np.where(w57 != 0, w76, 0.0)
-        w77 = w77 - w76
-        w76 = np.where(w6 != 0, w77, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w68 = w1 - w58
-        w6 = np.where(w6 != 0, w68, 0.0)
-        w76 = w76 + w6
-        w70 = np.where(w70 != 0, w76, 0.0)
-        w71 = w71 + w70
-        res0[..., 1] = w71
-        w71 = (w0 < w67) * 1.0
-        w70 = arg0[..., 2]
-        w76 = np.where(w71 != 0, w70, 0.0)
-        w71 = (w71 == 0) * 1.0
-        w6 = (w0 < w7) * 1.0
-        w48 = (w0 < w48) * 1.0
-        w63 = np.where(w63 != 0, w1, 0.0)
-        w61 = np.where(w61 != 0, w63, 0.0)
-        w61 = (w0 < w61) * 1.0
-        w63 = np.where(w61 != 0, w59, 0.0)
-        w68 = np.cos(w63)
-        w62 = np.where(w62 != 0, w1, 0.0)
-        w65 = np.where(w65 != 0, w62, 0.0)
-        w65 = (w0 < w65) * 1.0
-        w62 = np.where(w65 != 0, w64, 0.0)
-        w56 = np.sin(w62)
-        w79 = w68 * w56
-        w82 = np.float64(0.07250000000000001)
-        w12 = np.where(w12 != 0, w1, 0.0)
-        w10 = np.where(w10 != 0, w12, 0.0)
-        w10 = (w0 < w10) * 1.0
-        w40 = np.where(w10 != 0, w40, 0.0)
-        w10 = (w10 == 0) * 1.0
-        w12 = np.float64(0.265)
-        w10 = np.where(w10 != 0, w12, 0.0)
-        w40 = w40 + w10
-        w10 = np.float64(0.22)
-        w83 = (w40 < w10) * 1.0
-        w84 = np.where(w83 != 0, w10, 0.0)
-        w83 = (w83 == 0) * 1.0
-        w85 = np.float64(0.31)
-        w86 = (w85 < w40) * 1.0
-        w87 = np.where(w86 != 0, w85, 0.0)
-        w86 = (w86 == 0) * 1.0
-        w86 = np.where(w86 != 0, w40, 0.0)
-        w87 = w87 + w86
-        w83 = np.where(w83 != 0, w87, 0.0)
-        w84 = w84 + w83
-        w84 = w84 * w84
-        w84 = w82 - w84
-        w83 = np.float64(0.05)
-        w84 = w84 / w83
-        w84 = np.arccos(w84)
-        w84 = w60 - w84
-        w87 = np.sin(w84)
-        w86 = np.float64(-0.6981317007977317)
-        w40 = np.float64(0.145)
-        w17 = np.where(w17 != 0, w1, 0.0)
-        w15 = np.where(w15 != 0, w17, 0.0)
-        w15 = (w0 < w15) * 1.0
-        w44 = np.where(w15 != 0, w44, 0.0)
-        w15 = (w15 == 0) * 1.0
-        w17 = np.float64(0.37)
-        w15 = np.where(w15 != 0, w17, 0.0)
-        w44 = w44 + w15
-        w15 = np.float64(0.28)
-        w88 = (w44 < w15) * 1.0
-        w89 = np.where(w88 != 0, w15, 0.0)
-        w88 = (w88 == 0) * 1.0
-        w90 = np.float64(0.46)
-        w91 = (w90 < w44) * 1.0
-        w92 = np.where(w91 != 0, w90, 0.0)
-        w91 = (w91 == 0) * 1.0
-        w91 = np.where(w91 != 0, w44, 0.0)
-        w92 = w92 + w91
-        w88 = np.where(w88 != 0, w92, 0.0)
-        w89 = w89 + w88
-        w89 = w89 * w89
-        w89 = w40 - w89
-        w88 = np.float64(0.105)
-        w89 = w89 / w88
-        w89 = np.arccos(w89)
-        w89 = w86 + w89
-        w92 = np.float64(3.839724354387525)
-        w43 = np.where(w43 != 0, w1, 0.0)
-        w42 = np.where(w42 != 0, w43, 0.0)
-        w42 = (w0 < w42) * 1.0
-        w41 = np.where(w42 != 0, w41, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w42 = np.where(w42 != 0, w17, 0.0)
-        w41 = w41 + w42
-        w42 = (w41 < w15) * 1.0
-        w43 = np.where(w42 != 0, w15, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w91 = (w90 < w41) * 1.0
-        w44 = np.where(w91 != 0, w90, 0.0)
-        w91 = (w91 == 0) * 1.0
-        w91 = np.where(w91 != 0, w41, 0.0)
-        w44 = w44 + w91
-        w42 = np.where(w42 != 0, w44, 0.0)
-        w43 = w43 + w42
-        w43 = w43 * w43
-        w43 = w40 - w43
-        w43 = w43 / w88
-        w43 = np.arccos(w43)
-        w43 = w92 - w43
-        w43 = w89 + w43
-        w42 = np.float64(2.0)
-        w43 = w43 / w42
-        w89 = w43 - w89
-        w89 = np.cos(w89)
-        w89 = w89 + w83
-        w44 = np.sin(w43)
-        w44 = w89 * w44
-        w87 = w87 * w44
-        w91 = np.float64(0.3)
-        w87 = w87 + w91
-        w79 = w79 * w87
-        w87 = np.sin(w63)
-        w43 = np.cos(w43)
-        w89 = w89 * w43
-        w43 = np.float64(0.6)
-        w89 = w89 + w43
-        w89 = w87 * w89
-        w79 = w79 - w89
-        w89 = np.cos(w62)
-        w41 = w68 * w89
-        w84 = np.cos(w84)
-        w84 = w84 * w44
-        w41 = w41 * w84
-        w79 = w79 - w41
-        w41 = np.float64(-0.85)
-        w79 = w79 - w41
-        w79 = np.where(w48 != 0, w79, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w48 = np.where(w48 != 0, w70, 0.0)
-        w79 = w79 + w48
-        w48 = np.float64(-0.08)
-        w84 = (w79 < w48) * 1.0
-        w44 = np.where(w84 != 0, w79, 0.0)
-        w84 = (w84 == 0) * 1.0
-        w84 = np.where(w84 != 0, w48, 0.0)
-        w44 = w44 + w84
-        w84 = np.float64(0.15)
-        w93 = w1 - w58
-        w93 = w93 * w77
-        w94 = np.where(w57 != 0, w1, 0.0)
-        w94 = w1 - w94
-        w93 = w93 * w94
-        w94 = (w0 < w93) * 1.0
-        w95 = arg0[..., 5]
-        w69 = w72 - w69
-        w96 = (w69 < w4) * 1.0
-        w96 = (w96 == 0) * 1.0
-        w97 = (w83 < w69) * 1.0
-        w98 = np.where(w97 != 0, w83, 0.0)
-        w97 = (w97 == 0) * 1.0
-        w97 = np.where(w97 != 0, w69, 0.0)
-        w98 = w98 + w97
-        w97 = np.where(w96 != 0, w98, 0.0)
-        w69 = w95 + w97
-        w94 = np.where(w94 != 0, w69, 0.0)
-        w69 = (w84 < w94) * 1.0
-        w99 = np.float64(0.1)
-        w100 = w99 * w98
-        w100 = w100 * w93
-        w100 = np.where(w96 != 0, w100, 0.0)
-        w100 = np.where(w69 != 0, w100, 0.0)
-        w79 = w79 - w100
-        w100 = (w44 < w79) * 1.0
-        w79 = np.where(w100 != 0, w79, 0.0)
-        w100 = (w100 == 0) * 1.0
-        w100 = np.where(w100 != 0, w44, 0.0)
-        w79 = w79 + w100
-        w6 = np.where(w6 != 0, w79, 0.0)
-        w71 = np.where(w71 != 0, w6, 0.0)
-        w76 = w76 + w71
-        res0[..., 2] = w76
-        w76 = (w0 < w67) * 1.0
-        w71 = arg0[..., 3]
-        w6 = np.where(w76 != 0, w71, 0.0)
-        w76 = (w76 == 0) * 1.0
-        w100 = (w0 < w7) * 1.0
-        w44 = (w0 < w75) * 1.0
-        w70 = np.where(w44 != 0, w70, 0.0)
-        w44 = (w44 == 0) * 1.0
-        w44 = np.where(w44 != 0, w71, 0.0)
-        w70 = w70 + w44
-        w100 = np.where(w100 != 0, w70, 0.0)
-        w76 = np.where(w76 != 0, w100, 0.0)
-        w6 = w6 + w76
-        res0[..., 3] = w6
-        w6 = (w0 < w67) * 1.0
-        w76 = arg0[..., 4]
-        w100 = np.where(w6 != 0, w76, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w44 = (w0 < w7) * 1.0
-        w71 = w1 - w58
-        w101 = w1 - w77
-        w71 = w71 * w101
-        w71 = (w0 < w71) * 1.0
-        w101 = w84 * w98
-        w101 = np.where(w96 != 0, w101, 0.0)
-        w76 = w76 + w101
-        w101 = np.float64(0.08)
-        w102 = (w76 < w101) * 1.0
-        w76 = np.where(w102 != 0, w76, 0.0)
-        w102 = (w102 == 0) * 1.0
-        w102 = np.where(w102 != 0, w101, 0.0)
-        w76 = w76 + w102
-        w71 = np.where(w71 != 0, w76, 0.0)
-        w44 = np.where(w44 != 0, w71, 0.0)
-        w6 = np.where(w6 != 0, w44, 0.0)
-        w100 = w100 + w6
-        res0[..., 4] = w100
-        w100 = (w0 < w67) * 1.0
-        w95 = np.where(w100 != 0, w95, 0.0)
-        w100 = (w100 == 0) * 1.0
-        w6 = (w0 < w7) * 1.0
-        w6 = np.where(w6 != 0, w94, 0.0)
-        w100 = np.where(w100 != 0, w6, 0.0)
-        w95 = w95 + w100
-        res0[..., 5] = w95
-        w95 = (w0 < w67) * 1.0
-        w100 = arg0[..., 6]
-        w6 = np.where(w95 != 0, w100, 0.0)
-        w95 = (w95 == 0) * 1.0
-        w94 = (w0 < w7) * 1.0
-        w44 = (w0 < w58) * 1.0
-        w76 = (w0 < w75) * 1.0
-        w76 = (w76 == 0) * 1.0
-        w76 = np.where(w76 != 0, w100, 0.0)
-        w100 = (w99 <= w80) * 1.0
-        w102 = w43 * w98
-        w66 = w1 - w66
-        w102 = w102 * w66
-        w102 = np.where(w96 != 0, w102, 0.0)
-        w102 = np.where(w73 != 0, w102, 0.0)
-        w102 = np.where(w100 != 0, w102, 0.0)
-        w102 = np.where(w57 != 0, w102, 0.0)
-        w76 = w76 + w102
-        w44 = np.where(w44 != 0, w76, 0.0)
-        w94 = np.where(w94 != 0, w44, 0.0)
-        w95 = np.where(w95 != 0, w94, 0.0)
-        w6 = w6 + w95
-        res0[..., 6] = w6
-        w6 = (w0 < w67) * 1.0
-        w95 = arg0[..., 7]
-        w94 = np.where(w6 != 0, w95, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w76 = (w0 < w7) * 1.0
-        w102 = (w0 < w58) * 1.0
-        w75 = (w0 < w75) * 1.0
-        w75 = (w75 == 0) * 1.0
-        w75 = np.where(w75 != 0, w95, 0.0)
-        w95 = w66 * w98
-        w103 = w72 / w8
-        w104 = np.floor(w103)
-        w103 = w103 - w104
-        w104 = (w103 < w46) * 1.0
-        w105 = np.float64(509.2592592592589)
-        w106 = w105 * w103
-        w107 = np.float64(-152.7777777777777)
-        w106 = w106 + w107
-        w108 = w8 * w103
-        w106 = w106 * w108
-        w109 = np.float64(45.833333333333314)
-        w106 = w106 + w109
-        w106 = w106 * w108
-        w106 = w106 * w108
-        w110 = np.float64(0.0825)
-        w106 = w106 - w110
-        w106 = np.where(w104 != 0, w106, 0.0)
-        w111 = (w104 == 0) * 1.0
-        w112 = np.float64(-0.0825)
-        w111 = np.where(w111 != 0, w112, 0.0)
-        w106 = w106 + w111
-        w111 = w106 + w110
-        w95 = w95 * w111
-        w95 = np.where(w73 != 0, w95, 0.0)
-        w95 = np.where(w100 != 0, w95, 0.0)
-        w95 = np.where(w57 != 0, w95, 0.0)
-        w95 = np.where(w96 != 0, w95, 0.0)
-        w113 = np.float64(6.0)
-        w114 = w113 * w80
-        w115 = np.float64(-15.0)
-        w114 = w114 + w115
-        w114 = w114 * w80
-        w116 = np.float64(10.0)
-        w114 = w114 + w116
-        w114 = w114 * w80
-        w114 = w114 * w80
-        w114 = w114 * w80
-        w117 = w1 - w114
-        w118 = (w83 < w117) * 1.0
-        w117 = np.where(w118 != 0, w117, 0.0)
-        w118 = (w118 == 0) * 1.0
-        w118 = np.where(w118 != 0, w83, 0.0)
-        w117 = w117 + w118
-        w95 = w95 / w117
-        w75 = w75 + w95
-        w95 = np.where(w102 != 0, w75, 0.0)
-        w76 = np.where(w76 != 0, w95, 0.0)
-        w6 = np.where(w6 != 0, w76, 0.0)
-        w94 = w94 + w6
-        res0[..., 7] = w94
-        w94 = (w0 < w67) * 1.0
-        w74 = np.where(w94 != 0, w74, 0.0)
-        w94 = (w94 == 0) * 1.0
-        w94 = np.where(w94 != 0, w58, 0.0)
-        w74 = w74 + w94
-        res0[..., 8] = w74
-        w74 = (w0 < w67) * 1.0
-        w94 = arg0[..., 9]
-        w6 = np.where(w74 != 0, w94, 0.0)
-        w74 = (w74 == 0) * 1.0
-        w76 = (w0 < w7) * 1.0
-        w95 = w72 / w8
-        w95 = w95 - w0
-        w117 = np.floor(w95)
-        w95 = w95 - w117
-        w117 = (w95 < w46) * 1.0
-        w118 = np.where(w117 != 0, w1, 0.0)
-        w118 = (w0 < w118) * 1.0
-        w119 = arg0[..., 16]
-        w120 = (w0 < w119) * 1.0
-        w120 = np.where(w120 != 0, w1, 0.0)
-        w120 = w1 - w120
-        w120 = np.where(w118 != 0, w120, 0.0)
-        w121 = (w0 < w120) * 1.0
-        w121 = (w121 == 0) * 1.0
-        w94 = (w0 < w94) * 1.0
-        w122 = np.where(w94 != 0, w1, 0.0)
-        w122 = np.where(w121 != 0, w122, 0.0)
+        w6 = np.where(w7 != 0, w1, 0.0)
+        w8 = (w0 < w6) * 1.0
+        w66 = arg0[..., 35]
+        w72 = w72 - w69
+        w69 = (w72 < w4) * 1.0
+        w69 = (w69 == 0) * 1.0
+        w46 = np.float64(50.0)
+        w52 = np.where(w52 != 0, w1, 0.0)
+        w51 = np.where(w51 != 0, w52, 0.0)
+        w51 = (w0 < w51) * 1.0
+        w51 = np.where(w51 != 0, w50, 0.0)
+        w50 = (w46 < w51) * 1.0
         w55 = np.where(w55 != 0, w1, 0.0)
         w54 = np.where(w54 != 0, w55, 0.0)
         w54 = (w0 < w54) * 1.0
         w54 = np.where(w54 != 0, w53, 0.0)
-        w54 = (w78 < w54) * 1.0
-        w53 = w1 - w122
-        w55 = np.where(w118 != 0, w1, 0.0)
-        w123 = w1 - w55
-        w124 = w95 / w46
-        w124 = np.where(w117 != 0, w124, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w95 = w95 - w46
-        w95 = w95 / w81
-        w117 = np.where(w117 != 0, w95, 0.0)
-        w124 = w124 + w117
-        w117 = (w0 <= w124) * 1.0
-        w95 = np.where(w117 != 0, w1, 0.0)
-        w95 = w123 + w95
-        w117 = np.where(w117 != 0, w123, 0.0)
-        w95 = w95 - w117
-        w53 = w53 * w95
-        w117 = np.where(w54 != 0, w53, 0.0)
-        w122 = w122 + w117
-        w94 = np.where(w94 != 0, w53, 0.0)
-        w121 = np.where(w121 != 0, w94, 0.0)
-        w121 = np.where(w54 != 0, w121, 0.0)
-        w122 = w122 - w121
-        w121 = np.where(w76 != 0, w122, 0.0)
-        w76 = (w76 == 0) * 1.0
-        w94 = w1 - w55
-        w76 = np.where(w76 != 0, w94, 0.0)
-        w121 = w121 + w76
-        w74 = np.where(w74 != 0, w121, 0.0)
-        w6 = w6 + w74
-        res0[..., 9] = w6
-        w6 = (w0 < w67) * 1.0
-        w74 = arg0[..., 10]
-        w121 = np.where(w6 != 0, w74, 0.0)
-        w6 = (w6 == 0) * 1.0
-        w76 = (w0 < w7) * 1.0
-        w117 = (w0 < w117) * 1.0
-        w94 = w68 * w56
-        w33 = np.where(w33 != 0, w1, 0.0)
-        w32 = np.where(w32 != 0, w33, 0.0)
-        w32 = (w0 < w32) * 1.0
-        w31 = np.where(w32 != 0, w31, 0.0)
-        w32 = (w32 == 0) * 1.0
-        w32 = np.where(w32 != 0, w12, 0.0)
-        w31 = w31 + w32
-        w32 = (w31 < w10) * 1.0
-        w33 = np.where(w32 != 0, w10, 0.0)
-        w32 = (w32 == 0) * 1.0
-        w53 = (w85 < w31) * 1.0
-        w123 = np.where(w53 != 0, w85, 0.0)
-        w53 = (w53 == 0) * 1.0
-        w53 = np.where(w53 != 0, w31, 0.0)
-        w123 = w123 + w53
-        w32 = np.where(w32 != 0, w123, 0.0)
-        w33 = w33 + w32
-        w33 = w33 * w33
-        w33 = w82 - w33
-        w33 = w33 / w83
-        w33 = np.arccos(w33)
-        w33 = w60 - w33
-        w32 = np.sin(w33)
+        w53 = (w46 < w54) * 1.0
+        w58 = np.where(w58 != 0, w1, 0.0)
+        w57 = np.where(w57 != 0, w58, 0.0)
+        w57 = (w0 < w57) * 1.0
+        w57 = np.where(w57 != 0, w56, 0.0)
+        w56 = (w46 < w57) * 1.0
+        w58 = np.float64(0.02)
+        w55 = np.float64(1e-06)
+        w63 = np.where(w63 != 0, w1, 0.0)
+        w61 = np.where(w61 != 0, w63, 0.0)
+        w61 = (w0 < w61) * 1.0
+        w63 = np.where(w61 != 0, w59, 0.0)
+        w52 = np.cos(w63)
+        w48 = np.float64(-0.6981317007977317)
+        w73 = np.float64(0.145)
         w39 = np.where(w39 != 0, w1, 0.0)
         w38 = np.where(w38 != 0, w39, 0.0)
         w38 = (w0 < w38) * 1.0
         w37 = np.where(w38 != 0, w37, 0.0)
         w38 = (w38 == 0) * 1.0
-        w38 = np.where(w38 != 0, w17, 0.0)
+        w39 = np.float64(0.37)
+        w38 = np.where(w38 != 0, w39, 0.0)
         w37 = w37 + w38
-        w38 = (w37 < w15) * 1.0
-        w39 = np.where(w38 != 0, w15, 0.0)
-        w38 = (w38 == 0) * 1.0
-        w123 = (w90 < w37) * 1.0
-        w53 = np.where(w123 != 0, w90, 0.0)
-        w123 = (w123 == 0) * 1.0
-        w123 = np.where(w123 != 0, w37, 0.0)
-        w53 = w53 + w123
-        w38 = np.where(w38 != 0, w53, 0.0)
-        w39 = w39 + w38
-        w39 = w39 * w39
-        w39 = w40 - w39
-        w39 = w39 / w88
-        w39 = np.arccos(w39)
-        w39 = w86 + w39
+        w38 = np.float64(0.28)
+        w74 = (w37 < w38) * 1.0
+        w75 = np.where(w74 != 0, w38, 0.0)
+        w74 = (w74 == 0) * 1.0
+        w76 = np.float64(0.46)
+        w77 = (w76 < w37) * 1.0
+        w78 = np.where(w77 != 0, w76, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w37, 0.0)
+        w78 = w78 + w77
+        w74 = np.where(w74 != 0, w78, 0.0)
+        w75 = w75 + w74
+        w75 = w75 * w75
+        w75 = w73 - w75
+        w74 = np.float64(0.105)
+        w75 = w75 / w74
+        w75 = np.arccos(w75)
+        w75 = w48 + w75
+        w78 = np.float64(3.839724354387525)
         w36 = np.where(w36 != 0, w1, 0.0)
         w35 = np.where(w35 != 0, w36, 0.0)
         w35 = (w0 < w35) * 1.0
         w34 = np.where(w35 != 0, w34, 0.0)
         w35 = (w35 == 0) * 1.0
-        w35 = np.where(w35 != 0, w17, 0.0)
+        w35 = np.where(w35 != 0, w39, 0.0)
         w34 = w34 + w35
-        w35 = (w34 < w15) * 1.0
-        w36 = np.where(w35 != 0, w15, 0.0)
+        w35 = (w34 < w38) * 1.0
+        w36 = np.where(w35 != 0, w38, 0.0)
         w35 = (w35 == 0) * 1.0
-        w38 = (w90 < w34) * 1.0
-        w53 = np.where(w38 != 0, w90, 0.0)
-        w38 = (w38 == 0) * 1.0
-        w38 = np.where(w38 != 0, w34, 0.0)
-        w53 = w53 + w38
-        w35 = np.where(w35 != 0, w53, 0.0)
+        w77 = (w76 < w34) * 1.0
+        w79 = np.where(w77 != 0, w76, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w34, 0.0)
+        w79 = w79 + w77
+        w35 = np.where(w35 != 0, w79, 0.0)
         w36 = w36 + w35
         w36 = w36 * w36
-        w36 = w40 - w36
-        w36 = w36 / w88
+        w36 = w73 - w36
+        w36 = w36 / w74
         w36 = np.arccos(w36)
-        w36 = w92 - w36
-        w36 = w39 + w36
-        w36 = w36 / w42
-        w39 = w36 - w39
-        w39 = np.cos(w39)
-        w39 = w39 + w83
-        w35 = np.sin(w36)
-        w35 = w39 * w35
-        w32 = w32 * w35
-        w53 = np.float64(-0.3)
-        w32 = w32 + w53
-        w94 = w94 * w32
-        w36 = np.cos(w36)
-        w39 = w39 * w36
-        w39 = w39 + w43
-        w39 = w87 * w39
-        w94 = w94 - w39
-        w39 = w68 * w89
-        w33 = np.cos(w33)
-        w33 = w33 * w35
-        w39 = w39 * w33
-        w94 = w94 - w39
-        w94 = w94 - w41
-        w94 = np.where(w117 != 0, w94, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w117 = np.where(w117 != 0, w74, 0.0)
-        w94 = w94 + w117
-        w117 = (w94 < w48) * 1.0
-        w39 = np.where(w117 != 0, w94, 0.0)
-        w117 = (w117 == 0) * 1.0
-        w117 = np.where(w117 != 0, w48, 0.0)
-        w39 = w39 + w117
-        w117 = w1 - w55
-        w117 = w117 * w122
-        w33 = np.where(w54 != 0, w1, 0.0)
-        w33 = w1 - w33
-        w117 = w117 * w33
-        w33 = (w0 < w117) * 1.0
-        w35 = arg0[..., 13]
-        w36 = w35 + w97
-        w33 = np.where(w33 != 0, w36, 0.0)
-        w36 = (w84 < w33) * 1.0
-        w32 = w99 * w98
-        w32 = w32 * w117
-        w32 = np.where(w96 != 0, w32, 0.0)
-        w32 = np.where(w36 != 0, w32, 0.0)
-        w94 = w94 - w32
-        w32 = (w39 < w94) * 1.0
-        w94 = np.where(w32 != 0, w94, 0.0)
+        w36 = w78 - w36
+        w36 = w75 + w36
+        w35 = np.float64(2.0)
+        w36 = w36 / w35
+        w75 = w36 - w75
+        w75 = np.cos(w75)
+        w79 = np.float64(0.05)
+        w75 = w75 + w79
+        w77 = np.cos(w36)
+        w77 = w75 * w77
+        w80 = np.float64(0.6)
+        w77 = w77 + w80
+        w77 = w52 * w77
+        w81 = np.sin(w63)
+        w62 = np.where(w62 != 0, w1, 0.0)
+        w65 = np.where(w65 != 0, w62, 0.0)
+        w65 = (w0 < w65) * 1.0
+        w62 = np.where(w65 != 0, w64, 0.0)
+        w82 = np.sin(w62)
+        w83 = w81 * w82
+        w84 = np.float64(0.07250000000000001)
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w32 = np.where(w32 != 0, w33, 0.0)
+        w32 = (w0 < w32) * 1.0
+        w31 = np.where(w32 != 0, w31, 0.0)
         w32 = (w32 == 0) * 1.0
-        w32 = np.where(w32 != 0, w39, 0.0)
-        w94 = w94 + w32
-        w76 = np.where(w76 != 0, w94, 0.0)
-        w6 = np.where(w6 != 0, w76, 0.0)
-        w121 = w121 + w6
-        res0[..., 10] = w121
-        w121 = (w0 < w67) * 1.0
-        w6 = arg0[..., 11]
-        w76 = np.where(w121 != 0, w6, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w32 = (w0 < w7) * 1.0
-        w39 = (w0 < w120) * 1.0
-        w74 = np.where(w39 != 0, w74, 0.0)
-        w39 = (w39 == 0) * 1.0
-        w39 = np.where(w39 != 0, w6, 0.0)
-        w74 = w74 + w39
-        w32 = np.where(w32 != 0, w74, 0.0)
-        w121 = np.where(w121 != 0, w32, 0.0)
-        w76 = w76 + w121
-        res0[..., 11] = w76
-        w76 = (w0 < w67) * 1.0
-        w121 = arg0[..., 12]
-        w32 = np.where(w76 != 0, w121, 0.0)
-        w76 = (w76 == 0) * 1.0
-        w39 = (w0 < w7) * 1.0
-        w6 = w1 - w55
-        w38 = w1 - w122
-        w6 = w6 * w38
-        w6 = (w0 < w6) * 1.0
-        w38 = w84 * w98
-        w38 = np.where(w96 != 0, w38, 0.0)
-        w121 = w121 + w38
-        w38 = (w121 < w101) * 1.0
-        w121 = np.where(w38 != 0, w121, 0.0)
-        w38 = (w38 == 0) * 1.0
-        w38 = np.where(w38 != 0, w101, 0.0)
-        w121 = w121 + w38
-        w6 = np.where(w6 != 0, w121, 0.0)
-        w39 = np.where(w39 != 0, w6, 0.0)
-        w76 = np.where(w76 != 0, w39, 0.0)
-        w32 = w32 + w76
-        res0[..., 12] = w32
-        w32 = (w0 < w67) * 1.0
-        w35 = np.where(w32 != 0, w35, 0.0)
-        w32 = (w32 == 0) * 1.0
-        w76 = (w0 < w7) * 1.0
-        w76 = np.where(w76 != 0, w33, 0.0)
-        w32 = np.where(w32 != 0, w76, 0.0)
-        w35 = w35 + w32
-        res0[..., 13] = w35
-        w35 = (w0 < w67) * 1.0
-        w32 = arg0[..., 14]
-        w76 = np.where(w35 != 0, w32, 0.0)
-        w35 = (w35 == 0) * 1.0
-        w33 = (w0 < w7) * 1.0
-        w39 = (w0 < w55) * 1.0
-        w121 = (w0 < w120) * 1.0
-        w121 = (w121 == 0) * 1.0
-        w121 = np.where(w121 != 0, w32, 0.0)
-        w32 = (w99 <= w124) * 1.0
-        w38 = w43 * w98
-        w95 = w1 - w95
-        w38 = w38 * w95
-        w38 = np.where(w96 != 0, w38, 0.0)
-        w38 = np.where(w118 != 0, w38, 0.0)
-        w38 = np.where(w32 != 0, w38, 0.0)
-        w38 = np.where(w54 != 0, w38, 0.0)
-        w121 = w121 + w38
-        w39 = np.where(w39 != 0, w121, 0.0)
-        w33 = np.where(w33 != 0, w39, 0.0)
-        w35 = np.where(w35 != 0, w33, 0.0)
-        w76 = w76 + w35
-        res0[..., 14] = w76
-        w76 = (w0 < w67) * 1.0
-        w35 = arg0[..., 15]
-        w33 = np.where(w76 != 0, w35, 0.0)
-        w76 = (w76 == 0) * 1.0
-        w121 = (w0 < w7) * 1.0
-        w38 = (w0 < w55) * 1.0
-        w120 = (w0 < w120) * 1.0
-        w120 = (w120 == 0) * 1.0
-        w120 = np.where(w120 != 0, w35, 0.0)
-        w35 = w95 * w98
-        w34 = w72 / w8
-        w34 = w34 - w0
-        w123 = np.floor(w34)
-        w34 = w34 - w123
-        w123 = (w34 < w46) * 1.0
-        w37 = w105 * w34
-        w37 = w37 + w107
-        w31 = w8 * w34
-        w37 = w37 * w31
-        w37 = w37 + w109
-        w37 = w37 * w31
-        w37 = w37 * w31
-        w37 = w37 - w110
-        w37 = np.where(w123 != 0, w37, 0.0)
-        w125 = (w123 == 0) * 1.0
-        w125 = np.where(w125 != 0, w112, 0.0)
-        w37 = w37 + w125
-        w125 = w37 + w110
-        w35 = w35 * w125
-        w35 = np.where(w118 != 0, w35, 0.0)
-        w35 = np.where(w32 != 0, w35, 0.0)
-        w35 = np.where(w54 != 0, w35, 0.0)
-        w35 = np.where(w96 != 0, w35, 0.0)
-        w126 = w113 * w124
-        w126 = w126 + w115
-        w126 = w126 * w124
-        w126 = w126 + w116
-        w126 = w126 * w124
-        w126 = w126 * w124
-        w126 = w126 * w124
-        w127 = w1 - w126
-        w128 = (w83 < w127) * 1.0
-        w127 = np.where(w128 != 0, w127, 0.0)
-        w128 = (w128 == 0) * 1.0
-        w128 = np.where(w128 != 0, w83, 0.0)
-        w127 = w127 + w128
-        w35 = w35 / w127
-        w120 = w120 + w35
-        w35 = np.where(w38 != 0, w120, 0.0)
-        w121 = np.where(w121 != 0, w35, 0.0)
-        w76 = np.where(w76 != 0, w121, 0.0)
-        w33 = w33 + w76
-        res0[..., 15] = w33
-        w33 = (w0 < w67) * 1.0
-        w119 = np.where(w33 != 0, w119, 0.0)
-        w33 = (w33 == 0) * 1.0
-        w33 = np.where(w33 != 0, w55, 0.0)
-        w119 = w119 + w33
-        res0[..., 16] = w119
-        w119 = (w0 < w67) * 1.0
-        w33 = arg0[..., 17]
-        w76 = np.where(w119 != 0, w33, 0.0)
-        w119 = (w119 == 0) * 1.0
-        w121 = (w0 < w7) * 1.0
-        w35 = w72 / w8
-        w127 = np.float64(0.75)
-        w35 = w35 - w127
-        w128 = np.floor(w35)
-        w35 = w35 - w128
-        w128 = (w35 < w46) * 1.0
-        w129 = np.where(w128 != 0, w1, 0.0)
-        w129 = (w0 < w129) * 1.0
-        w130 = arg0[..., 24]
-        w131 = (w0 < w130) * 1.0
-        w131 = np.where(w131 != 0, w1, 0.0)
-        w131 = w1 - w131
-        w131 = np.where(w129 != 0, w131, 0.0)
-        w132 = (w0 < w131) * 1.0
-        w132 = (w132 == 0) * 1.0
-        w33 = (w0 < w33) * 1.0
-        w133 = np.where(w33 != 0, w1, 0.0)
-        w133 = np.where(w132 != 0, w133, 0.0)
-        w52 = np.where(w52 != 0, w1, 0.0)
-        w51 = np.where(w51 != 0, w52, 0.0)
-        w51 = (w0 < w51) * 1.0
-        w51 = np.where(w51 != 0, w50, 0.0)
-        w51 = (w78 < w51) * 1.0
-        w50 = w1 - w133
-        w52 = np.where(w129 != 0, w1, 0.0)
-        w134 = w1 - w52
-        w135 = w35 / w46
-        w135 = np.where(w128 != 0, w135, 0.0)
-        w128 = (w128 == 0) * 1.0
-        w35 = w35 - w46
-        w35 = w35 / w81
-        w128 = np.where(w128 != 0, w35, 0.0)
-        w135 = w135 + w128
-        w128 = (w0 <= w135) * 1.0
-        w35 = np.where(w128 != 0, w1, 0.0)
-        w35 = w134 + w35
-        w128 = np.where(w128 != 0, w134, 0.0)
-        w35 = w35 - w128
-        w50 = w50 * w35
-        w128 = np.where(w51 != 0, w50, 0.0)
-        w133 = w133 + w128
-        w33 = np.where(w33 != 0, w50, 0.0)
-        w132 = np.where(w132 != 0, w33, 0.0)
-        w132 = np.where(w51 != 0, w132, 0.0)
-        w133 = w133 - w132
-        w132 = np.where(w121 != 0, w133, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w33 = w1 - w52
-        w121 = np.where(w121 != 0, w33, 0.0)
-        w132 = w132 + w121
-        w119 = np.where(w119 != 0, w132, 0.0)
-        w76 = w76 + w119
-        res0[..., 17] = w76
-        w76 = (w0 < w67) * 1.0
-        w119 = arg0[..., 18]
-        w132 = np.where(w76 != 0, w119, 0.0)
-        w76 = (w76 == 0) * 1.0
-        w121 = (w0 < w7) * 1.0
-        w128 = (w0 < w128) * 1.0
-        w33 = w68 * w56
+        w33 = np.float64(0.265)
+        w32 = np.where(w32 != 0, w33, 0.0)
+        w31 = w31 + w32
+        w32 = np.float64(0.22)
+        w85 = (w31 < w32) * 1.0
+        w86 = np.where(w85 != 0, w32, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w87 = np.float64(0.31)
+        w88 = (w87 < w31) * 1.0
+        w89 = np.where(w88 != 0, w87, 0.0)
+        w88 = (w88 == 0) * 1.0
+        w88 = np.where(w88 != 0, w31, 0.0)
+        w89 = w89 + w88
+        w85 = np.where(w85 != 0, w89, 0.0)
+        w86 = w86 + w85
+        w86 = w86 * w86
+        w86 = w84 - w86
+        w86 = w86 / w79
+        w86 = np.arccos(w86)
+        w86 = w60 - w86
+        w85 = np.sin(w86)
+        w36 = np.sin(w36)
+        w75 = w75 * w36
+        w85 = w85 * w75
+        w36 = np.float64(-0.3)
+        w85 = w85 + w36
+        w83 = w83 * w85
+        w77 = w77 + w83
+        w83 = np.cos(w62)
+        w89 = w81 * w83
+        w86 = np.cos(w86)
+        w86 = w86 * w75
+        w89 = w89 * w86
+        w77 = w77 - w89
+        w17 = np.where(w17 != 0, w1, 0.0)
+        w15 = np.where(w15 != 0, w17, 0.0)
+        w15 = (w0 < w15) * 1.0
+        w44 = np.where(w15 != 0, w44, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w44 = w44 + w15
+        w15 = (w44 < w38) * 1.0
+        w17 = np.where(w15 != 0, w38, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w89 = (w76 < w44) * 1.0
+        w75 = np.where(w89 != 0, w76, 0.0)
+        w89 = (w89 == 0) * 1.0
+        w89 = np.where(w89 != 0, w44, 0.0)
+        w75 = w75 + w89
+        w15 = np.where(w15 != 0, w75, 0.0)
+        w17 = w17 + w15
+        w17 = w17 * w17
+        w17 = w73 - w17
+        w17 = w17 / w74
+        w17 = np.arccos(w17)
+        w17 = w48 + w17
+        w43 = np.where(w43 != 0, w1, 0.0)
+        w42 = np.where(w42 != 0, w43, 0.0)
+        w42 = (w0 < w42) * 1.0
+        w41 = np.where(w42 != 0, w41, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w42 = np.where(w42 != 0, w39, 0.0)
+        w41 = w41 + w42
+        w42 = (w41 < w38) * 1.0
+        w43 = np.where(w42 != 0, w38, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w15 = (w76 < w41) * 1.0
+        w75 = np.where(w15 != 0, w76, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w41, 0.0)
+        w75 = w75 + w15
+        w42 = np.where(w42 != 0, w75, 0.0)
+        w43 = w43 + w42
+        w43 = w43 * w43
+        w43 = w73 - w43
+        w43 = w43 / w74
+        w43 = np.arccos(w43)
+        w43 = w78 - w43
+        w43 = w17 + w43
+        w43 = w43 / w35
+        w17 = w43 - w17
+        w17 = np.cos(w17)
+        w17 = w17 + w79
+        w42 = np.cos(w43)
+        w42 = w17 * w42
+        w42 = w42 + w80
+        w42 = w52 * w42
+        w75 = w81 * w82
+        w12 = np.where(w12 != 0, w1, 0.0)
+        w10 = np.where(w10 != 0, w12, 0.0)
+        w10 = (w0 < w10) * 1.0
+        w40 = np.where(w10 != 0, w40, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w33, 0.0)
+        w40 = w40 + w10
+        w10 = (w40 < w32) * 1.0
+        w12 = np.where(w10 != 0, w32, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w15 = (w87 < w40) * 1.0
+        w89 = np.where(w15 != 0, w87, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w40, 0.0)
+        w89 = w89 + w15
+        w10 = np.where(w10 != 0, w89, 0.0)
+        w12 = w12 + w10
+        w12 = w12 * w12
+        w12 = w84 - w12
+        w12 = w12 / w79
+        w12 = np.arccos(w12)
+        w12 = w60 - w12
+        w10 = np.sin(w12)
+        w43 = np.sin(w43)
+        w17 = w17 * w43
+        w10 = w10 * w17
+        w43 = np.float64(0.3)
+        w10 = w10 + w43
+        w75 = w75 * w10
+        w42 = w42 + w75
+        w75 = w81 * w83
+        w12 = np.cos(w12)
+        w12 = w12 * w17
+        w75 = w75 * w12
+        w42 = w42 - w75
+        w75 = w77 - w42
         w24 = np.where(w24 != 0, w1, 0.0)
         w23 = np.where(w23 != 0, w24, 0.0)
         w23 = (w0 < w23) * 1.0
         w22 = np.where(w23 != 0, w22, 0.0)
         w23 = (w23 == 0) * 1.0
-        w23 = np.where(w23 != 0, w12, 0.0)
+        w23 = np.where(w23 != 0, w33, 0.0)
         w22 = w22 + w23
-        w23 = (w22 < w10) * 1.0
-        w24 = np.where(w23 != 0, w10, 0.0)
+        w23 = (w22 < w32) * 1.0
+        w24 = np.where(w23 != 0, w32, 0.0)
         w23 = (w23 == 0) * 1.0
-        w50 = (w85 < w22) * 1.0
-        w134 = np.where(w50 != 0, w85, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w50 = np.where(w50 != 0, w22, 0.0)
-        w134 = w134 + w50
-        w23 = np.where(w23 != 0, w134, 0.0)
+        w17 = (w87 < w22) * 1.0
+        w89 = np.where(w17 != 0, w87, 0.0)
+        w17 = (w17 == 0) * 1.0
+        w17 = np.where(w17 != 0, w22, 0.0)
+        w89 = w89 + w17
+        w23 = np.where(w23 != 0, w89, 0.0)
         w24 = w24 + w23
         w24 = w24 * w24
-        w24 = w82 - w24
-        w24 = w24 / w83
+        w24 = w84 - w24
+        w24 = w24 / w79
         w24 = np.arccos(w24)
         w24 = w60 - w24
         w23 = np.sin(w24)
@@ -1961,542 +1459,2063 @@ def _fpfc_step(x0, x1):
         w29 = (w0 < w29) * 1.0
         w28 = np.where(w29 != 0, w28, 0.0)
         w29 = (w29 == 0) * 1.0
-        w29 = np.where(w29 != 0, w17, 0.0)
+        w29 = np.where(w29 != 0, w39, 0.0)
         w28 = w28 + w29
-        w29 = (w28 < w15) * 1.0
-        w30 = np.where(w29 != 0, w15, 0.0)
+        w29 = (w28 < w38) * 1.0
+        w30 = np.where(w29 != 0, w38, 0.0)
         w29 = (w29 == 0) * 1.0
-        w134 = (w90 < w28) * 1.0
-        w50 = np.where(w134 != 0, w90, 0.0)
-        w134 = (w134 == 0) * 1.0
-        w134 = np.where(w134 != 0, w28, 0.0)
-        w50 = w50 + w134
-        w29 = np.where(w29 != 0, w50, 0.0)
+        w89 = (w76 < w28) * 1.0
+        w17 = np.where(w89 != 0, w76, 0.0)
+        w89 = (w89 == 0) * 1.0
+        w89 = np.where(w89 != 0, w28, 0.0)
+        w17 = w17 + w89
+        w29 = np.where(w29 != 0, w17, 0.0)
         w30 = w30 + w29
         w30 = w30 * w30
-        w30 = w40 - w30
-        w30 = w30 / w88
+        w30 = w73 - w30
+        w30 = w30 / w74
         w30 = np.arccos(w30)
-        w30 = w86 + w30
+        w30 = w48 + w30
         w27 = np.where(w27 != 0, w1, 0.0)
         w26 = np.where(w26 != 0, w27, 0.0)
         w26 = (w0 < w26) * 1.0
         w25 = np.where(w26 != 0, w25, 0.0)
         w26 = (w26 == 0) * 1.0
-        w26 = np.where(w26 != 0, w17, 0.0)
+        w26 = np.where(w26 != 0, w39, 0.0)
         w25 = w25 + w26
-        w26 = (w25 < w15) * 1.0
-        w27 = np.where(w26 != 0, w15, 0.0)
+        w26 = (w25 < w38) * 1.0
+        w27 = np.where(w26 != 0, w38, 0.0)
         w26 = (w26 == 0) * 1.0
-        w29 = (w90 < w25) * 1.0
-        w50 = np.where(w29 != 0, w90, 0.0)
+        w29 = (w76 < w25) * 1.0
+        w17 = np.where(w29 != 0, w76, 0.0)
         w29 = (w29 == 0) * 1.0
         w29 = np.where(w29 != 0, w25, 0.0)
-        w50 = w50 + w29
-        w26 = np.where(w26 != 0, w50, 0.0)
+        w17 = w17 + w29
+        w26 = np.where(w26 != 0, w17, 0.0)
         w27 = w27 + w26
         w27 = w27 * w27
-        w27 = w40 - w27
-        w27 = w27 / w88
+        w27 = w73 - w27
+        w27 = w27 / w74
         w27 = np.arccos(w27)
-        w27 = w92 - w27
+        w27 = w78 - w27
         w27 = w30 + w27
-        w27 = w27 / w42
+        w27 = w27 / w35
         w30 = w27 - w30
         w30 = np.cos(w30)
-        w30 = w30 + w83
+        w30 = w30 + w79
         w26 = np.sin(w27)
         w26 = w30 * w26
         w23 = w23 * w26
-        w23 = w23 + w91
-        w33 = w33 * w23
+        w23 = w23 + w43
+        w17 = w83 * w23
+        w24 = np.cos(w24)
+        w24 = w24 * w26
+        w26 = w82 * w24
+        w17 = w17 + w26
+        w10 = w83 * w10
+        w12 = w82 * w12
+        w10 = w10 + w12
+        w12 = w17 - w10
+        w75 = w75 * w12
+        w85 = w83 * w85
+        w86 = w82 * w86
+        w85 = w85 + w86
+        w86 = w85 - w10
         w27 = np.cos(w27)
         w30 = w30 * w27
         w27 = np.float64(-0.6)
         w30 = w30 + w27
-        w30 = w87 * w30
-        w33 = w33 - w30
-        w30 = w68 * w89
-        w24 = np.cos(w24)
-        w24 = w24 * w26
-        w30 = w30 * w24
-        w33 = w33 - w30
-        w33 = w33 - w41
-        w33 = np.where(w128 != 0, w33, 0.0)
-        w128 = (w128 == 0) * 1.0
-        w128 = np.where(w128 != 0, w119, 0.0)
-        w33 = w33 + w128
-        w128 = (w33 < w48) * 1.0
-        w30 = np.where(w128 != 0, w33, 0.0)
-        w128 = (w128 == 0) * 1.0
-        w128 = np.where(w128 != 0, w48, 0.0)
-        w30 = w30 + w128
-        w128 = w1 - w52
-        w128 = w128 * w133
-        w24 = np.where(w51 != 0, w1, 0.0)
-        w24 = w1 - w24
-        w128 = w128 * w24
-        w24 = (w0 < w128) * 1.0
-        w26 = arg0[..., 21]
-        w23 = w26 + w97
-        w24 = np.where(w24 != 0, w23, 0.0)
-        w23 = (w84 < w24) * 1.0
-        w50 = w99 * w98
-        w50 = w50 * w128
-        w50 = np.where(w96 != 0, w50, 0.0)
-        w50 = np.where(w23 != 0, w50, 0.0)
-        w33 = w33 - w50
-        w50 = (w30 < w33) * 1.0
-        w33 = np.where(w50 != 0, w33, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w50 = np.where(w50 != 0, w30, 0.0)
-        w33 = w33 + w50
-        w121 = np.where(w121 != 0, w33, 0.0)
-        w76 = np.where(w76 != 0, w121, 0.0)
-        w132 = w132 + w76
-        res0[..., 18] = w132
-        w132 = (w0 < w67) * 1.0
-        w76 = arg0[..., 19]
-        w121 = np.where(w132 != 0, w76, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w50 = (w0 < w7) * 1.0
-        w30 = (w0 < w131) * 1.0
-        w119 = np.where(w30 != 0, w119, 0.0)
-        w30 = (w30 == 0) * 1.0
-        w30 = np.where(w30 != 0, w76, 0.0)
-        w119 = w119 + w30
-        w50 = np.where(w50 != 0, w119, 0.0)
-        w132 = np.where(w132 != 0, w50, 0.0)
-        w121 = w121 + w132
-        res0[..., 19] = w121
-        w121 = (w0 < w67) * 1.0
-        w132 = arg0[..., 20]
-        w50 = np.where(w121 != 0, w132, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w30 = (w0 < w7) * 1.0
-        w76 = w1 - w52
-        w29 = w1 - w133
-        w76 = w76 * w29
-        w76 = (w0 < w76) * 1.0
-        w29 = w84 * w98
-        w29 = np.where(w96 != 0, w29, 0.0)
-        w132 = w132 + w29
-        w29 = (w132 < w101) * 1.0
-        w132 = np.where(w29 != 0, w132, 0.0)
-        w29 = (w29 == 0) * 1.0
-        w29 = np.where(w29 != 0, w101, 0.0)
-        w132 = w132 + w29
-        w76 = np.where(w76 != 0, w132, 0.0)
-        w30 = np.where(w30 != 0, w76, 0.0)
-        w121 = np.where(w121 != 0, w30, 0.0)
-        w50 = w50 + w121
-        res0[..., 20] = w50
-        w50 = (w0 < w67) * 1.0
-        w26 = np.where(w50 != 0, w26, 0.0)
-        w50 = (w50 == 0) * 1.0
-        w121 = (w0 < w7) * 1.0
-        w121 = np.where(w121 != 0, w24, 0.0)
-        w50 = np.where(w50 != 0, w121, 0.0)
-        w26 = w26 + w50
-        res0[..., 21] = w26
-        w26 = (w0 < w67) * 1.0
-        w50 = arg0[..., 22]
-        w121 = np.where(w26 != 0, w50, 0.0)
-        w26 = (w26 == 0) * 1.0
-        w24 = (w0 < w7) * 1.0
-        w30 = (w0 < w52) * 1.0
-        w132 = (w0 < w131) * 1.0
-        w132 = (w132 == 0) * 1.0
-        w132 = np.where(w132 != 0, w50, 0.0)
-        w50 = (w99 <= w135) * 1.0
-        w29 = w43 * w98
-        w35 = w1 - w35
-        w29 = w29 * w35
-        w29 = np.where(w96 != 0, w29, 0.0)
-        w29 = np.where(w129 != 0, w29, 0.0)
-        w29 = np.where(w50 != 0, w29, 0.0)
-        w29 = np.where(w51 != 0, w29, 0.0)
-        w132 = w132 + w29
-        w30 = np.where(w30 != 0, w132, 0.0)
-        w24 = np.where(w24 != 0, w30, 0.0)
-        w26 = np.where(w26 != 0, w24, 0.0)
-        w121 = w121 + w26
-        res0[..., 22] = w121
-        w121 = (w0 < w67) * 1.0
-        w26 = arg0[..., 23]
-        w24 = np.where(w121 != 0, w26, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w132 = (w0 < w7) * 1.0
-        w29 = (w0 < w52) * 1.0
-        w131 = (w0 < w131) * 1.0
-        w131 = (w131 == 0) * 1.0
-        w131 = np.where(w131 != 0, w26, 0.0)
-        w26 = w35 * w98
-        w25 = w72 / w8
-        w25 = w25 - w127
-        w127 = np.floor(w25)
-        w25 = w25 - w127
-        w127 = (w25 < w46) * 1.0
-        w134 = w105 * w25
-        w134 = w134 + w107
-        w28 = w8 * w25
-        w134 = w134 * w28
-        w134 = w134 + w109
-        w134 = w134 * w28
-        w134 = w134 * w28
-        w134 = w134 - w110
-        w134 = np.where(w127 != 0, w134, 0.0)
-        w22 = (w127 == 0) * 1.0
-        w22 = np.where(w22 != 0, w112, 0.0)
-        w134 = w134 + w22
-        w22 = w134 + w110
-        w26 = w26 * w22
-        w26 = np.where(w129 != 0, w26, 0.0)
-        w26 = np.where(w50 != 0, w26, 0.0)
-        w26 = np.where(w51 != 0, w26, 0.0)
-        w26 = np.where(w96 != 0, w26, 0.0)
-        w136 = w113 * w135
-        w136 = w136 + w115
-        w136 = w136 * w135
-        w136 = w136 + w116
-        w136 = w136 * w135
-        w136 = w136 * w135
-        w136 = w136 * w135
-        w137 = w1 - w136
-        w138 = (w83 < w137) * 1.0
-        w137 = np.where(w138 != 0, w137, 0.0)
-        w138 = (w138 == 0) * 1.0
-        w138 = np.where(w138 != 0, w83, 0.0)
-        w137 = w137 + w138
-        w26 = w26 / w137
-        w131 = w131 + w26
-        w26 = np.where(w29 != 0, w131, 0.0)
-        w132 = np.where(w132 != 0, w26, 0.0)
-        w121 = np.where(w121 != 0, w132, 0.0)
-        w24 = w24 + w121
-        res0[..., 23] = w24
-        w24 = (w0 < w67) * 1.0
-        w130 = np.where(w24 != 0, w130, 0.0)
-        w24 = (w24 == 0) * 1.0
-        w24 = np.where(w24 != 0, w52, 0.0)
-        w130 = w130 + w24
-        res0[..., 24] = w130
-        w130 = (w0 < w67) * 1.0
-        w24 = arg0[..., 25]
-        w121 = np.where(w130 != 0, w24, 0.0)
-        w130 = (w130 == 0) * 1.0
-        w132 = (w0 < w7) * 1.0
-        w26 = w72 / w8
-        w137 = np.float64(0.25)
-        w26 = w26 - w137
-        w138 = np.floor(w26)
-        w26 = w26 - w138
-        w138 = (w26 < w46) * 1.0
-        w139 = np.where(w138 != 0, w1, 0.0)
-        w139 = (w0 < w139) * 1.0
-        w140 = arg0[..., 32]
-        w141 = (w0 < w140) * 1.0
-        w141 = np.where(w141 != 0, w1, 0.0)
-        w141 = w1 - w141
-        w141 = np.where(w139 != 0, w141, 0.0)
-        w142 = (w0 < w141) * 1.0
-        w142 = (w142 == 0) * 1.0
-        w24 = (w0 < w24) * 1.0
-        w143 = np.where(w24 != 0, w1, 0.0)
-        w143 = np.where(w142 != 0, w143, 0.0)
+        w30 = w52 * w30
+        w12 = w81 * w82
+        w12 = w12 * w23
+        w30 = w30 + w12
+        w12 = w81 * w83
+        w12 = w12 * w24
+        w30 = w30 - w12
+        w12 = w30 - w42
+        w86 = w86 * w12
+        w75 = w75 - w86
+        w86 = (w4 < w75) * 1.0
+        w86 = np.where(w86 != 0, w1, 0.0)
+        w86 = (w0 < w86) * 1.0
+        w12 = np.where(w86 != 0, w1, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w24 = np.float64(-1.0)
+        w86 = np.where(w86 != 0, w24, 0.0)
+        w12 = w12 + w86
+        w75 = w12 * w75
+        w75 = (w55 < w75) * 1.0
+        w75 = np.where(w75 != 0, w1, 0.0)
+        w75 = (w0 < w75) * 1.0
+        w86 = w77 - w42
+        w23 = np.float64(0.044915722123671564)
+        w26 = w23 * w82
+        w29 = w26 + w10
+        w86 = w86 * w29
+        w29 = w85 - w10
+        w89 = np.float64(0.006035912716906464)
+        w89 = w89 * w52
+        w15 = w81 * w83
+        w23 = w23 * w15
+        w89 = w89 + w23
+        w23 = w89 - w42
+        w29 = w29 * w23
+        w86 = w86 + w29
+        w86 = w12 * w86
+        w29 = w77 - w42
+        w29 = w29 * w29
+        w23 = w85 - w10
+        w23 = w23 * w23
+        w29 = w29 + w23
+        w23 = np.float64(1e-12)
+        w29 = w29 + w23
+        w29 = np.sqrt(w29)
+        w86 = w86 / w29
+        w86 = -w86
+        w29 = w30 - w77
+        w15 = w26 + w85
+        w29 = w29 * w15
+        w15 = w17 - w85
+        w88 = w89 - w77
+        w15 = w15 * w88
+        w29 = w29 + w15
+        w29 = w12 * w29
+        w15 = w30 - w77
+        w15 = w15 * w15
+        w88 = w17 - w85
+        w88 = w88 * w88
+        w15 = w15 + w88
+        w15 = w15 + w23
+        w15 = np.sqrt(w15)
+        w29 = w29 / w15
+        w29 = -w29
+        w15 = (w86 < w29) * 1.0
+        w86 = np.where(w15 != 0, w86, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w29, 0.0)
+        w86 = w86 + w15
+        w15 = w42 - w30
+        w29 = w26 + w17
+        w15 = w15 * w29
+        w29 = w10 - w17
+        w88 = w89 - w30
+        w29 = w29 * w88
+        w15 = w15 + w29
+        w12 = w12 * w15
+        w15 = w42 - w30
+        w15 = w15 * w15
+        w29 = w10 - w17
+        w29 = w29 * w29
+        w15 = w15 + w29
+        w15 = w15 + w23
+        w15 = np.sqrt(w15)
+        w12 = w12 / w15
+        w12 = -w12
+        w15 = (w86 < w12) * 1.0
+        w86 = np.where(w15 != 0, w86, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w12, 0.0)
+        w86 = w86 + w15
+        w86 = np.where(w75 != 0, w86, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w15 = np.float64(-1000.0)
+        w75 = np.where(w75 != 0, w15, 0.0)
+        w86 = w86 + w75
+        w86 = (w58 <= w86) * 1.0
+        w75 = (w46 < w57) * 1.0
+        w12 = (w0 < w68) * 1.0
+        w12 = np.where(w12 != 0, w1, 0.0)
+        w75 = np.where(w75 != 0, w12, 0.0)
+        w86 = np.where(w86 != 0, w75, 0.0)
+        w56 = np.where(w56 != 0, w86, 0.0)
+        w53 = np.where(w53 != 0, w56, 0.0)
+        w50 = np.where(w50 != 0, w53, 0.0)
+        w50 = (w0 < w50) * 1.0
         w49 = np.where(w49 != 0, w1, 0.0)
         w47 = np.where(w47 != 0, w49, 0.0)
         w47 = (w0 < w47) * 1.0
         w47 = np.where(w47 != 0, w45, 0.0)
-        w78 = (w78 < w47) * 1.0
-        w47 = w1 - w143
-        w45 = np.where(w139 != 0, w1, 0.0)
-        w49 = w1 - w45
-        w144 = w26 / w46
-        w144 = np.where(w138 != 0, w144, 0.0)
-        w138 = (w138 == 0) * 1.0
-        w26 = w26 - w46
-        w26 = w26 / w81
-        w138 = np.where(w138 != 0, w26, 0.0)
-        w144 = w144 + w138
-        w138 = (w0 <= w144) * 1.0
-        w26 = np.where(w138 != 0, w1, 0.0)
-        w26 = w49 + w26
-        w138 = np.where(w138 != 0, w49, 0.0)
-        w26 = w26 - w138
-        w47 = w47 * w26
-        w138 = np.where(w78 != 0, w47, 0.0)
-        w143 = w143 + w138
-        w24 = np.where(w24 != 0, w47, 0.0)
-        w142 = np.where(w142 != 0, w24, 0.0)
-        w142 = np.where(w78 != 0, w142, 0.0)
-        w143 = w143 - w142
-        w142 = np.where(w132 != 0, w143, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w24 = w1 - w45
-        w132 = np.where(w132 != 0, w24, 0.0)
-        w142 = w142 + w132
-        w130 = np.where(w130 != 0, w142, 0.0)
-        w121 = w121 + w130
-        res0[..., 25] = w121
-        w121 = (w0 < w67) * 1.0
-        w130 = arg0[..., 26]
-        w142 = np.where(w121 != 0, w130, 0.0)
-        w121 = (w121 == 0) * 1.0
-        w132 = (w0 < w7) * 1.0
-        w138 = (w0 < w138) * 1.0
-        w56 = w68 * w56
+        w45 = (w46 < w47) * 1.0
+        w49 = (w46 < w54) * 1.0
+        w53 = (w46 < w57) * 1.0
+        w56 = w77 - w42
         w13 = np.where(w13 != 0, w1, 0.0)
         w11 = np.where(w11 != 0, w13, 0.0)
         w11 = (w0 < w11) * 1.0
         w9 = np.where(w11 != 0, w9, 0.0)
         w11 = (w11 == 0) * 1.0
-        w11 = np.where(w11 != 0, w12, 0.0)
+        w11 = np.where(w11 != 0, w33, 0.0)
         w9 = w9 + w11
-        w11 = (w9 < w10) * 1.0
-        w12 = np.where(w11 != 0, w10, 0.0)
+        w11 = (w9 < w32) * 1.0
+        w33 = np.where(w11 != 0, w32, 0.0)
         w11 = (w11 == 0) * 1.0
-        w13 = (w85 < w9) * 1.0
-        w24 = np.where(w13 != 0, w85, 0.0)
+        w13 = (w87 < w9) * 1.0
+        w86 = np.where(w13 != 0, w87, 0.0)
         w13 = (w13 == 0) * 1.0
         w13 = np.where(w13 != 0, w9, 0.0)
-        w24 = w24 + w13
-        w11 = np.where(w11 != 0, w24, 0.0)
-        w12 = w12 + w11
-        w12 = w12 * w12
-        w12 = w82 - w12
-        w12 = w12 / w83
-        w12 = np.arccos(w12)
-        w12 = w60 - w12
-        w11 = np.sin(w12)
+        w86 = w86 + w13
+        w11 = np.where(w11 != 0, w86, 0.0)
+        w33 = w33 + w11
+        w33 = w33 * w33
+        w33 = w84 - w33
+        w33 = w33 / w79
+        w33 = np.arccos(w33)
+        w33 = w60 - w33
+        w11 = np.sin(w33)
         w21 = np.where(w21 != 0, w1, 0.0)
         w20 = np.where(w20 != 0, w21, 0.0)
         w20 = (w0 < w20) * 1.0
         w19 = np.where(w20 != 0, w19, 0.0)
         w20 = (w20 == 0) * 1.0
-        w20 = np.where(w20 != 0, w17, 0.0)
+        w20 = np.where(w20 != 0, w39, 0.0)
         w19 = w19 + w20
-        w20 = (w19 < w15) * 1.0
-        w21 = np.where(w20 != 0, w15, 0.0)
+        w20 = (w19 < w38) * 1.0
+        w21 = np.where(w20 != 0, w38, 0.0)
         w20 = (w20 == 0) * 1.0
-        w24 = (w90 < w19) * 1.0
-        w13 = np.where(w24 != 0, w90, 0.0)
-        w24 = (w24 == 0) * 1.0
-        w24 = np.where(w24 != 0, w19, 0.0)
-        w13 = w13 + w24
+        w86 = (w76 < w19) * 1.0
+        w13 = np.where(w86 != 0, w76, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w86 = np.where(w86 != 0, w19, 0.0)
+        w13 = w13 + w86
         w20 = np.where(w20 != 0, w13, 0.0)
         w21 = w21 + w20
         w21 = w21 * w21
-        w21 = w40 - w21
-        w21 = w21 / w88
+        w21 = w73 - w21
+        w21 = w21 / w74
         w21 = np.arccos(w21)
-        w86 = w86 + w21
+        w21 = w48 + w21
         w18 = np.where(w18 != 0, w1, 0.0)
         w16 = np.where(w16 != 0, w18, 0.0)
         w16 = (w0 < w16) * 1.0
         w14 = np.where(w16 != 0, w14, 0.0)
         w16 = (w16 == 0) * 1.0
-        w16 = np.where(w16 != 0, w17, 0.0)
+        w16 = np.where(w16 != 0, w39, 0.0)
         w14 = w14 + w16
-        w16 = (w14 < w15) * 1.0
-        w17 = np.where(w16 != 0, w15, 0.0)
+        w16 = (w14 < w38) * 1.0
+        w39 = np.where(w16 != 0, w38, 0.0)
         w16 = (w16 == 0) * 1.0
-        w18 = (w90 < w14) * 1.0
-        w21 = np.where(w18 != 0, w90, 0.0)
+        w18 = (w76 < w14) * 1.0
+        w20 = np.where(w18 != 0, w76, 0.0)
         w18 = (w18 == 0) * 1.0
         w18 = np.where(w18 != 0, w14, 0.0)
-        w21 = w21 + w18
-        w16 = np.where(w16 != 0, w21, 0.0)
-        w17 = w17 + w16
+        w20 = w20 + w18
+        w16 = np.where(w16 != 0, w20, 0.0)
+        w39 = w39 + w16
+        w39 = w39 * w39
+        w39 = w73 - w39
+        w39 = w39 / w74
+        w39 = np.arccos(w39)
+        w39 = w78 - w39
+        w39 = w21 + w39
+        w39 = w39 / w35
+        w21 = w39 - w21
+        w21 = np.cos(w21)
+        w21 = w21 + w79
+        w16 = np.sin(w39)
+        w16 = w21 * w16
+        w11 = w11 * w16
+        w11 = w11 + w36
+        w20 = w83 * w11
+        w33 = np.cos(w33)
+        w33 = w33 * w16
+        w16 = w82 * w33
+        w20 = w20 + w16
+        w16 = w20 - w10
+        w56 = w56 * w16
+        w16 = w85 - w10
+        w39 = np.cos(w39)
+        w21 = w21 * w39
+        w21 = w21 + w27
+        w21 = w52 * w21
+        w39 = w81 * w82
+        w39 = w39 * w11
+        w21 = w21 + w39
+        w39 = w81 * w83
+        w39 = w39 * w33
+        w21 = w21 - w39
+        w39 = w21 - w42
+        w16 = w16 * w39
+        w56 = w56 - w16
+        w16 = (w4 < w56) * 1.0
+        w16 = np.where(w16 != 0, w1, 0.0)
+        w16 = (w0 < w16) * 1.0
+        w39 = np.where(w16 != 0, w1, 0.0)
+        w16 = (w16 == 0) * 1.0
+        w16 = np.where(w16 != 0, w24, 0.0)
+        w39 = w39 + w16
+        w56 = w39 * w56
+        w56 = (w55 < w56) * 1.0
+        w56 = np.where(w56 != 0, w1, 0.0)
+        w56 = (w0 < w56) * 1.0
+        w16 = w77 - w42
+        w33 = w26 + w10
+        w16 = w16 * w33
+        w33 = w85 - w10
+        w11 = w89 - w42
+        w33 = w33 * w11
+        w16 = w16 + w33
+        w16 = w39 * w16
+        w33 = w77 - w42
+        w33 = w33 * w33
+        w11 = w85 - w10
+        w11 = w11 * w11
+        w33 = w33 + w11
+        w33 = w33 + w23
+        w33 = np.sqrt(w33)
+        w16 = w16 / w33
+        w16 = -w16
+        w33 = w21 - w77
+        w11 = w26 + w85
+        w33 = w33 * w11
+        w11 = w20 - w85
+        w18 = w89 - w77
+        w11 = w11 * w18
+        w33 = w33 + w11
+        w33 = w39 * w33
+        w11 = w21 - w77
+        w11 = w11 * w11
+        w18 = w20 - w85
+        w18 = w18 * w18
+        w11 = w11 + w18
+        w11 = w11 + w23
+        w11 = np.sqrt(w11)
+        w33 = w33 / w11
+        w33 = -w33
+        w11 = (w16 < w33) * 1.0
+        w16 = np.where(w11 != 0, w16, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w33, 0.0)
+        w16 = w16 + w11
+        w11 = w42 - w21
+        w33 = w26 + w20
+        w11 = w11 * w33
+        w33 = w10 - w20
+        w18 = w89 - w21
+        w33 = w33 * w18
+        w11 = w11 + w33
+        w39 = w39 * w11
+        w11 = w42 - w21
+        w11 = w11 * w11
+        w33 = w10 - w20
+        w33 = w33 * w33
+        w11 = w11 + w33
+        w11 = w11 + w23
+        w11 = np.sqrt(w11)
+        w39 = w39 / w11
+        w39 = -w39
+        w11 = (w16 < w39) * 1.0
+        w16 = np.where(w11 != 0, w16, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w39, 0.0)
+        w16 = w16 + w11
+        w16 = np.where(w56 != 0, w16, 0.0)
+        w56 = (w56 == 0) * 1.0
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w16 = w16 + w56
+        w16 = (w58 <= w16) * 1.0
+        w56 = (w46 < w54) * 1.0
+        w11 = arg0[..., 9]
+        w39 = (w0 < w11) * 1.0
+        w39 = np.where(w39 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w39, 0.0)
+        w16 = np.where(w16 != 0, w56, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w49 = np.where(w49 != 0, w53, 0.0)
+        w45 = np.where(w45 != 0, w49, 0.0)
+        w45 = (w0 < w45) * 1.0
+        w49 = (w46 < w47) * 1.0
+        w53 = (w46 < w51) * 1.0
+        w16 = (w46 < w57) * 1.0
+        w56 = w30 - w42
+        w39 = w20 - w10
+        w56 = w56 * w39
+        w39 = w17 - w10
+        w33 = w21 - w42
+        w39 = w39 * w33
+        w56 = w56 - w39
+        w39 = (w4 < w56) * 1.0
+        w39 = np.where(w39 != 0, w1, 0.0)
+        w39 = (w0 < w39) * 1.0
+        w33 = np.where(w39 != 0, w1, 0.0)
+        w39 = (w39 == 0) * 1.0
+        w39 = np.where(w39 != 0, w24, 0.0)
+        w33 = w33 + w39
+        w56 = w33 * w56
+        w56 = (w55 < w56) * 1.0
+        w56 = np.where(w56 != 0, w1, 0.0)
+        w56 = (w0 < w56) * 1.0
+        w39 = w30 - w42
+        w18 = w26 + w10
+        w39 = w39 * w18
+        w18 = w17 - w10
+        w13 = w89 - w42
+        w18 = w18 * w13
+        w39 = w39 + w18
+        w39 = w33 * w39
+        w18 = w30 - w42
+        w18 = w18 * w18
+        w13 = w17 - w10
+        w13 = w13 * w13
+        w18 = w18 + w13
+        w18 = w18 + w23
+        w18 = np.sqrt(w18)
+        w39 = w39 / w18
+        w39 = -w39
+        w18 = w21 - w30
+        w13 = w26 + w17
+        w18 = w18 * w13
+        w13 = w20 - w17
+        w86 = w89 - w30
+        w13 = w13 * w86
+        w18 = w18 + w13
+        w18 = w33 * w18
+        w13 = w21 - w30
+        w13 = w13 * w13
+        w86 = w20 - w17
+        w86 = w86 * w86
+        w13 = w13 + w86
+        w13 = w13 + w23
+        w13 = np.sqrt(w13)
+        w18 = w18 / w13
+        w18 = -w18
+        w13 = (w39 < w18) * 1.0
+        w39 = np.where(w13 != 0, w39, 0.0)
+        w13 = (w13 == 0) * 1.0
+        w13 = np.where(w13 != 0, w18, 0.0)
+        w39 = w39 + w13
+        w13 = w42 - w21
+        w18 = w26 + w20
+        w13 = w13 * w18
+        w18 = w10 - w20
+        w86 = w89 - w21
+        w18 = w18 * w86
+        w13 = w13 + w18
+        w33 = w33 * w13
+        w42 = w42 - w21
+        w42 = w42 * w42
+        w10 = w10 - w20
+        w10 = w10 * w10
+        w42 = w42 + w10
+        w42 = w42 + w23
+        w42 = np.sqrt(w42)
+        w33 = w33 / w42
+        w33 = -w33
+        w42 = (w39 < w33) * 1.0
+        w39 = np.where(w42 != 0, w39, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w42 = np.where(w42 != 0, w33, 0.0)
+        w39 = w39 + w42
+        w39 = np.where(w56 != 0, w39, 0.0)
+        w56 = (w56 == 0) * 1.0
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w39 = w39 + w56
+        w39 = (w58 <= w39) * 1.0
+        w56 = (w46 < w47) * 1.0
+        w42 = arg0[..., 25]
+        w33 = (w0 < w42) * 1.0
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w33, 0.0)
+        w39 = np.where(w39 != 0, w56, 0.0)
+        w16 = np.where(w16 != 0, w39, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w49 = np.where(w49 != 0, w53, 0.0)
+        w49 = (w0 < w49) * 1.0
+        w53 = (w46 < w47) * 1.0
+        w16 = (w46 < w51) * 1.0
+        w39 = (w46 < w54) * 1.0
+        w56 = w30 - w77
+        w33 = w20 - w85
+        w56 = w56 * w33
+        w33 = w17 - w85
+        w10 = w21 - w77
+        w33 = w33 * w10
+        w56 = w56 - w33
+        w33 = (w4 < w56) * 1.0
+        w33 = np.where(w33 != 0, w1, 0.0)
+        w33 = (w0 < w33) * 1.0
+        w10 = np.where(w33 != 0, w1, 0.0)
+        w33 = (w33 == 0) * 1.0
+        w33 = np.where(w33 != 0, w24, 0.0)
+        w10 = w10 + w33
+        w56 = w10 * w56
+        w55 = (w55 < w56) * 1.0
+        w55 = np.where(w55 != 0, w1, 0.0)
+        w55 = (w0 < w55) * 1.0
+        w56 = w30 - w77
+        w33 = w26 + w85
+        w56 = w56 * w33
+        w33 = w17 - w85
+        w24 = w89 - w77
+        w33 = w33 * w24
+        w56 = w56 + w33
+        w56 = w10 * w56
+        w33 = w30 - w77
+        w33 = w33 * w33
+        w24 = w17 - w85
+        w24 = w24 * w24
+        w33 = w33 + w24
+        w33 = w33 + w23
+        w33 = np.sqrt(w33)
+        w56 = w56 / w33
+        w56 = -w56
+        w33 = w21 - w30
+        w24 = w26 + w17
+        w33 = w33 * w24
+        w24 = w20 - w17
+        w13 = w89 - w30
+        w24 = w24 * w13
+        w33 = w33 + w24
+        w33 = w10 * w33
+        w30 = w21 - w30
+        w30 = w30 * w30
+        w17 = w20 - w17
         w17 = w17 * w17
-        w17 = w40 - w17
-        w17 = w17 / w88
-        w17 = np.arccos(w17)
-        w92 = w92 - w17
-        w92 = w86 + w92
-        w92 = w92 / w42
-        w86 = w92 - w86
+        w30 = w30 + w17
+        w30 = w30 + w23
+        w30 = np.sqrt(w30)
+        w33 = w33 / w30
+        w33 = -w33
+        w30 = (w56 < w33) * 1.0
+        w56 = np.where(w30 != 0, w56, 0.0)
+        w30 = (w30 == 0) * 1.0
+        w30 = np.where(w30 != 0, w33, 0.0)
+        w56 = w56 + w30
+        w30 = w77 - w21
+        w26 = w26 + w20
+        w30 = w30 * w26
+        w26 = w85 - w20
+        w89 = w89 - w21
+        w26 = w26 * w89
+        w30 = w30 + w26
+        w10 = w10 * w30
+        w77 = w77 - w21
+        w77 = w77 * w77
+        w85 = w85 - w20
+        w85 = w85 * w85
+        w77 = w77 + w85
+        w77 = w77 + w23
+        w77 = np.sqrt(w77)
+        w10 = w10 / w77
+        w10 = -w10
+        w77 = (w56 < w10) * 1.0
+        w56 = np.where(w77 != 0, w56, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w10, 0.0)
+        w56 = w56 + w77
+        w56 = np.where(w55 != 0, w56, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w55 = np.where(w55 != 0, w15, 0.0)
+        w56 = w56 + w55
+        w58 = (w58 <= w56) * 1.0
+        w56 = (w46 < w51) * 1.0
+        w55 = arg0[..., 17]
+        w15 = (w0 < w55) * 1.0
+        w15 = np.where(w15 != 0, w1, 0.0)
+        w56 = np.where(w56 != 0, w15, 0.0)
+        w58 = np.where(w58 != 0, w56, 0.0)
+        w39 = np.where(w39 != 0, w58, 0.0)
+        w16 = np.where(w16 != 0, w39, 0.0)
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w53 = (w0 < w53) * 1.0
+        w16 = np.float64(1000.0)
+        w39 = np.where(w53 != 0, w16, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w58 = -w66
+        w56 = np.float64(4.0)
+        w58 = np.fmod(w58, w56)
+        w58 = w58 + w56
+        w58 = np.fmod(w58, w56)
+        w15 = (w16 < w58) * 1.0
+        w16 = np.where(w15 != 0, w16, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w58, 0.0)
+        w16 = w16 + w15
+        w53 = np.where(w53 != 0, w16, 0.0)
+        w39 = w39 + w53
+        w53 = np.where(w49 != 0, w39, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w16 = w35 - w66
+        w16 = np.fmod(w16, w56)
+        w16 = w16 + w56
+        w16 = np.fmod(w16, w56)
+        w15 = (w39 < w16) * 1.0
+        w39 = np.where(w15 != 0, w39, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w16, 0.0)
+        w39 = w39 + w15
+        w49 = np.where(w49 != 0, w39, 0.0)
+        w53 = w53 + w49
+        w49 = np.where(w45 != 0, w53, 0.0)
+        w45 = (w45 == 0) * 1.0
+        w39 = np.float64(3.0)
+        w39 = w39 - w66
+        w39 = np.fmod(w39, w56)
+        w39 = w39 + w56
+        w39 = np.fmod(w39, w56)
+        w15 = (w53 < w39) * 1.0
+        w53 = np.where(w15 != 0, w53, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w53 = w53 + w15
+        w45 = np.where(w45 != 0, w53, 0.0)
+        w49 = w49 + w45
+        w45 = np.where(w50 != 0, w49, 0.0)
+        w50 = (w50 == 0) * 1.0
+        w53 = w1 - w66
+        w53 = np.fmod(w53, w56)
+        w53 = w53 + w56
+        w53 = np.fmod(w53, w56)
+        w15 = (w49 < w53) * 1.0
+        w49 = np.where(w15 != 0, w49, 0.0)
+        w15 = (w15 == 0) * 1.0
+        w15 = np.where(w15 != 0, w53, 0.0)
+        w49 = w49 + w15
+        w50 = np.where(w50 != 0, w49, 0.0)
+        w45 = w45 + w50
+        w50 = np.float64(0.15)
+        w49 = w45 / w50
+        w15 = (w49 < w4) * 1.0
+        w15 = (w15 == 0) * 1.0
+        w53 = (w1 < w49) * 1.0
+        w39 = np.where(w53 != 0, w1, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w53 = np.where(w53 != 0, w49, 0.0)
+        w39 = w39 + w53
+        w15 = np.where(w15 != 0, w39, 0.0)
+        w39 = arg0[..., 36]
+        w53 = (w79 < w72) * 1.0
+        w49 = np.where(w53 != 0, w79, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w53 = np.where(w53 != 0, w72, 0.0)
+        w49 = w49 + w53
+        w53 = np.where(w69 != 0, w49, 0.0)
+        w72 = w53 / w43
+        w16 = w39 - w72
+        w58 = (w15 < w16) * 1.0
+        w16 = np.where(w58 != 0, w16, 0.0)
+        w58 = (w58 == 0) * 1.0
+        w72 = w39 + w72
+        w77 = (w72 < w15) * 1.0
+        w72 = np.where(w77 != 0, w72, 0.0)
+        w77 = (w77 == 0) * 1.0
+        w77 = np.where(w77 != 0, w15, 0.0)
+        w72 = w72 + w77
+        w58 = np.where(w58 != 0, w72, 0.0)
+        w16 = w16 + w58
+        w58 = (w16 < w4) * 1.0
+        w58 = (w58 == 0) * 1.0
+        w72 = (w1 < w16) * 1.0
+        w77 = np.where(w72 != 0, w1, 0.0)
+        w72 = (w72 == 0) * 1.0
+        w72 = np.where(w72 != 0, w16, 0.0)
+        w77 = w77 + w72
+        w72 = w77 * w49
+        w72 = np.where(w58 != 0, w72, 0.0)
+        w72 = np.where(w69 != 0, w72, 0.0)
+        w45 = w0 * w45
+        w16 = (w72 < w45) * 1.0
+        w72 = np.where(w16 != 0, w72, 0.0)
+        w16 = (w16 == 0) * 1.0
+        w16 = np.where(w16 != 0, w45, 0.0)
+        w72 = w72 + w16
+        w72 = w66 + w72
+        w16 = w72 / w56
+        w45 = np.floor(w16)
+        w16 = w16 - w45
+        w45 = np.float64(0.15000000000000002)
+        w10 = (w16 < w45) * 1.0
+        w23 = np.where(w10 != 0, w1, 0.0)
+        w23 = (w0 < w23) * 1.0
+        w85 = arg0[..., 8]
+        w20 = (w0 < w85) * 1.0
+        w20 = np.where(w20 != 0, w1, 0.0)
+        w20 = w1 - w20
+        w20 = np.where(w23 != 0, w20, 0.0)
+        w21 = (w0 < w20) * 1.0
+        w21 = (w21 == 0) * 1.0
+        w30 = (w0 < w68) * 1.0
+        w26 = np.where(w30 != 0, w1, 0.0)
+        w26 = np.where(w21 != 0, w26, 0.0)
+        w89 = (w46 < w57) * 1.0
+        w33 = w1 - w26
+        w17 = np.where(w23 != 0, w1, 0.0)
+        w24 = w1 - w17
+        w13 = w16 / w45
+        w13 = np.where(w10 != 0, w13, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w16 = w16 - w45
+        w18 = np.float64(0.85)
+        w16 = w16 / w18
+        w10 = np.where(w10 != 0, w16, 0.0)
+        w13 = w13 + w10
+        w10 = (w0 <= w13) * 1.0
+        w16 = np.where(w10 != 0, w1, 0.0)
+        w16 = w24 + w16
+        w10 = np.where(w10 != 0, w24, 0.0)
+        w16 = w16 - w10
+        w33 = w33 * w16
+        w10 = np.where(w89 != 0, w33, 0.0)
+        w26 = w26 + w10
+        w30 = np.where(w30 != 0, w33, 0.0)
+        w21 = np.where(w21 != 0, w30, 0.0)
+        w21 = np.where(w89 != 0, w21, 0.0)
+        w26 = w26 - w21
+        w21 = np.where(w8 != 0, w26, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w30 = w1 - w17
+        w8 = np.where(w8 != 0, w30, 0.0)
+        w21 = w21 + w8
+        w70 = np.where(w70 != 0, w21, 0.0)
+        w71 = w71 + w70
+        res0[..., 1] = w71
+        w71 = (w0 < w67) * 1.0
+        w70 = arg0[..., 2]
+        w21 = np.where(w71 != 0, w70, 0.0)
+        w71 = (w71 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w10 = (w0 < w10) * 1.0
+        w30 = w52 * w82
+        w33 = (w40 < w32) * 1.0
+        w24 = np.where(w33 != 0, w32, 0.0)
+        w33 = (w33 == 0) * 1.0
+        w86 = (w87 < w40) * 1.0
+        w75 = np.where(w86 != 0, w87, 0.0)
+        w86 = (w86 == 0) * 1.0
+        w86 = np.where(w86 != 0, w40, 0.0)
+        w75 = w75 + w86
+        w33 = np.where(w33 != 0, w75, 0.0)
+        w24 = w24 + w33
+        w24 = w24 * w24
+        w24 = w84 - w24
+        w24 = w24 / w79
+        w24 = np.arccos(w24)
+        w24 = w60 - w24
+        w33 = np.sin(w24)
+        w75 = (w44 < w38) * 1.0
+        w86 = np.where(w75 != 0, w38, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w40 = (w76 < w44) * 1.0
+        w12 = np.where(w40 != 0, w76, 0.0)
+        w40 = (w40 == 0) * 1.0
+        w40 = np.where(w40 != 0, w44, 0.0)
+        w12 = w12 + w40
+        w75 = np.where(w75 != 0, w12, 0.0)
+        w86 = w86 + w75
+        w86 = w86 * w86
+        w86 = w73 - w86
+        w86 = w86 / w74
+        w86 = np.arccos(w86)
+        w86 = w48 + w86
+        w75 = (w41 < w38) * 1.0
+        w12 = np.where(w75 != 0, w38, 0.0)
+        w75 = (w75 == 0) * 1.0
+        w40 = (w76 < w41) * 1.0
+        w44 = np.where(w40 != 0, w76, 0.0)
+        w40 = (w40 == 0) * 1.0
+        w40 = np.where(w40 != 0, w41, 0.0)
+        w44 = w44 + w40
+        w75 = np.where(w75 != 0, w44, 0.0)
+        w12 = w12 + w75
+        w12 = w12 * w12
+        w12 = w73 - w12
+        w12 = w12 / w74
+        w12 = np.arccos(w12)
+        w12 = w78 - w12
+        w12 = w86 + w12
+        w12 = w12 / w35
+        w86 = w12 - w86
         w86 = np.cos(w86)
-        w86 = w86 + w83
-        w42 = np.sin(w92)
-        w42 = w86 * w42
-        w11 = w11 * w42
-        w11 = w11 + w53
-        w56 = w56 * w11
-        w92 = np.cos(w92)
-        w86 = w86 * w92
-        w86 = w86 + w27
-        w87 = w87 * w86
-        w56 = w56 - w87
-        w68 = w68 * w89
+        w86 = w86 + w79
+        w75 = np.sin(w12)
+        w75 = w86 * w75
+        w33 = w33 * w75
+        w33 = w33 + w43
+        w30 = w30 * w33
         w12 = np.cos(w12)
-        w12 = w12 * w42
-        w68 = w68 * w12
-        w56 = w56 - w68
-        w56 = w56 - w41
-        w56 = np.where(w138 != 0, w56, 0.0)
-        w138 = (w138 == 0) * 1.0
-        w138 = np.where(w138 != 0, w130, 0.0)
-        w56 = w56 + w138
-        w138 = (w56 < w48) * 1.0
-        w68 = np.where(w138 != 0, w56, 0.0)
-        w138 = (w138 == 0) * 1.0
-        w138 = np.where(w138 != 0, w48, 0.0)
-        w68 = w68 + w138
-        w138 = w1 - w45
-        w138 = w138 * w143
-        w48 = np.where(w78 != 0, w1, 0.0)
-        w48 = w1 - w48
-        w138 = w138 * w48
-        w48 = (w0 < w138) * 1.0
-        w12 = arg0[..., 29]
-        w97 = w12 + w97
-        w48 = np.where(w48 != 0, w97, 0.0)
-        w97 = (w84 < w48) * 1.0
-        w42 = w99 * w98
-        w42 = w42 * w138
-        w42 = np.where(w96 != 0, w42, 0.0)
-        w42 = np.where(w97 != 0, w42, 0.0)
-        w56 = w56 - w42
-        w42 = (w68 < w56) * 1.0
-        w56 = np.where(w42 != 0, w56, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w42 = np.where(w42 != 0, w68, 0.0)
-        w56 = w56 + w42
-        w132 = np.where(w132 != 0, w56, 0.0)
-        w121 = np.where(w121 != 0, w132, 0.0)
-        w142 = w142 + w121
-        res0[..., 26] = w142
-        w142 = (w0 < w67) * 1.0
-        w121 = arg0[..., 27]
-        w132 = np.where(w142 != 0, w121, 0.0)
-        w142 = (w142 == 0) * 1.0
-        w42 = (w0 < w7) * 1.0
-        w68 = (w0 < w141) * 1.0
-        w130 = np.where(w68 != 0, w130, 0.0)
-        w68 = (w68 == 0) * 1.0
-        w68 = np.where(w68 != 0, w121, 0.0)
-        w130 = w130 + w68
-        w42 = np.where(w42 != 0, w130, 0.0)
-        w142 = np.where(w142 != 0, w42, 0.0)
-        w132 = w132 + w142
-        res0[..., 27] = w132
-        w132 = (w0 < w67) * 1.0
-        w142 = arg0[..., 28]
-        w42 = np.where(w132 != 0, w142, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w68 = (w0 < w7) * 1.0
-        w121 = w1 - w45
-        w89 = w1 - w143
-        w121 = w121 * w89
-        w121 = (w0 < w121) * 1.0
-        w89 = w84 * w98
-        w89 = np.where(w96 != 0, w89, 0.0)
-        w142 = w142 + w89
-        w89 = (w142 < w101) * 1.0
-        w142 = np.where(w89 != 0, w142, 0.0)
-        w89 = (w89 == 0) * 1.0
-        w89 = np.where(w89 != 0, w101, 0.0)
-        w142 = w142 + w89
-        w121 = np.where(w121 != 0, w142, 0.0)
-        w68 = np.where(w68 != 0, w121, 0.0)
-        w132 = np.where(w132 != 0, w68, 0.0)
-        w42 = w42 + w132
-        res0[..., 28] = w42
-        w42 = (w0 < w67) * 1.0
-        w12 = np.where(w42 != 0, w12, 0.0)
-        w42 = (w42 == 0) * 1.0
-        w132 = (w0 < w7) * 1.0
-        w132 = np.where(w132 != 0, w48, 0.0)
-        w42 = np.where(w42 != 0, w132, 0.0)
-        w12 = w12 + w42
-        res0[..., 29] = w12
-        w12 = (w0 < w67) * 1.0
-        w42 = arg0[..., 30]
-        w132 = np.where(w12 != 0, w42, 0.0)
-        w12 = (w12 == 0) * 1.0
-        w48 = (w0 < w7) * 1.0
-        w68 = (w0 < w45) * 1.0
-        w142 = (w0 < w141) * 1.0
-        w142 = (w142 == 0) * 1.0
-        w142 = np.where(w142 != 0, w42, 0.0)
-        w42 = (w99 <= w144) * 1.0
-        w89 = w43 * w98
-        w26 = w1 - w26
-        w89 = w89 * w26
-        w89 = np.where(w96 != 0, w89, 0.0)
-        w89 = np.where(w139 != 0, w89, 0.0)
-        w89 = np.where(w42 != 0, w89, 0.0)
-        w89 = np.where(w78 != 0, w89, 0.0)
-        w142 = w142 + w89
-        w68 = np.where(w68 != 0, w142, 0.0)
-        w48 = np.where(w48 != 0, w68, 0.0)
-        w12 = np.where(w12 != 0, w48, 0.0)
-        w132 = w132 + w12
-        res0[..., 30] = w132
-        w132 = (w0 < w67) * 1.0
-        w12 = arg0[..., 31]
-        w48 = np.where(w132 != 0, w12, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w142 = (w0 < w7) * 1.0
-        w89 = (w0 < w45) * 1.0
-        w141 = (w0 < w141) * 1.0
-        w141 = (w141 == 0) * 1.0
-        w141 = np.where(w141 != 0, w12, 0.0)
-        w12 = w26 * w98
-        w72 = w72 / w8
-        w72 = w72 - w137
-        w137 = np.floor(w72)
-        w72 = w72 - w137
-        w46 = (w72 < w46) * 1.0
-        w105 = w105 * w72
-        w105 = w105 + w107
-        w8 = w8 * w72
-        w105 = w105 * w8
-        w105 = w105 + w109
-        w105 = w105 * w8
-        w105 = w105 * w8
-        w105 = w105 - w110
-        w105 = np.where(w46 != 0, w105, 0.0)
-        w109 = (w46 == 0) * 1.0
-        w109 = np.where(w109 != 0, w112, 0.0)
-        w105 = w105 + w109
-        w109 = w105 + w110
-        w12 = w12 * w109
-        w12 = np.where(w139 != 0, w12, 0.0)
-        w12 = np.where(w42 != 0, w12, 0.0)
-        w12 = np.where(w78 != 0, w12, 0.0)
-        w12 = np.where(w96 != 0, w12, 0.0)
-        w113 = w113 * w144
-        w113 = w113 + w115
-        w113 = w113 * w144
-        w113 = w113 + w116
-        w113 = w113 * w144
-        w113 = w113 * w144
-        w113 = w113 * w144
-        w116 = w1 - w113
-        w115 = (w83 < w116) * 1.0
-        w116 = np.where(w115 != 0, w116, 0.0)
+        w86 = w86 * w12
+        w86 = w86 + w80
+        w86 = w81 * w86
+        w30 = w30 - w86
+        w86 = w52 * w83
+        w24 = np.cos(w24)
+        w24 = w24 * w75
+        w86 = w86 * w24
+        w30 = w30 - w86
+        w86 = np.float64(-0.85)
+        w30 = w30 - w86
+        w24 = (w0 < w6) * 1.0
+        w75 = arg0[..., 38]
+        w12 = arg0[..., 10]
+        w33 = w70 + w12
+        w44 = arg0[..., 18]
+        w33 = w33 + w44
+        w40 = arg0[..., 26]
+        w33 = w33 + w40
+        w33 = w33 / w56
+        w41 = w33 - w75
+        w29 = (w53 < w1) * 1.0
+        w88 = np.where(w29 != 0, w53, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w1, 0.0)
+        w88 = w88 + w29
+        w41 = w41 * w88
+        w41 = w75 + w41
+        w24 = np.where(w24 != 0, w41, 0.0)
+        w30 = w30 + w24
+        w30 = np.where(w10 != 0, w30, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w70, 0.0)
+        w30 = w30 + w10
+        w10 = np.float64(0.09900000000000002)
+        w41 = w40 - w12
+        w10 = w10 * w41
+        w41 = np.float64(-1.2)
+        w88 = w44 - w12
+        w88 = w41 * w88
+        w29 = w40 - w12
+        w29 = w41 * w29
+        w88 = w88 - w29
+        w88 = w80 * w88
+        w10 = w10 + w88
+        w88 = np.float64(0.72)
+        w10 = w10 / w88
+        w10 = w12 - w10
+        w29 = (w12 < w44) * 1.0
+        w90 = np.where(w29 != 0, w12, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w44, 0.0)
+        w90 = w90 + w29
+        w29 = (w90 < w40) * 1.0
+        w90 = np.where(w29 != 0, w90, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w29 = np.where(w29 != 0, w40, 0.0)
+        w90 = w90 + w29
+        w29 = (w10 < w90) * 1.0
+        w90 = np.where(w29 != 0, w90, 0.0)
+        w29 = (w29 == 0) * 1.0
+        w91 = (w44 < w12) * 1.0
+        w92 = np.where(w91 != 0, w12, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w44, 0.0)
+        w92 = w92 + w91
+        w91 = (w40 < w92) * 1.0
+        w92 = np.where(w91 != 0, w92, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w40, 0.0)
+        w92 = w92 + w91
+        w91 = (w92 < w10) * 1.0
+        w92 = np.where(w91 != 0, w92, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w10, 0.0)
+        w92 = w92 + w91
+        w29 = np.where(w29 != 0, w92, 0.0)
+        w90 = w90 + w29
+        w29 = np.float64(0.08)
+        w92 = w90 - w29
+        w91 = (w30 < w92) * 1.0
+        w10 = np.where(w91 != 0, w30, 0.0)
+        w91 = (w91 == 0) * 1.0
+        w91 = np.where(w91 != 0, w92, 0.0)
+        w10 = w10 + w91
+        w91 = w1 - w17
+        w91 = w91 * w26
+        w92 = np.where(w89 != 0, w1, 0.0)
+        w92 = w1 - w92
+        w91 = w91 * w92
+        w92 = (w0 < w91) * 1.0
+        w93 = arg0[..., 5]
+        w94 = w93 + w53
+        w92 = np.where(w92 != 0, w94, 0.0)
+        w94 = (w50 < w92) * 1.0
+        w95 = np.float64(0.1)
+        w96 = w95 * w49
+        w96 = w96 * w91
+        w96 = np.where(w69 != 0, w96, 0.0)
+        w96 = np.where(w94 != 0, w96, 0.0)
+        w30 = w30 - w96
+        w96 = (w0 < w42) * 1.0
+        w97 = (w0 < w55) * 1.0
+        w98 = (w0 < w11) * 1.0
+        w68 = (w0 < w68) * 1.0
+        w7 = np.where(w7 != 0, w1, 0.0)
+        w68 = np.where(w68 != 0, w7, 0.0)
+        w98 = np.where(w98 != 0, w68, 0.0)
+        w97 = np.where(w97 != 0, w98, 0.0)
+        w96 = np.where(w96 != 0, w97, 0.0)
+        w96 = (w0 < w96) * 1.0
+        w97 = np.float64(1.5e-06)
+        w57 = w57 + w47
+        w98 = w54 + w51
+        w57 = w57 - w98
+        w97 = w97 * w57
+        w57 = np.float64(-0.01)
+        w98 = (w97 < w57) * 1.0
+        w57 = np.where(w98 != 0, w57, 0.0)
+        w98 = (w98 == 0) * 1.0
+        w68 = np.float64(0.01)
+        w7 = (w68 < w97) * 1.0
+        w99 = np.where(w7 != 0, w68, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w7 = np.where(w7 != 0, w97, 0.0)
+        w99 = w99 + w7
+        w98 = np.where(w98 != 0, w99, 0.0)
+        w57 = w57 + w98
+        w98 = w57 * w49
+        w98 = np.where(w96 != 0, w98, 0.0)
+        w98 = np.where(w69 != 0, w98, 0.0)
+        w30 = w30 + w98
+        w98 = (w10 < w30) * 1.0
+        w30 = np.where(w98 != 0, w30, 0.0)
+        w98 = (w98 == 0) * 1.0
+        w98 = np.where(w98 != 0, w10, 0.0)
+        w30 = w30 + w98
+        w8 = np.where(w8 != 0, w30, 0.0)
+        w71 = np.where(w71 != 0, w8, 0.0)
+        w21 = w21 + w71
+        res0[..., 2] = w21
+        w21 = (w0 < w67) * 1.0
+        w71 = arg0[..., 3]
+        w8 = np.where(w21 != 0, w71, 0.0)
+        w21 = (w21 == 0) * 1.0
+        w98 = (w0 < w6) * 1.0
+        w10 = (w0 < w20) * 1.0
+        w99 = np.where(w10 != 0, w70, 0.0)
+        w10 = (w10 == 0) * 1.0
+        w10 = np.where(w10 != 0, w71, 0.0)
+        w99 = w99 + w10
+        w98 = np.where(w98 != 0, w99, 0.0)
+        w21 = np.where(w21 != 0, w98, 0.0)
+        w8 = w8 + w21
+        res0[..., 3] = w8
+        w8 = (w0 < w67) * 1.0
+        w21 = arg0[..., 4]
+        w98 = np.where(w8 != 0, w21, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w10 = (w0 < w6) * 1.0
+        w71 = w1 - w17
+        w7 = w1 - w26
+        w71 = w71 * w7
+        w71 = (w0 < w71) * 1.0
+        w7 = w50 * w49
+        w7 = np.where(w69 != 0, w7, 0.0)
+        w21 = w21 + w7
+        w7 = (w21 < w29) * 1.0
+        w21 = np.where(w7 != 0, w21, 0.0)
+        w7 = (w7 == 0) * 1.0
+        w7 = np.where(w7 != 0, w29, 0.0)
+        w21 = w21 + w7
+        w71 = np.where(w71 != 0, w21, 0.0)
+        w10 = np.where(w10 != 0, w71, 0.0)
+        w8 = np.where(w8 != 0, w10, 0.0)
+        w98 = w98 + w8
+        res0[..., 4] = w98
+        w98 = (w0 < w67) * 1.0
+        w93 = np.where(w98 != 0, w93, 0.0)
+        w98 = (w98 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w8 = np.where(w8 != 0, w92, 0.0)
+        w98 = np.where(w98 != 0, w8, 0.0)
+        w93 = w93 + w98
+        res0[..., 5] = w93
+        w93 = (w0 < w67) * 1.0
+        w98 = arg0[..., 6]
+        w8 = np.where(w93 != 0, w98, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w92 = (w0 < w6) * 1.0
+        w10 = (w0 < w17) * 1.0
+        w21 = (w0 < w20) * 1.0
+        w21 = (w21 == 0) * 1.0
+        w21 = np.where(w21 != 0, w98, 0.0)
+        w98 = (w95 <= w13) * 1.0
+        w7 = w80 * w49
+        w16 = w1 - w16
+        w7 = w7 * w16
+        w7 = np.where(w69 != 0, w7, 0.0)
+        w7 = np.where(w23 != 0, w7, 0.0)
+        w7 = np.where(w98 != 0, w7, 0.0)
+        w7 = np.where(w89 != 0, w7, 0.0)
+        w21 = w21 + w7
+        w10 = np.where(w10 != 0, w21, 0.0)
+        w92 = np.where(w92 != 0, w10, 0.0)
+        w93 = np.where(w93 != 0, w92, 0.0)
+        w8 = w8 + w93
+        res0[..., 6] = w8
+        w8 = (w0 < w67) * 1.0
+        w93 = arg0[..., 7]
+        w92 = np.where(w8 != 0, w93, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w21 = (w0 < w6) * 1.0
+        w7 = (w0 < w17) * 1.0
+        w20 = (w0 < w20) * 1.0
+        w20 = (w20 == 0) * 1.0
+        w20 = np.where(w20 != 0, w93, 0.0)
+        w93 = w16 * w49
+        w97 = w72 / w56
+        w100 = np.floor(w97)
+        w97 = w97 - w100
+        w100 = (w97 < w45) * 1.0
+        w101 = np.float64(509.2592592592589)
+        w102 = w101 * w97
+        w103 = np.float64(-152.7777777777777)
+        w102 = w102 + w103
+        w104 = w56 * w97
+        w102 = w102 * w104
+        w105 = np.float64(45.833333333333314)
+        w102 = w102 + w105
+        w102 = w102 * w104
+        w102 = w102 * w104
+        w106 = np.float64(0.0825)
+        w102 = w102 - w106
+        w102 = np.where(w100 != 0, w102, 0.0)
+        w107 = (w100 == 0) * 1.0
+        w108 = np.float64(-0.0825)
+        w107 = np.where(w107 != 0, w108, 0.0)
+        w102 = w102 + w107
+        w102 = w102 * w77
+        w107 = w106 * w77
+        w107 = w102 + w107
+        w93 = w93 * w107
+        w93 = np.where(w23 != 0, w93, 0.0)
+        w93 = np.where(w98 != 0, w93, 0.0)
+        w93 = np.where(w89 != 0, w93, 0.0)
+        w93 = np.where(w69 != 0, w93, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w109 = np.float64(6.0)
+        w110 = w109 * w13
+        w111 = np.float64(-15.0)
+        w110 = w110 + w111
+        w110 = w110 * w13
+        w112 = np.float64(10.0)
+        w110 = w110 + w112
+        w110 = w110 * w13
+        w110 = w110 * w13
+        w110 = w110 * w13
+        w113 = w1 - w110
+        w114 = (w79 < w113) * 1.0
+        w113 = np.where(w114 != 0, w113, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w114 = np.where(w114 != 0, w79, 0.0)
+        w113 = w113 + w114
+        w93 = w93 / w113
+        w20 = w20 + w93
+        w93 = np.where(w7 != 0, w20, 0.0)
+        w21 = np.where(w21 != 0, w93, 0.0)
+        w8 = np.where(w8 != 0, w21, 0.0)
+        w92 = w92 + w8
+        res0[..., 7] = w92
+        w92 = (w0 < w67) * 1.0
+        w85 = np.where(w92 != 0, w85, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w92 = np.where(w92 != 0, w17, 0.0)
+        w85 = w85 + w92
+        res0[..., 8] = w85
+        w85 = (w0 < w67) * 1.0
+        w92 = np.where(w85 != 0, w11, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w8 = (w0 < w6) * 1.0
+        w21 = w72 / w56
+        w21 = w21 - w0
+        w93 = np.floor(w21)
+        w21 = w21 - w93
+        w93 = (w21 < w45) * 1.0
+        w113 = np.where(w93 != 0, w1, 0.0)
+        w113 = (w0 < w113) * 1.0
+        w114 = arg0[..., 16]
+        w115 = (w0 < w114) * 1.0
+        w115 = np.where(w115 != 0, w1, 0.0)
+        w115 = w1 - w115
+        w115 = np.where(w113 != 0, w115, 0.0)
+        w116 = (w0 < w115) * 1.0
+        w116 = (w116 == 0) * 1.0
+        w11 = (w0 < w11) * 1.0
+        w117 = np.where(w11 != 0, w1, 0.0)
+        w117 = np.where(w116 != 0, w117, 0.0)
+        w54 = (w46 < w54) * 1.0
+        w118 = w1 - w117
+        w119 = np.where(w113 != 0, w1, 0.0)
+        w120 = w1 - w119
+        w121 = w21 / w45
+        w121 = np.where(w93 != 0, w121, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w21 = w21 - w45
+        w21 = w21 / w18
+        w93 = np.where(w93 != 0, w21, 0.0)
+        w121 = w121 + w93
+        w93 = (w0 <= w121) * 1.0
+        w21 = np.where(w93 != 0, w1, 0.0)
+        w21 = w120 + w21
+        w93 = np.where(w93 != 0, w120, 0.0)
+        w21 = w21 - w93
+        w118 = w118 * w21
+        w93 = np.where(w54 != 0, w118, 0.0)
+        w117 = w117 + w93
+        w11 = np.where(w11 != 0, w118, 0.0)
+        w116 = np.where(w116 != 0, w11, 0.0)
+        w116 = np.where(w54 != 0, w116, 0.0)
+        w117 = w117 - w116
+        w116 = np.where(w8 != 0, w117, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w11 = w1 - w119
+        w8 = np.where(w8 != 0, w11, 0.0)
+        w116 = w116 + w8
+        w85 = np.where(w85 != 0, w116, 0.0)
+        w92 = w92 + w85
+        res0[..., 9] = w92
+        w92 = (w0 < w67) * 1.0
+        w85 = np.where(w92 != 0, w12, 0.0)
+        w92 = (w92 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w93 = (w0 < w93) * 1.0
+        w8 = w52 * w82
+        w11 = (w31 < w32) * 1.0
+        w118 = np.where(w11 != 0, w32, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w120 = (w87 < w31) * 1.0
+        w122 = np.where(w120 != 0, w87, 0.0)
+        w120 = (w120 == 0) * 1.0
+        w120 = np.where(w120 != 0, w31, 0.0)
+        w122 = w122 + w120
+        w11 = np.where(w11 != 0, w122, 0.0)
+        w118 = w118 + w11
+        w118 = w118 * w118
+        w118 = w84 - w118
+        w118 = w118 / w79
+        w118 = np.arccos(w118)
+        w118 = w60 - w118
+        w11 = np.sin(w118)
+        w122 = (w37 < w38) * 1.0
+        w120 = np.where(w122 != 0, w38, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w31 = (w76 < w37) * 1.0
+        w123 = np.where(w31 != 0, w76, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w37, 0.0)
+        w123 = w123 + w31
+        w122 = np.where(w122 != 0, w123, 0.0)
+        w120 = w120 + w122
+        w120 = w120 * w120
+        w120 = w73 - w120
+        w120 = w120 / w74
+        w120 = np.arccos(w120)
+        w120 = w48 + w120
+        w122 = (w34 < w38) * 1.0
+        w123 = np.where(w122 != 0, w38, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w31 = (w76 < w34) * 1.0
+        w37 = np.where(w31 != 0, w76, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w34, 0.0)
+        w37 = w37 + w31
+        w122 = np.where(w122 != 0, w37, 0.0)
+        w123 = w123 + w122
+        w123 = w123 * w123
+        w123 = w73 - w123
+        w123 = w123 / w74
+        w123 = np.arccos(w123)
+        w123 = w78 - w123
+        w123 = w120 + w123
+        w123 = w123 / w35
+        w120 = w123 - w120
+        w120 = np.cos(w120)
+        w120 = w120 + w79
+        w122 = np.sin(w123)
+        w122 = w120 * w122
+        w11 = w11 * w122
+        w11 = w11 + w36
+        w8 = w8 * w11
+        w123 = np.cos(w123)
+        w120 = w120 * w123
+        w120 = w120 + w80
+        w120 = w81 * w120
+        w8 = w8 - w120
+        w120 = w52 * w83
+        w118 = np.cos(w118)
+        w118 = w118 * w122
+        w120 = w120 * w118
+        w8 = w8 - w120
+        w8 = w8 - w86
+        w8 = w8 + w24
+        w8 = np.where(w93 != 0, w8, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w93 = np.where(w93 != 0, w12, 0.0)
+        w8 = w8 + w93
+        w93 = w44 - w70
+        w93 = w41 * w93
+        w120 = w40 - w70
+        w41 = w41 * w120
+        w93 = w93 - w41
+        w93 = w27 * w93
+        w41 = np.float64(-0.09900000000000002)
+        w120 = w44 - w70
+        w41 = w41 * w120
+        w93 = w93 - w41
+        w93 = w93 / w88
+        w93 = w70 - w93
+        w41 = (w70 < w44) * 1.0
+        w120 = np.where(w41 != 0, w70, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w44, 0.0)
+        w120 = w120 + w41
+        w41 = (w120 < w40) * 1.0
+        w120 = np.where(w41 != 0, w120, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w40, 0.0)
+        w120 = w120 + w41
+        w41 = (w93 < w120) * 1.0
+        w120 = np.where(w41 != 0, w120, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w118 = (w44 < w70) * 1.0
+        w122 = np.where(w118 != 0, w70, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w44, 0.0)
+        w122 = w122 + w118
+        w118 = (w40 < w122) * 1.0
+        w122 = np.where(w118 != 0, w122, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w40, 0.0)
+        w122 = w122 + w118
+        w118 = (w122 < w93) * 1.0
+        w122 = np.where(w118 != 0, w122, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w93, 0.0)
+        w122 = w122 + w118
+        w41 = np.where(w41 != 0, w122, 0.0)
+        w120 = w120 + w41
+        w41 = w120 - w29
+        w122 = (w8 < w41) * 1.0
+        w118 = np.where(w122 != 0, w8, 0.0)
+        w122 = (w122 == 0) * 1.0
+        w122 = np.where(w122 != 0, w41, 0.0)
+        w118 = w118 + w122
+        w122 = w1 - w119
+        w122 = w122 * w117
+        w41 = np.where(w54 != 0, w1, 0.0)
+        w41 = w1 - w41
+        w122 = w122 * w41
+        w41 = (w0 < w122) * 1.0
+        w93 = arg0[..., 13]
+        w123 = w93 + w53
+        w41 = np.where(w41 != 0, w123, 0.0)
+        w123 = (w50 < w41) * 1.0
+        w11 = w95 * w49
+        w11 = w11 * w122
+        w11 = np.where(w69 != 0, w11, 0.0)
+        w11 = np.where(w123 != 0, w11, 0.0)
+        w8 = w8 - w11
+        w11 = w57 * w49
+        w11 = np.where(w96 != 0, w11, 0.0)
+        w11 = -w11
+        w11 = np.where(w69 != 0, w11, 0.0)
+        w8 = w8 + w11
+        w11 = (w118 < w8) * 1.0
+        w8 = np.where(w11 != 0, w8, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w11 = np.where(w11 != 0, w118, 0.0)
+        w8 = w8 + w11
+        w116 = np.where(w116 != 0, w8, 0.0)
+        w92 = np.where(w92 != 0, w116, 0.0)
+        w85 = w85 + w92
+        res0[..., 10] = w85
+        w85 = (w0 < w67) * 1.0
+        w92 = arg0[..., 11]
+        w116 = np.where(w85 != 0, w92, 0.0)
+        w85 = (w85 == 0) * 1.0
+        w11 = (w0 < w6) * 1.0
+        w118 = (w0 < w115) * 1.0
+        w37 = np.where(w118 != 0, w12, 0.0)
+        w118 = (w118 == 0) * 1.0
+        w118 = np.where(w118 != 0, w92, 0.0)
+        w37 = w37 + w118
+        w11 = np.where(w11 != 0, w37, 0.0)
+        w85 = np.where(w85 != 0, w11, 0.0)
+        w116 = w116 + w85
+        res0[..., 11] = w116
+        w116 = (w0 < w67) * 1.0
+        w85 = arg0[..., 12]
+        w11 = np.where(w116 != 0, w85, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w118 = (w0 < w6) * 1.0
+        w92 = w1 - w119
+        w31 = w1 - w117
+        w92 = w92 * w31
+        w92 = (w0 < w92) * 1.0
+        w31 = w50 * w49
+        w31 = np.where(w69 != 0, w31, 0.0)
+        w85 = w85 + w31
+        w31 = (w85 < w29) * 1.0
+        w85 = np.where(w31 != 0, w85, 0.0)
+        w31 = (w31 == 0) * 1.0
+        w31 = np.where(w31 != 0, w29, 0.0)
+        w85 = w85 + w31
+        w92 = np.where(w92 != 0, w85, 0.0)
+        w118 = np.where(w118 != 0, w92, 0.0)
+        w116 = np.where(w116 != 0, w118, 0.0)
+        w11 = w11 + w116
+        res0[..., 12] = w11
+        w11 = (w0 < w67) * 1.0
+        w93 = np.where(w11 != 0, w93, 0.0)
+        w11 = (w11 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w116 = np.where(w116 != 0, w41, 0.0)
+        w11 = np.where(w11 != 0, w116, 0.0)
+        w93 = w93 + w11
+        res0[..., 13] = w93
+        w93 = (w0 < w67) * 1.0
+        w11 = arg0[..., 14]
+        w116 = np.where(w93 != 0, w11, 0.0)
+        w93 = (w93 == 0) * 1.0
+        w41 = (w0 < w6) * 1.0
+        w118 = (w0 < w119) * 1.0
+        w85 = (w0 < w115) * 1.0
+        w85 = (w85 == 0) * 1.0
+        w85 = np.where(w85 != 0, w11, 0.0)
+        w11 = (w95 <= w121) * 1.0
+        w31 = w80 * w49
+        w21 = w1 - w21
+        w31 = w31 * w21
+        w31 = np.where(w69 != 0, w31, 0.0)
+        w31 = np.where(w113 != 0, w31, 0.0)
+        w31 = np.where(w11 != 0, w31, 0.0)
+        w31 = np.where(w54 != 0, w31, 0.0)
+        w85 = w85 + w31
+        w118 = np.where(w118 != 0, w85, 0.0)
+        w41 = np.where(w41 != 0, w118, 0.0)
+        w93 = np.where(w93 != 0, w41, 0.0)
+        w116 = w116 + w93
+        res0[..., 14] = w116
+        w116 = (w0 < w67) * 1.0
+        w93 = arg0[..., 15]
+        w41 = np.where(w116 != 0, w93, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w85 = (w0 < w6) * 1.0
+        w31 = (w0 < w119) * 1.0
+        w115 = (w0 < w115) * 1.0
         w115 = (w115 == 0) * 1.0
-        w115 = np.where(w115 != 0, w83, 0.0)
-        w116 = w116 + w115
-        w12 = w12 / w116
-        w141 = w141 + w12
-        w12 = np.where(w89 != 0, w141, 0.0)
-        w142 = np.where(w142 != 0, w12, 0.0)
-        w132 = np.where(w132 != 0, w142, 0.0)
-        w48 = w48 + w132
-        res0[..., 31] = w48
-        w48 = (w0 < w67) * 1.0
-        w140 = np.where(w48 != 0, w140, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w48 = np.where(w48 != 0, w45, 0.0)
-        w140 = w140 + w48
-        res0[..., 32] = w140
-        w140 = (w0 < w67) * 1.0
-        w48 = arg0[..., 33]
-        w132 = np.where(w140 != 0, w48, 0.0)
+        w115 = np.where(w115 != 0, w93, 0.0)
+        w93 = w21 * w49
+        w34 = w72 / w56
+        w34 = w34 - w0
+        w124 = np.floor(w34)
+        w34 = w34 - w124
+        w124 = (w34 < w45) * 1.0
+        w125 = w101 * w34
+        w125 = w125 + w103
+        w126 = w56 * w34
+        w125 = w125 * w126
+        w125 = w125 + w105
+        w125 = w125 * w126
+        w125 = w125 * w126
+        w125 = w125 - w106
+        w125 = np.where(w124 != 0, w125, 0.0)
+        w127 = (w124 == 0) * 1.0
+        w127 = np.where(w127 != 0, w108, 0.0)
+        w125 = w125 + w127
+        w125 = w125 * w77
+        w127 = w106 * w77
+        w127 = w125 + w127
+        w93 = w93 * w127
+        w93 = np.where(w113 != 0, w93, 0.0)
+        w93 = np.where(w11 != 0, w93, 0.0)
+        w93 = np.where(w54 != 0, w93, 0.0)
+        w93 = np.where(w69 != 0, w93, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w128 = w109 * w121
+        w128 = w128 + w111
+        w128 = w128 * w121
+        w128 = w128 + w112
+        w128 = w128 * w121
+        w128 = w128 * w121
+        w128 = w128 * w121
+        w129 = w1 - w128
+        w130 = (w79 < w129) * 1.0
+        w129 = np.where(w130 != 0, w129, 0.0)
+        w130 = (w130 == 0) * 1.0
+        w130 = np.where(w130 != 0, w79, 0.0)
+        w129 = w129 + w130
+        w93 = w93 / w129
+        w115 = w115 + w93
+        w93 = np.where(w31 != 0, w115, 0.0)
+        w85 = np.where(w85 != 0, w93, 0.0)
+        w116 = np.where(w116 != 0, w85, 0.0)
+        w41 = w41 + w116
+        res0[..., 15] = w41
+        w41 = (w0 < w67) * 1.0
+        w114 = np.where(w41 != 0, w114, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w41 = np.where(w41 != 0, w119, 0.0)
+        w114 = w114 + w41
+        res0[..., 16] = w114
+        w114 = (w0 < w67) * 1.0
+        w41 = np.where(w114 != 0, w55, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w116 = (w0 < w6) * 1.0
+        w85 = w72 / w56
+        w93 = np.float64(0.75)
+        w85 = w85 - w93
+        w129 = np.floor(w85)
+        w85 = w85 - w129
+        w129 = (w85 < w45) * 1.0
+        w130 = np.where(w129 != 0, w1, 0.0)
+        w130 = (w0 < w130) * 1.0
+        w131 = arg0[..., 24]
+        w132 = (w0 < w131) * 1.0
+        w132 = np.where(w132 != 0, w1, 0.0)
+        w132 = w1 - w132
+        w132 = np.where(w130 != 0, w132, 0.0)
+        w133 = (w0 < w132) * 1.0
+        w133 = (w133 == 0) * 1.0
+        w55 = (w0 < w55) * 1.0
+        w134 = np.where(w55 != 0, w1, 0.0)
+        w134 = np.where(w133 != 0, w134, 0.0)
+        w51 = (w46 < w51) * 1.0
+        w135 = w1 - w134
+        w136 = np.where(w130 != 0, w1, 0.0)
+        w137 = w1 - w136
+        w138 = w85 / w45
+        w138 = np.where(w129 != 0, w138, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w85 = w85 - w45
+        w85 = w85 / w18
+        w129 = np.where(w129 != 0, w85, 0.0)
+        w138 = w138 + w129
+        w129 = (w0 <= w138) * 1.0
+        w85 = np.where(w129 != 0, w1, 0.0)
+        w85 = w137 + w85
+        w129 = np.where(w129 != 0, w137, 0.0)
+        w85 = w85 - w129
+        w135 = w135 * w85
+        w129 = np.where(w51 != 0, w135, 0.0)
+        w134 = w134 + w129
+        w55 = np.where(w55 != 0, w135, 0.0)
+        w133 = np.where(w133 != 0, w55, 0.0)
+        w133 = np.where(w51 != 0, w133, 0.0)
+        w134 = w134 - w133
+        w133 = np.where(w116 != 0, w134, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w55 = w1 - w136
+        w116 = np.where(w116 != 0, w55, 0.0)
+        w133 = w133 + w116
+        w114 = np.where(w114 != 0, w133, 0.0)
+        w41 = w41 + w114
+        res0[..., 17] = w41
+        w41 = (w0 < w67) * 1.0
+        w114 = np.where(w41 != 0, w44, 0.0)
+        w41 = (w41 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w129 = (w0 < w129) * 1.0
+        w116 = w52 * w82
+        w55 = (w22 < w32) * 1.0
+        w135 = np.where(w55 != 0, w32, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w137 = (w87 < w22) * 1.0
+        w139 = np.where(w137 != 0, w87, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w22, 0.0)
+        w139 = w139 + w137
+        w55 = np.where(w55 != 0, w139, 0.0)
+        w135 = w135 + w55
+        w135 = w135 * w135
+        w135 = w84 - w135
+        w135 = w135 / w79
+        w135 = np.arccos(w135)
+        w135 = w60 - w135
+        w55 = np.sin(w135)
+        w139 = (w28 < w38) * 1.0
+        w137 = np.where(w139 != 0, w38, 0.0)
+        w139 = (w139 == 0) * 1.0
+        w22 = (w76 < w28) * 1.0
+        w140 = np.where(w22 != 0, w76, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w28, 0.0)
+        w140 = w140 + w22
+        w139 = np.where(w139 != 0, w140, 0.0)
+        w137 = w137 + w139
+        w137 = w137 * w137
+        w137 = w73 - w137
+        w137 = w137 / w74
+        w137 = np.arccos(w137)
+        w137 = w48 + w137
+        w139 = (w25 < w38) * 1.0
+        w140 = np.where(w139 != 0, w38, 0.0)
+        w139 = (w139 == 0) * 1.0
+        w22 = (w76 < w25) * 1.0
+        w28 = np.where(w22 != 0, w76, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w25, 0.0)
+        w28 = w28 + w22
+        w139 = np.where(w139 != 0, w28, 0.0)
+        w140 = w140 + w139
+        w140 = w140 * w140
+        w140 = w73 - w140
+        w140 = w140 / w74
+        w140 = np.arccos(w140)
+        w140 = w78 - w140
+        w140 = w137 + w140
+        w140 = w140 / w35
+        w137 = w140 - w137
+        w137 = np.cos(w137)
+        w137 = w137 + w79
+        w139 = np.sin(w140)
+        w139 = w137 * w139
+        w55 = w55 * w139
+        w55 = w55 + w43
+        w116 = w116 * w55
+        w140 = np.cos(w140)
+        w137 = w137 * w140
+        w137 = w137 + w27
+        w137 = w81 * w137
+        w116 = w116 - w137
+        w137 = w52 * w83
+        w135 = np.cos(w135)
+        w135 = w135 * w139
+        w137 = w137 * w135
+        w116 = w116 - w137
+        w116 = w116 - w86
+        w116 = w116 + w24
+        w116 = np.where(w129 != 0, w116, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w129 = np.where(w129 != 0, w44, 0.0)
+        w116 = w116 + w129
+        w129 = np.float64(-1.035)
+        w137 = w40 - w70
+        w137 = w27 * w137
+        w135 = w12 - w70
+        w135 = w27 * w135
+        w137 = w137 - w135
+        w129 = w129 * w137
+        w137 = np.float64(-0.72)
+        w129 = w129 / w137
+        w129 = w70 - w129
+        w135 = (w70 < w12) * 1.0
+        w139 = np.where(w135 != 0, w70, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w12, 0.0)
+        w139 = w139 + w135
+        w135 = (w139 < w40) * 1.0
+        w139 = np.where(w135 != 0, w139, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w40, 0.0)
+        w139 = w139 + w135
+        w135 = (w129 < w139) * 1.0
+        w139 = np.where(w135 != 0, w139, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w140 = (w12 < w70) * 1.0
+        w55 = np.where(w140 != 0, w70, 0.0)
         w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w12, 0.0)
+        w55 = w55 + w140
+        w140 = (w40 < w55) * 1.0
+        w55 = np.where(w140 != 0, w55, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w40, 0.0)
+        w55 = w55 + w140
+        w140 = (w55 < w129) * 1.0
+        w55 = np.where(w140 != 0, w55, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w129, 0.0)
+        w55 = w55 + w140
+        w135 = np.where(w135 != 0, w55, 0.0)
+        w139 = w139 + w135
+        w135 = w139 - w29
+        w55 = (w116 < w135) * 1.0
+        w140 = np.where(w55 != 0, w116, 0.0)
+        w55 = (w55 == 0) * 1.0
+        w55 = np.where(w55 != 0, w135, 0.0)
+        w140 = w140 + w55
+        w55 = w1 - w136
+        w55 = w55 * w134
+        w135 = np.where(w51 != 0, w1, 0.0)
+        w135 = w1 - w135
+        w55 = w55 * w135
+        w135 = (w0 < w55) * 1.0
+        w129 = arg0[..., 21]
+        w28 = w129 + w53
+        w135 = np.where(w135 != 0, w28, 0.0)
+        w28 = (w50 < w135) * 1.0
+        w22 = w95 * w49
+        w22 = w22 * w55
+        w22 = np.where(w69 != 0, w22, 0.0)
+        w22 = np.where(w28 != 0, w22, 0.0)
+        w116 = w116 - w22
+        w22 = w57 * w49
+        w22 = np.where(w96 != 0, w22, 0.0)
+        w22 = -w22
+        w22 = np.where(w69 != 0, w22, 0.0)
+        w116 = w116 + w22
+        w22 = (w140 < w116) * 1.0
+        w116 = np.where(w22 != 0, w116, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w22 = np.where(w22 != 0, w140, 0.0)
+        w116 = w116 + w22
+        w133 = np.where(w133 != 0, w116, 0.0)
+        w41 = np.where(w41 != 0, w133, 0.0)
+        w114 = w114 + w41
+        res0[..., 18] = w114
+        w114 = (w0 < w67) * 1.0
+        w41 = arg0[..., 19]
+        w133 = np.where(w114 != 0, w41, 0.0)
+        w114 = (w114 == 0) * 1.0
+        w22 = (w0 < w6) * 1.0
+        w140 = (w0 < w132) * 1.0
+        w25 = np.where(w140 != 0, w44, 0.0)
+        w140 = (w140 == 0) * 1.0
+        w140 = np.where(w140 != 0, w41, 0.0)
+        w25 = w25 + w140
+        w22 = np.where(w22 != 0, w25, 0.0)
+        w114 = np.where(w114 != 0, w22, 0.0)
+        w133 = w133 + w114
+        res0[..., 19] = w133
+        w133 = (w0 < w67) * 1.0
+        w114 = arg0[..., 20]
+        w22 = np.where(w133 != 0, w114, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w140 = (w0 < w6) * 1.0
+        w41 = w1 - w136
+        w141 = w1 - w134
+        w41 = w41 * w141
+        w41 = (w0 < w41) * 1.0
+        w141 = w50 * w49
+        w141 = np.where(w69 != 0, w141, 0.0)
+        w114 = w114 + w141
+        w141 = (w114 < w29) * 1.0
+        w114 = np.where(w141 != 0, w114, 0.0)
+        w141 = (w141 == 0) * 1.0
+        w141 = np.where(w141 != 0, w29, 0.0)
+        w114 = w114 + w141
+        w41 = np.where(w41 != 0, w114, 0.0)
+        w140 = np.where(w140 != 0, w41, 0.0)
+        w133 = np.where(w133 != 0, w140, 0.0)
+        w22 = w22 + w133
+        res0[..., 20] = w22
+        w22 = (w0 < w67) * 1.0
+        w129 = np.where(w22 != 0, w129, 0.0)
+        w22 = (w22 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w133 = np.where(w133 != 0, w135, 0.0)
+        w22 = np.where(w22 != 0, w133, 0.0)
+        w129 = w129 + w22
+        res0[..., 21] = w129
+        w129 = (w0 < w67) * 1.0
+        w22 = arg0[..., 22]
+        w133 = np.where(w129 != 0, w22, 0.0)
+        w129 = (w129 == 0) * 1.0
+        w135 = (w0 < w6) * 1.0
+        w140 = (w0 < w136) * 1.0
+        w114 = (w0 < w132) * 1.0
+        w114 = (w114 == 0) * 1.0
+        w114 = np.where(w114 != 0, w22, 0.0)
+        w22 = (w95 <= w138) * 1.0
+        w141 = w80 * w49
+        w85 = w1 - w85
+        w141 = w141 * w85
+        w141 = np.where(w69 != 0, w141, 0.0)
+        w141 = np.where(w130 != 0, w141, 0.0)
+        w141 = np.where(w22 != 0, w141, 0.0)
+        w141 = np.where(w51 != 0, w141, 0.0)
+        w114 = w114 + w141
+        w140 = np.where(w140 != 0, w114, 0.0)
+        w135 = np.where(w135 != 0, w140, 0.0)
+        w129 = np.where(w129 != 0, w135, 0.0)
+        w133 = w133 + w129
+        res0[..., 22] = w133
+        w133 = (w0 < w67) * 1.0
+        w129 = arg0[..., 23]
+        w135 = np.where(w133 != 0, w129, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w114 = (w0 < w6) * 1.0
+        w141 = (w0 < w136) * 1.0
+        w132 = (w0 < w132) * 1.0
+        w132 = (w132 == 0) * 1.0
+        w132 = np.where(w132 != 0, w129, 0.0)
+        w129 = w85 * w49
+        w142 = w72 / w56
+        w142 = w142 - w93
+        w93 = np.floor(w142)
+        w142 = w142 - w93
+        w93 = (w142 < w45) * 1.0
+        w143 = w101 * w142
+        w143 = w143 + w103
+        w144 = w56 * w142
+        w143 = w143 * w144
+        w143 = w143 + w105
+        w143 = w143 * w144
+        w143 = w143 * w144
+        w143 = w143 - w106
+        w143 = np.where(w93 != 0, w143, 0.0)
+        w145 = (w93 == 0) * 1.0
+        w145 = np.where(w145 != 0, w108, 0.0)
+        w143 = w143 + w145
+        w143 = w143 * w77
+        w145 = w106 * w77
+        w145 = w143 + w145
+        w129 = w129 * w145
+        w129 = np.where(w130 != 0, w129, 0.0)
+        w129 = np.where(w22 != 0, w129, 0.0)
+        w129 = np.where(w51 != 0, w129, 0.0)
+        w129 = np.where(w69 != 0, w129, 0.0)
+        w129 = np.where(w58 != 0, w129, 0.0)
+        w146 = w109 * w138
+        w146 = w146 + w111
+        w146 = w146 * w138
+        w146 = w146 + w112
+        w146 = w146 * w138
+        w146 = w146 * w138
+        w146 = w146 * w138
+        w147 = w1 - w146
+        w148 = (w79 < w147) * 1.0
+        w147 = np.where(w148 != 0, w147, 0.0)
+        w148 = (w148 == 0) * 1.0
+        w148 = np.where(w148 != 0, w79, 0.0)
+        w147 = w147 + w148
+        w129 = w129 / w147
+        w132 = w132 + w129
+        w129 = np.where(w141 != 0, w132, 0.0)
+        w114 = np.where(w114 != 0, w129, 0.0)
+        w133 = np.where(w133 != 0, w114, 0.0)
+        w135 = w135 + w133
+        res0[..., 23] = w135
+        w135 = (w0 < w67) * 1.0
+        w131 = np.where(w135 != 0, w131, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w135 = np.where(w135 != 0, w136, 0.0)
+        w131 = w131 + w135
+        res0[..., 24] = w131
+        w131 = (w0 < w67) * 1.0
+        w135 = np.where(w131 != 0, w42, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w133 = (w0 < w6) * 1.0
+        w114 = w72 / w56
+        w129 = np.float64(0.25)
+        w114 = w114 - w129
+        w147 = np.floor(w114)
+        w114 = w114 - w147
+        w147 = (w114 < w45) * 1.0
+        w148 = np.where(w147 != 0, w1, 0.0)
+        w148 = (w0 < w148) * 1.0
+        w149 = arg0[..., 32]
+        w150 = (w0 < w149) * 1.0
+        w150 = np.where(w150 != 0, w1, 0.0)
+        w150 = w1 - w150
+        w150 = np.where(w148 != 0, w150, 0.0)
+        w151 = (w0 < w150) * 1.0
+        w151 = (w151 == 0) * 1.0
+        w42 = (w0 < w42) * 1.0
+        w152 = np.where(w42 != 0, w1, 0.0)
+        w152 = np.where(w151 != 0, w152, 0.0)
+        w46 = (w46 < w47) * 1.0
+        w47 = w1 - w152
+        w153 = np.where(w148 != 0, w1, 0.0)
+        w154 = w1 - w153
+        w155 = w114 / w45
+        w155 = np.where(w147 != 0, w155, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w114 = w114 - w45
+        w114 = w114 / w18
+        w147 = np.where(w147 != 0, w114, 0.0)
+        w155 = w155 + w147
+        w147 = (w0 <= w155) * 1.0
+        w114 = np.where(w147 != 0, w1, 0.0)
+        w114 = w154 + w114
+        w147 = np.where(w147 != 0, w154, 0.0)
+        w114 = w114 - w147
+        w47 = w47 * w114
+        w147 = np.where(w46 != 0, w47, 0.0)
+        w152 = w152 + w147
+        w42 = np.where(w42 != 0, w47, 0.0)
+        w151 = np.where(w151 != 0, w42, 0.0)
+        w151 = np.where(w46 != 0, w151, 0.0)
+        w152 = w152 - w151
+        w151 = np.where(w133 != 0, w152, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w42 = w1 - w153
+        w133 = np.where(w133 != 0, w42, 0.0)
+        w151 = w151 + w133
+        w131 = np.where(w131 != 0, w151, 0.0)
+        w135 = w135 + w131
+        res0[..., 25] = w135
+        w135 = (w0 < w67) * 1.0
+        w131 = np.where(w135 != 0, w40, 0.0)
+        w135 = (w135 == 0) * 1.0
+        w151 = (w0 < w6) * 1.0
+        w147 = (w0 < w147) * 1.0
+        w82 = w52 * w82
+        w133 = (w9 < w32) * 1.0
+        w42 = np.where(w133 != 0, w32, 0.0)
+        w133 = (w133 == 0) * 1.0
+        w47 = (w87 < w9) * 1.0
+        w154 = np.where(w47 != 0, w87, 0.0)
+        w47 = (w47 == 0) * 1.0
+        w47 = np.where(w47 != 0, w9, 0.0)
+        w154 = w154 + w47
+        w133 = np.where(w133 != 0, w154, 0.0)
+        w42 = w42 + w133
+        w42 = w42 * w42
+        w42 = w84 - w42
+        w42 = w42 / w79
+        w42 = np.arccos(w42)
+        w42 = w60 - w42
+        w133 = np.sin(w42)
+        w154 = (w19 < w38) * 1.0
+        w47 = np.where(w154 != 0, w38, 0.0)
+        w154 = (w154 == 0) * 1.0
+        w9 = (w76 < w19) * 1.0
+        w18 = np.where(w9 != 0, w76, 0.0)
+        w9 = (w9 == 0) * 1.0
+        w9 = np.where(w9 != 0, w19, 0.0)
+        w18 = w18 + w9
+        w154 = np.where(w154 != 0, w18, 0.0)
+        w47 = w47 + w154
+        w47 = w47 * w47
+        w47 = w73 - w47
+        w47 = w47 / w74
+        w47 = np.arccos(w47)
+        w48 = w48 + w47
+        w47 = (w14 < w38) * 1.0
+        w154 = np.where(w47 != 0, w38, 0.0)
+        w47 = (w47 == 0) * 1.0
+        w18 = (w76 < w14) * 1.0
+        w9 = np.where(w18 != 0, w76, 0.0)
+        w18 = (w18 == 0) * 1.0
+        w18 = np.where(w18 != 0, w14, 0.0)
+        w9 = w9 + w18
+        w47 = np.where(w47 != 0, w9, 0.0)
+        w154 = w154 + w47
+        w154 = w154 * w154
+        w154 = w73 - w154
+        w154 = w154 / w74
+        w154 = np.arccos(w154)
+        w78 = w78 - w154
+        w78 = w48 + w78
+        w78 = w78 / w35
+        w48 = w78 - w48
+        w48 = np.cos(w48)
+        w48 = w48 + w79
+        w154 = np.sin(w78)
+        w154 = w48 * w154
+        w133 = w133 * w154
+        w133 = w133 + w36
+        w82 = w82 * w133
+        w78 = np.cos(w78)
+        w48 = w48 * w78
+        w48 = w48 + w27
+        w81 = w81 * w48
+        w82 = w82 - w81
+        w52 = w52 * w83
+        w42 = np.cos(w42)
+        w42 = w42 * w154
+        w52 = w52 * w42
+        w82 = w82 - w52
+        w82 = w82 - w86
+        w82 = w82 + w24
+        w82 = np.where(w147 != 0, w82, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w40, 0.0)
+        w82 = w82 + w147
+        w147 = np.float64(0.6209999999999999)
+        w52 = w44 - w70
+        w147 = w147 * w52
+        w52 = w12 - w70
+        w88 = w88 * w52
+        w147 = w147 + w88
+        w147 = w147 / w137
+        w147 = w70 - w147
+        w137 = (w70 < w12) * 1.0
+        w88 = np.where(w137 != 0, w70, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w12, 0.0)
+        w88 = w88 + w137
+        w137 = (w88 < w44) * 1.0
+        w88 = np.where(w137 != 0, w88, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w44, 0.0)
+        w88 = w88 + w137
+        w137 = (w147 < w88) * 1.0
+        w88 = np.where(w137 != 0, w88, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w52 = (w12 < w70) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w12, 0.0)
+        w70 = w70 + w52
+        w52 = (w44 < w70) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w44, 0.0)
+        w70 = w70 + w52
+        w52 = (w70 < w147) * 1.0
+        w70 = np.where(w52 != 0, w70, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w147, 0.0)
+        w70 = w70 + w52
+        w137 = np.where(w137 != 0, w70, 0.0)
+        w88 = w88 + w137
+        w137 = w88 - w29
+        w70 = (w82 < w137) * 1.0
+        w52 = np.where(w70 != 0, w82, 0.0)
+        w70 = (w70 == 0) * 1.0
+        w70 = np.where(w70 != 0, w137, 0.0)
+        w52 = w52 + w70
+        w70 = w1 - w153
+        w70 = w70 * w152
+        w137 = np.where(w46 != 0, w1, 0.0)
+        w137 = w1 - w137
+        w70 = w70 * w137
+        w137 = (w0 < w70) * 1.0
+        w147 = arg0[..., 29]
+        w44 = w147 + w53
+        w137 = np.where(w137 != 0, w44, 0.0)
+        w44 = (w50 < w137) * 1.0
+        w12 = w95 * w49
+        w12 = w12 * w70
+        w12 = np.where(w69 != 0, w12, 0.0)
+        w12 = np.where(w44 != 0, w12, 0.0)
+        w82 = w82 - w12
+        w12 = w57 * w49
+        w12 = np.where(w96 != 0, w12, 0.0)
+        w12 = np.where(w69 != 0, w12, 0.0)
+        w82 = w82 + w12
+        w12 = (w52 < w82) * 1.0
+        w82 = np.where(w12 != 0, w82, 0.0)
+        w12 = (w12 == 0) * 1.0
+        w12 = np.where(w12 != 0, w52, 0.0)
+        w82 = w82 + w12
+        w151 = np.where(w151 != 0, w82, 0.0)
+        w135 = np.where(w135 != 0, w151, 0.0)
+        w131 = w131 + w135
+        res0[..., 26] = w131
+        w131 = (w0 < w67) * 1.0
+        w135 = arg0[..., 27]
+        w151 = np.where(w131 != 0, w135, 0.0)
+        w131 = (w131 == 0) * 1.0
+        w12 = (w0 < w6) * 1.0
+        w52 = (w0 < w150) * 1.0
+        w40 = np.where(w52 != 0, w40, 0.0)
+        w52 = (w52 == 0) * 1.0
+        w52 = np.where(w52 != 0, w135, 0.0)
+        w40 = w40 + w52
+        w12 = np.where(w12 != 0, w40, 0.0)
+        w131 = np.where(w131 != 0, w12, 0.0)
+        w151 = w151 + w131
+        res0[..., 27] = w151
+        w151 = (w0 < w67) * 1.0
+        w131 = arg0[..., 28]
+        w12 = np.where(w151 != 0, w131, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w52 = (w0 < w6) * 1.0
+        w135 = w1 - w153
+        w42 = w1 - w152
+        w135 = w135 * w42
+        w135 = (w0 < w135) * 1.0
+        w42 = w50 * w49
+        w42 = np.where(w69 != 0, w42, 0.0)
+        w131 = w131 + w42
+        w42 = (w131 < w29) * 1.0
+        w131 = np.where(w42 != 0, w131, 0.0)
+        w42 = (w42 == 0) * 1.0
+        w42 = np.where(w42 != 0, w29, 0.0)
+        w131 = w131 + w42
+        w135 = np.where(w135 != 0, w131, 0.0)
+        w52 = np.where(w52 != 0, w135, 0.0)
+        w151 = np.where(w151 != 0, w52, 0.0)
+        w12 = w12 + w151
+        res0[..., 28] = w12
+        w12 = (w0 < w67) * 1.0
+        w147 = np.where(w12 != 0, w147, 0.0)
+        w12 = (w12 == 0) * 1.0
+        w151 = (w0 < w6) * 1.0
+        w151 = np.where(w151 != 0, w137, 0.0)
+        w12 = np.where(w12 != 0, w151, 0.0)
+        w147 = w147 + w12
+        res0[..., 29] = w147
+        w147 = (w0 < w67) * 1.0
+        w12 = arg0[..., 30]
+        w151 = np.where(w147 != 0, w12, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w137 = (w0 < w6) * 1.0
+        w52 = (w0 < w153) * 1.0
+        w131 = (w0 < w150) * 1.0
+        w131 = (w131 == 0) * 1.0
+        w131 = np.where(w131 != 0, w12, 0.0)
+        w12 = (w95 <= w155) * 1.0
+        w42 = w80 * w49
+        w114 = w1 - w114
+        w42 = w42 * w114
+        w42 = np.where(w69 != 0, w42, 0.0)
+        w42 = np.where(w148 != 0, w42, 0.0)
+        w42 = np.where(w12 != 0, w42, 0.0)
+        w42 = np.where(w46 != 0, w42, 0.0)
+        w131 = w131 + w42
+        w52 = np.where(w52 != 0, w131, 0.0)
+        w137 = np.where(w137 != 0, w52, 0.0)
+        w147 = np.where(w147 != 0, w137, 0.0)
+        w151 = w151 + w147
+        res0[..., 30] = w151
+        w151 = (w0 < w67) * 1.0
+        w147 = arg0[..., 31]
+        w137 = np.where(w151 != 0, w147, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w131 = (w0 < w6) * 1.0
+        w42 = (w0 < w153) * 1.0
+        w150 = (w0 < w150) * 1.0
+        w150 = (w150 == 0) * 1.0
+        w150 = np.where(w150 != 0, w147, 0.0)
+        w147 = w114 * w49
+        w154 = w72 / w56
+        w154 = w154 - w129
+        w129 = np.floor(w154)
+        w154 = w154 - w129
+        w45 = (w154 < w45) * 1.0
+        w101 = w101 * w154
+        w101 = w101 + w103
+        w56 = w56 * w154
+        w101 = w101 * w56
+        w101 = w101 + w105
+        w101 = w101 * w56
+        w101 = w101 * w56
+        w101 = w101 - w106
+        w101 = np.where(w45 != 0, w101, 0.0)
+        w105 = (w45 == 0) * 1.0
+        w105 = np.where(w105 != 0, w108, 0.0)
+        w101 = w101 + w105
+        w101 = w101 * w77
+        w105 = w106 * w77
+        w105 = w101 + w105
+        w147 = w147 * w105
+        w147 = np.where(w148 != 0, w147, 0.0)
+        w147 = np.where(w12 != 0, w147, 0.0)
+        w147 = np.where(w46 != 0, w147, 0.0)
+        w147 = np.where(w69 != 0, w147, 0.0)
+        w147 = np.where(w58 != 0, w147, 0.0)
+        w109 = w109 * w155
+        w109 = w109 + w111
+        w109 = w109 * w155
+        w109 = w109 + w112
+        w109 = w109 * w155
+        w109 = w109 * w155
+        w109 = w109 * w155
+        w112 = w1 - w109
+        w111 = (w79 < w112) * 1.0
+        w112 = np.where(w111 != 0, w112, 0.0)
+        w111 = (w111 == 0) * 1.0
+        w111 = np.where(w111 != 0, w79, 0.0)
+        w112 = w112 + w111
+        w147 = w147 / w112
+        w150 = w150 + w147
+        w147 = np.where(w42 != 0, w150, 0.0)
+        w131 = np.where(w131 != 0, w147, 0.0)
+        w151 = np.where(w151 != 0, w131, 0.0)
+        w137 = w137 + w151
+        res0[..., 31] = w137
+        w137 = (w0 < w67) * 1.0
+        w149 = np.where(w137 != 0, w149, 0.0)
+        w137 = (w137 == 0) * 1.0
+        w137 = np.where(w137 != 0, w153, 0.0)
+        w149 = w149 + w137
+        res0[..., 32] = w149
+        w149 = (w0 < w67) * 1.0
+        w137 = arg0[..., 33]
+        w151 = np.where(w149 != 0, w137, 0.0)
+        w149 = (w149 == 0) * 1.0
         w5 = np.where(w5 != 0, w1, 0.0)
         w3 = np.where(w3 != 0, w5, 0.0)
         w3 = (w0 < w3) * 1.0
@@ -2504,1465 +3523,1598 @@ def _fpfc_step(x0, x1):
         w3 = (w0 < w3) * 1.0
         w2 = np.where(w3 != 0, w1, 0.0)
         w5 = (w0 < w2) * 1.0
-        w142 = w98 * w64
-        w142 = np.where(w96 != 0, w142, 0.0)
-        w142 = np.where(w65 != 0, w142, 0.0)
-        w48 = w48 + w142
-        w142 = np.float64(-0.1)
-        w12 = (w48 < w142) * 1.0
-        w116 = np.where(w12 != 0, w142, 0.0)
-        w12 = (w12 == 0) * 1.0
-        w115 = (w99 < w48) * 1.0
-        w112 = np.where(w115 != 0, w99, 0.0)
-        w115 = (w115 == 0) * 1.0
-        w115 = np.where(w115 != 0, w48, 0.0)
-        w112 = w112 + w115
-        w12 = np.where(w12 != 0, w112, 0.0)
-        w116 = w116 + w12
-        w12 = np.where(w5 != 0, w116, 0.0)
-        w140 = np.where(w140 != 0, w12, 0.0)
-        w132 = w132 + w140
-        res0[..., 33] = w132
-        w132 = (w0 < w67) * 1.0
-        w140 = arg0[..., 34]
-        w12 = np.where(w132 != 0, w140, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w112 = (w0 < w2) * 1.0
-        w98 = w98 * w59
-        w96 = np.where(w96 != 0, w98, 0.0)
-        w96 = np.where(w61 != 0, w96, 0.0)
-        w140 = w140 + w96
-        w96 = (w140 < w142) * 1.0
-        w142 = np.where(w96 != 0, w142, 0.0)
-        w96 = (w96 == 0) * 1.0
-        w98 = (w99 < w140) * 1.0
-        w115 = np.where(w98 != 0, w99, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w98 = np.where(w98 != 0, w140, 0.0)
-        w115 = w115 + w98
-        w96 = np.where(w96 != 0, w115, 0.0)
-        w142 = w142 + w96
-        w96 = np.where(w112 != 0, w142, 0.0)
-        w132 = np.where(w132 != 0, w96, 0.0)
-        w12 = w12 + w132
-        res0[..., 34] = w12
-        w12 = np.float64(3.141592653589793)
-        w132 = np.float64(1.7453292519943295)
-        w96 = (w0 < w7) * 1.0
-        w115 = (w0 < w58) * 1.0
-        w98 = (w0 < w77) * 1.0
-        w140 = w41 + w79
-        w140 = np.where(w98 != 0, w140, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w48 = np.float64(0.30000000000000004)
-        w107 = (w108 < w48) * 1.0
+        w131 = w49 * w64
+        w131 = np.where(w69 != 0, w131, 0.0)
+        w131 = np.where(w65 != 0, w131, 0.0)
+        w137 = w137 + w131
+        w131 = np.float64(-0.1)
+        w147 = (w137 < w131) * 1.0
+        w112 = np.where(w147 != 0, w131, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w111 = (w95 < w137) * 1.0
+        w108 = np.where(w111 != 0, w95, 0.0)
+        w111 = (w111 == 0) * 1.0
+        w111 = np.where(w111 != 0, w137, 0.0)
+        w108 = w108 + w111
+        w147 = np.where(w147 != 0, w108, 0.0)
+        w112 = w112 + w147
+        w147 = np.where(w5 != 0, w112, 0.0)
+        w149 = np.where(w149 != 0, w147, 0.0)
+        w151 = w151 + w149
+        res0[..., 33] = w151
+        w151 = (w0 < w67) * 1.0
+        w149 = arg0[..., 34]
+        w147 = np.where(w151 != 0, w149, 0.0)
+        w151 = (w151 == 0) * 1.0
+        w108 = (w0 < w2) * 1.0
+        w49 = w49 * w59
+        w69 = np.where(w69 != 0, w49, 0.0)
+        w69 = np.where(w61 != 0, w69, 0.0)
+        w149 = w149 + w69
+        w69 = (w149 < w131) * 1.0
+        w131 = np.where(w69 != 0, w131, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w49 = (w95 < w149) * 1.0
+        w111 = np.where(w49 != 0, w95, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w49 = np.where(w49 != 0, w149, 0.0)
+        w111 = w111 + w49
+        w69 = np.where(w69 != 0, w111, 0.0)
+        w131 = w131 + w69
+        w69 = np.where(w108 != 0, w131, 0.0)
+        w151 = np.where(w151 != 0, w69, 0.0)
+        w147 = w147 + w151
+        res0[..., 34] = w147
+        w147 = (w0 < w67) * 1.0
+        w66 = np.where(w147 != 0, w66, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w72, 0.0)
+        w66 = w66 + w147
+        res0[..., 35] = w66
+        w66 = (w0 < w67) * 1.0
+        w39 = np.where(w66 != 0, w39, 0.0)
+        w66 = (w66 == 0) * 1.0
+        w147 = np.where(w58 != 0, w77, 0.0)
+        w66 = np.where(w66 != 0, w147, 0.0)
+        w39 = w39 + w66
+        res0[..., 36] = w39
+        w39 = (w0 < w67) * 1.0
+        w66 = arg0[..., 37]
+        w147 = np.where(w39 != 0, w66, 0.0)
+        w39 = (w39 == 0) * 1.0
+        w15 = (w15 < w1) * 1.0
+        w15 = np.where(w15 != 0, w1, 0.0)
+        w151 = (w0 < w15) * 1.0
+        w66 = w66 + w53
+        w151 = np.where(w151 != 0, w66, 0.0)
+        w39 = np.where(w39 != 0, w151, 0.0)
+        w147 = w147 + w39
+        res0[..., 37] = w147
+        w147 = (w0 < w67) * 1.0
+        w39 = np.where(w147 != 0, w75, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w147 = np.where(w147 != 0, w24, 0.0)
+        w39 = w39 + w147
+        res0[..., 38] = w39
+        w39 = np.float64(3.141592653589793)
+        w147 = np.float64(1.7453292519943295)
+        w66 = (w0 < w6) * 1.0
+        w53 = (w0 < w17) * 1.0
+        w69 = (w0 < w26) * 1.0
+        w111 = w86 + w30
+        w111 = w111 - w24
+        w111 = np.where(w69 != 0, w111, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w49 = np.float64(0.30000000000000004)
+        w149 = (w104 < w49) * 1.0
         w137 = np.float64(987.6543209876538)
-        w87 = w137 * w103
-        w86 = np.float64(-185.1851851851851)
-        w87 = w87 + w86
-        w87 = w87 * w108
-        w92 = np.float64(37.037037037037024)
-        w87 = w87 + w92
-        w87 = w87 * w108
-        w87 = w87 * w108
-        w87 = w87 * w108
-        w87 = np.where(w107 != 0, w87, 0.0)
-        w107 = (w107 == 0) * 1.0
-        w11 = np.float64(-246.91358024691345)
-        w17 = w108 - w48
-        w16 = w11 * w17
-        w21 = np.float64(185.1851851851851)
-        w16 = w16 + w21
-        w16 = w16 * w17
-        w18 = np.float64(-37.037037037037024)
-        w16 = w16 + w18
-        w16 = w16 * w17
-        w16 = w16 * w17
-        w16 = w16 * w17
-        w16 = w16 + w99
-        w107 = np.where(w107 != 0, w16, 0.0)
-        w87 = w87 + w107
-        w87 = np.where(w104 != 0, w87, 0.0)
-        w87 = w41 + w87
-        w107 = w70 + w44
-        w16 = w1 - w114
-        w107 = w107 * w16
-        w107 = w87 + w107
-        w16 = np.float64(0.01)
-        w14 = w16 * w114
-        w107 = w107 - w14
-        w98 = np.where(w98 != 0, w107, 0.0)
-        w140 = w140 + w98
-        w140 = np.where(w115 != 0, w140, 0.0)
-        w115 = (w115 == 0) * 1.0
-        w98 = (w0 < w77) * 1.0
-        w79 = w87 + w79
-        w79 = np.where(w98 != 0, w79, 0.0)
-        w98 = (w98 == 0) * 1.0
-        w107 = w87 - w16
-        w107 = w107 - w71
-        w98 = np.where(w98 != 0, w107, 0.0)
-        w79 = w79 + w98
-        w115 = np.where(w115 != 0, w79, 0.0)
-        w140 = w140 + w115
-        w140 = np.where(w96 != 0, w140, 0.0)
-        w96 = (w96 == 0) * 1.0
-        w96 = np.where(w96 != 0, w87, 0.0)
-        w140 = w140 + w96
-        w96 = (w0 < w2) * 1.0
-        w87 = np.float64(0.03490658503988659)
-        w115 = (w63 < w4) * 1.0
-        w79 = -w63
-        w79 = np.where(w115 != 0, w79, 0.0)
-        w115 = (w115 == 0) * 1.0
-        w115 = np.where(w115 != 0, w63, 0.0)
-        w79 = w79 + w115
-        w79 = (w87 <= w79) * 1.0
-        w115 = np.where(w79 != 0, w1, 0.0)
+        w103 = w137 * w97
+        w129 = np.float64(-185.1851851851851)
+        w103 = w103 + w129
+        w103 = w103 * w104
+        w83 = np.float64(37.037037037037024)
+        w103 = w103 + w83
+        w103 = w103 * w104
+        w103 = w103 * w104
+        w103 = w103 * w104
+        w103 = np.where(w149 != 0, w103, 0.0)
+        w149 = (w149 == 0) * 1.0
+        w81 = np.float64(-246.91358024691345)
+        w48 = w104 - w49
+        w78 = w81 * w48
+        w133 = np.float64(185.1851851851851)
+        w78 = w78 + w133
+        w78 = w78 * w48
+        w47 = np.float64(-37.037037037037024)
+        w78 = w78 + w47
+        w78 = w78 * w48
+        w78 = w78 * w48
+        w78 = w78 * w48
+        w78 = w78 + w95
+        w149 = np.where(w149 != 0, w78, 0.0)
+        w103 = w103 + w149
+        w103 = np.where(w100 != 0, w103, 0.0)
+        w103 = w86 + w103
+        w149 = w99 + w10
+        w78 = w1 - w110
+        w149 = w149 * w78
+        w149 = w103 + w149
+        w78 = w90 - w68
+        w78 = w78 * w110
+        w149 = w149 + w78
+        w149 = w149 - w24
+        w69 = np.where(w69 != 0, w149, 0.0)
+        w111 = w111 + w69
+        w111 = np.where(w53 != 0, w111, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w69 = (w0 < w26) * 1.0
+        w30 = w103 + w30
+        w30 = w30 - w24
+        w30 = np.where(w69 != 0, w30, 0.0)
+        w69 = (w69 == 0) * 1.0
+        w149 = w103 + w90
+        w149 = w149 - w68
+        w149 = w149 - w71
+        w149 = w149 - w24
+        w69 = np.where(w69 != 0, w149, 0.0)
+        w30 = w30 + w69
+        w53 = np.where(w53 != 0, w30, 0.0)
+        w111 = w111 + w53
+        w111 = np.where(w66 != 0, w111, 0.0)
+        w66 = (w66 == 0) * 1.0
+        w66 = np.where(w66 != 0, w103, 0.0)
+        w111 = w111 + w66
+        w66 = (w0 < w2) * 1.0
+        w103 = np.float64(0.03490658503988659)
+        w53 = (w63 < w4) * 1.0
+        w30 = -w63
+        w30 = np.where(w53 != 0, w30, 0.0)
+        w53 = (w53 == 0) * 1.0
+        w53 = np.where(w53 != 0, w63, 0.0)
+        w30 = w30 + w53
+        w30 = (w103 <= w30) * 1.0
+        w53 = np.where(w30 != 0, w1, 0.0)
         w63 = (w62 < w4) * 1.0
-        w98 = -w62
-        w98 = np.where(w63 != 0, w98, 0.0)
+        w69 = -w62
+        w69 = np.where(w63 != 0, w69, 0.0)
         w63 = (w63 == 0) * 1.0
         w63 = np.where(w63 != 0, w62, 0.0)
-        w98 = w98 + w63
-        w87 = (w87 <= w98) * 1.0
-        w98 = np.where(w87 != 0, w1, 0.0)
-        w115 = w115 + w98
-        w79 = np.where(w79 != 0, w1, 0.0)
-        w87 = np.where(w87 != 0, w79, 0.0)
-        w115 = w115 - w87
-        w87 = (w0 < w115) * 1.0
-        w79 = w53 * w64
-        w79 = np.where(w65 != 0, w79, 0.0)
-        w98 = w43 * w59
-        w98 = np.where(w61 != 0, w98, 0.0)
-        w79 = w79 + w98
-        w87 = np.where(w87 != 0, w79, 0.0)
-        w79 = w53 * w116
-        w79 = np.where(w5 != 0, w79, 0.0)
-        w98 = w43 * w142
-        w98 = np.where(w112 != 0, w98, 0.0)
-        w79 = w79 + w98
-        w87 = w87 + w79
-        w96 = np.where(w96 != 0, w87, 0.0)
-        w87 = np.float64(-0.6154824218749999)
-        w79 = (w96 < w87) * 1.0
-        w98 = np.where(w79 != 0, w87, 0.0)
-        w79 = (w79 == 0) * 1.0
+        w69 = w69 + w63
+        w103 = (w103 <= w69) * 1.0
+        w69 = np.where(w103 != 0, w1, 0.0)
+        w53 = w53 + w69
+        w30 = np.where(w30 != 0, w1, 0.0)
+        w103 = np.where(w103 != 0, w30, 0.0)
+        w53 = w53 - w103
+        w103 = (w0 < w53) * 1.0
+        w30 = w36 * w64
+        w30 = np.where(w65 != 0, w30, 0.0)
+        w69 = w80 * w59
+        w69 = np.where(w61 != 0, w69, 0.0)
+        w30 = w30 + w69
+        w103 = np.where(w103 != 0, w30, 0.0)
+        w30 = w36 * w112
+        w30 = np.where(w5 != 0, w30, 0.0)
+        w69 = w80 * w131
+        w69 = np.where(w108 != 0, w69, 0.0)
+        w30 = w30 + w69
+        w103 = w103 + w30
+        w66 = np.where(w66 != 0, w103, 0.0)
+        w103 = np.float64(-0.6154824218749999)
+        w30 = (w66 < w103) * 1.0
+        w69 = np.where(w30 != 0, w103, 0.0)
+        w30 = (w30 == 0) * 1.0
         w63 = np.float64(0.19993847656250002)
-        w62 = (w63 < w96) * 1.0
-        w107 = np.where(w62 != 0, w63, 0.0)
+        w62 = (w63 < w66) * 1.0
+        w149 = np.where(w62 != 0, w63, 0.0)
         w62 = (w62 == 0) * 1.0
-        w62 = np.where(w62 != 0, w96, 0.0)
-        w107 = w107 + w62
-        w79 = np.where(w79 != 0, w107, 0.0)
-        w98 = w98 + w79
-        w140 = w140 - w98
-        w79 = np.float64(1.0487502603949663)
-        w107 = (w0 < w7) * 1.0
+        w62 = np.where(w62 != 0, w66, 0.0)
+        w149 = w149 + w62
+        w30 = np.where(w30 != 0, w149, 0.0)
+        w69 = w69 + w30
+        w111 = w111 - w69
+        w30 = np.float64(1.0487502603949663)
+        w149 = (w0 < w6) * 1.0
         w62 = np.float64(0.45975)
-        w96 = np.float64(101.85185185185178)
-        w14 = w96 * w103
-        w20 = np.float64(-38.19444444444442)
-        w14 = w14 + w20
-        w14 = w14 * w108
-        w13 = np.float64(15.277777777777771)
-        w14 = w14 + w13
-        w14 = w14 * w108
-        w14 = w14 * w108
-        w14 = w14 * w108
-        w14 = w62 + w14
-        w24 = np.float64(0.33)
-        w19 = w24 * w103
-        w14 = w14 - w19
-        w14 = np.where(w104 != 0, w14, 0.0)
-        w19 = (w104 == 0) * 1.0
-        w9 = np.float64(0.74025)
-        w47 = np.float64(0.6000000000000001)
-        w49 = w108 - w47
-        w49 = w110 * w49
-        w49 = w9 - w49
-        w19 = np.where(w19 != 0, w49, 0.0)
-        w14 = w14 + w19
-        w19 = w1 - w114
-        w19 = w75 * w19
-        w19 = np.where(w102 != 0, w19, 0.0)
-        w19 = w14 - w19
-        w19 = np.where(w107 != 0, w19, 0.0)
-        w107 = (w107 == 0) * 1.0
-        w107 = np.where(w107 != 0, w14, 0.0)
-        w19 = w19 + w107
-        w19 = w19 - w43
-        w107 = w19 * w19
-        w14 = w140 * w140
-        w107 = w107 + w14
-        w107 = np.sqrt(w107)
-        w14 = (w79 < w107) * 1.0
-        w14 = np.where(w14 != 0, w1, 0.0)
-        w49 = (w0 < w14) * 1.0
-        w107 = w79 / w107
-        w107 = np.where(w49 != 0, w107, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w49 = np.where(w49 != 0, w1, 0.0)
-        w107 = w107 + w49
-        w140 = w140 * w107
-        w49 = -w140
-        w49 = np.arctan2(w4, w49)
-        w81 = np.cos(w49)
-        w140 = w81 * w140
-        w145 = -w140
-        w19 = w19 * w107
-        w107 = np.arctan2(w145, w19)
-        w146 = w19 * w19
-        w147 = w140 * w140
-        w146 = w146 + w147
-        w146 = np.sqrt(w146)
-        w147 = w146 - w83
-        w148 = np.arccos(w147)
-        w149 = w107 - w148
-        w149 = w132 - w149
-        w149 = w12 - w149
-        w150 = np.float64(0.6981317007977318)
-        w149 = w149 - w150
-        w151 = np.cos(w149)
-        w151 = w88 * w151
-        w151 = w40 - w151
-        w151 = np.sqrt(w151)
-        w152 = (w151 < w15) * 1.0
-        w153 = np.where(w152 != 0, w15, 0.0)
-        w152 = (w152 == 0) * 1.0
-        w154 = (w90 < w151) * 1.0
-        w155 = np.where(w154 != 0, w90, 0.0)
-        w154 = (w154 == 0) * 1.0
-        w154 = np.where(w154 != 0, w151, 0.0)
-        w155 = w155 + w154
-        w152 = np.where(w152 != 0, w155, 0.0)
-        w153 = w153 + w152
-        res1[..., 0] = w153
-        w153 = np.float64(3.490658503988659)
-        w107 = w107 + w148
-        w107 = w153 - w107
-        w148 = np.float64(0.3490658503988659)
-        w107 = w107 + w148
-        w152 = np.cos(w107)
-        w152 = w88 * w152
-        w152 = w40 - w152
-        w152 = np.sqrt(w152)
-        w155 = (w152 < w15) * 1.0
-        w154 = np.where(w155 != 0, w15, 0.0)
-        w155 = (w155 == 0) * 1.0
-        w156 = (w90 < w152) * 1.0
-        w157 = np.where(w156 != 0, w90, 0.0)
-        w156 = (w156 == 0) * 1.0
-        w156 = np.where(w156 != 0, w152, 0.0)
-        w157 = w157 + w156
-        w155 = np.where(w155 != 0, w157, 0.0)
-        w154 = w154 + w155
-        res1[..., 1] = w154
-        w49 = w60 - w49
-        w49 = np.cos(w49)
-        w49 = w83 * w49
-        w49 = w82 - w49
-        w49 = np.sqrt(w49)
-        w154 = (w49 < w10) * 1.0
-        w155 = np.where(w154 != 0, w10, 0.0)
-        w154 = (w154 == 0) * 1.0
-        w157 = (w85 < w49) * 1.0
-        w156 = np.where(w157 != 0, w85, 0.0)
-        w157 = (w157 == 0) * 1.0
-        w157 = np.where(w157 != 0, w49, 0.0)
-        w156 = w156 + w157
-        w154 = np.where(w154 != 0, w156, 0.0)
-        w155 = w155 + w154
-        res1[..., 2] = w155
-        w155 = (w0 < w7) * 1.0
-        w154 = (w0 < w55) * 1.0
-        w156 = (w0 < w122) * 1.0
-        w157 = w41 + w94
-        w157 = np.where(w156 != 0, w157, 0.0)
-        w156 = (w156 == 0) * 1.0
-        w49 = (w31 < w48) * 1.0
-        w158 = w137 * w34
-        w158 = w158 + w86
-        w158 = w158 * w31
-        w158 = w158 + w92
-        w158 = w158 * w31
-        w158 = w158 * w31
-        w158 = w158 * w31
-        w158 = np.where(w49 != 0, w158, 0.0)
-        w49 = (w49 == 0) * 1.0
-        w159 = w31 - w48
-        w160 = w11 * w159
-        w160 = w160 + w21
-        w160 = w160 * w159
-        w160 = w160 + w18
-        w160 = w160 * w159
-        w160 = w160 * w159
-        w160 = w160 * w159
-        w160 = w160 + w99
-        w49 = np.where(w49 != 0, w160, 0.0)
-        w158 = w158 + w49
-        w158 = np.where(w123 != 0, w158, 0.0)
-        w158 = w41 + w158
-        w49 = w74 + w39
-        w160 = w1 - w126
-        w49 = w49 * w160
-        w49 = w158 + w49
-        w160 = w16 * w126
-        w49 = w49 - w160
-        w156 = np.where(w156 != 0, w49, 0.0)
-        w157 = w157 + w156
-        w157 = np.where(w154 != 0, w157, 0.0)
-        w154 = (w154 == 0) * 1.0
-        w156 = (w0 < w122) * 1.0
-        w94 = w158 + w94
-        w94 = np.where(w156 != 0, w94, 0.0)
-        w156 = (w156 == 0) * 1.0
-        w49 = w158 - w16
-        w49 = w49 - w6
-        w156 = np.where(w156 != 0, w49, 0.0)
-        w94 = w94 + w156
-        w154 = np.where(w154 != 0, w94, 0.0)
-        w157 = w157 + w154
-        w157 = np.where(w155 != 0, w157, 0.0)
-        w155 = (w155 == 0) * 1.0
-        w155 = np.where(w155 != 0, w158, 0.0)
-        w157 = w157 + w155
-        w155 = (w0 < w2) * 1.0
-        w158 = (w0 < w115) * 1.0
-        w154 = w91 * w64
-        w154 = np.where(w65 != 0, w154, 0.0)
-        w94 = w43 * w59
-        w94 = np.where(w61 != 0, w94, 0.0)
-        w154 = w154 + w94
-        w158 = np.where(w158 != 0, w154, 0.0)
-        w154 = w91 * w116
-        w154 = np.where(w5 != 0, w154, 0.0)
-        w94 = w43 * w142
-        w94 = np.where(w112 != 0, w94, 0.0)
-        w154 = w154 + w94
-        w158 = w158 + w154
-        w155 = np.where(w155 != 0, w158, 0.0)
-        w158 = (w155 < w87) * 1.0
-        w154 = np.where(w158 != 0, w87, 0.0)
+        w66 = np.float64(101.85185185185178)
+        w78 = w66 * w97
+        w9 = np.float64(-38.19444444444442)
+        w78 = w78 + w9
+        w78 = w78 * w104
+        w18 = np.float64(15.277777777777771)
+        w78 = w78 + w18
+        w78 = w78 * w104
+        w78 = w78 * w104
+        w78 = w78 * w104
+        w78 = w62 + w78
+        w14 = np.float64(0.33)
+        w19 = w14 * w97
+        w78 = w78 - w19
+        w78 = np.where(w100 != 0, w78, 0.0)
+        w19 = (w100 == 0) * 1.0
+        w156 = np.float64(0.74025)
+        w157 = np.float64(0.6000000000000001)
+        w158 = w104 - w157
+        w158 = w106 * w158
+        w158 = w156 - w158
+        w19 = np.where(w19 != 0, w158, 0.0)
+        w78 = w78 + w19
+        w19 = w1 - w110
+        w19 = w20 * w19
+        w19 = np.where(w7 != 0, w19, 0.0)
+        w19 = w78 - w19
+        w19 = np.where(w149 != 0, w19, 0.0)
+        w149 = (w149 == 0) * 1.0
+        w149 = np.where(w149 != 0, w78, 0.0)
+        w19 = w19 + w149
+        w19 = w19 - w80
+        w149 = w19 * w19
+        w78 = w111 * w111
+        w149 = w149 + w78
+        w149 = np.sqrt(w149)
+        w78 = (w30 < w149) * 1.0
+        w78 = np.where(w78 != 0, w1, 0.0)
+        w158 = (w0 < w78) * 1.0
+        w149 = w30 / w149
+        w149 = np.where(w158 != 0, w149, 0.0)
         w158 = (w158 == 0) * 1.0
-        w94 = (w63 < w155) * 1.0
-        w156 = np.where(w94 != 0, w63, 0.0)
-        w94 = (w94 == 0) * 1.0
-        w94 = np.where(w94 != 0, w155, 0.0)
-        w156 = w156 + w94
-        w158 = np.where(w158 != 0, w156, 0.0)
-        w154 = w154 + w158
-        w157 = w157 - w154
-        w158 = (w0 < w7) * 1.0
-        w156 = w96 * w34
-        w156 = w156 + w20
-        w156 = w156 * w31
-        w156 = w156 + w13
-        w156 = w156 * w31
-        w156 = w156 * w31
-        w156 = w156 * w31
-        w62 = w62 + w156
-        w156 = w24 * w34
-        w62 = w62 - w156
-        w62 = np.where(w123 != 0, w62, 0.0)
-        w156 = (w123 == 0) * 1.0
-        w94 = w31 - w47
-        w94 = w110 * w94
-        w9 = w9 - w94
-        w156 = np.where(w156 != 0, w9, 0.0)
-        w62 = w62 + w156
-        w156 = w1 - w126
-        w156 = w120 * w156
-        w156 = np.where(w38 != 0, w156, 0.0)
-        w156 = w62 - w156
-        w156 = np.where(w158 != 0, w156, 0.0)
-        w158 = (w158 == 0) * 1.0
-        w158 = np.where(w158 != 0, w62, 0.0)
-        w156 = w156 + w158
-        w156 = w156 - w43
-        w158 = w156 * w156
-        w62 = w157 * w157
-        w158 = w158 + w62
-        w158 = np.sqrt(w158)
-        w62 = (w79 < w158) * 1.0
-        w62 = np.where(w62 != 0, w1, 0.0)
-        w9 = (w0 < w62) * 1.0
-        w158 = w79 / w158
-        w158 = np.where(w9 != 0, w158, 0.0)
-        w9 = (w9 == 0) * 1.0
-        w9 = np.where(w9 != 0, w1, 0.0)
-        w158 = w158 + w9
-        w157 = w157 * w158
-        w9 = -w157
-        w9 = np.arctan2(w4, w9)
-        w94 = np.cos(w9)
-        w157 = w94 * w157
-        w155 = -w157
-        w156 = w156 * w158
-        w158 = np.arctan2(w155, w156)
-        w49 = w156 * w156
-        w160 = w157 * w157
-        w49 = w49 + w160
-        w49 = np.sqrt(w49)
-        w160 = w49 - w83
-        w161 = np.arccos(w160)
-        w162 = w158 - w161
-        w162 = w132 - w162
-        w162 = w12 - w162
-        w162 = w162 - w150
-        w163 = np.cos(w162)
-        w163 = w88 * w163
-        w163 = w40 - w163
-        w163 = np.sqrt(w163)
-        w164 = (w163 < w15) * 1.0
-        w165 = np.where(w164 != 0, w15, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w166 = (w90 < w163) * 1.0
-        w167 = np.where(w166 != 0, w90, 0.0)
-        w166 = (w166 == 0) * 1.0
-        w166 = np.where(w166 != 0, w163, 0.0)
-        w167 = w167 + w166
-        w164 = np.where(w164 != 0, w167, 0.0)
-        w165 = w165 + w164
-        res1[..., 3] = w165
-        w158 = w158 + w161
-        w158 = w153 - w158
-        w158 = w158 + w148
-        w161 = np.cos(w158)
-        w161 = w88 * w161
-        w161 = w40 - w161
+        w158 = np.where(w158 != 0, w1, 0.0)
+        w149 = w149 + w158
+        w111 = w111 * w149
+        w158 = -w111
+        w158 = np.arctan2(w4, w158)
+        w159 = np.cos(w158)
+        w111 = w159 * w111
+        w160 = -w111
+        w19 = w19 * w149
+        w149 = np.arctan2(w160, w19)
+        w161 = w19 * w19
+        w162 = w111 * w111
+        w161 = w161 + w162
         w161 = np.sqrt(w161)
-        w165 = (w161 < w15) * 1.0
-        w164 = np.where(w165 != 0, w15, 0.0)
-        w165 = (w165 == 0) * 1.0
-        w167 = (w90 < w161) * 1.0
-        w166 = np.where(w167 != 0, w90, 0.0)
-        w167 = (w167 == 0) * 1.0
-        w167 = np.where(w167 != 0, w161, 0.0)
-        w166 = w166 + w167
-        w165 = np.where(w165 != 0, w166, 0.0)
-        w164 = w164 + w165
-        res1[..., 4] = w164
-        w9 = w60 - w9
-        w9 = np.cos(w9)
-        w9 = w83 * w9
-        w9 = w82 - w9
-        w9 = np.sqrt(w9)
-        w164 = (w9 < w10) * 1.0
-        w165 = np.where(w164 != 0, w10, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w166 = (w85 < w9) * 1.0
-        w167 = np.where(w166 != 0, w85, 0.0)
-        w166 = (w166 == 0) * 1.0
-        w166 = np.where(w166 != 0, w9, 0.0)
-        w167 = w167 + w166
-        w164 = np.where(w164 != 0, w167, 0.0)
-        w165 = w165 + w164
-        res1[..., 5] = w165
-        w165 = (w0 < w7) * 1.0
-        w164 = (w0 < w52) * 1.0
-        w167 = (w0 < w133) * 1.0
-        w166 = w41 + w33
-        w166 = np.where(w167 != 0, w166, 0.0)
-        w167 = (w167 == 0) * 1.0
-        w9 = (w28 < w48) * 1.0
-        w168 = w137 * w25
-        w168 = w168 + w86
-        w168 = w168 * w28
-        w168 = w168 + w92
-        w168 = w168 * w28
-        w168 = w168 * w28
-        w168 = w168 * w28
-        w168 = np.where(w9 != 0, w168, 0.0)
-        w9 = (w9 == 0) * 1.0
-        w169 = w28 - w48
-        w170 = w11 * w169
-        w170 = w170 + w21
-        w170 = w170 * w169
-        w170 = w170 + w18
-        w170 = w170 * w169
-        w170 = w170 * w169
-        w170 = w170 * w169
-        w170 = w170 + w99
-        w9 = np.where(w9 != 0, w170, 0.0)
-        w168 = w168 + w9
-        w168 = np.where(w127 != 0, w168, 0.0)
-        w168 = w41 + w168
-        w9 = w119 + w30
-        w170 = w1 - w136
-        w9 = w9 * w170
-        w9 = w168 + w9
-        w170 = w16 * w136
-        w9 = w9 - w170
-        w167 = np.where(w167 != 0, w9, 0.0)
-        w166 = w166 + w167
-        w166 = np.where(w164 != 0, w166, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w167 = (w0 < w133) * 1.0
-        w33 = w168 + w33
-        w33 = np.where(w167 != 0, w33, 0.0)
-        w167 = (w167 == 0) * 1.0
-        w9 = w168 - w16
-        w9 = w9 - w76
-        w167 = np.where(w167 != 0, w9, 0.0)
-        w33 = w33 + w167
-        w164 = np.where(w164 != 0, w33, 0.0)
-        w166 = w166 + w164
-        w166 = np.where(w165 != 0, w166, 0.0)
-        w165 = (w165 == 0) * 1.0
-        w165 = np.where(w165 != 0, w168, 0.0)
-        w166 = w166 + w165
-        w165 = (w0 < w2) * 1.0
-        w168 = (w0 < w115) * 1.0
-        w164 = w53 * w64
-        w164 = np.where(w65 != 0, w164, 0.0)
-        w33 = w27 * w59
-        w33 = np.where(w61 != 0, w33, 0.0)
-        w164 = w164 + w33
-        w168 = np.where(w168 != 0, w164, 0.0)
-        w53 = w53 * w116
-        w53 = np.where(w5 != 0, w53, 0.0)
-        w164 = w27 * w142
-        w164 = np.where(w112 != 0, w164, 0.0)
-        w53 = w53 + w164
-        w168 = w168 + w53
-        w165 = np.where(w165 != 0, w168, 0.0)
-        w168 = (w165 < w87) * 1.0
-        w53 = np.where(w168 != 0, w87, 0.0)
-        w168 = (w168 == 0) * 1.0
-        w164 = (w63 < w165) * 1.0
-        w33 = np.where(w164 != 0, w63, 0.0)
-        w164 = (w164 == 0) * 1.0
-        w164 = np.where(w164 != 0, w165, 0.0)
-        w33 = w33 + w164
-        w168 = np.where(w168 != 0, w33, 0.0)
-        w53 = w53 + w168
-        w166 = w166 - w53
-        w168 = (w0 < w7) * 1.0
-        w33 = np.float64(-0.74025)
-        w164 = w96 * w25
-        w164 = w164 + w20
-        w164 = w164 * w28
-        w164 = w164 + w13
-        w164 = w164 * w28
-        w164 = w164 * w28
-        w164 = w164 * w28
-        w164 = w33 + w164
-        w165 = w24 * w25
+        w162 = w161 - w79
+        w163 = np.arccos(w162)
+        w164 = w149 - w163
+        w164 = w147 - w164
+        w164 = w39 - w164
+        w165 = np.float64(0.6981317007977318)
         w164 = w164 - w165
-        w164 = np.where(w127 != 0, w164, 0.0)
-        w165 = (w127 == 0) * 1.0
-        w167 = np.float64(-0.45975)
-        w9 = w28 - w47
-        w9 = w110 * w9
-        w9 = w167 - w9
-        w165 = np.where(w165 != 0, w9, 0.0)
-        w164 = w164 + w165
-        w165 = w1 - w136
-        w165 = w131 * w165
-        w165 = np.where(w29 != 0, w165, 0.0)
-        w165 = w164 - w165
-        w165 = np.where(w168 != 0, w165, 0.0)
-        w168 = (w168 == 0) * 1.0
-        w168 = np.where(w168 != 0, w164, 0.0)
-        w165 = w165 + w168
-        w165 = w165 - w27
-        w168 = w165 * w165
-        w164 = w166 * w166
-        w168 = w168 + w164
-        w168 = np.sqrt(w168)
-        w164 = (w79 < w168) * 1.0
-        w164 = np.where(w164 != 0, w1, 0.0)
-        w9 = (w0 < w164) * 1.0
-        w168 = w79 / w168
-        w168 = np.where(w9 != 0, w168, 0.0)
-        w9 = (w9 == 0) * 1.0
-        w9 = np.where(w9 != 0, w1, 0.0)
-        w168 = w168 + w9
-        w166 = w166 * w168
-        w9 = -w166
-        w9 = np.arctan2(w4, w9)
-        w170 = np.cos(w9)
-        w166 = w170 * w166
-        w171 = -w166
-        w165 = w165 * w168
-        w168 = np.arctan2(w171, w165)
-        w172 = w165 * w165
-        w173 = w166 * w166
-        w172 = w172 + w173
-        w172 = np.sqrt(w172)
-        w173 = w172 - w83
-        w174 = np.arccos(w173)
-        w175 = w168 - w174
-        w175 = w132 - w175
-        w175 = w12 - w175
-        w175 = w175 - w150
-        w176 = np.cos(w175)
-        w176 = w88 * w176
-        w176 = w40 - w176
+        w166 = np.cos(w164)
+        w166 = w74 * w166
+        w166 = w73 - w166
+        w166 = np.sqrt(w166)
+        w167 = (w166 < w38) * 1.0
+        w168 = np.where(w167 != 0, w38, 0.0)
+        w167 = (w167 == 0) * 1.0
+        w169 = (w76 < w166) * 1.0
+        w170 = np.where(w169 != 0, w76, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w169 = np.where(w169 != 0, w166, 0.0)
+        w170 = w170 + w169
+        w167 = np.where(w167 != 0, w170, 0.0)
+        w168 = w168 + w167
+        res1[..., 0] = w168
+        w168 = np.float64(3.490658503988659)
+        w149 = w149 + w163
+        w149 = w168 - w149
+        w163 = np.float64(0.3490658503988659)
+        w149 = w149 + w163
+        w167 = np.cos(w149)
+        w167 = w74 * w167
+        w167 = w73 - w167
+        w167 = np.sqrt(w167)
+        w170 = (w167 < w38) * 1.0
+        w169 = np.where(w170 != 0, w38, 0.0)
+        w170 = (w170 == 0) * 1.0
+        w171 = (w76 < w167) * 1.0
+        w172 = np.where(w171 != 0, w76, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w171 = np.where(w171 != 0, w167, 0.0)
+        w172 = w172 + w171
+        w170 = np.where(w170 != 0, w172, 0.0)
+        w169 = w169 + w170
+        res1[..., 1] = w169
+        w158 = w60 - w158
+        w158 = np.cos(w158)
+        w158 = w79 * w158
+        w158 = w84 - w158
+        w158 = np.sqrt(w158)
+        w169 = (w158 < w32) * 1.0
+        w170 = np.where(w169 != 0, w32, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w172 = (w87 < w158) * 1.0
+        w171 = np.where(w172 != 0, w87, 0.0)
+        w172 = (w172 == 0) * 1.0
+        w172 = np.where(w172 != 0, w158, 0.0)
+        w171 = w171 + w172
+        w169 = np.where(w169 != 0, w171, 0.0)
+        w170 = w170 + w169
+        res1[..., 2] = w170
+        w170 = (w0 < w6) * 1.0
+        w169 = (w0 < w119) * 1.0
+        w171 = (w0 < w117) * 1.0
+        w172 = w86 + w8
+        w172 = w172 - w24
+        w172 = np.where(w171 != 0, w172, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w158 = (w126 < w49) * 1.0
+        w173 = w137 * w34
+        w173 = w173 + w129
+        w173 = w173 * w126
+        w173 = w173 + w83
+        w173 = w173 * w126
+        w173 = w173 * w126
+        w173 = w173 * w126
+        w173 = np.where(w158 != 0, w173, 0.0)
+        w158 = (w158 == 0) * 1.0
+        w174 = w126 - w49
+        w175 = w81 * w174
+        w175 = w175 + w133
+        w175 = w175 * w174
+        w175 = w175 + w47
+        w175 = w175 * w174
+        w175 = w175 * w174
+        w175 = w175 * w174
+        w175 = w175 + w95
+        w158 = np.where(w158 != 0, w175, 0.0)
+        w173 = w173 + w158
+        w173 = np.where(w124 != 0, w173, 0.0)
+        w173 = w86 + w173
+        w158 = w37 + w118
+        w175 = w1 - w128
+        w158 = w158 * w175
+        w158 = w173 + w158
+        w175 = w120 - w68
+        w175 = w175 * w128
+        w158 = w158 + w175
+        w158 = w158 - w24
+        w171 = np.where(w171 != 0, w158, 0.0)
+        w172 = w172 + w171
+        w172 = np.where(w169 != 0, w172, 0.0)
+        w169 = (w169 == 0) * 1.0
+        w171 = (w0 < w117) * 1.0
+        w8 = w173 + w8
+        w8 = w8 - w24
+        w8 = np.where(w171 != 0, w8, 0.0)
+        w171 = (w171 == 0) * 1.0
+        w158 = w173 + w120
+        w158 = w158 - w68
+        w158 = w158 - w92
+        w158 = w158 - w24
+        w171 = np.where(w171 != 0, w158, 0.0)
+        w8 = w8 + w171
+        w169 = np.where(w169 != 0, w8, 0.0)
+        w172 = w172 + w169
+        w172 = np.where(w170 != 0, w172, 0.0)
+        w170 = (w170 == 0) * 1.0
+        w170 = np.where(w170 != 0, w173, 0.0)
+        w172 = w172 + w170
+        w170 = (w0 < w2) * 1.0
+        w173 = (w0 < w53) * 1.0
+        w169 = w43 * w64
+        w169 = np.where(w65 != 0, w169, 0.0)
+        w8 = w80 * w59
+        w8 = np.where(w61 != 0, w8, 0.0)
+        w169 = w169 + w8
+        w173 = np.where(w173 != 0, w169, 0.0)
+        w169 = w43 * w112
+        w169 = np.where(w5 != 0, w169, 0.0)
+        w8 = w80 * w131
+        w8 = np.where(w108 != 0, w8, 0.0)
+        w169 = w169 + w8
+        w173 = w173 + w169
+        w170 = np.where(w170 != 0, w173, 0.0)
+        w173 = (w170 < w103) * 1.0
+        w169 = np.where(w173 != 0, w103, 0.0)
+        w173 = (w173 == 0) * 1.0
+        w8 = (w63 < w170) * 1.0
+        w171 = np.where(w8 != 0, w63, 0.0)
+        w8 = (w8 == 0) * 1.0
+        w8 = np.where(w8 != 0, w170, 0.0)
+        w171 = w171 + w8
+        w173 = np.where(w173 != 0, w171, 0.0)
+        w169 = w169 + w173
+        w172 = w172 - w169
+        w173 = (w0 < w6) * 1.0
+        w171 = w66 * w34
+        w171 = w171 + w9
+        w171 = w171 * w126
+        w171 = w171 + w18
+        w171 = w171 * w126
+        w171 = w171 * w126
+        w171 = w171 * w126
+        w62 = w62 + w171
+        w171 = w14 * w34
+        w62 = w62 - w171
+        w62 = np.where(w124 != 0, w62, 0.0)
+        w171 = (w124 == 0) * 1.0
+        w8 = w126 - w157
+        w8 = w106 * w8
+        w156 = w156 - w8
+        w171 = np.where(w171 != 0, w156, 0.0)
+        w62 = w62 + w171
+        w171 = w1 - w128
+        w171 = w115 * w171
+        w171 = np.where(w31 != 0, w171, 0.0)
+        w171 = w62 - w171
+        w171 = np.where(w173 != 0, w171, 0.0)
+        w173 = (w173 == 0) * 1.0
+        w173 = np.where(w173 != 0, w62, 0.0)
+        w171 = w171 + w173
+        w171 = w171 - w80
+        w173 = w171 * w171
+        w62 = w172 * w172
+        w173 = w173 + w62
+        w173 = np.sqrt(w173)
+        w62 = (w30 < w173) * 1.0
+        w62 = np.where(w62 != 0, w1, 0.0)
+        w156 = (w0 < w62) * 1.0
+        w173 = w30 / w173
+        w173 = np.where(w156 != 0, w173, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w156 = np.where(w156 != 0, w1, 0.0)
+        w173 = w173 + w156
+        w172 = w172 * w173
+        w156 = -w172
+        w156 = np.arctan2(w4, w156)
+        w8 = np.cos(w156)
+        w172 = w8 * w172
+        w170 = -w172
+        w171 = w171 * w173
+        w173 = np.arctan2(w170, w171)
+        w158 = w171 * w171
+        w175 = w172 * w172
+        w158 = w158 + w175
+        w158 = np.sqrt(w158)
+        w175 = w158 - w79
+        w176 = np.arccos(w175)
+        w177 = w173 - w176
+        w177 = w147 - w177
+        w177 = w39 - w177
+        w177 = w177 - w165
+        w178 = np.cos(w177)
+        w178 = w74 * w178
+        w178 = w73 - w178
+        w178 = np.sqrt(w178)
+        w179 = (w178 < w38) * 1.0
+        w180 = np.where(w179 != 0, w38, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w181 = (w76 < w178) * 1.0
+        w182 = np.where(w181 != 0, w76, 0.0)
+        w181 = (w181 == 0) * 1.0
+        w181 = np.where(w181 != 0, w178, 0.0)
+        w182 = w182 + w181
+        w179 = np.where(w179 != 0, w182, 0.0)
+        w180 = w180 + w179
+        res1[..., 3] = w180
+        w173 = w173 + w176
+        w173 = w168 - w173
+        w173 = w173 + w163
+        w176 = np.cos(w173)
+        w176 = w74 * w176
+        w176 = w73 - w176
         w176 = np.sqrt(w176)
-        w177 = (w176 < w15) * 1.0
-        w178 = np.where(w177 != 0, w15, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w179 = (w90 < w176) * 1.0
-        w180 = np.where(w179 != 0, w90, 0.0)
-        w179 = (w179 == 0) * 1.0
-        w179 = np.where(w179 != 0, w176, 0.0)
-        w180 = w180 + w179
-        w177 = np.where(w177 != 0, w180, 0.0)
-        w178 = w178 + w177
-        res1[..., 6] = w178
-        w168 = w168 + w174
-        w168 = w153 - w168
-        w168 = w168 + w148
-        w174 = np.cos(w168)
-        w174 = w88 * w174
-        w174 = w40 - w174
-        w174 = np.sqrt(w174)
-        w178 = (w174 < w15) * 1.0
-        w177 = np.where(w178 != 0, w15, 0.0)
-        w178 = (w178 == 0) * 1.0
-        w180 = (w90 < w174) * 1.0
-        w179 = np.where(w180 != 0, w90, 0.0)
+        w180 = (w176 < w38) * 1.0
+        w179 = np.where(w180 != 0, w38, 0.0)
         w180 = (w180 == 0) * 1.0
-        w180 = np.where(w180 != 0, w174, 0.0)
+        w182 = (w76 < w176) * 1.0
+        w181 = np.where(w182 != 0, w76, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w182 = np.where(w182 != 0, w176, 0.0)
+        w181 = w181 + w182
+        w180 = np.where(w180 != 0, w181, 0.0)
         w179 = w179 + w180
-        w178 = np.where(w178 != 0, w179, 0.0)
-        w177 = w177 + w178
-        res1[..., 7] = w177
-        w9 = w60 - w9
-        w9 = np.cos(w9)
-        w9 = w83 * w9
-        w9 = w82 - w9
-        w9 = np.sqrt(w9)
-        w177 = (w9 < w10) * 1.0
-        w178 = np.where(w177 != 0, w10, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w179 = (w85 < w9) * 1.0
-        w180 = np.where(w179 != 0, w85, 0.0)
+        res1[..., 4] = w179
+        w156 = w60 - w156
+        w156 = np.cos(w156)
+        w156 = w79 * w156
+        w156 = w84 - w156
+        w156 = np.sqrt(w156)
+        w179 = (w156 < w32) * 1.0
+        w180 = np.where(w179 != 0, w32, 0.0)
         w179 = (w179 == 0) * 1.0
-        w179 = np.where(w179 != 0, w9, 0.0)
+        w181 = (w87 < w156) * 1.0
+        w182 = np.where(w181 != 0, w87, 0.0)
+        w181 = (w181 == 0) * 1.0
+        w181 = np.where(w181 != 0, w156, 0.0)
+        w182 = w182 + w181
+        w179 = np.where(w179 != 0, w182, 0.0)
         w180 = w180 + w179
-        w177 = np.where(w177 != 0, w180, 0.0)
-        w178 = w178 + w177
-        res1[..., 8] = w178
-        w178 = (w0 < w7) * 1.0
-        w177 = (w0 < w45) * 1.0
-        w180 = (w0 < w143) * 1.0
-        w179 = w41 + w56
-        w179 = np.where(w180 != 0, w179, 0.0)
+        res1[..., 5] = w180
+        w180 = (w0 < w6) * 1.0
+        w179 = (w0 < w136) * 1.0
+        w182 = (w0 < w134) * 1.0
+        w181 = w86 + w116
+        w181 = w181 - w24
+        w181 = np.where(w182 != 0, w181, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w156 = (w144 < w49) * 1.0
+        w183 = w137 * w142
+        w183 = w183 + w129
+        w183 = w183 * w144
+        w183 = w183 + w83
+        w183 = w183 * w144
+        w183 = w183 * w144
+        w183 = w183 * w144
+        w183 = np.where(w156 != 0, w183, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w184 = w144 - w49
+        w185 = w81 * w184
+        w185 = w185 + w133
+        w185 = w185 * w184
+        w185 = w185 + w47
+        w185 = w185 * w184
+        w185 = w185 * w184
+        w185 = w185 * w184
+        w185 = w185 + w95
+        w156 = np.where(w156 != 0, w185, 0.0)
+        w183 = w183 + w156
+        w183 = np.where(w93 != 0, w183, 0.0)
+        w183 = w86 + w183
+        w156 = w25 + w140
+        w185 = w1 - w146
+        w156 = w156 * w185
+        w156 = w183 + w156
+        w185 = w139 - w68
+        w185 = w185 * w146
+        w156 = w156 + w185
+        w156 = w156 - w24
+        w182 = np.where(w182 != 0, w156, 0.0)
+        w181 = w181 + w182
+        w181 = np.where(w179 != 0, w181, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w182 = (w0 < w134) * 1.0
+        w116 = w183 + w116
+        w116 = w116 - w24
+        w116 = np.where(w182 != 0, w116, 0.0)
+        w182 = (w182 == 0) * 1.0
+        w156 = w183 + w139
+        w156 = w156 - w68
+        w156 = w156 - w41
+        w156 = w156 - w24
+        w182 = np.where(w182 != 0, w156, 0.0)
+        w116 = w116 + w182
+        w179 = np.where(w179 != 0, w116, 0.0)
+        w181 = w181 + w179
+        w181 = np.where(w180 != 0, w181, 0.0)
         w180 = (w180 == 0) * 1.0
-        w9 = (w8 < w48) * 1.0
-        w137 = w137 * w72
-        w137 = w137 + w86
-        w137 = w137 * w8
-        w137 = w137 + w92
-        w137 = w137 * w8
-        w137 = w137 * w8
-        w137 = w137 * w8
-        w137 = np.where(w9 != 0, w137, 0.0)
-        w9 = (w9 == 0) * 1.0
-        w92 = w8 - w48
-        w11 = w11 * w92
-        w11 = w11 + w21
-        w11 = w11 * w92
-        w11 = w11 + w18
-        w11 = w11 * w92
-        w11 = w11 * w92
-        w11 = w11 * w92
-        w11 = w11 + w99
-        w9 = np.where(w9 != 0, w11, 0.0)
-        w137 = w137 + w9
-        w137 = np.where(w46 != 0, w137, 0.0)
-        w41 = w41 + w137
-        w137 = w130 + w68
-        w9 = w1 - w113
-        w137 = w137 * w9
-        w137 = w41 + w137
-        w9 = w16 * w113
-        w137 = w137 - w9
-        w180 = np.where(w180 != 0, w137, 0.0)
+        w180 = np.where(w180 != 0, w183, 0.0)
+        w181 = w181 + w180
+        w180 = (w0 < w2) * 1.0
+        w183 = (w0 < w53) * 1.0
+        w179 = w36 * w64
+        w179 = np.where(w65 != 0, w179, 0.0)
+        w116 = w27 * w59
+        w116 = np.where(w61 != 0, w116, 0.0)
+        w179 = w179 + w116
+        w183 = np.where(w183 != 0, w179, 0.0)
+        w36 = w36 * w112
+        w36 = np.where(w5 != 0, w36, 0.0)
+        w179 = w27 * w131
+        w179 = np.where(w108 != 0, w179, 0.0)
+        w36 = w36 + w179
+        w183 = w183 + w36
+        w180 = np.where(w180 != 0, w183, 0.0)
+        w183 = (w180 < w103) * 1.0
+        w36 = np.where(w183 != 0, w103, 0.0)
+        w183 = (w183 == 0) * 1.0
+        w179 = (w63 < w180) * 1.0
+        w116 = np.where(w179 != 0, w63, 0.0)
+        w179 = (w179 == 0) * 1.0
+        w179 = np.where(w179 != 0, w180, 0.0)
+        w116 = w116 + w179
+        w183 = np.where(w183 != 0, w116, 0.0)
+        w36 = w36 + w183
+        w181 = w181 - w36
+        w183 = (w0 < w6) * 1.0
+        w116 = np.float64(-0.74025)
+        w179 = w66 * w142
+        w179 = w179 + w9
+        w179 = w179 * w144
+        w179 = w179 + w18
+        w179 = w179 * w144
+        w179 = w179 * w144
+        w179 = w179 * w144
+        w179 = w116 + w179
+        w180 = w14 * w142
+        w179 = w179 - w180
+        w179 = np.where(w93 != 0, w179, 0.0)
+        w180 = (w93 == 0) * 1.0
+        w182 = np.float64(-0.45975)
+        w156 = w144 - w157
+        w156 = w106 * w156
+        w156 = w182 - w156
+        w180 = np.where(w180 != 0, w156, 0.0)
         w179 = w179 + w180
-        w179 = np.where(w177 != 0, w179, 0.0)
-        w177 = (w177 == 0) * 1.0
-        w180 = (w0 < w143) * 1.0
-        w56 = w41 + w56
-        w56 = np.where(w180 != 0, w56, 0.0)
-        w180 = (w180 == 0) * 1.0
-        w137 = w41 - w16
-        w137 = w137 - w121
-        w180 = np.where(w180 != 0, w137, 0.0)
-        w56 = w56 + w180
-        w177 = np.where(w177 != 0, w56, 0.0)
-        w179 = w179 + w177
-        w179 = np.where(w178 != 0, w179, 0.0)
-        w178 = (w178 == 0) * 1.0
-        w178 = np.where(w178 != 0, w41, 0.0)
-        w179 = w179 + w178
+        w180 = w1 - w146
+        w180 = w132 * w180
+        w180 = np.where(w141 != 0, w180, 0.0)
+        w180 = w179 - w180
+        w180 = np.where(w183 != 0, w180, 0.0)
+        w183 = (w183 == 0) * 1.0
+        w183 = np.where(w183 != 0, w179, 0.0)
+        w180 = w180 + w183
+        w180 = w180 - w27
+        w183 = w180 * w180
+        w179 = w181 * w181
+        w183 = w183 + w179
+        w183 = np.sqrt(w183)
+        w179 = (w30 < w183) * 1.0
+        w179 = np.where(w179 != 0, w1, 0.0)
+        w156 = (w0 < w179) * 1.0
+        w183 = w30 / w183
+        w183 = np.where(w156 != 0, w183, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w156 = np.where(w156 != 0, w1, 0.0)
+        w183 = w183 + w156
+        w181 = w181 * w183
+        w156 = -w181
+        w156 = np.arctan2(w4, w156)
+        w185 = np.cos(w156)
+        w181 = w185 * w181
+        w186 = -w181
+        w180 = w180 * w183
+        w183 = np.arctan2(w186, w180)
+        w187 = w180 * w180
+        w188 = w181 * w181
+        w187 = w187 + w188
+        w187 = np.sqrt(w187)
+        w188 = w187 - w79
+        w189 = np.arccos(w188)
+        w190 = w183 - w189
+        w190 = w147 - w190
+        w190 = w39 - w190
+        w190 = w190 - w165
+        w191 = np.cos(w190)
+        w191 = w74 * w191
+        w191 = w73 - w191
+        w191 = np.sqrt(w191)
+        w192 = (w191 < w38) * 1.0
+        w193 = np.where(w192 != 0, w38, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w194 = (w76 < w191) * 1.0
+        w195 = np.where(w194 != 0, w76, 0.0)
+        w194 = (w194 == 0) * 1.0
+        w194 = np.where(w194 != 0, w191, 0.0)
+        w195 = w195 + w194
+        w192 = np.where(w192 != 0, w195, 0.0)
+        w193 = w193 + w192
+        res1[..., 6] = w193
+        w183 = w183 + w189
+        w183 = w168 - w183
+        w183 = w183 + w163
+        w189 = np.cos(w183)
+        w189 = w74 * w189
+        w189 = w73 - w189
+        w189 = np.sqrt(w189)
+        w193 = (w189 < w38) * 1.0
+        w192 = np.where(w193 != 0, w38, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w195 = (w76 < w189) * 1.0
+        w194 = np.where(w195 != 0, w76, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w195 = np.where(w195 != 0, w189, 0.0)
+        w194 = w194 + w195
+        w193 = np.where(w193 != 0, w194, 0.0)
+        w192 = w192 + w193
+        res1[..., 7] = w192
+        w156 = w60 - w156
+        w156 = np.cos(w156)
+        w156 = w79 * w156
+        w156 = w84 - w156
+        w156 = np.sqrt(w156)
+        w192 = (w156 < w32) * 1.0
+        w193 = np.where(w192 != 0, w32, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w194 = (w87 < w156) * 1.0
+        w195 = np.where(w194 != 0, w87, 0.0)
+        w194 = (w194 == 0) * 1.0
+        w194 = np.where(w194 != 0, w156, 0.0)
+        w195 = w195 + w194
+        w192 = np.where(w192 != 0, w195, 0.0)
+        w193 = w193 + w192
+        res1[..., 8] = w193
+        w193 = (w0 < w6) * 1.0
+        w192 = (w0 < w153) * 1.0
+        w195 = (w0 < w152) * 1.0
+        w194 = w86 + w82
+        w194 = w194 - w24
+        w194 = np.where(w195 != 0, w194, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w156 = (w56 < w49) * 1.0
+        w137 = w137 * w154
+        w137 = w137 + w129
+        w137 = w137 * w56
+        w137 = w137 + w83
+        w137 = w137 * w56
+        w137 = w137 * w56
+        w137 = w137 * w56
+        w137 = np.where(w156 != 0, w137, 0.0)
+        w156 = (w156 == 0) * 1.0
+        w83 = w56 - w49
+        w81 = w81 * w83
+        w81 = w81 + w133
+        w81 = w81 * w83
+        w81 = w81 + w47
+        w81 = w81 * w83
+        w81 = w81 * w83
+        w81 = w81 * w83
+        w81 = w81 + w95
+        w156 = np.where(w156 != 0, w81, 0.0)
+        w137 = w137 + w156
+        w137 = np.where(w45 != 0, w137, 0.0)
+        w86 = w86 + w137
+        w137 = w40 + w52
+        w156 = w1 - w109
+        w137 = w137 * w156
+        w137 = w86 + w137
+        w156 = w88 - w68
+        w156 = w156 * w109
+        w137 = w137 + w156
+        w137 = w137 - w24
+        w195 = np.where(w195 != 0, w137, 0.0)
+        w194 = w194 + w195
+        w194 = np.where(w192 != 0, w194, 0.0)
+        w192 = (w192 == 0) * 1.0
+        w195 = (w0 < w152) * 1.0
+        w82 = w86 + w82
+        w82 = w82 - w24
+        w82 = np.where(w195 != 0, w82, 0.0)
+        w195 = (w195 == 0) * 1.0
+        w137 = w86 + w88
+        w137 = w137 - w68
+        w137 = w137 - w135
+        w137 = w137 - w24
+        w195 = np.where(w195 != 0, w137, 0.0)
+        w82 = w82 + w195
+        w192 = np.where(w192 != 0, w82, 0.0)
+        w194 = w194 + w192
+        w194 = np.where(w193 != 0, w194, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w193 = np.where(w193 != 0, w86, 0.0)
+        w194 = w194 + w193
         w2 = (w0 < w2) * 1.0
-        w178 = (w0 < w115) * 1.0
-        w64 = w91 * w64
+        w193 = (w0 < w53) * 1.0
+        w64 = w43 * w64
         w65 = np.where(w65 != 0, w64, 0.0)
         w59 = w27 * w59
         w61 = np.where(w61 != 0, w59, 0.0)
         w65 = w65 + w61
-        w178 = np.where(w178 != 0, w65, 0.0)
-        w91 = w91 * w116
-        w5 = np.where(w5 != 0, w91, 0.0)
-        w142 = w27 * w142
-        w112 = np.where(w112 != 0, w142, 0.0)
-        w5 = w5 + w112
-        w178 = w178 + w5
-        w2 = np.where(w2 != 0, w178, 0.0)
-        w178 = (w2 < w87) * 1.0
-        w87 = np.where(w178 != 0, w87, 0.0)
-        w178 = (w178 == 0) * 1.0
+        w193 = np.where(w193 != 0, w65, 0.0)
+        w43 = w43 * w112
+        w5 = np.where(w5 != 0, w43, 0.0)
+        w131 = w27 * w131
+        w108 = np.where(w108 != 0, w131, 0.0)
+        w5 = w5 + w108
+        w193 = w193 + w5
+        w2 = np.where(w2 != 0, w193, 0.0)
+        w193 = (w2 < w103) * 1.0
+        w103 = np.where(w193 != 0, w103, 0.0)
+        w193 = (w193 == 0) * 1.0
         w5 = (w63 < w2) * 1.0
         w63 = np.where(w5 != 0, w63, 0.0)
         w5 = (w5 == 0) * 1.0
         w5 = np.where(w5 != 0, w2, 0.0)
         w63 = w63 + w5
-        w178 = np.where(w178 != 0, w63, 0.0)
-        w87 = w87 + w178
-        w179 = w179 - w87
-        w178 = (w0 < w7) * 1.0
-        w96 = w96 * w72
-        w96 = w96 + w20
-        w96 = w96 * w8
-        w96 = w96 + w13
-        w96 = w96 * w8
-        w96 = w96 * w8
-        w96 = w96 * w8
-        w33 = w33 + w96
-        w24 = w24 * w72
-        w33 = w33 - w24
-        w33 = np.where(w46 != 0, w33, 0.0)
-        w24 = (w46 == 0) * 1.0
-        w96 = w8 - w47
-        w110 = w110 * w96
-        w167 = w167 - w110
-        w24 = np.where(w24 != 0, w167, 0.0)
-        w33 = w33 + w24
-        w24 = w1 - w113
-        w24 = w141 * w24
-        w24 = np.where(w89 != 0, w24, 0.0)
-        w24 = w33 - w24
-        w24 = np.where(w178 != 0, w24, 0.0)
-        w178 = (w178 == 0) * 1.0
-        w178 = np.where(w178 != 0, w33, 0.0)
-        w24 = w24 + w178
-        w24 = w24 - w27
-        w27 = w24 * w24
-        w178 = w179 * w179
-        w27 = w27 + w178
+        w193 = np.where(w193 != 0, w63, 0.0)
+        w103 = w103 + w193
+        w194 = w194 - w103
+        w193 = (w0 < w6) * 1.0
+        w66 = w66 * w154
+        w66 = w66 + w9
+        w66 = w66 * w56
+        w66 = w66 + w18
+        w66 = w66 * w56
+        w66 = w66 * w56
+        w66 = w66 * w56
+        w116 = w116 + w66
+        w14 = w14 * w154
+        w116 = w116 - w14
+        w116 = np.where(w45 != 0, w116, 0.0)
+        w14 = (w45 == 0) * 1.0
+        w66 = w56 - w157
+        w106 = w106 * w66
+        w182 = w182 - w106
+        w14 = np.where(w14 != 0, w182, 0.0)
+        w116 = w116 + w14
+        w14 = w1 - w109
+        w14 = w150 * w14
+        w14 = np.where(w42 != 0, w14, 0.0)
+        w14 = w116 - w14
+        w14 = np.where(w193 != 0, w14, 0.0)
+        w193 = (w193 == 0) * 1.0
+        w193 = np.where(w193 != 0, w116, 0.0)
+        w14 = w14 + w193
+        w14 = w14 - w27
+        w27 = w14 * w14
+        w193 = w194 * w194
+        w27 = w27 + w193
         w27 = np.sqrt(w27)
-        w178 = (w79 < w27) * 1.0
-        w178 = np.where(w178 != 0, w1, 0.0)
-        w33 = (w0 < w178) * 1.0
-        w79 = w79 / w27
-        w79 = np.where(w33 != 0, w79, 0.0)
-        w33 = (w33 == 0) * 1.0
-        w33 = np.where(w33 != 0, w1, 0.0)
-        w79 = w79 + w33
-        w179 = w179 * w79
-        w33 = -w179
-        w33 = np.arctan2(w4, w33)
-        w27 = np.cos(w33)
-        w179 = w27 * w179
-        w167 = -w179
-        w24 = w24 * w79
-        w79 = np.arctan2(w167, w24)
-        w110 = w24 * w24
-        w96 = w179 * w179
-        w110 = w110 + w96
-        w110 = np.sqrt(w110)
-        w96 = w110 - w83
-        w13 = np.arccos(w96)
-        w20 = w79 - w13
-        w132 = w132 - w20
-        w12 = w12 - w132
-        w12 = w12 - w150
-        w150 = np.cos(w12)
-        w150 = w88 * w150
-        w150 = w40 - w150
-        w150 = np.sqrt(w150)
-        w132 = (w150 < w15) * 1.0
-        w20 = np.where(w132 != 0, w15, 0.0)
-        w132 = (w132 == 0) * 1.0
-        w63 = (w90 < w150) * 1.0
-        w5 = np.where(w63 != 0, w90, 0.0)
+        w193 = (w30 < w27) * 1.0
+        w193 = np.where(w193 != 0, w1, 0.0)
+        w116 = (w0 < w193) * 1.0
+        w30 = w30 / w27
+        w30 = np.where(w116 != 0, w30, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w116 = np.where(w116 != 0, w1, 0.0)
+        w30 = w30 + w116
+        w194 = w194 * w30
+        w116 = -w194
+        w116 = np.arctan2(w4, w116)
+        w27 = np.cos(w116)
+        w194 = w27 * w194
+        w182 = -w194
+        w14 = w14 * w30
+        w30 = np.arctan2(w182, w14)
+        w106 = w14 * w14
+        w66 = w194 * w194
+        w106 = w106 + w66
+        w106 = np.sqrt(w106)
+        w66 = w106 - w79
+        w18 = np.arccos(w66)
+        w9 = w30 - w18
+        w147 = w147 - w9
+        w39 = w39 - w147
+        w39 = w39 - w165
+        w165 = np.cos(w39)
+        w165 = w74 * w165
+        w165 = w73 - w165
+        w165 = np.sqrt(w165)
+        w147 = (w165 < w38) * 1.0
+        w9 = np.where(w147 != 0, w38, 0.0)
+        w147 = (w147 == 0) * 1.0
+        w63 = (w76 < w165) * 1.0
+        w5 = np.where(w63 != 0, w76, 0.0)
         w63 = (w63 == 0) * 1.0
-        w63 = np.where(w63 != 0, w150, 0.0)
+        w63 = np.where(w63 != 0, w165, 0.0)
         w5 = w5 + w63
-        w132 = np.where(w132 != 0, w5, 0.0)
-        w20 = w20 + w132
-        res1[..., 9] = w20
-        w79 = w79 + w13
-        w153 = w153 - w79
-        w153 = w153 + w148
-        w148 = np.cos(w153)
-        w148 = w88 * w148
-        w40 = w40 - w148
-        w40 = np.sqrt(w40)
-        w148 = (w40 < w15) * 1.0
-        w79 = np.where(w148 != 0, w15, 0.0)
-        w148 = (w148 == 0) * 1.0
-        w13 = (w90 < w40) * 1.0
-        w20 = np.where(w13 != 0, w90, 0.0)
-        w13 = (w13 == 0) * 1.0
-        w13 = np.where(w13 != 0, w40, 0.0)
-        w20 = w20 + w13
-        w148 = np.where(w148 != 0, w20, 0.0)
-        w79 = w79 + w148
-        res1[..., 10] = w79
-        w60 = w60 - w33
+        w147 = np.where(w147 != 0, w5, 0.0)
+        w9 = w9 + w147
+        res1[..., 9] = w9
+        w30 = w30 + w18
+        w168 = w168 - w30
+        w168 = w168 + w163
+        w163 = np.cos(w168)
+        w163 = w74 * w163
+        w73 = w73 - w163
+        w73 = np.sqrt(w73)
+        w163 = (w73 < w38) * 1.0
+        w30 = np.where(w163 != 0, w38, 0.0)
+        w163 = (w163 == 0) * 1.0
+        w18 = (w76 < w73) * 1.0
+        w9 = np.where(w18 != 0, w76, 0.0)
+        w18 = (w18 == 0) * 1.0
+        w18 = np.where(w18 != 0, w73, 0.0)
+        w9 = w9 + w18
+        w163 = np.where(w163 != 0, w9, 0.0)
+        w30 = w30 + w163
+        res1[..., 10] = w30
+        w60 = w60 - w116
         w60 = np.cos(w60)
-        w83 = w83 * w60
-        w82 = w82 - w83
-        w82 = np.sqrt(w82)
-        w83 = (w82 < w10) * 1.0
-        w10 = np.where(w83 != 0, w10, 0.0)
-        w83 = (w83 == 0) * 1.0
-        w60 = (w85 < w82) * 1.0
-        w85 = np.where(w60 != 0, w85, 0.0)
+        w79 = w79 * w60
+        w84 = w84 - w79
+        w84 = np.sqrt(w84)
+        w79 = (w84 < w32) * 1.0
+        w32 = np.where(w79 != 0, w32, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w60 = (w87 < w84) * 1.0
+        w87 = np.where(w60 != 0, w87, 0.0)
         w60 = (w60 == 0) * 1.0
-        w60 = np.where(w60 != 0, w82, 0.0)
-        w85 = w85 + w60
-        w83 = np.where(w83 != 0, w85, 0.0)
-        w10 = w10 + w83
-        res1[..., 11] = w10
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w83 = (w151 < w15) * 1.0
-        w85 = np.where(w83 != 0, w1, 0.0)
-        w60 = (w90 < w151) * 1.0
-        w82 = np.where(w60 != 0, w1, 0.0)
-        w85 = w85 + w82
-        w83 = np.where(w83 != 0, w1, 0.0)
-        w60 = np.where(w60 != 0, w83, 0.0)
-        w85 = w85 - w60
-        w85 = (w0 < w85) * 1.0
-        w85 = (w85 == 0) * 1.0
-        w149 = np.sin(w149)
-        w60 = (w0 < w14) * 1.0
+        w60 = np.where(w60 != 0, w84, 0.0)
+        w87 = w87 + w60
+        w79 = np.where(w79 != 0, w87, 0.0)
+        w32 = w32 + w79
+        res1[..., 11] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w79 = (w166 < w38) * 1.0
+        w87 = np.where(w79 != 0, w1, 0.0)
+        w60 = (w76 < w166) * 1.0
+        w84 = np.where(w60 != 0, w1, 0.0)
+        w87 = w87 + w84
+        w79 = np.where(w79 != 0, w1, 0.0)
+        w60 = np.where(w60 != 0, w79, 0.0)
+        w87 = w87 - w60
+        w87 = (w0 < w87) * 1.0
+        w87 = (w87 == 0) * 1.0
+        w164 = np.sin(w164)
+        w60 = (w0 < w78) * 1.0
         w60 = (w60 == 0) * 1.0
-        w83 = (w0 < w7) * 1.0
-        w58 = (w0 < w58) * 1.0
-        w82 = (w0 < w77) * 1.0
-        w82 = (w82 == 0) * 1.0
-        w33 = (w108 < w48) * 1.0
-        w79 = np.float64(4938.271604938269)
-        w103 = w79 * w103
-        w148 = np.float64(-740.7407407407404)
-        w103 = w103 + w148
-        w103 = w103 * w108
-        w20 = np.float64(111.11111111111107)
-        w103 = w103 + w20
-        w103 = w103 * w108
-        w103 = w103 * w108
-        w103 = np.where(w33 != 0, w103, 0.0)
+        w79 = (w0 < w6) * 1.0
+        w17 = (w0 < w17) * 1.0
+        w84 = (w0 < w26) * 1.0
+        w96 = np.where(w96 != 0, w57, 0.0)
+        w57 = (w0 < w6) * 1.0
+        w116 = np.float64(1e-09)
+        w30 = w33 - w75
+        w163 = (w30 < w4) * 1.0
+        w9 = -w30
+        w9 = np.where(w163 != 0, w9, 0.0)
+        w163 = (w163 == 0) * 1.0
+        w163 = np.where(w163 != 0, w30, 0.0)
+        w9 = w9 + w163
+        w116 = (w116 < w9) * 1.0
+        w116 = np.where(w116 != 0, w1, 0.0)
+        w116 = (w0 < w116) * 1.0
+        w33 = w33 - w75
+        w116 = np.where(w116 != 0, w33, 0.0)
+        w57 = np.where(w57 != 0, w116, 0.0)
+        w116 = w96 - w57
+        w116 = np.where(w84 != 0, w116, 0.0)
+        w84 = (w84 == 0) * 1.0
+        w33 = (w104 < w49) * 1.0
+        w75 = np.float64(4938.271604938269)
+        w97 = w75 * w97
+        w9 = np.float64(-740.7407407407404)
+        w97 = w97 + w9
+        w97 = w97 * w104
+        w163 = np.float64(111.11111111111107)
+        w97 = w97 + w163
+        w97 = w97 * w104
+        w97 = w97 * w104
+        w97 = np.where(w33 != 0, w97, 0.0)
         w33 = (w33 == 0) * 1.0
-        w108 = np.float64(-1234.5679012345672)
-        w13 = w108 * w17
-        w132 = np.float64(740.7407407407404)
-        w13 = w13 + w132
-        w13 = w13 * w17
-        w5 = np.float64(-111.11111111111107)
-        w13 = w13 + w5
-        w13 = w13 * w17
-        w13 = w13 * w17
-        w33 = np.where(w33 != 0, w13, 0.0)
-        w103 = w103 + w33
-        w104 = np.where(w104 != 0, w103, 0.0)
-        w70 = w70 + w44
-        w70 = w70 + w16
-        w44 = np.float64(30.0)
-        w103 = w44 * w80
-        w33 = np.float64(-60.0)
-        w103 = w103 + w33
-        w103 = w103 * w80
-        w103 = w103 + w44
-        w103 = w103 * w80
-        w103 = w103 * w80
-        w103 = w103 / w47
-        w70 = w70 * w103
-        w70 = w104 - w70
-        w80 = w43 * w66
-        w114 = w1 - w114
-        w80 = w80 * w114
-        w80 = np.where(w73 != 0, w80, 0.0)
-        w80 = np.where(w100 != 0, w80, 0.0)
-        w80 = np.where(w57 != 0, w80, 0.0)
-        w70 = w70 + w80
-        w82 = np.where(w82 != 0, w70, 0.0)
-        w82 = np.where(w58 != 0, w82, 0.0)
-        w58 = (w58 == 0) * 1.0
-        w77 = (w0 < w77) * 1.0
-        w93 = w99 * w93
-        w69 = np.where(w69 != 0, w93, 0.0)
-        w69 = w104 - w69
-        w69 = np.where(w77 != 0, w69, 0.0)
-        w77 = (w77 == 0) * 1.0
-        w71 = (w71 < w101) * 1.0
+        w104 = np.float64(-1234.5679012345672)
+        w30 = w104 * w48
+        w18 = np.float64(740.7407407407404)
+        w30 = w30 + w18
+        w30 = w30 * w48
+        w147 = np.float64(-111.11111111111107)
+        w30 = w30 + w147
+        w30 = w30 * w48
+        w30 = w30 * w48
+        w33 = np.where(w33 != 0, w30, 0.0)
+        w97 = w97 + w33
+        w97 = w97 * w77
+        w100 = np.where(w100 != 0, w97, 0.0)
+        w100 = np.where(w58 != 0, w100, 0.0)
+        w99 = w99 + w10
+        w99 = w99 - w90
+        w99 = w99 + w68
+        w90 = np.float64(30.0)
+        w10 = w90 * w13
+        w97 = np.float64(-60.0)
+        w10 = w10 + w97
+        w10 = w10 * w13
+        w10 = w10 + w90
+        w10 = w10 * w13
+        w10 = w10 * w13
+        w10 = w10 * w77
+        w10 = np.where(w58 != 0, w10, 0.0)
+        w10 = w10 / w157
+        w99 = w99 * w10
+        w99 = w100 - w99
+        w13 = w80 * w16
+        w110 = w1 - w110
+        w13 = w13 * w110
+        w13 = np.where(w23 != 0, w13, 0.0)
+        w13 = np.where(w98 != 0, w13, 0.0)
+        w13 = np.where(w89 != 0, w13, 0.0)
+        w99 = w99 + w13
+        w99 = w99 - w57
+        w84 = np.where(w84 != 0, w99, 0.0)
+        w116 = w116 + w84
+        w116 = np.where(w17 != 0, w116, 0.0)
+        w17 = (w17 == 0) * 1.0
+        w26 = (w0 < w26) * 1.0
+        w91 = w95 * w91
+        w94 = np.where(w94 != 0, w91, 0.0)
+        w94 = w100 - w94
+        w94 = w94 - w57
+        w94 = w94 + w96
+        w94 = np.where(w26 != 0, w94, 0.0)
+        w26 = (w26 == 0) * 1.0
+        w71 = (w71 < w29) * 1.0
         w71 = np.where(w71 != 0, w1, 0.0)
         w71 = (w0 < w71) * 1.0
-        w71 = np.where(w71 != 0, w84, 0.0)
-        w71 = w104 - w71
-        w77 = np.where(w77 != 0, w71, 0.0)
-        w69 = w69 + w77
-        w58 = np.where(w58 != 0, w69, 0.0)
-        w82 = w82 + w58
-        w82 = np.where(w83 != 0, w82, 0.0)
-        w83 = (w83 == 0) * 1.0
-        w83 = np.where(w83 != 0, w104, 0.0)
-        w82 = w82 + w83
-        w81 = w81 * w82
-        w82 = w19 * w81
-        w82 = -w82
-        w82 = np.where(w60 != 0, w82, 0.0)
-        w14 = (w0 < w14) * 1.0
-        w14 = (w14 == 0) * 1.0
-        w83 = (w0 < w7) * 1.0
-        w66 = w66 * w111
-        w66 = np.where(w73 != 0, w66, 0.0)
-        w100 = np.where(w100 != 0, w66, 0.0)
-        w57 = np.where(w57 != 0, w100, 0.0)
-        w57 = w106 - w57
-        w75 = w75 * w103
-        w102 = np.where(w102 != 0, w75, 0.0)
-        w57 = w57 + w102
-        w57 = np.where(w83 != 0, w57, 0.0)
-        w83 = (w83 == 0) * 1.0
-        w83 = np.where(w83 != 0, w106, 0.0)
-        w57 = w57 + w83
-        w83 = w140 * w57
-        w83 = -w83
-        w83 = np.where(w14 != 0, w83, 0.0)
-        w82 = w82 - w83
-        w140 = w140 * w140
-        w83 = w19 * w19
-        w140 = w140 + w83
-        w82 = w82 / w140
+        w71 = np.where(w71 != 0, w50, 0.0)
+        w71 = w100 - w71
+        w71 = w71 - w57
+        w26 = np.where(w26 != 0, w71, 0.0)
+        w94 = w94 + w26
+        w17 = np.where(w17 != 0, w94, 0.0)
+        w116 = w116 + w17
+        w116 = np.where(w79 != 0, w116, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w100, 0.0)
+        w116 = w116 + w79
+        w159 = w159 * w116
+        w116 = w19 * w159
+        w116 = -w116
+        w116 = np.where(w60 != 0, w116, 0.0)
+        w78 = (w0 < w78) * 1.0
+        w78 = (w78 == 0) * 1.0
+        w79 = (w0 < w6) * 1.0
+        w102 = np.where(w58 != 0, w102, 0.0)
+        w16 = w16 * w107
+        w16 = np.where(w23 != 0, w16, 0.0)
+        w98 = np.where(w98 != 0, w16, 0.0)
+        w89 = np.where(w89 != 0, w98, 0.0)
+        w89 = np.where(w58 != 0, w89, 0.0)
+        w89 = w102 - w89
+        w20 = w20 * w10
+        w7 = np.where(w7 != 0, w20, 0.0)
+        w89 = w89 + w7
+        w89 = np.where(w79 != 0, w89, 0.0)
+        w79 = (w79 == 0) * 1.0
+        w79 = np.where(w79 != 0, w102, 0.0)
+        w89 = w89 + w79
+        w79 = w111 * w89
+        w79 = -w79
+        w79 = np.where(w78 != 0, w79, 0.0)
+        w116 = w116 - w79
+        w111 = w111 * w111
+        w79 = w19 * w19
+        w111 = w111 + w79
+        w116 = w116 / w111
         w19 = 2.0 * w19
-        w19 = w19 * w57
-        w14 = np.where(w14 != 0, w19, 0.0)
-        w145 = 2.0 * w145
-        w145 = w145 * w81
-        w145 = -w145
-        w60 = np.where(w60 != 0, w145, 0.0)
-        w14 = w14 + w60
-        w146 = 2.0 * w146
-        w14 = w14 / w146
-        w147 = w147 * w147
-        w147 = w1 - w147
-        w147 = np.sqrt(w147)
-        w14 = w14 / w147
-        w147 = w82 + w14
-        w149 = w149 * w147
-        w149 = w88 * w149
-        w151 = 2.0 * w151
-        w149 = w149 / w151
-        w85 = np.where(w85 != 0, w149, 0.0)
-        w10 = np.where(w10 != 0, w85, 0.0)
-        res1[..., 12] = w10
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w85 = (w152 < w15) * 1.0
-        w149 = np.where(w85 != 0, w1, 0.0)
-        w151 = (w90 < w152) * 1.0
-        w147 = np.where(w151 != 0, w1, 0.0)
-        w149 = w149 + w147
-        w85 = np.where(w85 != 0, w1, 0.0)
-        w151 = np.where(w151 != 0, w85, 0.0)
-        w149 = w149 - w151
-        w149 = (w0 < w149) * 1.0
-        w149 = (w149 == 0) * 1.0
-        w107 = np.sin(w107)
-        w82 = w82 - w14
-        w107 = w107 * w82
-        w107 = w88 * w107
-        w152 = 2.0 * w152
-        w107 = w107 / w152
-        w107 = -w107
-        w149 = np.where(w149 != 0, w107, 0.0)
-        w10 = np.where(w10 != 0, w149, 0.0)
-        res1[..., 13] = w10
-        res1[..., 14] = w4
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w149 = (w163 < w15) * 1.0
-        w107 = np.where(w149 != 0, w1, 0.0)
-        w152 = (w90 < w163) * 1.0
-        w82 = np.where(w152 != 0, w1, 0.0)
-        w107 = w107 + w82
-        w149 = np.where(w149 != 0, w1, 0.0)
-        w152 = np.where(w152 != 0, w149, 0.0)
-        w107 = w107 - w152
-        w107 = (w0 < w107) * 1.0
-        w107 = (w107 == 0) * 1.0
-        w162 = np.sin(w162)
-        w152 = (w0 < w62) * 1.0
-        w152 = (w152 == 0) * 1.0
-        w149 = (w0 < w7) * 1.0
-        w55 = (w0 < w55) * 1.0
-        w82 = (w0 < w122) * 1.0
-        w82 = (w82 == 0) * 1.0
-        w14 = (w31 < w48) * 1.0
-        w34 = w79 * w34
-        w34 = w34 + w148
-        w34 = w34 * w31
-        w34 = w34 + w20
-        w34 = w34 * w31
-        w34 = w34 * w31
-        w34 = np.where(w14 != 0, w34, 0.0)
-        w14 = (w14 == 0) * 1.0
-        w31 = w108 * w159
-        w31 = w31 + w132
-        w31 = w31 * w159
-        w31 = w31 + w5
-        w31 = w31 * w159
-        w31 = w31 * w159
-        w14 = np.where(w14 != 0, w31, 0.0)
-        w34 = w34 + w14
-        w123 = np.where(w123 != 0, w34, 0.0)
-        w74 = w74 + w39
-        w74 = w74 + w16
-        w39 = w44 * w124
-        w39 = w39 + w33
-        w39 = w39 * w124
-        w39 = w39 + w44
-        w39 = w39 * w124
-        w39 = w39 * w124
-        w39 = w39 / w47
-        w74 = w74 * w39
-        w74 = w123 - w74
-        w124 = w43 * w95
-        w126 = w1 - w126
-        w124 = w124 * w126
-        w124 = np.where(w118 != 0, w124, 0.0)
-        w124 = np.where(w32 != 0, w124, 0.0)
-        w124 = np.where(w54 != 0, w124, 0.0)
-        w74 = w74 + w124
-        w82 = np.where(w82 != 0, w74, 0.0)
-        w82 = np.where(w55 != 0, w82, 0.0)
-        w55 = (w55 == 0) * 1.0
-        w122 = (w0 < w122) * 1.0
-        w117 = w99 * w117
-        w36 = np.where(w36 != 0, w117, 0.0)
-        w36 = w123 - w36
-        w36 = np.where(w122 != 0, w36, 0.0)
-        w122 = (w122 == 0) * 1.0
-        w6 = (w6 < w101) * 1.0
-        w6 = np.where(w6 != 0, w1, 0.0)
-        w6 = (w0 < w6) * 1.0
-        w6 = np.where(w6 != 0, w84, 0.0)
-        w6 = w123 - w6
-        w122 = np.where(w122 != 0, w6, 0.0)
-        w36 = w36 + w122
-        w55 = np.where(w55 != 0, w36, 0.0)
-        w82 = w82 + w55
-        w82 = np.where(w149 != 0, w82, 0.0)
-        w149 = (w149 == 0) * 1.0
-        w149 = np.where(w149 != 0, w123, 0.0)
-        w82 = w82 + w149
-        w94 = w94 * w82
-        w82 = w156 * w94
-        w82 = -w82
-        w82 = np.where(w152 != 0, w82, 0.0)
-        w62 = (w0 < w62) * 1.0
-        w62 = (w62 == 0) * 1.0
-        w149 = (w0 < w7) * 1.0
-        w95 = w95 * w125
-        w95 = np.where(w118 != 0, w95, 0.0)
-        w32 = np.where(w32 != 0, w95, 0.0)
-        w54 = np.where(w54 != 0, w32, 0.0)
-        w54 = w37 - w54
-        w120 = w120 * w39
-        w38 = np.where(w38 != 0, w120, 0.0)
-        w54 = w54 + w38
-        w54 = np.where(w149 != 0, w54, 0.0)
-        w149 = (w149 == 0) * 1.0
-        w149 = np.where(w149 != 0, w37, 0.0)
-        w54 = w54 + w149
-        w149 = w157 * w54
-        w149 = -w149
-        w149 = np.where(w62 != 0, w149, 0.0)
-        w82 = w82 - w149
-        w157 = w157 * w157
-        w149 = w156 * w156
-        w157 = w157 + w149
-        w82 = w82 / w157
-        w156 = 2.0 * w156
-        w156 = w156 * w54
-        w62 = np.where(w62 != 0, w156, 0.0)
-        w155 = 2.0 * w155
-        w155 = w155 * w94
-        w155 = -w155
-        w152 = np.where(w152 != 0, w155, 0.0)
-        w62 = w62 + w152
-        w49 = 2.0 * w49
-        w62 = w62 / w49
-        w160 = w160 * w160
-        w160 = w1 - w160
-        w160 = np.sqrt(w160)
-        w62 = w62 / w160
-        w160 = w82 + w62
-        w162 = w162 * w160
-        w162 = w88 * w162
-        w163 = 2.0 * w163
-        w162 = w162 / w163
-        w107 = np.where(w107 != 0, w162, 0.0)
-        w10 = np.where(w10 != 0, w107, 0.0)
-        res1[..., 15] = w10
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w107 = (w161 < w15) * 1.0
-        w162 = np.where(w107 != 0, w1, 0.0)
-        w163 = (w90 < w161) * 1.0
-        w160 = np.where(w163 != 0, w1, 0.0)
-        w162 = w162 + w160
-        w107 = np.where(w107 != 0, w1, 0.0)
-        w163 = np.where(w163 != 0, w107, 0.0)
-        w162 = w162 - w163
-        w162 = (w0 < w162) * 1.0
-        w162 = (w162 == 0) * 1.0
-        w158 = np.sin(w158)
-        w82 = w82 - w62
-        w158 = w158 * w82
-        w158 = w88 * w158
+        w19 = w19 * w89
+        w78 = np.where(w78 != 0, w19, 0.0)
+        w160 = 2.0 * w160
+        w160 = w160 * w159
+        w160 = -w160
+        w60 = np.where(w60 != 0, w160, 0.0)
+        w78 = w78 + w60
         w161 = 2.0 * w161
-        w158 = w158 / w161
-        w158 = -w158
-        w162 = np.where(w162 != 0, w158, 0.0)
-        w10 = np.where(w10 != 0, w162, 0.0)
-        res1[..., 16] = w10
-        res1[..., 17] = w4
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w162 = (w176 < w15) * 1.0
-        w158 = np.where(w162 != 0, w1, 0.0)
-        w161 = (w90 < w176) * 1.0
-        w82 = np.where(w161 != 0, w1, 0.0)
-        w158 = w158 + w82
-        w162 = np.where(w162 != 0, w1, 0.0)
-        w161 = np.where(w161 != 0, w162, 0.0)
-        w158 = w158 - w161
-        w158 = (w0 < w158) * 1.0
-        w158 = (w158 == 0) * 1.0
-        w175 = np.sin(w175)
-        w161 = (w0 < w164) * 1.0
-        w161 = (w161 == 0) * 1.0
-        w162 = (w0 < w7) * 1.0
-        w52 = (w0 < w52) * 1.0
-        w82 = (w0 < w133) * 1.0
-        w82 = (w82 == 0) * 1.0
-        w62 = (w28 < w48) * 1.0
-        w25 = w79 * w25
-        w25 = w25 + w148
-        w25 = w25 * w28
-        w25 = w25 + w20
-        w25 = w25 * w28
-        w25 = w25 * w28
-        w25 = np.where(w62 != 0, w25, 0.0)
-        w62 = (w62 == 0) * 1.0
-        w28 = w108 * w169
-        w28 = w28 + w132
-        w28 = w28 * w169
-        w28 = w28 + w5
-        w28 = w28 * w169
-        w28 = w28 * w169
-        w62 = np.where(w62 != 0, w28, 0.0)
-        w25 = w25 + w62
-        w127 = np.where(w127 != 0, w25, 0.0)
-        w119 = w119 + w30
-        w119 = w119 + w16
-        w30 = w44 * w135
-        w30 = w30 + w33
-        w30 = w30 * w135
-        w30 = w30 + w44
-        w30 = w30 * w135
-        w30 = w30 * w135
-        w30 = w30 / w47
-        w119 = w119 * w30
-        w119 = w127 - w119
-        w135 = w43 * w35
-        w136 = w1 - w136
-        w135 = w135 * w136
-        w135 = np.where(w129 != 0, w135, 0.0)
-        w135 = np.where(w50 != 0, w135, 0.0)
-        w135 = np.where(w51 != 0, w135, 0.0)
-        w119 = w119 + w135
-        w82 = np.where(w82 != 0, w119, 0.0)
-        w82 = np.where(w52 != 0, w82, 0.0)
-        w52 = (w52 == 0) * 1.0
-        w133 = (w0 < w133) * 1.0
-        w128 = w99 * w128
-        w23 = np.where(w23 != 0, w128, 0.0)
-        w23 = w127 - w23
-        w23 = np.where(w133 != 0, w23, 0.0)
-        w133 = (w133 == 0) * 1.0
-        w76 = (w76 < w101) * 1.0
-        w76 = np.where(w76 != 0, w1, 0.0)
-        w76 = (w0 < w76) * 1.0
-        w76 = np.where(w76 != 0, w84, 0.0)
-        w76 = w127 - w76
-        w133 = np.where(w133 != 0, w76, 0.0)
-        w23 = w23 + w133
-        w52 = np.where(w52 != 0, w23, 0.0)
-        w82 = w82 + w52
-        w82 = np.where(w162 != 0, w82, 0.0)
-        w162 = (w162 == 0) * 1.0
-        w162 = np.where(w162 != 0, w127, 0.0)
-        w82 = w82 + w162
-        w170 = w170 * w82
-        w82 = w165 * w170
-        w82 = -w82
-        w82 = np.where(w161 != 0, w82, 0.0)
+        w78 = w78 / w161
+        w162 = w162 * w162
+        w162 = w1 - w162
+        w162 = np.sqrt(w162)
+        w78 = w78 / w162
+        w162 = w116 + w78
+        w164 = w164 * w162
+        w164 = w74 * w164
+        w166 = 2.0 * w166
+        w164 = w164 / w166
+        w87 = np.where(w87 != 0, w164, 0.0)
+        w32 = np.where(w32 != 0, w87, 0.0)
+        res1[..., 12] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w87 = (w167 < w38) * 1.0
+        w164 = np.where(w87 != 0, w1, 0.0)
+        w166 = (w76 < w167) * 1.0
+        w162 = np.where(w166 != 0, w1, 0.0)
+        w164 = w164 + w162
+        w87 = np.where(w87 != 0, w1, 0.0)
+        w166 = np.where(w166 != 0, w87, 0.0)
+        w164 = w164 - w166
         w164 = (w0 < w164) * 1.0
         w164 = (w164 == 0) * 1.0
-        w162 = (w0 < w7) * 1.0
-        w35 = w35 * w22
-        w35 = np.where(w129 != 0, w35, 0.0)
-        w50 = np.where(w50 != 0, w35, 0.0)
-        w51 = np.where(w51 != 0, w50, 0.0)
-        w51 = w134 - w51
-        w131 = w131 * w30
-        w29 = np.where(w29 != 0, w131, 0.0)
-        w51 = w51 + w29
-        w51 = np.where(w162 != 0, w51, 0.0)
-        w162 = (w162 == 0) * 1.0
-        w162 = np.where(w162 != 0, w134, 0.0)
-        w51 = w51 + w162
-        w162 = w166 * w51
-        w162 = -w162
-        w162 = np.where(w164 != 0, w162, 0.0)
-        w82 = w82 - w162
-        w166 = w166 * w166
-        w162 = w165 * w165
-        w166 = w166 + w162
-        w82 = w82 / w166
-        w165 = 2.0 * w165
-        w165 = w165 * w51
-        w164 = np.where(w164 != 0, w165, 0.0)
-        w171 = 2.0 * w171
-        w171 = w171 * w170
-        w171 = -w171
-        w161 = np.where(w161 != 0, w171, 0.0)
-        w164 = w164 + w161
-        w172 = 2.0 * w172
-        w164 = w164 / w172
-        w173 = w173 * w173
-        w173 = w1 - w173
-        w173 = np.sqrt(w173)
-        w164 = w164 / w173
-        w173 = w82 + w164
-        w175 = w175 * w173
-        w175 = w88 * w175
-        w176 = 2.0 * w176
-        w175 = w175 / w176
-        w158 = np.where(w158 != 0, w175, 0.0)
-        w10 = np.where(w10 != 0, w158, 0.0)
-        res1[..., 18] = w10
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w158 = (w174 < w15) * 1.0
-        w175 = np.where(w158 != 0, w1, 0.0)
-        w176 = (w90 < w174) * 1.0
-        w173 = np.where(w176 != 0, w1, 0.0)
-        w175 = w175 + w173
-        w158 = np.where(w158 != 0, w1, 0.0)
-        w176 = np.where(w176 != 0, w158, 0.0)
-        w175 = w175 - w176
-        w175 = (w0 < w175) * 1.0
-        w175 = (w175 == 0) * 1.0
-        w168 = np.sin(w168)
-        w82 = w82 - w164
-        w168 = w168 * w82
-        w168 = w88 * w168
-        w174 = 2.0 * w174
-        w168 = w168 / w174
-        w168 = -w168
-        w175 = np.where(w175 != 0, w168, 0.0)
-        w10 = np.where(w10 != 0, w175, 0.0)
-        res1[..., 19] = w10
-        res1[..., 20] = w4
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w175 = (w150 < w15) * 1.0
-        w168 = np.where(w175 != 0, w1, 0.0)
-        w174 = (w90 < w150) * 1.0
-        w82 = np.where(w174 != 0, w1, 0.0)
-        w168 = w168 + w82
-        w175 = np.where(w175 != 0, w1, 0.0)
-        w174 = np.where(w174 != 0, w175, 0.0)
-        w168 = w168 - w174
-        w168 = (w0 < w168) * 1.0
-        w168 = (w168 == 0) * 1.0
-        w12 = np.sin(w12)
-        w174 = (w0 < w178) * 1.0
-        w174 = (w174 == 0) * 1.0
-        w175 = (w0 < w7) * 1.0
-        w45 = (w0 < w45) * 1.0
-        w82 = (w0 < w143) * 1.0
-        w82 = (w82 == 0) * 1.0
-        w48 = (w8 < w48) * 1.0
-        w79 = w79 * w72
-        w79 = w79 + w148
-        w79 = w79 * w8
-        w79 = w79 + w20
-        w79 = w79 * w8
-        w79 = w79 * w8
-        w79 = np.where(w48 != 0, w79, 0.0)
-        w48 = (w48 == 0) * 1.0
-        w108 = w108 * w92
-        w108 = w108 + w132
-        w108 = w108 * w92
-        w108 = w108 + w5
-        w108 = w108 * w92
-        w108 = w108 * w92
-        w48 = np.where(w48 != 0, w108, 0.0)
-        w79 = w79 + w48
-        w46 = np.where(w46 != 0, w79, 0.0)
-        w130 = w130 + w68
-        w130 = w130 + w16
-        w16 = w44 * w144
-        w16 = w16 + w33
-        w16 = w16 * w144
-        w16 = w16 + w44
-        w16 = w16 * w144
-        w16 = w16 * w144
-        w16 = w16 / w47
-        w130 = w130 * w16
-        w130 = w46 - w130
-        w43 = w43 * w26
-        w113 = w1 - w113
-        w43 = w43 * w113
-        w43 = np.where(w139 != 0, w43, 0.0)
-        w43 = np.where(w42 != 0, w43, 0.0)
-        w43 = np.where(w78 != 0, w43, 0.0)
-        w130 = w130 + w43
-        w82 = np.where(w82 != 0, w130, 0.0)
-        w82 = np.where(w45 != 0, w82, 0.0)
-        w45 = (w45 == 0) * 1.0
-        w143 = (w0 < w143) * 1.0
-        w99 = w99 * w138
-        w97 = np.where(w97 != 0, w99, 0.0)
-        w97 = w46 - w97
-        w97 = np.where(w143 != 0, w97, 0.0)
-        w143 = (w143 == 0) * 1.0
-        w121 = (w121 < w101) * 1.0
-        w121 = np.where(w121 != 0, w1, 0.0)
-        w121 = (w0 < w121) * 1.0
-        w121 = np.where(w121 != 0, w84, 0.0)
-        w121 = w46 - w121
-        w143 = np.where(w143 != 0, w121, 0.0)
-        w97 = w97 + w143
-        w45 = np.where(w45 != 0, w97, 0.0)
-        w82 = w82 + w45
-        w82 = np.where(w175 != 0, w82, 0.0)
-        w175 = (w175 == 0) * 1.0
-        w175 = np.where(w175 != 0, w46, 0.0)
-        w82 = w82 + w175
-        w27 = w27 * w82
-        w82 = w24 * w27
-        w82 = -w82
-        w82 = np.where(w174 != 0, w82, 0.0)
-        w178 = (w0 < w178) * 1.0
-        w178 = (w178 == 0) * 1.0
-        w7 = (w0 < w7) * 1.0
-        w26 = w26 * w109
-        w26 = np.where(w139 != 0, w26, 0.0)
-        w42 = np.where(w42 != 0, w26, 0.0)
-        w78 = np.where(w78 != 0, w42, 0.0)
-        w78 = w105 - w78
-        w141 = w141 * w16
-        w89 = np.where(w89 != 0, w141, 0.0)
-        w78 = w78 + w89
-        w78 = np.where(w7 != 0, w78, 0.0)
-        w7 = (w7 == 0) * 1.0
-        w7 = np.where(w7 != 0, w105, 0.0)
-        w78 = w78 + w7
-        w7 = w179 * w78
-        w7 = -w7
-        w7 = np.where(w178 != 0, w7, 0.0)
-        w82 = w82 - w7
-        w179 = w179 * w179
-        w7 = w24 * w24
-        w179 = w179 + w7
-        w82 = w82 / w179
-        w24 = 2.0 * w24
-        w24 = w24 * w78
-        w178 = np.where(w178 != 0, w24, 0.0)
+        w149 = np.sin(w149)
+        w116 = w116 - w78
+        w149 = w149 * w116
+        w149 = w74 * w149
         w167 = 2.0 * w167
-        w167 = w167 * w27
-        w167 = -w167
-        w174 = np.where(w174 != 0, w167, 0.0)
-        w178 = w178 + w174
-        w110 = 2.0 * w110
-        w178 = w178 / w110
-        w96 = w96 * w96
-        w96 = w1 - w96
-        w96 = np.sqrt(w96)
-        w178 = w178 / w96
-        w96 = w82 + w178
-        w12 = w12 * w96
-        w12 = w88 * w12
-        w150 = 2.0 * w150
-        w12 = w12 / w150
-        w168 = np.where(w168 != 0, w12, 0.0)
-        w10 = np.where(w10 != 0, w168, 0.0)
-        res1[..., 21] = w10
-        w10 = (w0 < w67) * 1.0
-        w10 = (w10 == 0) * 1.0
-        w15 = (w40 < w15) * 1.0
-        w168 = np.where(w15 != 0, w1, 0.0)
-        w90 = (w90 < w40) * 1.0
-        w12 = np.where(w90 != 0, w1, 0.0)
-        w168 = w168 + w12
-        w15 = np.where(w15 != 0, w1, 0.0)
-        w90 = np.where(w90 != 0, w15, 0.0)
-        w168 = w168 - w90
-        w0 = (w0 < w168) * 1.0
+        w149 = w149 / w167
+        w149 = -w149
+        w164 = np.where(w164 != 0, w149, 0.0)
+        w32 = np.where(w32 != 0, w164, 0.0)
+        res1[..., 13] = w32
+        res1[..., 14] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w164 = (w178 < w38) * 1.0
+        w149 = np.where(w164 != 0, w1, 0.0)
+        w167 = (w76 < w178) * 1.0
+        w116 = np.where(w167 != 0, w1, 0.0)
+        w149 = w149 + w116
+        w164 = np.where(w164 != 0, w1, 0.0)
+        w167 = np.where(w167 != 0, w164, 0.0)
+        w149 = w149 - w167
+        w149 = (w0 < w149) * 1.0
+        w149 = (w149 == 0) * 1.0
+        w177 = np.sin(w177)
+        w167 = (w0 < w62) * 1.0
+        w167 = (w167 == 0) * 1.0
+        w164 = (w0 < w6) * 1.0
+        w119 = (w0 < w119) * 1.0
+        w116 = (w0 < w117) * 1.0
+        w78 = w57 + w96
+        w78 = -w78
+        w78 = np.where(w116 != 0, w78, 0.0)
+        w116 = (w116 == 0) * 1.0
+        w166 = (w126 < w49) * 1.0
+        w34 = w75 * w34
+        w34 = w34 + w9
+        w34 = w34 * w126
+        w34 = w34 + w163
+        w34 = w34 * w126
+        w34 = w34 * w126
+        w34 = np.where(w166 != 0, w34, 0.0)
+        w166 = (w166 == 0) * 1.0
+        w126 = w104 * w174
+        w126 = w126 + w18
+        w126 = w126 * w174
+        w126 = w126 + w147
+        w126 = w126 * w174
+        w126 = w126 * w174
+        w166 = np.where(w166 != 0, w126, 0.0)
+        w34 = w34 + w166
+        w34 = w34 * w77
+        w124 = np.where(w124 != 0, w34, 0.0)
+        w124 = np.where(w58 != 0, w124, 0.0)
+        w37 = w37 + w118
+        w37 = w37 - w120
+        w37 = w37 + w68
+        w120 = w90 * w121
+        w120 = w120 + w97
+        w120 = w120 * w121
+        w120 = w120 + w90
+        w120 = w120 * w121
+        w120 = w120 * w121
+        w120 = w120 * w77
+        w120 = np.where(w58 != 0, w120, 0.0)
+        w120 = w120 / w157
+        w37 = w37 * w120
+        w37 = w124 - w37
+        w121 = w80 * w21
+        w128 = w1 - w128
+        w121 = w121 * w128
+        w121 = np.where(w113 != 0, w121, 0.0)
+        w121 = np.where(w11 != 0, w121, 0.0)
+        w121 = np.where(w54 != 0, w121, 0.0)
+        w37 = w37 + w121
+        w37 = w37 - w57
+        w116 = np.where(w116 != 0, w37, 0.0)
+        w78 = w78 + w116
+        w78 = np.where(w119 != 0, w78, 0.0)
+        w119 = (w119 == 0) * 1.0
+        w117 = (w0 < w117) * 1.0
+        w122 = w95 * w122
+        w123 = np.where(w123 != 0, w122, 0.0)
+        w123 = w124 - w123
+        w123 = w123 - w57
+        w123 = w123 - w96
+        w123 = np.where(w117 != 0, w123, 0.0)
+        w117 = (w117 == 0) * 1.0
+        w92 = (w92 < w29) * 1.0
+        w92 = np.where(w92 != 0, w1, 0.0)
+        w92 = (w0 < w92) * 1.0
+        w92 = np.where(w92 != 0, w50, 0.0)
+        w92 = w124 - w92
+        w92 = w92 - w57
+        w117 = np.where(w117 != 0, w92, 0.0)
+        w123 = w123 + w117
+        w119 = np.where(w119 != 0, w123, 0.0)
+        w78 = w78 + w119
+        w78 = np.where(w164 != 0, w78, 0.0)
+        w164 = (w164 == 0) * 1.0
+        w164 = np.where(w164 != 0, w124, 0.0)
+        w78 = w78 + w164
+        w8 = w8 * w78
+        w78 = w171 * w8
+        w78 = -w78
+        w78 = np.where(w167 != 0, w78, 0.0)
+        w62 = (w0 < w62) * 1.0
+        w62 = (w62 == 0) * 1.0
+        w164 = (w0 < w6) * 1.0
+        w125 = np.where(w58 != 0, w125, 0.0)
+        w21 = w21 * w127
+        w21 = np.where(w113 != 0, w21, 0.0)
+        w11 = np.where(w11 != 0, w21, 0.0)
+        w54 = np.where(w54 != 0, w11, 0.0)
+        w54 = np.where(w58 != 0, w54, 0.0)
+        w54 = w125 - w54
+        w115 = w115 * w120
+        w31 = np.where(w31 != 0, w115, 0.0)
+        w54 = w54 + w31
+        w54 = np.where(w164 != 0, w54, 0.0)
+        w164 = (w164 == 0) * 1.0
+        w164 = np.where(w164 != 0, w125, 0.0)
+        w54 = w54 + w164
+        w164 = w172 * w54
+        w164 = -w164
+        w164 = np.where(w62 != 0, w164, 0.0)
+        w78 = w78 - w164
+        w172 = w172 * w172
+        w164 = w171 * w171
+        w172 = w172 + w164
+        w78 = w78 / w172
+        w171 = 2.0 * w171
+        w171 = w171 * w54
+        w62 = np.where(w62 != 0, w171, 0.0)
+        w170 = 2.0 * w170
+        w170 = w170 * w8
+        w170 = -w170
+        w167 = np.where(w167 != 0, w170, 0.0)
+        w62 = w62 + w167
+        w158 = 2.0 * w158
+        w62 = w62 / w158
+        w175 = w175 * w175
+        w175 = w1 - w175
+        w175 = np.sqrt(w175)
+        w62 = w62 / w175
+        w175 = w78 + w62
+        w177 = w177 * w175
+        w177 = w74 * w177
+        w178 = 2.0 * w178
+        w177 = w177 / w178
+        w149 = np.where(w149 != 0, w177, 0.0)
+        w32 = np.where(w32 != 0, w149, 0.0)
+        res1[..., 15] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w149 = (w176 < w38) * 1.0
+        w177 = np.where(w149 != 0, w1, 0.0)
+        w178 = (w76 < w176) * 1.0
+        w175 = np.where(w178 != 0, w1, 0.0)
+        w177 = w177 + w175
+        w149 = np.where(w149 != 0, w1, 0.0)
+        w178 = np.where(w178 != 0, w149, 0.0)
+        w177 = w177 - w178
+        w177 = (w0 < w177) * 1.0
+        w177 = (w177 == 0) * 1.0
+        w173 = np.sin(w173)
+        w78 = w78 - w62
+        w173 = w173 * w78
+        w173 = w74 * w173
+        w176 = 2.0 * w176
+        w173 = w173 / w176
+        w173 = -w173
+        w177 = np.where(w177 != 0, w173, 0.0)
+        w32 = np.where(w32 != 0, w177, 0.0)
+        res1[..., 16] = w32
+        res1[..., 17] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w177 = (w191 < w38) * 1.0
+        w173 = np.where(w177 != 0, w1, 0.0)
+        w176 = (w76 < w191) * 1.0
+        w78 = np.where(w176 != 0, w1, 0.0)
+        w173 = w173 + w78
+        w177 = np.where(w177 != 0, w1, 0.0)
+        w176 = np.where(w176 != 0, w177, 0.0)
+        w173 = w173 - w176
+        w173 = (w0 < w173) * 1.0
+        w173 = (w173 == 0) * 1.0
+        w190 = np.sin(w190)
+        w176 = (w0 < w179) * 1.0
+        w176 = (w176 == 0) * 1.0
+        w177 = (w0 < w6) * 1.0
+        w136 = (w0 < w136) * 1.0
+        w78 = (w0 < w134) * 1.0
+        w62 = w57 + w96
+        w62 = -w62
+        w62 = np.where(w78 != 0, w62, 0.0)
+        w78 = (w78 == 0) * 1.0
+        w178 = (w144 < w49) * 1.0
+        w142 = w75 * w142
+        w142 = w142 + w9
+        w142 = w142 * w144
+        w142 = w142 + w163
+        w142 = w142 * w144
+        w142 = w142 * w144
+        w142 = np.where(w178 != 0, w142, 0.0)
+        w178 = (w178 == 0) * 1.0
+        w144 = w104 * w184
+        w144 = w144 + w18
+        w144 = w144 * w184
+        w144 = w144 + w147
+        w144 = w144 * w184
+        w144 = w144 * w184
+        w178 = np.where(w178 != 0, w144, 0.0)
+        w142 = w142 + w178
+        w142 = w142 * w77
+        w93 = np.where(w93 != 0, w142, 0.0)
+        w93 = np.where(w58 != 0, w93, 0.0)
+        w25 = w25 + w140
+        w25 = w25 - w139
+        w25 = w25 + w68
+        w139 = w90 * w138
+        w139 = w139 + w97
+        w139 = w139 * w138
+        w139 = w139 + w90
+        w139 = w139 * w138
+        w139 = w139 * w138
+        w139 = w139 * w77
+        w139 = np.where(w58 != 0, w139, 0.0)
+        w139 = w139 / w157
+        w25 = w25 * w139
+        w25 = w93 - w25
+        w138 = w80 * w85
+        w146 = w1 - w146
+        w138 = w138 * w146
+        w138 = np.where(w130 != 0, w138, 0.0)
+        w138 = np.where(w22 != 0, w138, 0.0)
+        w138 = np.where(w51 != 0, w138, 0.0)
+        w25 = w25 + w138
+        w25 = w25 - w57
+        w78 = np.where(w78 != 0, w25, 0.0)
+        w62 = w62 + w78
+        w62 = np.where(w136 != 0, w62, 0.0)
+        w136 = (w136 == 0) * 1.0
+        w134 = (w0 < w134) * 1.0
+        w55 = w95 * w55
+        w28 = np.where(w28 != 0, w55, 0.0)
+        w28 = w93 - w28
+        w28 = w28 - w57
+        w28 = w28 - w96
+        w28 = np.where(w134 != 0, w28, 0.0)
+        w134 = (w134 == 0) * 1.0
+        w41 = (w41 < w29) * 1.0
+        w41 = np.where(w41 != 0, w1, 0.0)
+        w41 = (w0 < w41) * 1.0
+        w41 = np.where(w41 != 0, w50, 0.0)
+        w41 = w93 - w41
+        w41 = w41 - w57
+        w134 = np.where(w134 != 0, w41, 0.0)
+        w28 = w28 + w134
+        w136 = np.where(w136 != 0, w28, 0.0)
+        w62 = w62 + w136
+        w62 = np.where(w177 != 0, w62, 0.0)
+        w177 = (w177 == 0) * 1.0
+        w177 = np.where(w177 != 0, w93, 0.0)
+        w62 = w62 + w177
+        w185 = w185 * w62
+        w62 = w180 * w185
+        w62 = -w62
+        w62 = np.where(w176 != 0, w62, 0.0)
+        w179 = (w0 < w179) * 1.0
+        w179 = (w179 == 0) * 1.0
+        w177 = (w0 < w6) * 1.0
+        w143 = np.where(w58 != 0, w143, 0.0)
+        w85 = w85 * w145
+        w85 = np.where(w130 != 0, w85, 0.0)
+        w22 = np.where(w22 != 0, w85, 0.0)
+        w51 = np.where(w51 != 0, w22, 0.0)
+        w51 = np.where(w58 != 0, w51, 0.0)
+        w51 = w143 - w51
+        w132 = w132 * w139
+        w141 = np.where(w141 != 0, w132, 0.0)
+        w51 = w51 + w141
+        w51 = np.where(w177 != 0, w51, 0.0)
+        w177 = (w177 == 0) * 1.0
+        w177 = np.where(w177 != 0, w143, 0.0)
+        w51 = w51 + w177
+        w177 = w181 * w51
+        w177 = -w177
+        w177 = np.where(w179 != 0, w177, 0.0)
+        w62 = w62 - w177
+        w181 = w181 * w181
+        w177 = w180 * w180
+        w181 = w181 + w177
+        w62 = w62 / w181
+        w180 = 2.0 * w180
+        w180 = w180 * w51
+        w179 = np.where(w179 != 0, w180, 0.0)
+        w186 = 2.0 * w186
+        w186 = w186 * w185
+        w186 = -w186
+        w176 = np.where(w176 != 0, w186, 0.0)
+        w179 = w179 + w176
+        w187 = 2.0 * w187
+        w179 = w179 / w187
+        w188 = w188 * w188
+        w188 = w1 - w188
+        w188 = np.sqrt(w188)
+        w179 = w179 / w188
+        w188 = w62 + w179
+        w190 = w190 * w188
+        w190 = w74 * w190
+        w191 = 2.0 * w191
+        w190 = w190 / w191
+        w173 = np.where(w173 != 0, w190, 0.0)
+        w32 = np.where(w32 != 0, w173, 0.0)
+        res1[..., 18] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w173 = (w189 < w38) * 1.0
+        w190 = np.where(w173 != 0, w1, 0.0)
+        w191 = (w76 < w189) * 1.0
+        w188 = np.where(w191 != 0, w1, 0.0)
+        w190 = w190 + w188
+        w173 = np.where(w173 != 0, w1, 0.0)
+        w191 = np.where(w191 != 0, w173, 0.0)
+        w190 = w190 - w191
+        w190 = (w0 < w190) * 1.0
+        w190 = (w190 == 0) * 1.0
+        w183 = np.sin(w183)
+        w62 = w62 - w179
+        w183 = w183 * w62
+        w183 = w74 * w183
+        w189 = 2.0 * w189
+        w183 = w183 / w189
+        w183 = -w183
+        w190 = np.where(w190 != 0, w183, 0.0)
+        w32 = np.where(w32 != 0, w190, 0.0)
+        res1[..., 19] = w32
+        res1[..., 20] = w4
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w190 = (w165 < w38) * 1.0
+        w183 = np.where(w190 != 0, w1, 0.0)
+        w189 = (w76 < w165) * 1.0
+        w62 = np.where(w189 != 0, w1, 0.0)
+        w183 = w183 + w62
+        w190 = np.where(w190 != 0, w1, 0.0)
+        w189 = np.where(w189 != 0, w190, 0.0)
+        w183 = w183 - w189
+        w183 = (w0 < w183) * 1.0
+        w183 = (w183 == 0) * 1.0
+        w39 = np.sin(w39)
+        w189 = (w0 < w193) * 1.0
+        w189 = (w189 == 0) * 1.0
+        w190 = (w0 < w6) * 1.0
+        w153 = (w0 < w153) * 1.0
+        w62 = (w0 < w152) * 1.0
+        w179 = w96 - w57
+        w179 = np.where(w62 != 0, w179, 0.0)
+        w62 = (w62 == 0) * 1.0
+        w49 = (w56 < w49) * 1.0
+        w75 = w75 * w154
+        w75 = w75 + w9
+        w75 = w75 * w56
+        w75 = w75 + w163
+        w75 = w75 * w56
+        w75 = w75 * w56
+        w75 = np.where(w49 != 0, w75, 0.0)
+        w49 = (w49 == 0) * 1.0
+        w104 = w104 * w83
+        w104 = w104 + w18
+        w104 = w104 * w83
+        w104 = w104 + w147
+        w104 = w104 * w83
+        w104 = w104 * w83
+        w49 = np.where(w49 != 0, w104, 0.0)
+        w75 = w75 + w49
+        w75 = w75 * w77
+        w45 = np.where(w45 != 0, w75, 0.0)
+        w45 = np.where(w58 != 0, w45, 0.0)
+        w40 = w40 + w52
+        w40 = w40 - w88
+        w40 = w40 + w68
+        w68 = w90 * w155
+        w68 = w68 + w97
+        w68 = w68 * w155
+        w68 = w68 + w90
+        w68 = w68 * w155
+        w68 = w68 * w155
+        w68 = w68 * w77
+        w68 = np.where(w58 != 0, w68, 0.0)
+        w68 = w68 / w157
+        w40 = w40 * w68
+        w40 = w45 - w40
+        w80 = w80 * w114
+        w109 = w1 - w109
+        w80 = w80 * w109
+        w80 = np.where(w148 != 0, w80, 0.0)
+        w80 = np.where(w12 != 0, w80, 0.0)
+        w80 = np.where(w46 != 0, w80, 0.0)
+        w40 = w40 + w80
+        w40 = w40 - w57
+        w62 = np.where(w62 != 0, w40, 0.0)
+        w179 = w179 + w62
+        w179 = np.where(w153 != 0, w179, 0.0)
+        w153 = (w153 == 0) * 1.0
+        w152 = (w0 < w152) * 1.0
+        w95 = w95 * w70
+        w44 = np.where(w44 != 0, w95, 0.0)
+        w44 = w45 - w44
+        w44 = w44 - w57
+        w44 = w44 + w96
+        w44 = np.where(w152 != 0, w44, 0.0)
+        w152 = (w152 == 0) * 1.0
+        w135 = (w135 < w29) * 1.0
+        w135 = np.where(w135 != 0, w1, 0.0)
+        w135 = (w0 < w135) * 1.0
+        w135 = np.where(w135 != 0, w50, 0.0)
+        w135 = w45 - w135
+        w135 = w135 - w57
+        w152 = np.where(w152 != 0, w135, 0.0)
+        w44 = w44 + w152
+        w153 = np.where(w153 != 0, w44, 0.0)
+        w179 = w179 + w153
+        w179 = np.where(w190 != 0, w179, 0.0)
+        w190 = (w190 == 0) * 1.0
+        w190 = np.where(w190 != 0, w45, 0.0)
+        w179 = w179 + w190
+        w27 = w27 * w179
+        w179 = w14 * w27
+        w179 = -w179
+        w179 = np.where(w189 != 0, w179, 0.0)
+        w193 = (w0 < w193) * 1.0
+        w193 = (w193 == 0) * 1.0
+        w6 = (w0 < w6) * 1.0
+        w101 = np.where(w58 != 0, w101, 0.0)
+        w114 = w114 * w105
+        w114 = np.where(w148 != 0, w114, 0.0)
+        w12 = np.where(w12 != 0, w114, 0.0)
+        w46 = np.where(w46 != 0, w12, 0.0)
+        w58 = np.where(w58 != 0, w46, 0.0)
+        w58 = w101 - w58
+        w150 = w150 * w68
+        w42 = np.where(w42 != 0, w150, 0.0)
+        w58 = w58 + w42
+        w58 = np.where(w6 != 0, w58, 0.0)
+        w6 = (w6 == 0) * 1.0
+        w6 = np.where(w6 != 0, w101, 0.0)
+        w58 = w58 + w6
+        w6 = w194 * w58
+        w6 = -w6
+        w6 = np.where(w193 != 0, w6, 0.0)
+        w179 = w179 - w6
+        w194 = w194 * w194
+        w6 = w14 * w14
+        w194 = w194 + w6
+        w179 = w179 / w194
+        w14 = 2.0 * w14
+        w14 = w14 * w58
+        w193 = np.where(w193 != 0, w14, 0.0)
+        w182 = 2.0 * w182
+        w182 = w182 * w27
+        w182 = -w182
+        w189 = np.where(w189 != 0, w182, 0.0)
+        w193 = w193 + w189
+        w106 = 2.0 * w106
+        w193 = w193 / w106
+        w66 = w66 * w66
+        w66 = w1 - w66
+        w66 = np.sqrt(w66)
+        w193 = w193 / w66
+        w66 = w179 + w193
+        w39 = w39 * w66
+        w39 = w74 * w39
+        w165 = 2.0 * w165
+        w39 = w39 / w165
+        w183 = np.where(w183 != 0, w39, 0.0)
+        w32 = np.where(w32 != 0, w183, 0.0)
+        res1[..., 21] = w32
+        w32 = (w0 < w67) * 1.0
+        w32 = (w32 == 0) * 1.0
+        w38 = (w73 < w38) * 1.0
+        w183 = np.where(w38 != 0, w1, 0.0)
+        w76 = (w76 < w73) * 1.0
+        w39 = np.where(w76 != 0, w1, 0.0)
+        w183 = w183 + w39
+        w38 = np.where(w38 != 0, w1, 0.0)
+        w76 = np.where(w76 != 0, w38, 0.0)
+        w183 = w183 - w76
+        w0 = (w0 < w183) * 1.0
         w0 = (w0 == 0) * 1.0
-        w153 = np.sin(w153)
-        w82 = w82 - w178
-        w153 = w153 * w82
-        w88 = w88 * w153
-        w40 = 2.0 * w40
-        w88 = w88 / w40
-        w88 = -w88
-        w0 = np.where(w0 != 0, w88, 0.0)
-        w10 = np.where(w10 != 0, w0, 0.0)
-        res1[..., 22] = w10
+        w168 = np.sin(w168)
+        w179 = w179 - w193
+        w168 = w168 * w179
+        w74 = w74 * w168
+        w73 = 2.0 * w73
+        w74 = w74 / w73
+        w74 = -w74
+        w0 = np.where(w0 != 0, w74, 0.0)
+        w32 = np.where(w32 != 0, w0, 0.0)
+        res1[..., 22] = w32
         res1[..., 23] = w4
-        w3 = np.where(w3 != 0, w115, 0.0)
+        w3 = np.where(w3 != 0, w53, 0.0)
         res1[..., 24] = w3
-        res1[..., 25] = w98
-        res1[..., 26] = w154
-        res1[..., 27] = w53
-        res1[..., 28] = w87
-        w87 = np.float64(0.7)
-        w73 = np.where(w73 != 0, w87, 0.0)
-        w73 = w1 - w73
-        res1[..., 29] = w73
-        w118 = np.where(w118 != 0, w87, 0.0)
-        w118 = w1 - w118
-        res1[..., 30] = w118
-        w129 = np.where(w129 != 0, w87, 0.0)
-        w129 = w1 - w129
-        res1[..., 31] = w129
-        w139 = np.where(w139 != 0, w87, 0.0)
-        w1 = w1 - w139
-        res1[..., 32] = w1
-        res1[..., 33] = w67
+        res1[..., 25] = w69
+        res1[..., 26] = w169
+        res1[..., 27] = w36
+        res1[..., 28] = w103
+        w103 = np.float64(0.7)
+        w23 = np.where(w23 != 0, w103, 0.0)
+        w23 = w1 - w23
+        res1[..., 29] = w23
+        w113 = np.where(w113 != 0, w103, 0.0)
+        w113 = w1 - w113
+        res1[..., 30] = w113
+        w130 = np.where(w130 != 0, w103, 0.0)
+        w130 = w1 - w130
+        res1[..., 31] = w130
+        w148 = np.where(w148 != 0, w103, 0.0)
+        w148 = w1 - w148
+        res1[..., 32] = w148
+        res1[..., 33] = w72
+        res1[..., 34] = w15
+        w35 = (w35 < w151) * 1.0
+        w35 = np.where(w35 != 0, w1, 0.0)
+        res1[..., 35] = w35
+        res1[..., 36] = w67
     return (res0, res1,)
 
 
-STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_unloaded', 'LF_climb', 'LF_hold', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_unloaded', 'RF_climb', 'RF_hold', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_unloaded', 'LB_climb', 'LB_hold', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_unloaded', 'RB_climb', 'RB_hold', 'RB_swing', 'level_roll', 'level_pitch')
+STATE_NAMES = ('t_prev', 'LF_touched', 'LF_ground', 'LF_liftoff_ground', 'LF_hole', 'LF_unloaded', 'LF_climb', 'LF_hold', 'LF_swing', 'RF_touched', 'RF_ground', 'RF_liftoff_ground', 'RF_hole', 'RF_unloaded', 'RF_climb', 'RF_hold', 'RF_swing', 'LB_touched', 'LB_ground', 'LB_liftoff_ground', 'LB_hole', 'LB_unloaded', 'LB_climb', 'LB_hold', 'LB_swing', 'RB_touched', 'RB_ground', 'RB_liftoff_ground', 'RB_hole', 'RB_unloaded', 'RB_climb', 'RB_hold', 'RB_swing', 'level_roll', 'level_pitch', 'gait_t', 'gait_rate', 'stall', 'body_height')
 INPUT_NAMES = ('t', 'roll', 'pitch', 'LF_force', 'RF_force', 'LB_force', 'RB_force', 'LF_cy_up', 'LF_cy_dn', 'LF_cy_sw', 'RF_cy_up', 'RF_cy_dn', 'RF_cy_sw', 'LB_cy_up', 'LB_cy_dn', 'LB_cy_sw', 'RB_cy_up', 'RB_cy_dn', 'RB_cy_sw', 'use_contact', 'use_attitude')
-OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl', 'LF_force_scale', 'RF_force_scale', 'LB_force_scale', 'RB_force_scale', 'fault')
-DESIGN_HASH = 'sha256:1d14332b63d45855'
+OUTPUT_NAMES = ('LF_cy_up_cmd', 'LF_cy_dn_cmd', 'LF_cy_sw_cmd', 'RF_cy_up_cmd', 'RF_cy_dn_cmd', 'RF_cy_sw_cmd', 'LB_cy_up_cmd', 'LB_cy_dn_cmd', 'LB_cy_sw_cmd', 'RB_cy_up_cmd', 'RB_cy_dn_cmd', 'RB_cy_sw_cmd', 'LF_cy_up_rate', 'LF_cy_dn_rate', 'LF_cy_sw_rate', 'RF_cy_up_rate', 'RF_cy_dn_rate', 'RF_cy_sw_rate', 'LB_cy_up_rate', 'LB_cy_dn_rate', 'LB_cy_sw_rate', 'RB_cy_up_rate', 'RB_cy_dn_rate', 'RB_cy_sw_rate', 'attitude_active', 'LF_dl', 'RF_dl', 'LB_dl', 'RB_dl', 'LF_force_scale', 'RF_force_scale', 'LB_force_scale', 'RB_force_scale', 'gait_time', 'stalled', 'stall_timeout', 'fault')
+DESIGN_HASH = 'sha256:e09a9d1e2bdf2a68'
 IK_CONDITIONS = ('z_p > 0: foot tip below the hip (eq 1)', "L_p' > 0: ankle beyond the hip (eq 5)", "L_p' < 4 L: leg not stretched past the acos domain (eq 7)", 'beta_up > 0 (eq 9)', 'beta_up < pi (eq 9)', 'beta_dn > 0 (eq 10)', 'beta_dn < pi (eq 10)', 'beta_sw > 0 (eq 11)', 'beta_sw < pi (eq 11)')
 
 
