@@ -450,6 +450,8 @@ _POSITION = Expect("a number in m", Number("m"))
 #: A feature's largest size [m], a design choice: 20 m spans a test course, and keeps a
 #: bump's height grid (1.5 cm cells, terrain_builder.BUMP_CELL) under 2 million cells.
 _SIZE = Expect("a positive number in m up to 20", InRange(0.0, 20.0, "(]", unit="m"))
+#: Most steps of one flight (each is a PyBullet body per cell across the width).
+MAX_STEPS = 100
 _FEATURE_KEYS: dict[str, dict[str, Check]] = {
     "hump": {"x": _POSITION, "y": _POSITION, "height": _SIZE, "length": _SIZE, "width": _SIZE,
              "shape": OneOf(SHAPES)},
@@ -459,8 +461,6 @@ _FEATURE_KEYS: dict[str, dict[str, Check]] = {
     "stairs": {"x": _POSITION, "count": IntInRange(1, MAX_STEPS, "(steps of one flight)"),
                "rise": _POSITION, "run": _SIZE},
 }
-#: Most steps of one flight (each is a PyBullet body per cell across the width).
-MAX_STEPS = 100
 #: Keys a feature may leave out.
 _OPTIONAL = {"hump": frozenset({"shape"}), "ramp": frozenset({"y", "width"})}
 #: At least two cells of the rough ground's 2.5 cm grid (terrain_builder.ROUGH_CELL).
