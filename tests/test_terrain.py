@@ -289,8 +289,11 @@ def test_file_with_ramps_and_stairs(tmp_path):
 
 
 @pytest.mark.parametrize(("change", "message"), [
-    (("count = 2", "count = 0"), r"stairs\[0\]\.count: expected an integer >= 1, got 0"),
-    (("count = 2", "count = 1.5"), r"stairs\[0\]\.count: expected an integer >= 1, got 1\.5"),
+    (("count = 2", "count = 0"),
+     r"stairs\[0\]\.count: expected an integer in \[1, 100\] \(steps of one flight\), got 0"),
+    (("count = 2", "count = 101"), r"stairs\[0\]\.count: expected an integer in \[1, 100\]"),
+    (("count = 2", "count = 1.5"),
+     r"stairs\[0\]\.count: expected an integer in \[1, 100\].*, got 1\.5"),
     (("run = 0.3", "run = -0.3"), r"stairs\[0\]\.run: expected a positive number in m"),
     (("rise = 0.06", 'rise = "up"'), r'ramp\[0\]\.rise: expected a number in m, got "up"'),
     (("length = 0.6", "length = 0"), r"ramp\[0\]\.length: expected a positive number in m"),
