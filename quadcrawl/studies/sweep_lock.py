@@ -27,6 +27,7 @@ from types import TracebackType
 from typing import Any
 
 from quadcrawl.errors import QuadcrawlError
+from quadcrawl.output import pid_alive
 
 try:
     import fcntl
@@ -52,23 +53,6 @@ def _describe(path: Path) -> str:
 def _content() -> bytes:
     return json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
                        "started": time.time()}).encode()
-
-
-def pid_alive(pid: int) -> bool:
-    """Whether a process ``pid`` runs on this host (a zombie counts as ended)."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return True
-    return state != "Z"
 
 
 def _refuse(path: Path) -> QuadcrawlError:
