@@ -459,6 +459,10 @@ def table_keys(table: Mapping[str, Any], known: Iterable[str], error: Callable[.
             raise error("missing key", source, prefix + key)
 
 
+#: Largest TOML file read [bytes]: the reference design is about 10 kB.
+MAX_TOML_BYTES = 10_000_000
+
+
 def read_toml(path: str | Path, error: Callable[..., LocatedError]) -> dict[str, Any]:
     """Parse one TOML file; a missing, unreadable, undecodable or malformed file is ``error``.
 
@@ -469,12 +473,19 @@ def read_toml(path: str | Path, error: Callable[..., LocatedError]) -> dict[str,
     """
     file = Path(path)
     source = str(file)
+    if file.exists() and not file.is_file():  # a folder, a FIFO or a device: never read
+        raise error("not a regular file (a TOML file was expected)", source)
+    if file.is_file() and file.stat().st_size > MAX_TOML_BYTES:
+        raise error(f"{file.stat().st_size} bytes: larger than a design, terrain or study "
+                    f"file can be (at most {MAX_TOML_BYTES} bytes)", source)
     try:
         data = file.read_bytes()
     except FileNotFoundError as failure:
         raise error("file not found", source) from failure
     except OSError as failure:
         raise error(f"cannot read the file ({failure.strerror})", source) from failure
+    if data.startswith(b"\xef\xbb\xbf"):  # a byte-order mark: UTF-8 all the same
+        data = data[3:]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as failure:

@@ -133,3 +133,26 @@ def test_read_toml_reports_missing_and_malformed_files(tmp_path):
         read_toml(tmp_path / "bad.toml", TerrainError)
     (tmp_path / "good.toml").write_text("a = 1\n")
     assert read_toml(tmp_path / "good.toml", StudyError) == {"a": 1}
+
+
+def test_a_fifo_or_a_folder_is_refused_without_reading_it(tmp_path):
+    import os
+
+    from quadcrawl.errors import DesignError
+    from quadcrawl.schema import read_toml
+
+    fifo = tmp_path / "design.toml"
+    os.mkfifo(fifo)  # reading it would block until a writer came
+    with pytest.raises(DesignError, match="not a regular file"):
+        read_toml(fifo, DesignError)
+    with pytest.raises(DesignError, match="not a regular file"):
+        read_toml(tmp_path, DesignError)
+
+
+def test_a_byte_order_mark_is_read_as_utf8(tmp_path):
+    from quadcrawl.errors import DesignError
+    from quadcrawl.schema import read_toml
+
+    path = tmp_path / "d.toml"
+    path.write_bytes(b"\xef\xbb\xbf[payload]\nmass = 50.0\n")
+    assert read_toml(path, DesignError) == {"payload": {"mass": 50.0}}
