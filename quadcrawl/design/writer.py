@@ -74,5 +74,5 @@ def design_toml(design: Design, command: str, notes: dict[str, str] | None = Non
     """
     head = [f"# {MARKER} ({command}) from {design.source}.",
             "# A complete design: every key is given; units as commented (SI, angles in deg).",
-            "# Load it with --design; keys this file leaves out come from the reference robot."]
+            "# Load it with --design."]
     return "\n".join([*head, "", *_lines(design, "", notes or {})]) + "\n"
