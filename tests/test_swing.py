@@ -218,16 +218,23 @@ def test_cli_text_output(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--start", "0", "--height", "0.2", "--duration", "0"], "--duration must be > 0 s"),
-    (["--start", "0", "--height", "0.2", "--duration", "-1"], "--duration must be > 0 s"),
-    (["--start", "nan", "--delta", "0.2", "--duration", "1"], "--start must be a finite"),
-    (["--start", "0", "--delta", "inf", "--duration", "1"], "--delta must be a finite"),
+    (["--start", "0", "--height", "0.2", "--duration", "0"],
+     "argument --duration: expected a duration [s] in [0.001, 3600], got '0'"),
+    (["--start", "0", "--height", "0.2", "--duration", "-1"],
+     "argument --duration: expected a duration [s] in [0.001, 3600], got '-1'"),
+    (["--start", "nan", "--delta", "0.2", "--duration", "1"],
+     "argument --start: expected a finite number, got 'nan'"),
+    (["--start", "0", "--delta", "inf", "--duration", "1"],
+     "argument --delta: expected a finite number, got 'inf'"),
 ])
 def test_cli_bad_values_exit_2_with_a_message(capsys, args, message):
-    code, out, err = _run(capsys, *args)
-    assert code == 2
+    # the flags' types refuse these while parsing (argparse exits, code 2, one line)
+    with pytest.raises(SystemExit) as caught:
+        cli.main(["bezier", *args])
+    out, err = capsys.readouterr()
+    assert caught.value.code == 2
     assert out == ""
-    assert message in err
+    assert message in err and len(err.strip().splitlines()) == 1
 
 
 def test_cli_needs_exactly_one_of_delta_and_height(capsys):
