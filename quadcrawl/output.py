@@ -95,12 +95,11 @@ def _append(folder: Path, *records: dict[str, Any]) -> None:
         os.close(descriptor)
 
 
-def is_generated(path: Path, anywhere: bool = False) -> bool:
+def is_generated(path: Path) -> bool:
     """Whether ``path`` is a file quadcrawl wrote and nobody changed since.
 
     The manifest of its folder (or of a folder up to two levels above) lists it with the
-    SHA-256 it has now. ``anywhere`` is accepted for old callers and changes nothing: no
-    substring of a file decides.
+    SHA-256 it has now; no substring of a file decides.
     """
     path = Path(path)
     if not path.is_file():
@@ -182,7 +181,7 @@ def _writable(folder: Path) -> bool:
 
 
 def check_writable(paths: Iterable[str | Path], error: type[QuadcrawlError] = QuadcrawlError,
-                   anywhere: bool = False, verb: str = "generated") -> None:
+                   verb: str = "generated") -> None:
     """Raise before any work is done if one of ``paths`` cannot be written or is the user's.
 
     A target is the user's when it exists and :func:`is_generated` does not recognise it;
@@ -192,7 +191,6 @@ def check_writable(paths: Iterable[str | Path], error: type[QuadcrawlError] = Qu
     Args:
         paths: The targets.
         error: The class of the error raised, e.g. SimulationError.
-        anywhere: Accepted for old callers; changes nothing.
         verb: How quadcrawl makes such a file, for the message (``"built"`` for a library).
 
     Raises:

@@ -25,8 +25,6 @@ def test_a_marker_is_not_enough_only_the_manifest_and_its_hash(tmp_path):
     library.write_bytes(b"\0" * 4096 + MARKER.encode())  # a user's file quoting the marker
     with pytest.raises(QuadcrawlError, match=r"libquadcrawl\.so: exists and was not generated"):
         check_writable([library])
-    with pytest.raises(QuadcrawlError):
-        check_writable([library], anywhere=True)  # no substring search anywhere, either
     record(library, "export --compile")  # the compiler's output, listed with its hash
     assert is_generated(library)
     ours = write_generated(tmp_path / "notes.md", f"<!-- {MARKER} -->\n")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadcrawl.reports.check_stages import margin_text
 from quadcrawl.validation.simulation.loop import _min_margin, _sampled_metrics
 from quadcrawl.validation.simulation.support import loaded_support, saturated, support_lost
 
@@ -41,4 +40,3 @@ def test_min_margin_is_none_without_support_and_the_sampled_metrics():
     metrics = _sampled_metrics(sample, 4, 0.02)  # the fifth sample was never written
     assert metrics == pytest.approx({"support_lost_s": 0.04, "attitude_active_fraction": 0.25,
                                      "stall_s": 0.04, "saturated_fraction": 0.0})
-    assert margin_text(None) == "no support" and margin_text(0.0421) == "42"

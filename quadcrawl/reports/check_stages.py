@@ -178,11 +178,6 @@ def crossing_duration(design: Design, terrain: Any) -> float:
     return max(travel, gait.step_length) / gait.body_speed
 
 
-def margin_text(margin: float | None) -> str:
-    """A run's smallest static margin in mm, or "no support" (``None``: no foot loaded)."""
-    return "no support" if margin is None else f"{1e3 * margin:.0f}"
-
-
 def _simulation_rows(results: dict[str, Any]) -> tuple[tuple[str, ...], ...]:
     from quadcrawl.reports.wording import margin_cell
 

@@ -20,14 +20,14 @@ CONTROLLERS = ("none", "fpfc")
 
 
 def _row(terrain: str, name: str, result: Any) -> tuple[str, ...]:
-    from quadcrawl.reports.check_stages import margin_text
+    from quadcrawl.reports.wording import margin_cell
 
     m = result.metrics
     z = result.series["body_z"]
     climb = float(z[-min(50, z.size):].mean() - z[0]) if z.size else 0.0
     return (terrain, name, f"{m['peak_pitch_deg']:.2f}", f"{m['peak_roll_deg']:.2f}",
             "**yes**" if m["fell"] else "no", f"{m['distance_m']:.2f}", f"{100 * climb:.1f}",
-            margin_text(m["min_static_margin_m"]), f"{m['support_lost_s']:.2f}",
+            margin_cell(result), f"{m['support_lost_s']:.2f}",
             f"{m['stall_s']:.1f}", f"{100 * m['attitude_active_fraction']:.0f}",
             f"{100 * m['saturated_fraction']:.1f}")
 
