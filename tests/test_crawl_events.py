@@ -7,7 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from quadcrawl.control.crawl_events import BRAKE_TIME, triangle_margin
+from quadcrawl.control.crawl_events import (
+    BRAKE_TIME,
+    DEADLINE_STEP,
+    SEARCH_STEPS,
+    touchdown_deadlines,
+    triangle_margin,
+)
 from quadcrawl.control.fpfc import (
     INPUT_NAMES,
     OUTPUT_NAMES,
@@ -45,9 +51,10 @@ def test_triangle_margin_is_signed_and_degenerate_is_outside():
     assert triangle_margin(NUMPY, (0.0, 0.0), [(0, 0), (1, 0), (2, 0)]) < -100
 
 
-def walk(controller, seconds, withheld=None, until=0.0, lengths_noise=0.0):
+def walk(controller, seconds, withheld=None, until=0.0, lengths_noise=0.0, since=0.0):
     """Tick the step (CasADi) with a perfect servo (measured lengths = last commands) and loaded
-    stance feet; ``withheld``: a leg whose foot finds no ground until ``until`` [s]."""
+    stance feet; ``withheld``: a leg whose foot finds no ground from ``since`` to ``until``
+    [s]."""
     x = controller.initial_state(0.0)
     function = fpfc_function(controller.model)  # the exported graph (faster per tick)
     commands = None
@@ -55,7 +62,7 @@ def walk(controller, seconds, withheld=None, until=0.0, lengths_noise=0.0):
     for k in range(round(seconds / DT)):
         t = (k + 1) * DT
         swing = {leg: x[SI[f"{leg}_swing"]] for leg in LEGS}
-        forces = [0.0 if swing[leg] > 0.5 or (leg == withheld and t < until) else 600.0
+        forces = [0.0 if swing[leg] > 0.5 or (leg == withheld and since <= t < until) else 600.0
                   for leg in LEGS]
         if commands is None:
             tau = 0.0
@@ -71,27 +78,69 @@ def walk(controller, seconds, withheld=None, until=0.0, lengths_noise=0.0):
     return rows
 
 
-def test_a_lift_off_waits_for_the_previous_touchdown_and_the_body_slows_smoothly(controller):
+def test_touchdown_deadlines_stop_the_body_before_the_sway_crosses_the_diagonal(design):
+    """Front legs: just after their touch-down (the sway crosses the diagonal 0.2 s later);
+    hind legs: the next lift-off, which waits for them anyway. No sway, no margin: the
+    touch-down itself (plus the steps that start the hole search)."""
+    gait = design_gait(design)
+    com = FpfcController.from_design(design, gait=gait).model.com
+    deadlines = touchdown_deadlines(gait, com, design.fpfc.liftoff_margin)
+    after = {leg: (deadlines[leg] - gait.touch_down(leg)) % gait.period for leg in LEGS}
+    next_lift = {leg: min((gait.lift_off(o) - gait.touch_down(leg)) % gait.period
+                          for o in LEGS) for leg in LEGS}
+    for leg in ("LF", "RF"):
+        assert after[leg] == pytest.approx(SEARCH_STEPS * DEADLINE_STEP)
+        assert after[leg] < 0.5 * next_lift[leg]
+    for leg in ("LB", "RB"):
+        assert after[leg] == pytest.approx(next_lift[leg])
+    # the static margin at a front deadline is still most of the plan's
+    from quadcrawl.trajectory.gait import foot_body
+
+    t = deadlines["LF"]
+    feet = [tuple(np.asarray(foot_body(NUMPY, gait, o, t)[0])[:2]) for o in LEGS if o != "LF"]
+    assert triangle_margin(NUMPY, com[:2], feet) > 0.03
+    # a lower required margin never moves a deadline earlier
+    loose = touchdown_deadlines(gait, com, 0.0)
+    assert all((loose[leg] - gait.touch_down(leg)) % gait.period >= after[leg] - 1e-9
+               for leg in LEGS)
+
+
+def test_a_late_front_foot_holds_the_body_at_its_deadline_and_it_slows_smoothly(controller):
     gait = controller.model.gait
-    order = sorted(LEGS, key=gait.lift_off)
-    first, second = order[0], order[1]  # LF swings first, RB lifts off next at 1 s
-    rows = walk(controller, 2.4, withheld=first, until=1.8)
+    first = sorted(LEGS, key=gait.lift_off)[0]  # LF swings first
+    deadline = touchdown_deadlines(gait, controller.model.com,
+                                   controller.model.liftoff_margin)[first]
+    rows = walk(controller, 2.0, withheld=first, until=1.4)
     t = np.array([r[0] for r in rows])
     tau = np.array([r[1][SI["gait_t"]] for r in rows])
     rate = np.array([r[1][SI["gait_rate"]] for r in rows])
     stalled = np.array([r[2][OI["stalled"]] for r in rows])
-    lifted = np.array([r[1][SI[f"{second}_swing"]] for r in rows])
+    lifted = np.array([r[1][SI["RB_swing"]] for r in rows])
     commands = np.array([r[2][:12] for r in rows])
-    lift = gait.lift_off(second)
-    assert np.all(tau[t < 1.8] < lift)  # held before the lift-off while LF finds no ground
-    assert tau[np.searchsorted(t, 1.75)] > lift - BRAKE_TIME  # ... but close to it
-    assert rate[np.searchsorted(t, 1.7)] < 0.05 and stalled[np.searchsorted(t, 1.7)] == 1.0
-    assert np.all(lifted[t < 1.8] == 0.0) and lifted[-1] == 1.0  # then RB lifts off
+    assert np.all(tau[t < 1.4] < deadline)  # held while LF finds no ground
+    assert tau[np.searchsorted(t, 1.35)] > deadline - BRAKE_TIME  # ... but close to it
+    assert tau[np.searchsorted(t, 1.35)] > gait.touch_down(first)  # its swing has ended
+    assert rate[np.searchsorted(t, 1.3)] < 0.05 and stalled[np.searchsorted(t, 1.3)] == 1.0
+    assert tau[-1] > deadline  # LF lands at 1.4 s: the gait goes on
+    assert np.all(lifted[t < 1.4] == 0.0)  # nor did RB lift off meanwhile
     assert np.abs(np.diff(rate)).max() <= DT / 0.3 + 1e-12  # the rate ramps, never steps
     # no step in the commands: every tick's change is the fed-forward rate times the tick
     rates = np.array([r[2][12:24] for r in rows])
     jump = np.abs(np.diff(commands, axis=0) - rates[1:] * DT).max()
     assert jump < 2e-5, jump
+
+
+def test_a_lift_off_waits_for_the_three_feet_that_remain(controller):
+    """RB may not lift off while LB (one of the three that remain) carries no load."""
+    gait = controller.model.gait
+    lift = gait.lift_off("RB")
+    rows = walk(controller, 1.8, withheld="LB", since=0.8, until=1.5)
+    t = np.array([r[0] for r in rows])
+    tau = np.array([r[1][SI["gait_t"]] for r in rows])
+    lifted = np.array([r[1][SI["RB_swing"]] for r in rows])
+    assert np.all(tau[t < 1.5] < lift) and np.all(lifted[t < 1.5] == 0.0)
+    assert tau[np.searchsorted(t, 1.45)] > lift - BRAKE_TIME
+    assert lifted[-1] == 1.0  # LB loaded again: RB lifts off
     timeout = np.array([r[2][OI["stall_timeout"]] for r in rows])
     assert not timeout.any()
 

@@ -102,7 +102,7 @@ def random_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         x[:, SI[f"{leg}_touched"]] = rng.integers(0, 2, n)
         x[:, SI[f"{leg}_ground"]] = rng.uniform(-0.07, 0.07, n)
         x[:, SI[f"{leg}_liftoff_ground"]] = rng.uniform(-0.07, 0.07, n)
-        x[:, SI[f"{leg}_hole"]] = rng.uniform(0.0, 0.1, n)
+        x[:, SI[f"{leg}_hole"]] = rng.uniform(0.0, 1.2 * FpfcSettings().hole_depth, n)
         u[:, II[f"{leg}_force"]] = rng.choice([0.0, f.contact_force, 400.0, 20.0,
                                                np.nextafter(f.contact_force, 1e9)], n,
                                               p=[0.15, 0.1, 0.5, 0.1, 0.15])

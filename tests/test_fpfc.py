@@ -196,7 +196,8 @@ def test_hole_extends_until_contact_within_the_stroke(design, controller, gait):
     lengths = nominal_lengths(design, gait, t)
     no_contact = (0.0, 500.0, 500.0, 500.0)
     heights, holes = [], []
-    for k in range(700):
+    ticks = round(s.hole_depth / s.hole_speed / 0.001) + 100  # to the search's end, and on
+    for k in range(ticks):
         tick = t + 0.001 * k
         x, out = controller.step(x, inputs(tick, lengths, forces=no_contact))
         commands = unpack_outputs(out)[0]
@@ -210,7 +211,7 @@ def test_hole_extends_until_contact_within_the_stroke(design, controller, gait):
     assert np.all(np.diff(holes) >= 0.0) and holes[-1] == s.hole_depth
     np.testing.assert_allclose(heights, -s.touchdown_depth - holes, atol=1e-9)
     # the foot finds the bottom of a 5 cm hole: latched, the search stops
-    tick = t + 0.7
+    tick = t + 0.001 * ticks
     lengths, feet = obstacle_lengths(design, gait, tick, -0.05)
     x, out = controller.step(x, inputs(tick, lengths))
     assert x[SI["LF_touched"]] == 1.0 and x[SI["LF_hole"]] == 0.0

@@ -75,8 +75,8 @@ def test_three_stairs_full(design):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 13 goal not reached: 37 of 40 below 3 deg and "
-                   "0.58-12.3 s of lost support (docs/errata_simulation.md S8)")
+@pytest.mark.xfail(strict=True, reason="issue 13 goal not reached: 35 of 40 below 3 deg (at "
+                   "most 3.98) and 1.3-9.0 s of lost support (docs/errata_simulation.md S8)")
 def test_forty_random_terrains_full(design):
     """39 of 40 of the extended random class below 3 deg; no fall and at most 0.1 s of
     lost support on every run."""

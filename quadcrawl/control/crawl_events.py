@@ -12,6 +12,17 @@ read the gait at the clock time but at its own gait time :math:`\tau`, advanced 
   ``fpfc.liftoff_margin`` (rigid feet can rock the body onto a diagonal: then one of the
   three carries nothing, and lifting the fourth would leave two),
 
+and the gait time may not pass a swing leg's *touch-down deadline* until that leg has
+touched down and carries load. The deadline (:func:`touchdown_deadlines`) is read off the
+plan: the latest gait time at which the planned centre of mass is still inside the
+triangle of the other three feet by ``fpfc.liftoff_margin`` even while the body brakes
+(a stop shifts the zero-moment point toward the edge the body moves to). The body sway
+crosses the diagonal soon after a front foot lands (50 mm of static margin at the
+touch-down of the reference, none 0.2 s later, at 0.2 m/s); a foot that lands late (a
+hole, a ground lower than expected) would otherwise leave the robot on two feet while
+the body moves on. For the reference the front legs' deadlines are 0.09 s *before*
+their planned touch-downs: braking at that speed takes margin.
+
 A hold longer than ``fpfc.stall_timeout_s`` is reported (the step's ``stall_timeout``
 output); the lift-off still waits for its support (releasing it after the timeout tilted
 the body by up to 6 deg on the random terrains, issue 13). Written over the math backend,
@@ -30,8 +41,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
+from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS
-from quadcrawl.kinematics.backend import MathBackend
+from quadcrawl.kinematics.backend import NUMPY, MathBackend
 from quadcrawl.kinematics.operations import (
     both,
     clip,
@@ -39,6 +53,7 @@ from quadcrawl.kinematics.operations import (
     select,
     smaller,
 )
+from quadcrawl.trajectory.gait import CrawlGait, foot_body
 
 #: Gait time before a held lift-off over which the rate brakes to zero [s].
 BRAKE_TIME = 0.15
@@ -46,6 +61,12 @@ BRAKE_TIME = 0.15
 RAMP_TIME = 0.3
 #: The gait time left [s] that counts as "no lift-off to wait for".
 FAR = 1.0e3
+#: Time step [s] over which :func:`touchdown_deadlines` samples the plan.
+DEADLINE_STEP = 0.005
+#: Samples of :data:`DEADLINE_STEP` a deadline lies at least after its touch-down, so the
+#: swing ends and the hole search starts before the gait time stops (it never reaches a
+#: deadline, it approaches it).
+SEARCH_STEPS = 6
 #: Body state entries of the event timing: the gait time [s], its rate and the hold [s].
 EVENT_STATE: tuple[str, ...] = ("gait_t", "gait_rate", "stall")
 
@@ -94,27 +115,61 @@ def liftoff_permissions(m: MathBackend, sequence: Sequence[str], feet: dict[str,
     out = {}
     for k, leg in enumerate(sequence):
         before = sequence[k - 1]
-        landed = both(flag(m, touched[before] > 0.5),
-                      flag(m, forces[before] > contact_force))
         others = [other for other in LEGS if other != leg]
         inside = flag(m, triangle_margin(m, com, [feet[o] for o in others]) >= margin)
         for other in others:
             inside = both(inside, flag(m, forces[other] > contact_force))
-        out[leg] = both(landed, inside)
+        out[leg] = both(landed(m, touched[before], forces[before], contact_force), inside)
     return out
 
 
-def advance_gait(m: MathBackend, lift_offs: dict[str, float], period: float, dt: Any,
-                 old: dict[str, Any], allowed: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
+def landed(m: MathBackend, touched: Any, force: Any, contact_force: float) -> Any:
+    """Flag: a leg has touched down since its lift-off and carries load (force [N])."""
+    return both(flag(m, touched > 0.5), flag(m, force > contact_force))
+
+
+def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float
+                        ) -> dict[str, float]:
+    """Per leg, the gait time [s] the body may not pass before the leg has landed.
+
+    The latest time from the leg's planned touch-down on at which the plan's centre of
+    mass (``com``, body frame [m]) is inside the triangle of the other three planned feet
+    (body frame, level) by at least ``margin`` [m] *while braking*: the margin less the
+    shift of the zero-moment point a stop from the plan's speed toward the nearest edge
+    causes (COM height times that speed over gravity times :data:`RAMP_TIME`). Sampled
+    every :data:`DEADLINE_STEP`, searched back to mid-swing, capped at the next lift-off of
+    any leg (which waits for this touch-down anyway). Times are in ``[0, period)``.
+    """
+    period = gait.period
+    out = {}
+    for leg in LEGS:
+        touch = gait.touch_down(leg)
+        window = min((gait.lift_off(o) - touch) % period for o in LEGS)
+        times = touch + np.arange(0.0, window + 0.5 * DEADLINE_STEP, DEADLINE_STEP)
+        others = [o for o in LEGS if o != leg]
+        feet = [np.asarray(foot_body(NUMPY, gait, o, times)[0]) for o in others]
+        static = triangle_margin(NUMPY, (com[0], com[1]), [(f[0], f[1]) for f in feet])
+        height = com[2] - float(np.mean([f[2] for f in feet]))
+        closing = np.maximum(0.0, -np.gradient(static, times))
+        braking = static - height * closing / (GRAVITY * RAMP_TIME)
+        safe = braking >= margin
+        last = int(np.argmin(safe)) - 1 if not safe.all() else len(times) - 1
+        out[leg] = float(times[max(last, SEARCH_STEPS)] % period)
+    return out
+
+
+def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: float, dt: Any,
+                 old: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
     """Advance the gait time by one tick.
 
     Args:
         m: The math backend.
-        lift_offs: Per leg, its first lift-off time in ``[0, period)`` [s].
+        events: The gait times in ``[0, period)`` [s] the gait time may not pass (each
+            lift-off, each touch-down deadline), each with its flag "allowed now"
+            (:func:`liftoff_permissions`, :func:`landed`).
         period: The gait cycle [s].
         dt: The tick [s].
         old: The previous :data:`EVENT_STATE` entries.
-        allowed: Per leg, the flag of :func:`liftoff_permissions`.
 
     Returns:
         ``(gait_t, gait_rate, stall, holding)``: the new state and the flag "the phase is
@@ -122,9 +177,9 @@ def advance_gait(m: MathBackend, lift_offs: dict[str, float], period: float, dt:
     """
     tau, rate = old["gait_t"], old["gait_rate"]
     left: Any = FAR + 0.0 * tau
-    for leg, lift in lift_offs.items():
-        until = m.fmod(m.fmod(lift - tau, period) + period, period)  # in [0, period)
-        left = select(m, allowed[leg], left, smaller(m, left, until))
+    for when, allowed in events:
+        until = m.fmod(m.fmod(when - tau, period) + period, period)  # in [0, period)
+        left = select(m, allowed, left, smaller(m, left, until))
     target = clip(m, left / BRAKE_TIME, 0.0, 1.0)
     step = dt / RAMP_TIME
     new_rate = clip(m, target, rate - step, rate + step)

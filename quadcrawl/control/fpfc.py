@@ -11,7 +11,8 @@ takes the state in and gives it out, without allocation.
 What a tick does first, for the whole body (beyond the paper, issue 13):
 
 * **Gait time.** With ``gait.timing = "events"`` the plan is read at a gait time that is a
-  state and waits for safe lift-offs (:mod:`quadcrawl.control.crawl_events`); with
+  state and waits for safe lift-offs and for late landings
+  (:mod:`quadcrawl.control.crawl_events`); with
   ``"clock"`` at the input time.
 * **Terrain following** (:mod:`quadcrawl.control.terrain_following`, with
   ``use_contact = 1``): the body height follows the feet's mean ground, a swing aims at
@@ -89,9 +90,11 @@ from quadcrawl.control.attitude import AttitudeLaw, derived_lengths
 from quadcrawl.control.crawl_events import (
     EVENT_STATE,
     advance_gait,
+    landed,
     level_xy,
     liftoff_permissions,
     stalled_too_long,
+    touchdown_deadlines,
 )
 from quadcrawl.control.guard import bounded_changes, leg_travel, sanitised
 from quadcrawl.control.terrain_following import body_height, diagonal_balance, expected_ground
@@ -217,7 +220,9 @@ class FpfcSettings:
     Attributes:
         touchdown_depth: How far below the expected ground the swing aims [m].
         hole_speed: Extension speed while searching for the ground [m/s].
-        hole_depth: Largest extra extension in a hole [m].
+        hole_depth: Largest extra extension in a hole [m], below the ground expected from
+            the other feet (0.15: a 5 cm hole next to an 8 cm hump of the random class,
+            with margin; at 0.08 such a foot stopped short and the crawl held for good).
         latch_progress: Swing progress (0 to 1) from which a force means touchdown.
         max_dt: Largest time step the hole search integrates over at once [s].
         seek_speed: Extension speed of a stance foot that has lost its ground [m/s].
@@ -235,7 +240,7 @@ class FpfcSettings:
 
     touchdown_depth: float = _setting(0.01, "m")
     hole_speed: float = _setting(0.15, "m/s")
-    hole_depth: float = _setting(0.08, "m")
+    hole_depth: float = _setting(0.15, "m")
     latch_progress: float = _setting(0.5, "", progress=True)
     max_dt: float = _setting(0.05, "s")
     seek_speed: float = _setting(0.1, "m/s")
@@ -601,8 +606,17 @@ def _gait_time(m: MathBackend, model: FpfcModel, t: Any, dt: Any, s: dict[str, A
         m, sorted(LEGS, key=model.gait.lift_off), feet, level_xy(model.com, trig),
         {leg: s[f"{leg}_touched"] for leg in LEGS}, {leg: u[f"{leg}_force"] for leg in LEGS},
         model.contact_force, model.liftoff_margin)
-    lift_offs = {leg: model.gait.lift_off(leg) for leg in LEGS}
-    return advance_gait(m, lift_offs, model.gait.period, dt, old, allowed)
+    events = [(model.gait.lift_off(leg), allowed[leg]) for leg in LEGS]
+    events += [(deadline, landed(m, s[f"{leg}_touched"], u[f"{leg}_force"],
+                                 model.contact_force))
+               for leg, deadline in _deadlines(model).items()]
+    return advance_gait(m, events, model.gait.period, dt, old)
+
+
+@lru_cache(maxsize=16)
+def _deadlines(model: FpfcModel) -> dict[str, float]:
+    """The touch-down deadlines of ``model``'s plan [s] (:func:`touchdown_deadlines`)."""
+    return touchdown_deadlines(model.gait, model.com, model.liftoff_margin)
 
 
 def initial_state(m: MathBackend, model: FpfcModel, t: Any) -> list[Any]:
