@@ -105,6 +105,17 @@ def test_touchdown_deadlines_stop_the_body_before_the_sway_crosses_the_diagonal(
                for leg in LEGS)
 
 
+def test_without_a_four_leg_phase_a_deadline_is_the_next_lift_off(design):
+    """Duty factor 0.75 (the crawl's limit): a touch-down is the next leg's lift-off."""
+    from quadcrawl.trajectory.gait import CrawlGait
+
+    gait = CrawlGait.from_design(replace(design, gait=replace(design.gait, duty_factor=0.75)))
+    deadlines = touchdown_deadlines(gait, (0.0, 0.0, 0.0), design.fpfc.liftoff_margin)
+    for leg in LEGS:
+        assert min(abs((deadlines[leg] - gait.lift_off(o) + 1e-9) % gait.period - 1e-9)
+                   for o in LEGS) < 1e-9
+
+
 def test_a_late_front_foot_holds_the_body_at_its_deadline_and_it_slows_smoothly(controller):
     gait = controller.model.gait
     first = sorted(LEGS, key=gait.lift_off)[0]  # LF swings first

@@ -145,6 +145,9 @@ def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float
     for leg in LEGS:
         touch = gait.touch_down(leg)
         window = min((gait.lift_off(o) - touch) % period for o in LEGS)
+        if window <= SEARCH_STEPS * DEADLINE_STEP:  # no four-leg phase to wait in
+            out[leg] = float((touch + window) % period)
+            continue
         times = touch + np.arange(0.0, window + 0.5 * DEADLINE_STEP, DEADLINE_STEP)
         others = [o for o in LEGS if o != leg]
         feet = [np.asarray(foot_body(NUMPY, gait, o, times)[0]) for o in others]
