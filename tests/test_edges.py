@@ -53,7 +53,7 @@ def test_a_huge_unknown_key_is_quoted_short(tmp_path, capsys):
 
 @pytest.mark.parametrize(("argv", "words"), [
     (["trajectory", "--rate", "1e9", "--out", "x"], "expected a rate [Hz] in [1, 10000]"),
-    (["margins", "--rate", "1e7", "--out", "x"], "in [1, 1000] (1 kHz takes about 25 s)"),
+    (["margins", "--rate", "1e7", "--out", "x"], "in [1, 1000] (1 kHz takes about 20 s)"),
     (["simulate", "--duration", "1e308", "--out", "x"], "a duration [s] in [0.001, 3600]"),
     (["bezier", "--start", "0", "--delta", "0.3", "--duration", "1e-300"], "[0.001, 3600]"),
     (["simulate", "--frames", "9" * 400, "--out", "x"], "expected a whole number in [0, 10000]"),

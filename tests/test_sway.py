@@ -144,3 +144,25 @@ def test_zmp_by_hand_and_com_acceleration_of_a_swaying_point_mass(design):
     acceleration = com_acceleration(robot_model(light), gait, t)
     assert np.allclose(acceleration[:, :2], curve.derivative(2)(t), atol=1e-5)
     assert np.allclose(acceleration[:, 2], 0.0, atol=1e-5)
+
+
+def test_the_sway_samples_are_counted_per_cycle():
+    from quadcrawl.stability.design_gait import MAX_SWAY_SAMPLES, MIN_SWAY_SAMPLES, sway_rate
+
+    assert sway_rate(100.0, 4.0) == 100.0  # the reference robot: 400 samples, as asked
+    assert sway_rate(25.0, 0.65) == MIN_SWAY_SAMPLES / 0.65  # 16 samples raised to 64
+    assert round(sway_rate(100.0, 0.01) * 0.01) == MIN_SWAY_SAMPLES
+    # a 60 s period costs what 1000 samples cost, not 6000
+    assert round(sway_rate(100.0, 60.0) * 60.0) == MAX_SWAY_SAMPLES
+    assert round(sway_rate(1000.0, 4.0) * 4.0) == MAX_SWAY_SAMPLES
+
+
+def test_a_sway_at_a_coarse_rate_still_passes_its_check(design):
+    # 1 Hz on a 4 s cycle is 4 samples: raised to MIN_SWAY_SAMPLES, the sway keeps the
+    # margin on the dense check (it used to fail the check, an error naming nothing).
+    from quadcrawl.stability.design_gait import CHECK_DENSITY, MIN_SWAY_SAMPLES
+
+    result = plan_sway(design, rate=1.0)
+    samples = result.margins.times.size - len(result.margins.schedule.events)
+    assert samples >= CHECK_DENSITY * MIN_SWAY_SAMPLES - 1
+    assert result.margins.static.min() >= design.stability.required_margin - CHECK_TOLERANCE

@@ -72,3 +72,19 @@ def test_feet_outside_the_workspace_are_findings_not_errors(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("outside the workspace") == 4 and "no cylinder plan" in out
     assert (tmp_path / "feet.csv").is_file() and not (tmp_path / "cylinders.csv").exists()
+
+
+def test_a_period_of_10_ms_is_a_verdict_on_the_period_not_an_error(tmp_path, capsys):
+    # The sway used to be sampled at 100 Hz whatever the period: one sample a cycle, and
+    # its Pinocchio check failed as an internal error (exit 2) naming nothing.
+    code = main(["trajectory", "--out", str(tmp_path), "--period", "0.01", "--no-figures",
+                 "--json"])
+    captured = capsys.readouterr()
+    assert code == 1, captured.err
+    import json
+
+    result = json.loads(captured.out)
+    assert result["verdict"] == "NOT FEASIBLE"
+    assert result["body_sway"] == "the design's (stability.sway)"
+    assert "period 0.01 s" in result["title"]
+    assert {"foot acceleration", "speed"} <= {f["kind"] for f in result["findings"]}

@@ -112,8 +112,9 @@ PERIOD = bounded_float("period [s]", 0.01, 60.0, "(a crawl cycle)")
 #: A plan's sampling rate: 10 kHz at most, ten times a hydraulic servo loop, which keeps
 #: a plan of one 4 s cycle at 40 000 samples (the budget of trajectory.plan.sample_times).
 RATE = bounded_float("rate [Hz]", 1.0, 10_000.0)
-#: The margins sample the sway optimiser's plan: 1 kHz takes about 25 s.
-MARGINS_RATE = bounded_float("rate [Hz]", 1.0, 1000.0, "(1 kHz takes about 25 s)")
+#: The margins sample the sway optimiser's plan: 1 kHz takes about 20 s on the reference
+#: robot (the sway itself keeps 64 to 1000 samples a cycle, design_gait.sway_rate).
+MARGINS_RATE = bounded_float("rate [Hz]", 1.0, 1000.0, "(1 kHz takes about 20 s)")
 #: Plan cycles: 100 at most (a plan of 100 cycles at 1 kHz is 400 000 samples).
 CYCLES = bounded_float("number of cycles", 1e-3, 100.0)
 

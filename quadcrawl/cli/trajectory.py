@@ -4,7 +4,10 @@ The plan is the gait the design walks, the one that ``report``, ``export`` and `
 use: with the body sway of ``quadcrawl margins --sway`` when the design sets
 ``stability.sway`` (the reference robot does). ``--no-sway`` keeps the body on its nominal
 path. Gait options (``--paper``, ``--period``, ...) change the gait first; its sway is then
-planned for the changed gait.
+planned for the changed gait. The sway is a function of the gait's phase and is planned on
+64 to 1000 samples a cycle whatever the period
+(:func:`~quadcrawl.stability.design_gait.sway_rate`), so a 10 ms period gets a sway and
+a verdict on its speeds, and a 60 s one costs the plan's samples, not a longer optimisation.
 
 Writes into ``--out``: ``feet.csv`` (body and foot motion), ``cylinders.csv`` (cylinder
 plan), ``feasibility.txt`` and the PNG figures of :mod:`quadcrawl.reports.figures`

@@ -5,6 +5,13 @@ loop: the legs' share of the centre of mass depends on the sway, so it optimises
 the Pinocchio offsets of the previous sway (twice by default) and reports success only
 if the Pinocchio margins of the final sway meet the requirement at every sample of a
 grid four times denser than the optimiser's (and at every support event).
+
+The sway is a function of the gait's phase (its spline has a fixed number of knots per
+cycle, the feet move alike at every period), so its samples are counted per cycle:
+``rate`` sets them, bounded to :data:`MIN_SWAY_SAMPLES` .. :data:`MAX_SWAY_SAMPLES`
+(:func:`sway_rate`). A short period still gets enough samples for the check to agree
+with the optimiser, and a long one costs no more than the reference robot's 4 s cycle
+at 250 Hz.
 :func:`design_gait` is the one place every consumer (trajectory, export, simulation,
 report) takes the design's gait from; it keeps the sway in the disk cache
 (:mod:`quadcrawl.stability.gait_cache`).
@@ -42,6 +49,13 @@ Array = NDArray[np.float64]
 CHECK_TOLERANCE = 1e-9
 #: The sway is checked at this many times the optimiser's sampling rate.
 CHECK_DENSITY = 4
+#: Fewest samples per cycle of the sway's constraints (a 0.01 s period at 100 Hz would
+#: have one, and the check of the dense grid would fail where the optimiser had none).
+MIN_SWAY_SAMPLES = 64
+#: Most samples per cycle of the sway's constraints: 31 per knot span of the default
+#: spline, more than its curve resolves (a 60 s period at 100 Hz would be 6000, a minute of
+#: IPOPT for the same sway).
+MAX_SWAY_SAMPLES = 1000
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +99,18 @@ def _offsets(model: RobotModel, schedule: SupportSchedule, sway: Sway | None,
     return offsets, lever
 
 
+def sway_rate(rate: float, period: float) -> float:
+    """The sampling rate [Hz] of a sway's constraints: ``rate`` within the per-cycle bounds.
+
+    ``round(rate * period)`` samples per cycle, clipped to [:data:`MIN_SWAY_SAMPLES`,
+    :data:`MAX_SWAY_SAMPLES`]; ``rate`` itself when within (the reference robot's 4 s at
+    100 Hz: 400).
+    """
+    count = round(rate * period)
+    bounded = min(max(count, MIN_SWAY_SAMPLES), MAX_SWAY_SAMPLES)
+    return rate if bounded == count else bounded / period
+
+
 def plan_sway(design: Design, gait: CrawlGait | None = None, *,
               required_margin: float | None = None, rate: float = DEFAULT_RATE,
               zmp: bool = False, iterations: int = 2, max_iterations: int = 5,
@@ -95,8 +121,9 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
         design: The robot.
         gait: The gait (default: the design's); a body offset it has is replaced.
         required_margin: Static margin [m]; ``None``: ``design.stability.required_margin``.
-        rate: Sampling rate of the constraints [Hz]; the check samples
-            :data:`CHECK_DENSITY` times as densely (and the support events).
+        rate: Sampling rate of the constraints [Hz], within the per-cycle bounds of
+            :func:`sway_rate`; the check samples :data:`CHECK_DENSITY` times as densely
+            (and the support events).
         zmp: Keep the margin for the cart-table ZMP (centre of mass moved by its
             acceleration) instead of the projected centre of mass.
         iterations: Optimisations with updated leg offsets before the first check.
@@ -110,6 +137,7 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
     gait = replace(CrawlGait.from_design(design) if gait is None else gait, body_offset=None)
     required = design.stability.required_margin if required_margin is None else required_margin
     model = robot_model(design)
+    rate = sway_rate(rate, gait.period)
     schedule = cycle_schedule(gait, rate)
     offsets, lever = _offsets(model, schedule, None, zmp)
     tightening = options.pop("tightening", 1e-4)
@@ -129,7 +157,8 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
     raise TrajectoryError(
         f"the body sway met the required margin {required:.4g} m in the optimiser but not "
         f"with the Pinocchio {what} after {max_iterations} iterations (worst "
-        f"{float(achieved.min()):.4g} m)")
+        f"{float(achieved.min()):.4g} m, the gait's period {gait.period:g} s sampled "
+        f"{round(rate * gait.period)} times a cycle)")
 
 
 @functools.lru_cache(maxsize=8)
