@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quadcrawl.schema import SCALES
+
 if TYPE_CHECKING:
     from quadcrawl.design import Design
     from quadcrawl.gait import CrawlGait, GaitPlan
@@ -38,12 +40,21 @@ if TYPE_CHECKING:
 
 #: Largest number of frames a simulation renders (the command's ``--frames``).
 MAX_FRAMES = 10_000
+#: Largest length [m] a coordinate, a stride or a cylinder may have (the files' scale).
+MAX_LENGTH = SCALES["m"][1]
 #: Bounds of the numbers taken, as the command line's (cli.common): name -> (low, high).
 BOUNDS: dict[str, tuple[float, float]] = {
     "rate": (1.0, 10_000.0), "margins rate": (1.0, 1000.0), "cycles": (1e-3, 100.0),
-    "duration": (1e-3, 3600.0), "period": (0.01, 60.0),
+    "duration": (1e-3, 3600.0), "period": (0.01, 60.0), "length": (-MAX_LENGTH, MAX_LENGTH),
     "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, 256),
 }
+#: Units of :data:`BOUNDS`, said in the messages.
+UNITS: dict[str, str] = {"rate": " Hz", "margins rate": " Hz", "duration": " s",
+                         "period": " s", "length": " m"}
+#: The gait fields :func:`crawl_gait` changes -> their bounds in :data:`BOUNDS` (``None``:
+#: finite, the gait checks the rest, e.g. a duty factor in (0, 1)).
+GAIT_CHANGES: dict[str, str | None] = {"period": "period", "duty_factor": None,
+                                       "step_length": "length", "step_height": "length"}
 
 
 def _type_name(value: Any) -> str:
@@ -73,7 +84,8 @@ def _number(name: str, value: Any, bounds: str | None = None, integer: bool = Fa
     if bounds is not None:
         low, high = BOUNDS[bounds]
         if not low <= number <= high:
-            raise ArgumentError(f"`{name}={number:g}`: expected a value in [{low:g}, {high:g}]")
+            raise ArgumentError(f"`{name}={number:g}`: expected a value in [{low:g}, "
+                                f"{high:g}]{UNITS.get(bounds, '')}")
     return number
 
 
@@ -156,7 +168,13 @@ def _points(name: str, value: Any) -> NDArray[np.float64]:
         raise TypeError(f"`{name}`: expected numbers, got an array of {array.dtype}")
     if array.ndim == 0 or array.shape[-1] != 3:
         raise ArgumentError(f"`{name}`: expected shape (3,) or (..., 3), got {array.shape}")
-    return array.astype(float)
+    array = array.astype(float)
+    outside = ~(np.abs(array) <= MAX_LENGTH)  # NaN too
+    if outside.any():
+        bad = float(array[outside][0])
+        raise ArgumentError(f"`{name}`: expected finite lengths in [{-MAX_LENGTH:g}, "
+                            f"{MAX_LENGTH:g}] m, got {bad:g}")
+    return array
 
 
 def load_design(path: str | Path | None = None,
@@ -207,8 +225,8 @@ def crawl_gait(design: Design, *, sway: bool | None = None, **changes: Any) -> C
             if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
                 raise TypeError(f"`sequence`: expected a sequence of leg names, got "
                                 f"{_type_name(value)}")
-        elif name in ("period", "duty_factor", "step_length", "step_height"):
-            changes[name] = _number(name, value, name if name in BOUNDS else None)
+        elif name in GAIT_CHANGES:
+            changes[name] = _number(name, value, GAIT_CHANGES[name])
         else:
             raise TypeError(f"crawl_gait() got an unexpected keyword argument {name!r} "
                             "(expected period, duty_factor, step_length, step_height, "
@@ -310,9 +328,10 @@ def bezier(start: float, duration: float, *, delta: float | None = None,
     if (delta is None) == (height is None):
         raise TrajectoryError("bezier: give exactly one of `delta` (eq 31) and `height` "
                               "(eq 36)")
-    start, duration = _number("start", start), _number("duration", duration, "duration")
-    delta = None if delta is None else _number("delta", delta)
-    height = None if height is None else _number("height", height)
+    start = _number("start", start, "length")
+    duration = _number("duration", duration, "duration")
+    delta = None if delta is None else _number("delta", delta, "length")
+    height = None if height is None else _number("height", height, "length")
     if delta is not None:
         return piecewise(swing_x(start, delta, duration))
     return swing_z(start, height, duration)

@@ -45,6 +45,19 @@ def test_wrong_types_are_type_errors_naming_the_parameter(robot, call, name):
     (lambda d: quadcrawl.optimize(d, vary=[]), "vary"),
     (lambda d: quadcrawl.plan_gait(d, rate=1e9), "rate"),
     (lambda d: quadcrawl.margins(d, rate=0), "rate"),
+    # lengths take the command line's +-100 m (--step-length, --start, --foot): 1e300
+    # used to overflow deep in the support polygon (OverflowError)
+    (lambda d: quadcrawl.crawl_gait(d, step_length=1e300), "step_length"),
+    (lambda d: quadcrawl.crawl_gait(d, sway=False, step_height=1e300), "step_height"),
+    (lambda d: quadcrawl.trajectory(d, sway=False, step_length=-1e3), "step_length"),
+    (lambda d: quadcrawl.crawl_gait(d, duty_factor=float("inf")), "duty_factor"),
+    (lambda d: quadcrawl.bezier(1e300, 1.0, delta=0.1), "start"),
+    (lambda d: quadcrawl.bezier(0.0, 1.0, delta=1e300), "delta"),
+    (lambda d: quadcrawl.bezier(0.0, 1.0, height=-1e3), "height"),
+    (lambda d: quadcrawl.inverse_kinematics(d, [1e300, 0.0, 1.0]), "foot"),
+    (lambda d: quadcrawl.inverse_kinematics(d, [[0, 0, 1.0], [0, float("inf"), 1.0]]),
+     "foot"),
+    (lambda d: quadcrawl.forward_kinematics(d, [float("nan"), 0.3, 0.3]), "lengths"),
 ])
 def test_values_outside_the_command_lines_bounds_are_refused(robot, call, name, tmp_path,
                                                              monkeypatch):
@@ -61,3 +74,21 @@ def test_numpy_scalars_and_0d_arrays_are_numbers(robot):
     plan = quadcrawl.plan_gait(robot, quadcrawl.crawl_gait(robot, sway=np.bool_(False)),
                                rate=np.int64(150), cycles=np.array(0.5))
     assert plan is not None
+
+
+def test_the_bounds_are_the_command_lines():
+    """Each bound of the API refuses what the command line's type refuses, no more."""
+    import argparse
+
+    from quadcrawl import _api
+    from quadcrawl.cli import common
+
+    types = {"rate": common.RATE, "margins rate": common.MARGINS_RATE,
+             "cycles": common.CYCLES, "duration": common.DURATION, "period": common.PERIOD,
+             "length": common.LENGTH}
+    for name, parse in types.items():
+        low, high = _api.BOUNDS[name]
+        assert parse(repr(low)) == low and parse(repr(high)) == high, name
+        for outside in (low - abs(low) * 1e-6 - 1e-9, high + abs(high) * 1e-6):
+            with pytest.raises(argparse.ArgumentTypeError):
+                parse(repr(outside))
