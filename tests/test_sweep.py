@@ -314,6 +314,7 @@ def test_report_replays_the_worst_cases(tmp_path):
     design = tmp_path / "robot.toml"
     design.write_text('[gait]\nsequence = ["LF", "RB", "RF", "LB"]\n[payload]\nmass = 80.0\n')
     study = _study(tmp_path, design="robot.toml", samples=2,
+                   terrain=["flat", {"random": 3, "seed": 1}],
                    parameters={"fpfc.delta1": [0.2, 0.4],
                                "payload.mass": {"uniform": [0.0, 150.0]}})
     out = tmp_path / "out"
@@ -335,7 +336,11 @@ def test_report_replays_the_worst_cases(tmp_path):
     text = (out / "report.md").read_text()
     for case in worst:
         spec = study.run(case["run_id"])
-        assert case["replay"] in text and f"--seed {spec.seed}" in case["replay"]
+        assert case["replay"] in text
+        # the seed where the terrain takes one: simulate refuses it on a fixed terrain
+        assert ("--seed" in case["replay"]) == (spec.terrain == "random"), case["replay"]
+        if spec.terrain == "random":
+            assert f"--seed {spec.seed}" in case["replay"]
         replay = out / "replay" / f"{spec.run_id}.toml"
         replayed = load_design(replay)
         expected = load_design(study.design, spec.overrides_dict())

@@ -59,6 +59,31 @@ def design_of(args: argparse.Namespace) -> Design:
     return design
 
 
+def only_with(needed: str, present: bool, add: str | None = None, **given: bool) -> None:
+    """Refuse options that mean something only with ``needed`` when it is absent.
+
+    Every command treats such an option alike: one line, exit 2, before any work, rather
+    than running without it. ``only_with("--dynamic", args.dynamic, terrain=...)`` names
+    the options by their flags (``terrain`` -> ``--terrain``).
+
+    Args:
+        needed: The option (or condition) they depend on, as the user writes it.
+        present: Whether it was given.
+        add: How to meet the condition (default: ``"add <needed>"``).
+        **given: Option name -> whether the user gave it.
+
+    Raises:
+        QuadcrawlError: Some were given without ``needed``.
+    """
+    flags = ["--" + name.replace("_", "-") for name, used in given.items() if used]
+    if present or not flags:
+        return
+    them = "them" if len(flags) > 1 else "it"
+    raise QuadcrawlError(f"{' and '.join(flags)} appl{'y' if len(flags) > 1 else 'ies'} "
+                         f"only with {needed}: {add or 'add ' + needed}, or leave {them} "
+                         "out")
+
+
 def finite_float(text: str) -> float:
     """An argparse type: a finite float."""
     try:

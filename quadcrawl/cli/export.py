@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from quadcrawl.cli.common import add_design_argument, add_json_argument, design_of
+from quadcrawl.cli.common import add_design_argument, add_json_argument, design_of, only_with
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
     from quadcrawl.output import check_folder, check_writable
     from quadcrawl.stability.design_gait import design_gait
 
+    only_with("--compile", args.compile, compiler=args.compiler is not None)
     check_folder(args.out)
     if args.compile:  # refused before the sources are generated, not after
         check_writable([Path(args.out) / LIBRARY_NAME], verb="built")

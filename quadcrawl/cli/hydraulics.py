@@ -27,6 +27,7 @@ from quadcrawl.cli.common import (
     add_design_argument,
     add_json_argument,
     design_of,
+    only_with,
     output_dir,
     print_result,
 )
@@ -48,9 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dynamic", action="store_true",
                         help="also run a short FPFC simulation and judge its p99 and peak "
                              "rod forces (PyBullet; about a minute)")
-    parser.add_argument("--terrain", default="flat", metavar="NAME|FILE",
-                        help="with --dynamic: the terrain (default flat; paper-humps for "
-                             "the paper's obstacles)")
+    parser.add_argument("--terrain", default=None, metavar="NAME|FILE",
+                        help="with --dynamic (refused without): the terrain (default "
+                             "flat; paper-humps for the paper's obstacles)")
     parser.add_argument("--duration", type=DURATION, default=None, metavar="S",
                         help="with --dynamic: simulated time [s] (default two gait cycles)")
     add_json_argument(parser)
@@ -63,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     from quadcrawl.output import check_writable, write_files
     from quadcrawl.reports.hydraulics_files import sizing_files
 
+    only_with("--dynamic", args.dynamic, terrain=args.terrain is not None,
+              duration=args.duration is not None)
     design = design_of(args)
     out = output_dir(args.out)
     names = ["hydraulics.md", "hydraulics.json", "hydraulics.csv"]
@@ -121,9 +124,10 @@ def _dynamic(design: Design, args: argparse.Namespace) -> dict[str, dict[str, fl
     from quadcrawl.simulation.terrain import load_terrain
 
     duration = 2.0 * design.gait.period if args.duration is None else args.duration
+    terrain = args.terrain or "flat"
     bar = Progress("hydraulics --dynamic", 100, "%")
     try:
-        run = simulate(design, load_terrain(args.terrain), "fpfc", duration,
+        run = simulate(design, load_terrain(terrain), "fpfc", duration,
                        progress=bar.fraction)
     finally:
         bar.close()
@@ -132,5 +136,5 @@ def _dynamic(design: Design, args: argparse.Namespace) -> dict[str, dict[str, fl
         limit = getattr(design.cylinders, name).max_force
         out[name] = {**forces, "max_force_n": limit,
                      "over": bool(forces["peak_n"] >= DYNAMIC_LIMIT * limit),
-                     "terrain": args.terrain, "duration_s": duration}
+                     "terrain": terrain, "duration_s": duration}
     return out

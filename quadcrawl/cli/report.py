@@ -23,6 +23,7 @@ from quadcrawl.cli.common import (
     add_design_argument,
     add_json_argument,
     design_of,
+    only_with,
     output_dir,
     print_result,
 )
@@ -76,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         part.strip() for part in args.stages.split(",") if part.strip())
     if stages is not None:
         _check_stages(stages, args.stages)
+    only_with("the simulation stage", stages is None or "simulation" in stages,
+              add="add simulation to --stages", duration=args.duration is not None)
     out = output_dir(args.out)
     check_targets(out, report_targets(design))
     report = run_report(design, progress=_progress, simulation_duration=args.duration,

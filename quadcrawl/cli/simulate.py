@@ -21,6 +21,7 @@ from quadcrawl.cli.common import (
     add_json_argument,
     design_of,
     integer_at_least,
+    only_with,
     output_dir,
     print_result,
 )
@@ -72,7 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated time per run [s] (default {DEFAULT_DURATION:g})")
     parser.add_argument("--seed", type=integer_at_least(0, 2**32 - 1), default=None, metavar="N",
-                        help="seed of the rough and random terrains (default 0)")
+                        help="seed of the rough and random terrains and of a terrain "
+                             "file's [rough] without its own (default 0; refused on a terrain "
+                             "that takes none)")
     parser.add_argument("--frames", type=integer_at_least(0, 10_000), default=DEFAULT_FRAMES,
                         metavar="N",
                         help=f"rendered frames per run (default {DEFAULT_FRAMES}; 0: none)")
@@ -90,13 +93,16 @@ def run(args: argparse.Namespace) -> int:
     """Run ``quadcrawl simulate``; return the exit code."""
     from quadcrawl.reports.simulation import report_files, summary, write_report
     from quadcrawl.simulation.loop import simulate
-    from quadcrawl.simulation.terrain import load_terrain
+    from quadcrawl.simulation.terrain import load_terrain, uses_seed
 
     design = design_of(args)
     design.require_uniform_legs("the simulation (its FPFC controller and servo model)")
     if args.servo is not None:
         design = replace(design, hydraulics=replace(design.hydraulics, servo=args.servo))
     terrain = load_terrain(args.terrain, args.seed)
+    only_with("a seeded terrain", args.seed is None or uses_seed(args.terrain),
+              add="choose rough, random or a terrain file whose [rough] has no seed",
+              seed=args.seed is not None)
     out = output_dir(args.out)
     results = []
     started = time.perf_counter()

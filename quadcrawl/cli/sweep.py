@@ -43,11 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="output folder (results.csv, runs/, report.md, figures); "
                              "required unless --check")
-    parser.add_argument("--workers", type=integer_at_least(1, 1024), metavar="N", default=None,
-                        help="local worker processes (default: the usable cores)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                        help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "
-                             "instead of local processes")
+    where = parser.add_mutually_exclusive_group()  # a cluster brings its own workers
+    where.add_argument("--workers", type=integer_at_least(1, 1024), metavar="N", default=None,
+                       help="local worker processes (default: the usable cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "
+                            "instead of local processes")
     parser.add_argument("--resume", action="store_true",
                         help="continue the sweep in --out: run only the missing runs")
     parser.add_argument("--retry-errors", action="store_true",

@@ -285,6 +285,16 @@ def _summary(study: Study, runs: list[Run], worst: list[Run],
 # ----------------------------------------------------------------------------- replay
 
 
+def _seeded(terrain: str) -> bool:
+    """Whether ``terrain`` takes a seed (a file that cannot be read now: say it does)."""
+    from quadcrawl.simulation.terrain import uses_seed
+
+    try:
+        return uses_seed(terrain)
+    except QuadcrawlError:
+        return True
+
+
 def _replay(study: Study, spec: RunSpec, out: Path) -> tuple[str, str | None, str]:
     """The ``quadcrawl simulate`` command of a run, and the design file it needs."""
     argv = ["quadcrawl", "simulate"]
@@ -296,7 +306,9 @@ def _replay(study: Study, spec: RunSpec, out: Path) -> tuple[str, str | None, st
         argv += ["--design", str(out / design_file)]
     elif study.design is not None:
         argv += ["--design", study.design]
-    argv += ["--terrain", spec.terrain, "--seed", str(spec.seed)]
+    argv += ["--terrain", spec.terrain]
+    if _seeded(spec.terrain):  # simulate refuses --seed where the terrain takes none
+        argv += ["--seed", str(spec.seed)]
     argv += ["--controller", spec.controller, "--duration", repr(spec.duration),
              "--out", str(out / REPLAY / spec.run_id)]
     return shlex.join(argv), design_file, text

@@ -510,6 +510,18 @@ def load_terrain(spec: str, seed: int | None = None) -> Terrain:
 
 
 
+def uses_seed(spec: str) -> bool:
+    """Whether the terrain ``spec`` (as :func:`load_terrain` takes it) depends on a seed.
+
+    ``rough``, ``random`` and a file whose ``[rough]`` has no seed of its own do; the
+    others are the same terrain whatever the seed.
+
+    Raises:
+        SimulationError: As :func:`load_terrain`.
+    """
+    return load_terrain(spec, 0) != load_terrain(spec, 1)
+
+
 def crossing_duration(design: Design, terrain: Terrain) -> float:
     """Simulated time [s] for the hind feet to step past the terrain's last feature.
 
