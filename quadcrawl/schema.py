@@ -62,6 +62,7 @@ __all__ = [
     "describe",
     "described",
     "located",
+    "quantity",
     "read_toml",
     "setting",
     "table_keys",
@@ -110,6 +111,28 @@ def clip(text: str, limit: int = MAX_TEXT) -> str:
         return text
     half = (limit - 3) // 2
     return f"{text[:half]}...{text[len(text) - half:]}"
+
+
+def quantity(value: float, unit: str = "", spec: str = ".4g", scale: float = 1.0) -> str:
+    """A number as a user reads it, e.g. ``quantity(-0.00004, "mm", ".1f", 1e3)`` -> ``0.0 mm``.
+
+    Never "nan", "inf" or "-0": NaN reads "undefined", an infinity "unbounded" (with its
+    sign), and a value that rounds to zero loses its minus sign.
+
+    Args:
+        value: The number, in SI units.
+        unit: Said after it (``""``: none).
+        spec: Format specification of the scaled value.
+        scale: Factor to the unit shown (``1e3`` for mm of a value in m).
+    """
+    if math.isnan(value):
+        return "undefined"
+    if math.isinf(value):
+        return "unbounded" if value > 0 else "negative without bound"
+    text = f"{value * scale:{spec}}"
+    if text.startswith("-") and float(text) == 0.0:
+        text = text[1:]
+    return f"{text} {unit}" if unit else text
 
 
 class Invalid(Exception):  # noqa: N818 - a verdict, caught and re-raised as LocatedError

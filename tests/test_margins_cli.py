@@ -99,3 +99,35 @@ def test_bad_sequence_is_a_usage_error(tmp_path, capsys):
         cli.main(["margins", "--out", str(tmp_path), "--sequence", "LF,LF,RF,RB"])
     assert exit_info.value.code == 2
     assert "permutation" in capsys.readouterr().err
+
+
+def test_zmp_verdict_judges_the_zmp_margin_and_gives_the_static_one(tmp_path, capsys):
+    # --zmp asks the sway to keep the ZMP's margin; the verdict used to judge the static one
+    # (NOT STABLE at 21.9 mm on the reference) whatever was asked.
+    code, out, err = _run(capsys, "--out", str(tmp_path), "--sway", "--zmp", *FAST)
+    line = out.strip().splitlines()[-1]
+    assert code == 0, out + err
+    assert line.startswith("STABLE: worst ZMP margin ") and "; static margin " in line
+    assert "margins: 3/3 steps (done)" in err  # the progress reaches its total (was 3/4)
+    text = (tmp_path / "margins.md").read_text()
+    assert "The ZMP margin stays at or above the required 50.0 mm." in text
+    data = json.loads((tmp_path / "margins.json").read_text())
+    assert data["judged_margin"] == "zmp" and data["stable"] is True
+    assert data["headroom_m"] == pytest.approx(data["min_zmp_margin_m"]
+                                               - data["required_margin_m"])
+    assert data["min_static_margin_m"] < data["required_margin_m"]  # not what was kept
+
+
+def test_verdict_words_a_shortfall_as_below_and_never_shows_minus_zero():
+    from quadcrawl.cli.margins import verdict_line
+
+    summary = {"min_static_margin_m": -0.0312, "required_margin_m": 0.05,
+               "headroom_m": -0.0812, "stable": False, "sway": False,
+               "sway_bound_m": 0.2425, "judged_margin": "static"}
+    line = verdict_line(summary)
+    assert "81.2 mm below the required 50.0 mm" in line and "-81.2" not in line
+    held = dict(summary, min_static_margin_m=0.04999996, headroom_m=-4e-8, stable=True,
+                sway=True)
+    line = verdict_line(held)
+    assert "0.0 mm over the required" in line and "-0.0" not in line
+    assert "holds the margin at its target" in line

@@ -193,3 +193,14 @@ def test_toml_text_writes_tables_that_read_back():
     assert toml_value(float("inf"), finite=False) == "inf"
     with pytest.raises(QuadcrawlError, match="non-finite"):
         toml_value(float("nan"))
+
+
+def test_quantity_never_shows_nan_inf_or_minus_zero():
+    from quadcrawl.schema import quantity
+
+    assert quantity(-0.00004, "mm", ".1f", 1e3) == "0.0 mm"
+    assert quantity(-0.0, "m") == "0 m"
+    assert quantity(float("nan"), "m") == "undefined"
+    assert quantity(float("inf"), "m") == "unbounded"
+    assert quantity(-float("inf")) == "negative without bound"
+    assert quantity(-0.0812, "mm", ".1f", 1e3) == "-81.2 mm"

@@ -28,6 +28,7 @@ from quadcrawl.reports.margins_figures import (
     top_figure,
 )
 from quadcrawl.reports.page import Table, markdown_table
+from quadcrawl.schema import quantity
 from quadcrawl.stability.design_gait import SwayResult
 from quadcrawl.stability.margins import DEFAULT_RATE, MarginTrace
 from quadcrawl.stability.margins_case import margins_case
@@ -41,6 +42,8 @@ TOP_FIGURE = "support_top.png"
 SWAY_FIGURE = "sway.png"
 STUDY_FIGURE = "sequence_study.png"
 STUDY_TABLE = "sequence_study.csv"
+#: Steps the progress of :func:`margins_report` counts: the margins, the study, the figures.
+MARGINS_STEPS = 3
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,7 @@ class MarginsReport:
 
 
 def _mm(value: float) -> str:
-    return f"{1e3 * value:.1f} mm"
+    return quantity(value, "mm", ".1f", 1e3)
 
 
 def _summary_row(name: str, trace: MarginTrace) -> tuple[str, ...]:
@@ -120,14 +123,20 @@ def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginT
             + (" (the sway keeps the cart-table ZMP, not the projected centre of mass, "
                "inside: a dynamic, not a static, criterion)." if zmp else "."),
         ]
-    worst = float(trace.static.min())
+    judged = zmp and sway is not None  # the verdict judges what the sway was asked to keep
+    worst = float((trace.zmp_static if judged else trace.static).min())
+    name, point = ("ZMP", "cart-table ZMP") if judged else ("static", "projected centre of mass")
     if worst >= required - 1e-9:
-        verdict = f"The static margin stays at or above the required {_mm(required)}."
+        verdict = f"The {name} margin stays at or above the required {_mm(required)}."
     elif worst > 0:
-        verdict = f"The static margin stays positive but falls below the required {_mm(required)}."
+        verdict = (f"The {name} margin stays positive but falls below the required "
+                   f"{_mm(required)}.")
     else:
-        verdict = ("The static margin goes negative: the projected centre of mass leaves the "
-                   "support polygon.")
+        verdict = (f"The {name} margin goes negative: the {point} leaves the support "
+                   "polygon.")
+    if judged:
+        verdict += (f" The static margin of the projected centre of mass, which this sway "
+                    f"does not keep, is at least {_mm(float(trace.static.min()))}.")
     lines += [
         "",
         verdict,
@@ -216,11 +225,12 @@ def margins_report(design: Design, sequence: tuple[str, ...] | None = None,
     start = time.perf_counter()
     say = progress or (lambda _done, _total, _step: None)
     use_sway = design.stability.sway if sway is None else sway
-    say(0, 3, "margins of the fixed body" + (" and the body sway" if use_sway else ""))
+    steps = MARGINS_STEPS
+    say(0, steps, "margins of the fixed body" + (" and the body sway" if use_sway else ""))
     case = margins_case(design, sequence, sway, rate, zmp)
-    say(1, 3, "sequence study" if study else "no sequence study")
+    say(1, steps, "sequence study" if study else "no sequence study")
     table = sequence_study(design, rate=min(rate, STUDY_RATE)) if study else None
-    say(2, 3, "figures")
+    say(2, steps, "figures")
     title = case_title(case)
     trace, reference, required = case.trace, case.reference, case.required
     files: dict[str, bytes] = {
@@ -242,7 +252,7 @@ def margins_report(design: Design, sequence: tuple[str, ...] | None = None,
     body = {"generated_by": f"{MARKER} (quadcrawl margins)", **summary}
     ordered = {REPORT: text.encode(),
                SUMMARY: (json.dumps(body, indent=2, allow_nan=False) + "\n").encode(), **files}
-    say(3, 3, "done")
+    say(steps, steps, "done")
     return MarginsReport(summary, ordered)
 
 

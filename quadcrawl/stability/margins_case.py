@@ -55,11 +55,20 @@ class MarginsCase:
         """The design's required static margin [m] (``stability.required_margin``)."""
         return self.design.stability.required_margin
 
+    @property
+    def judged(self) -> str:
+        """The margin the verdict judges: ``"zmp"`` or ``"static"``.
+
+        The ZMP's for a sway asked to keep it (what was asked), else the static one.
+        """
+        return "zmp" if self.zmp and self.sway is not None else "static"
+
     def summary(self) -> dict[str, Any]:
         """The case, JSON-ready: gait, smallest margins, verdict and events [m, s].
 
-        The verdict: ``stable``, the ``headroom_m`` over the required margin, and the
-        ``sway_bound_m`` that the support triangles alone allow.
+        The verdict: ``stable``, the ``headroom_m`` over the required margin of the
+        ``judged_margin`` (:attr:`judged`: the static one, or the ZMP's for a sway asked to
+        keep it), and the ``sway_bound_m`` that the support triangles alone allow.
         """
         summary = {
             "design": self.design.name,
@@ -72,7 +81,9 @@ class MarginsCase:
             "required_margin_m": self.required,
             **self.trace.summary(),
         }
-        worst = summary["min_static_margin_m"]
+        judged = self.judged
+        worst = summary["min_zmp_margin_m" if judged == "zmp" else "min_static_margin_m"]
+        summary["judged_margin"] = judged
         summary["stable"] = bool(worst >= self.required - STABLE_TOLERANCE)
         summary["headroom_m"] = worst - self.required
         summary["sway_bound_m"] = sway_bound(self.base.schedule)
