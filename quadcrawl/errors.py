@@ -7,6 +7,8 @@ line without a traceback.
 
 from __future__ import annotations
 
+import math
+
 
 class QuadcrawlError(Exception):
     """Base class of every error raised by quadcrawl."""
@@ -35,12 +37,31 @@ class DesignError(LocatedError):
     default_source = "<design>"
 
 
+def violation_text(excess: float, unit: str, spec: str = ".6g") -> str:
+    """``" by 0.05 m"``, said after "violated", in words where a number would be nonsense.
+
+    NaN means that no amount is known (nothing is said), infinity (or the largest float) an
+    amount too large to compute, and zero (or -0) a value on the limit of a strict
+    inequality: never "nan", "inf" or "-0" in a message.
+    """
+    if math.isnan(excess):
+        return ""
+    if math.isinf(excess) or abs(excess) >= 1.7e308:
+        return " by an amount too large to compute"
+    text = f"{excess:{spec}}"
+    if text in ("0", "-0"):
+        return " (the value is on its limit)"
+    return f" by {text} {unit}".rstrip()
+
+
 class WorkspaceError(QuadcrawlError):
     """A foot target or cylinder length lies outside the leg's workspace.
 
     Attributes:
         condition: Name of the violated condition, e.g. ``"cy_up <= max stroke"``.
-        excess: By how much the condition is violated, in the condition's unit.
+        excess: By how much the condition is violated, in the condition's unit; NaN when
+            no amount is known (a non-finite input, a wrong shape), infinity when it is too
+            large to compute.
         index: Index of the first offending sample in a batch, or ``None``.
     """
 
@@ -52,9 +73,8 @@ class WorkspaceError(QuadcrawlError):
         self.index = index
         at = f" at sample {index}" if index is not None else ""
         extra = f" ({detail})" if detail else ""
-        super().__init__(
-            f"outside the workspace{at}: {condition} violated by {excess:.6g} {unit}{extra}"
-        )
+        super().__init__(f"outside the workspace{at}: {condition} violated"
+                         f"{violation_text(self.excess, unit)}{extra}")
 
 
 class TrajectoryError(QuadcrawlError):

@@ -247,3 +247,30 @@ def test_never_nan(design, foot):
     except WorkspaceError:
         return
     assert np.isfinite(lengths).all()
+
+
+@pytest.mark.parametrize("foot, words", [
+    ([0.0, 0.0, 0.0], "violated (the value is on its limit)"),  # was "violated by -0 m"
+    ([1e300, 0.0, 1.0], "violated by an amount too large to compute"),  # was "by inf m"
+    ([float("inf"), 0.0, 1.0], "must be finite violated (got"),  # was "violated by nan"
+])
+def test_workspace_errors_never_print_nan_inf_or_minus_zero(design, foot, words):
+    from quadcrawl.errors import WorkspaceError
+    from quadcrawl.kinematics.mirror import LegKinematics
+
+    with pytest.raises(WorkspaceError) as info:
+        LegKinematics.of(design, "RF").ik(foot)
+    message = str(info.value).replace("[inf, ", "[")  # the input itself is quoted
+    assert words in message, message
+    for word in (" nan", " inf", "-0 "):
+        assert word not in message, message
+
+
+def test_violation_text():
+    from quadcrawl.errors import violation_text
+
+    assert violation_text(0.05, "m") == " by 0.05 m"
+    assert violation_text(-0.0, "m") == " (the value is on its limit)"
+    assert violation_text(float("nan"), "m") == ""
+    assert violation_text(float(np.finfo(float).max), "m", ".4g") == (
+        " by an amount too large to compute")

@@ -12,7 +12,8 @@ The verdict is STABLE when the smallest static margin reaches
 ``stability.required_margin`` (with ``--zmp``, the smallest ZMP margin, which is what the
 sway then keeps; the static one is given beside it), else NOT STABLE; both give the
 headroom (the worst margin less the required one, "over" or "below" it) and the largest
-margin any body sway could keep on the support triangles. A body sway that cannot exist is NOT STABLE too (the message says why).
+margin any body sway could keep on the support triangles. A body sway that cannot exist
+is NOT STABLE too (the message says why).
 
 Exit codes: 0 STABLE; 1 NOT STABLE (the report is written, except when no sway can
 exist); 2 an error (bad design or option, a foreign file in the way).

@@ -238,7 +238,7 @@ def _checked_ik(lengths: Array, code: int) -> Array:
     if not 1 <= code <= len(INVERSE_CONDITIONS):
         raise ExportError(f"quadcrawl_leg_ik returned {code}, not a workspace code")
     condition = INVERSE_CONDITIONS[code - 1]
-    raise WorkspaceError(condition.name, math.inf, condition.unit,
+    raise WorkspaceError(condition.name, math.nan, condition.unit,
                          detail=f"code {code} of the generated IK, which does not report by "
                                 "how much")
 

@@ -35,6 +35,7 @@ The angles come from :func:`~quadcrawl.kinematics.leg.forward_solution` and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi
@@ -150,7 +151,7 @@ def _sweep(function: casadi.Function, low: float, high: float,
     angle, rate = (np.asarray(v, dtype=float).ravel() for v in function.map(65)(lengths))
     if not (np.isfinite(angle).all() and np.isfinite(rate).all() and (rate != 0).all()):
         raise WorkspaceError(f"{name} stroke {low:g}-{high:g} m closes its mount triangle "
-                             "(eqs 15-17)", 0.0, "m", detail="check the stroke and the D_*")
+                             "(eqs 15-17)", math.nan, "m", detail="check the stroke and the D_*")
     return angle, np.abs(rate)
 
 

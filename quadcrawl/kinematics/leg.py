@@ -12,6 +12,7 @@ at which sample of the batch.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -40,12 +41,12 @@ Array = NDArray[np.float64]
 def _as_points(values: ArrayLike, what: str) -> Array:
     points = np.asarray(values, dtype=float)
     if points.shape[-1:] != (3,):
-        raise WorkspaceError(f"{what} must have shape (..., 3)", 0.0, "",
+        raise WorkspaceError(f"{what} must have shape (..., 3)", math.nan, "",
                              detail=f"got shape {points.shape}")
     bad = ~np.isfinite(points).all(axis=-1)
     if bad.any():
         index = int(np.flatnonzero(bad.reshape(-1))[0])
-        raise WorkspaceError(f"{what} must be finite", float("nan"), "", index,
+        raise WorkspaceError(f"{what} must be finite", math.nan, "", index,
                              detail=f"got {points.reshape(-1, 3)[index].tolist()}")
     return points
 
@@ -57,7 +58,7 @@ def _check(conditions: Sequence[Condition], values: dict[str, Any]) -> None:
         failing = ~(s > 0.0)
         if failing.any():
             worst = int(np.argmin(np.where(np.isnan(s), -np.inf, s)))
-            excess = -s[worst] if np.isfinite(s[worst]) else float("inf")
+            excess = -float(s[worst])  # NaN: no amount; -inf: too large to compute
             raise WorkspaceError(c.name, excess, c.unit, worst if s.size > 1 else None)
 
 

@@ -28,7 +28,12 @@ from numpy.typing import NDArray
 
 from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS, Design
-from quadcrawl.errors import FeasibilityError, TrajectoryError, WorkspaceError
+from quadcrawl.errors import (
+    FeasibilityError,
+    TrajectoryError,
+    WorkspaceError,
+    violation_text,
+)
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.gait.plan import DEFAULT_RATE, GaitPlan, leg_cylinders, plan_motion
 from quadcrawl.kinematics.equations import CYLINDERS
@@ -88,7 +93,7 @@ class Finding:
                     "raise the rate or the swing duration")
         if self.kind == "workspace":
             return (f"{self.leg}: outside the workspace at t = {self.time:.4f} s: "
-                    f"{self.quantity} violated by {self.excess:.4g} {self.unit}")
+                    f"{self.quantity} violated{violation_text(self.excess, self.unit, '.4g')}")
         value = f"{self.value:.4g} {self.unit}" + _in_g(self.value, self.unit)
         verb = "is below" if self.limit_name.endswith(".min") else "exceeds"
         return (f"{self.leg}: {self.quantity} {value} {verb} {self.limit_name} = "
