@@ -82,6 +82,23 @@ def test_a_usage_error_is_json_on_stdout_too(capsys):
     assert data == {"command": "margins", "error": captured.err.strip(), "exit": 2}
 
 
+@pytest.mark.parametrize("argv, command", [
+    (["ik", "--foot", "0", "0", "1", "--bogus", "--json"], "ik"),  # was "command": null
+    (["--json", "margins", "--bogus"], "margins"),
+    (["--json", "frobnicate"], None),  # no such command: none to name
+])
+def test_a_usage_error_names_its_command_when_known(capsys, argv, command):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert data["command"] == command and data["error"] == captured.err.strip()
+    if command is not None:
+        assert data["error"].startswith(f"quadcrawl {command}: error: ")
+        assert f"'quadcrawl {command} --help'" in data["error"]
+
+
 @pytest.mark.slow
 def test_the_report_announces_its_ramp_and_stairs_runs():
     from quadcrawl.design import load_design

@@ -73,6 +73,9 @@ def test_design_is_frozen(design):
         ("[hydraulics]\nswing_force_fraction = 1.5\n", "hydraulics.swing_force_fraction",
          "fraction in (0, 1]"),
         ("leg = 3\n", "leg", "expected a table"),
+        # two legs on one hip used to be accepted
+        ("[hips]\nRF = [0.6, 0.3, 0.0]\n", "hips.RF", "coincides with hips.LF"),
+        ("[hips]\nRB = [0.6, 0.3, 0.0005]\n", "hips.RB", "at least 1 mm from the others"),
     ],
 )
 def test_bad_values_name_file_key_and_expectation(tmp_path, text, key, expected):

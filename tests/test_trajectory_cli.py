@@ -59,10 +59,18 @@ def test_bad_options_exit_2(tmp_path, bad):
     assert info.value.code == 2
 
 
-def test_bad_gait_values_are_one_line_errors(tmp_path, capsys):
-    assert main(["trajectory", "--out", str(tmp_path), "--duty-factor", "0.5"]) == 2
+@pytest.mark.parametrize("flag, value, expected", [
+    ("--duty-factor", "0.5", "in [0.75, 1) (a crawl lifts one leg at a time)"),
+    ("--step-height", "-0.1", "expected a step height [m] in [0, 100]"),  # named no option
+])
+def test_bad_gait_values_are_one_line_errors_naming_the_option(tmp_path, capsys, flag, value,
+                                                                expected):
+    with pytest.raises(SystemExit) as info:
+        main(["trajectory", "--out", str(tmp_path), flag, value])
+    assert info.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith("quadcrawl trajectory: error:") and "same time" in err
+    assert err.startswith(f"quadcrawl trajectory: error: argument {flag}: ")
+    assert expected in err and err.count("\n") == 1
 
 
 def test_feet_outside_the_workspace_are_findings_not_errors(tmp_path, capsys):

@@ -79,3 +79,12 @@ def test_python_api_writes_the_same_and_refuses_foreign_files(written, tmp_path)
     (tmp_path / "standing_pose.json").write_text("mine\n")
     assert main(["urdf", "--out", str(tmp_path)]) == 2
     assert (tmp_path / "standing_pose.json").read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("name", ["", ".hidden", "a/b", "x" * 101, "a b"])
+def test_a_robot_name_that_cannot_name_the_file_is_refused(tmp_path, capsys, name):
+    out = tmp_path / "out"
+    assert main(["urdf", "--out", str(out), "--name", name]) == 2  # "" wrote ".urdf"
+    err = capsys.readouterr().err
+    assert err.startswith("quadcrawl urdf: error: --name ") and "expected a robot name" in err
+    assert not out.exists()

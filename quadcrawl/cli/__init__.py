@@ -55,6 +55,17 @@ def one_line(message: str) -> str:
 
 #: Whether the command line being parsed asks for ``--json`` (its errors are JSON too).
 _JSON_ERRORS = [False]
+#: The subcommand of the command line being parsed, once known (``None``: none yet).
+_COMMAND: list[str | None] = [None]
+
+
+def command_of(words: Sequence[str]) -> str | None:
+    """The subcommand a command line names: its first word that is not an option.
+
+    ``None`` when that word is no command (or there is none).
+    """
+    first = next((word for word in words if not word.startswith("-")), None)
+    return first if first in COMMANDS else None
 
 
 def _error_json(command: str | None, line: str, code: int) -> None:
@@ -69,9 +80,15 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line with a hint, not the usage block."""
 
     def error(self, message: str) -> NoReturn:
-        """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on stderr; exit with 2."""
-        line = one_line(f"{self.prog}: error: {message} (see '{self.prog} --help')")
-        command = self.prog.split()[1] if len(self.prog.split()) > 1 else None
+        """Print ``PROG: error: MESSAGE (see 'PROG --help')`` on stderr; exit with 2.
+
+        An error the top-level parser finds in a subcommand's words (``unrecognized
+        arguments``) is that subcommand's: its name is in the line and in the JSON.
+        """
+        words = self.prog.split()
+        command = words[1] if len(words) > 1 else _COMMAND[0]
+        prog = self.prog if len(words) > 1 or command is None else f"{self.prog} {command}"
+        line = one_line(f"{prog}: error: {message} (see '{prog} --help')")
         _error_json(command, line, EXIT_USAGE)
         self.exit(EXIT_USAGE, line + "\n")
 
@@ -132,6 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit code."""
     words = list(sys.argv[1:] if argv is None else argv)
     _JSON_ERRORS[0] = "--json" in words
+    _COMMAND[0] = command_of(words)
     parser = build_parser()
     args = parser.parse_args(words)
     try:

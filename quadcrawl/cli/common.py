@@ -18,7 +18,8 @@ from quadcrawl.schema import SCALES, clip
 #: Library parameters -> the flags that set them. A library message names a parameter in
 #: backticks, alone (`out`) or with its value (`workers=0`, `resume=True`).
 FLAGS: dict[str, str] = {"out": "--out", "resume": "--resume", "workers": "--workers",
-                         "scheduler": "--scheduler", "retry_errors": "--retry-errors"}
+                         "scheduler": "--scheduler", "retry_errors": "--retry-errors",
+                         "robot_name": "--name"}
 _PARAMETER = re.compile(r"`(\w+)(?:=([^`]*))?`")
 
 
@@ -131,6 +132,8 @@ def bounded_float(what: str, low: float, high: float, note: str = "") -> Callabl
 #: Bounds of the command line's numbers, the same scale as the files' (schema.SCALES):
 #: a foot or cylinder coordinate within 100 m, a duration from 1 ms to an hour.
 LENGTH = bounded_float("length [m]", -SCALES["m"][1], SCALES["m"][1])
+#: A swing height: not below the ground (gait.step_height).
+STEP_HEIGHT = bounded_float("step height [m]", 0.0, SCALES["m"][1])
 DURATION = bounded_float("duration [s]", *SCALES["s"])
 #: A gait period: the design file's range (gait.period_s).
 PERIOD = bounded_float("period [s]", 0.01, 60.0, "(a crawl cycle)")
@@ -142,6 +145,18 @@ RATE = bounded_float("rate [Hz]", 1.0, 10_000.0)
 MARGINS_RATE = bounded_float("rate [Hz]", 1.0, 1000.0, "(1 kHz takes about 20 s)")
 #: Plan cycles: 100 at most (a plan of 100 cycles at 1 kHz is 400 000 samples).
 CYCLES = bounded_float("number of cycles", 1e-3, 100.0)
+
+
+def duty_factor(text: str) -> float:
+    """An argparse type: a crawl's duty factor in [0.75, 1), the design file's range.
+
+    Below 0.75 two legs would swing at once; at 1 none would.
+    """
+    value = finite_float(text)
+    if not 0.75 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a duty factor in [0.75, 1) (a crawl lifts "
+                                         f"one leg at a time), got {clip(text)!r}")
+    return value
 
 
 def integer_at_least(minimum: int, maximum: int = 10**9) -> Callable[[str], int]:

@@ -31,10 +31,11 @@ from quadcrawl.cli.common import (
     LENGTH,
     PERIOD,
     RATE,
+    STEP_HEIGHT,
     add_design_argument,
     add_json_argument,
     design_of,
-    finite_float,
+    duty_factor,
     leg_sequence,
     output_dir,
     print_result,
@@ -62,11 +63,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sequence", type=leg_sequence, metavar="ORDER",
                         help="swing order: 'paper', 'mcghee-frank' or e.g. LF,RB,RF,LB")
     parser.add_argument("--period", type=PERIOD, metavar="S", help="cycle period [s]")
-    parser.add_argument("--duty-factor", type=finite_float, metavar="B", help="duty factor")
+    parser.add_argument("--duty-factor", type=duty_factor, metavar="B",
+                        help="duty factor, in [0.75, 1)")
     parser.add_argument("--step-length", type=LENGTH, metavar="M",
                         help="stride per swing [m]")
-    parser.add_argument("--step-height", type=LENGTH, metavar="M",
-                        help="swing height [m]")
+    parser.add_argument("--step-height", type=STEP_HEIGHT, metavar="M",
+                        help="swing height [m], >= 0")
     parser.add_argument("--no-sway", action="store_true",
                         help="keep the body on its nominal path (default: the design's "
                              "stability.sway, as report, export and simulate use it)")

@@ -29,8 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the URDF and the pose; list the files (``--json``: with the total mass)."""
-    from quadcrawl.export.robot_description import write_urdf
+    from quadcrawl.export.robot_description import check_robot_name, write_urdf
 
+    check_robot_name(args.name)  # before the design is loaded
     design = design_of(args)
     paths = write_urdf(design, args.out, args.name)
     if args.json:

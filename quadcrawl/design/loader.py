@@ -190,7 +190,25 @@ def design_from_dict(data: dict[str, Any], source: str) -> Design:
         legs.update(tables)
     _check_cylinders(design, source)
     _check_supply(design, source)
+    _check_hips(design, source)
     return design
+
+
+#: Closest two hips may be [m]: closer, they are one point (a typing slip, a copied row).
+HIP_SEPARATION = 1e-3
+
+
+def _check_hips(design: Design, source: str) -> None:
+    """Every leg its own abduction axis: no two hips at one point."""
+    hips = design.hips
+    for i, leg in enumerate(LEGS):
+        for other in LEGS[:i]:
+            gap = math.dist(hips.of(leg), hips.of(other))
+            if gap < HIP_SEPARATION:
+                raise DesignError(
+                    f"coincides with hips.{other} = {list(hips.of(other))} m (expected every "
+                    f"leg's hip at least {1e3 * HIP_SEPARATION:g} mm from the others, got "
+                    f"{1e3 * gap:.3g} mm)", source, f"hips.{leg}")
 
 
 def _check_supply(design: Design, source: str) -> None:

@@ -16,12 +16,14 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from quadcrawl.design.design import LEGS, Design
+from quadcrawl.errors import ArgumentError
 from quadcrawl.export.codegen import SourceFile
 from quadcrawl.export.library import write_files
 from quadcrawl.gait.crawl import CrawlGait
@@ -29,6 +31,7 @@ from quadcrawl.kinematics.frames import body_to_leg
 from quadcrawl.kinematics.joints import joint_limits, joints_from_foot
 from quadcrawl.model.urdf import JOINTS, joint_name, urdf_text
 from quadcrawl.output import MARKER
+from quadcrawl.schema import clip
 
 #: Name of the pose file written beside the URDF.
 POSE_FILE = "standing_pose.json"
@@ -50,12 +53,33 @@ def standing_pose(design: Design) -> dict[str, Any]:
     return {"body_height_m": float(gait.body_height), "joints_rad": joints}
 
 
+#: A robot name: also the URDF's file name, so a plain, portable one (letters, digits,
+#: ``_``, ``-`` and dots, not first, at most 100 characters).
+ROBOT_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,99}")
+
+
+def check_robot_name(robot_name: str) -> str:
+    """``robot_name`` if it can name the robot and its file.
+
+    Raises:
+        ArgumentError: Empty (the file would be the hidden ``.urdf``), or not a plain file
+            name of :data:`ROBOT_NAME`.
+    """
+    if not isinstance(robot_name, str) or not ROBOT_NAME.fullmatch(robot_name):
+        shown = clip(repr(robot_name), 40)
+        raise ArgumentError(f"`robot_name={shown}`: expected a robot name of 1 to 100 letters, "
+                            "digits, '_', '-' or '.' (not first): it names the .urdf file too")
+    return robot_name
+
+
 def urdf_files(design: Design, robot_name: str = "quadcrawl") -> list[SourceFile]:
     """The URDF and the standing pose of ``design`` as files (nothing written).
 
     Raises:
+        ArgumentError: A robot name that cannot name a file (:func:`check_robot_name`).
         WorkspaceError: The standing pose leaves the workspace (see :func:`standing_pose`).
     """
+    check_robot_name(robot_name)
     design.require_uniform_legs("the URDF (one link chain and joint limits for every leg)")
     limits = joint_limits(design.leg, design.cylinders)
     pose = standing_pose(design)
