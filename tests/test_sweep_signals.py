@@ -42,6 +42,17 @@ def sleepy_runner(spec):
     return synthetic_runner(spec)
 
 
+#: Environment variable naming the gate file of :func:`gated_runner`.
+GATE = "QUADCRAWL_TEST_GATE"
+
+
+def gated_runner(spec):
+    """The synthetic runner, held while the file named by ``$QUADCRAWL_TEST_GATE`` exists."""
+    while os.path.exists(os.environ.get(GATE, "")):
+        time.sleep(0.05)
+    return synthetic_runner(spec)
+
+
 def _study(tmp_path, random=6, parameters='"fpfc.delta1" = [0.2, 0.4]'):
     path = tmp_path / "study.toml"
     path.write_text(f'duration_s = 2.0\ncontrollers = ["fpfc"]\nterrain = {{ random = {random}, '
@@ -201,6 +212,36 @@ def test_sigterm_stops_the_sweep_like_ctrl_c_and_leaves_no_worker(tmp_path):
     assert "interrupted (signal SIGTERM)" in stderr and "Traceback" not in stderr
     assert _wait_for(lambda: not _alive(workers), timeout=5.0), _alive(workers)
     assert not (out / LOCK_NAME).exists()
+
+
+@needs_proc
+def test_ctrl_c_stops_the_sweep_and_the_next_run_into_the_folder_completes(tmp_path,
+                                                                           monkeypatch):
+    study = _study(tmp_path)
+    out, gate = tmp_path / "out", tmp_path / "gate"
+    gate.write_text("closed")
+    monkeypatch.setenv(GATE, str(gate))
+    process = _sweep_process(study, out, "gated_runner", workers=2)
+    try:
+        assert _wait_for(lambda: len(_workers_of(process.pid)) == 2 and any(
+            (out / ".running").glob("*")) if (out / ".running").exists() else False)
+        workers = _workers_of(process.pid)
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, stderr
+    last = stderr.strip().splitlines()[-1]
+    assert "interrupted" in last and "Traceback" not in stderr, stderr
+    assert _wait_for(lambda: not _alive(workers), timeout=5.0), _alive(workers)
+    assert not (out / LOCK_NAME).exists()
+    gate.unlink()  # the runs go through now
+    code = cli.main(["sweep", study.source, "--out", str(out), "--workers", "2", "--resume",
+                     "--runner", f"{HERE}:gated_runner", "--no-report"])
+    assert code == 0
+    ids = [row["run_id"] for row in read_results(out / RESULTS)]
+    assert sorted(ids) == sorted(spec.run_id for spec in study.runs)  # each once
 
 
 @needs_proc
