@@ -9,7 +9,10 @@ A result kept as data (not as a library) is one JSON file, an *entry*, written b
 :func:`write_entry` to a temporary file beside it and renamed into place (atomic), and read
 back by :func:`read_entry` only if it is whole and holds its own key: a truncated,
 corrupted or foreign file reads as missing, so the caller computes the result again and
-rewrites it.
+rewrites it. A hash alone tells corruption, not forgery (anyone can compute it): a caller
+that believes an entry's content passes ``seal``, a keyed hash (the HMAC of
+:func:`quadcrawl.output.seal` under the user's private key), and an entry that quadcrawl,
+run by this user, did not write reads as missing too.
 
 The folder is ``$QUADCRAWL_CACHE_DIR``, else ``$XDG_CACHE_HOME/quadcrawl``, else
 ``~/.cache/quadcrawl``.
@@ -19,10 +22,11 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import hmac
 import json
 import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,17 +86,23 @@ def source_digest(parts: Sequence[str] = ()) -> str:
     return digest.hexdigest()
 
 
-def _check(key: str, payload: Any) -> str:
-    """Hash of an entry's key and payload (what :func:`read_entry` verifies)."""
+#: A keyed hash of a text (an HMAC under a secret), e.g. :func:`quadcrawl.output.seal`.
+Seal = Callable[[str], str]
+
+
+def _check(key: str, payload: Any, seal: Seal | None = None) -> str:
+    """Hash of an entry's key and payload (what :func:`read_entry` verifies), sealed if asked."""
     text = json.dumps([key, payload], sort_keys=True, allow_nan=False)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return digest if seal is None else seal(digest)
 
 
-def read_entry(path: Path, key: str) -> Any | None:
+def read_entry(path: Path, key: str, seal: Seal | None = None) -> Any | None:
     """The payload of the entry at ``path`` if it is whole and holds ``key``, else ``None``.
 
     ``None`` too when the file is missing or unreadable, is not JSON, lacks a field, holds
-    another key or fails its check hash (a corrupted or truncated file).
+    another key or fails its check (a corrupted or truncated file; with ``seal``, also one
+    that was not written with the same ``seal``: a forged one).
     """
     try:
         entry = json.loads(path.read_text(encoding="utf-8"))
@@ -101,22 +111,25 @@ def read_entry(path: Path, key: str) -> Any | None:
     if not isinstance(entry, dict) or entry.get("key") != key or "payload" not in entry:
         return None
     try:
-        expected = _check(key, entry["payload"])
+        expected = _check(key, entry["payload"], seal)
     except (TypeError, ValueError):
         return None
-    return entry["payload"] if entry.get("check") == expected else None
+    check = entry.get("check")
+    ok = isinstance(check, str) and hmac.compare_digest(check, expected)
+    return entry["payload"] if ok else None
 
 
-def write_entry(path: Path, key: str, payload: Any) -> None:
+def write_entry(path: Path, key: str, payload: Any, seal: Seal | None = None) -> None:
     """Write the entry of ``key`` atomically: a temporary file beside ``path``, then renamed.
 
     ``payload`` must be JSON (finite floats round-trip exactly). Concurrent writers of one
-    key leave one whole entry; a reader never sees a partial one.
+    key leave one whole entry; a reader never sees a partial one. ``seal``: the keyed hash
+    its check is made with (:func:`read_entry` must be given the same).
 
     Raises:
         OSError: The folder cannot be written.
     """
-    text = json.dumps({"key": key, "check": _check(key, payload), "payload": payload},
+    text = json.dumps({"key": key, "check": _check(key, payload, seal), "payload": payload},
                       allow_nan=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle = tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent,  # noqa: SIM115

@@ -153,6 +153,33 @@ def test_a_spoiled_entry_is_computed_again_and_rewritten(spoil, counted):
     assert path.read_text() == valid  # rewritten whole
 
 
+def test_a_forged_entry_is_computed_again_not_believed(counted):
+    """An entry whose check is the plain hash of its content (anyone can compute it) is not
+    quadcrawl's: it used to be believed, and its forged message raised as the verdict."""
+    impossible = load_design(overrides=IMPOSSIBLE)
+    path = gait_cache.entry_path(impossible)
+    cache.write_entry(path, gait_cache.sway_key(impossible), {"error": "a forged message"})
+    design_gait.cache_clear()
+    with pytest.raises(TrajectoryError, match="no body sway can keep"):
+        design_gait(impossible)
+    assert _designs(counted) == [impossible]
+    assert "a forged message" not in path.read_text()  # rewritten, sealed
+    design_gait.cache_clear()
+    with pytest.raises(TrajectoryError, match="no body sway can keep"):
+        design_gait(impossible)
+    assert _designs(counted) == [impossible]  # the sealed entry is believed
+
+
+def test_a_sealed_entry_reads_back_only_with_its_seal(tmp_path):
+    from quadcrawl.output import seal
+
+    path = tmp_path / "entry.json"
+    cache.write_entry(path, "key-a", {"x": 1.0}, seal=lambda digest: seal("a", digest))
+    assert cache.read_entry(path, "key-a", lambda digest: seal("a", digest)) == {"x": 1.0}
+    assert cache.read_entry(path, "key-a", lambda digest: seal("b", digest)) is None
+    assert cache.read_entry(path, "key-a") is None  # nor by its plain hash
+
+
 def test_a_foreign_entry_is_refused(design, counted):
     """The reference robot's valid entry under another design's name is not that design's."""
     impossible = load_design(overrides=IMPOSSIBLE)

@@ -15,7 +15,11 @@ The entry holds the sway's Bezier pieces (floats round-trip exactly, so the load
 bit-identical to the optimised one) or, when no sway keeps the required margin, the
 :class:`~quadcrawl.errors.TrajectoryError`'s message, which a later call raises again.
 A missing, corrupted, truncated or foreign entry is computed again and rewritten; a cache
-folder that cannot be written only costs the time.
+folder that cannot be written only costs the time. The entry's check is sealed with the
+user's private key, the one that tags the output manifests (:func:`quadcrawl.output.seal`),
+so an entry that quadcrawl, run by this user, did not write (a forged one, whose plain hash
+anyone could compute) is computed again, never believed. Where no private key can be kept
+(a cache folder others may write), the key lasts one process and entries one process too.
 
 Set ``QUADCRAWL_SWAY_CACHE=off`` (or ``0``, ``no``, ``false``) to optimise in every process.
 """
@@ -37,6 +41,7 @@ from quadcrawl.design.design import Design
 from quadcrawl.design.digest import design_digest
 from quadcrawl.errors import QuadcrawlError, TrajectoryError
 from quadcrawl.gait.bezier import BezierCurve, PiecewiseBezier
+from quadcrawl.output import seal
 
 #: Environment variable that turns the sway cache off (``off``, ``0``, ``no``, ``false``).
 SWAY_CACHE_ENV = "QUADCRAWL_SWAY_CACHE"
@@ -94,9 +99,14 @@ def _curve(payload: Any) -> PiecewiseBezier:
                                  for p in payload["pieces"]))
 
 
+def _seal(digest: str) -> str:
+    """The keyed check of an entry's hash (the manifests' HMAC, under the user's key)."""
+    return seal("sway entry", digest)
+
+
 def _loaded(path: Path, key: str) -> PiecewiseBezier | None:
     """The sway of a valid entry; raises the cached TrajectoryError; ``None`` if none."""
-    payload = read_entry(path, key)
+    payload = read_entry(path, key, _seal)
     if isinstance(payload, dict) and isinstance(payload.get("error"), str):
         raise TrajectoryError(payload["error"])
     try:
@@ -111,10 +121,10 @@ def _computed(path: Path, key: str, compute: Callable[[], PiecewiseBezier]) -> P
         curve = compute()
     except TrajectoryError as error:
         with contextlib.suppress(OSError):
-            write_entry(path, key, {"error": str(error)})
+            write_entry(path, key, {"error": str(error)}, _seal)
         raise
     with contextlib.suppress(OSError):
-        write_entry(path, key, _payload(curve))
+        write_entry(path, key, _payload(curve), _seal)
     return curve
 
 
