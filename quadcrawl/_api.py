@@ -46,16 +46,17 @@ MAX_LENGTH = SCALES["m"][1]
 BOUNDS: dict[str, tuple[float, float]] = {
     "rate": (1.0, 10_000.0), "margins rate": (1.0, 1000.0), "cycles": (1e-3, 100.0),
     "duration": (1e-3, 3600.0), "period": (0.01, 60.0), "length": (-MAX_LENGTH, MAX_LENGTH),
-    "height": (0.0, MAX_LENGTH),
+    "height": (0.0, MAX_LENGTH), "step": SCALES["m"],
     "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, 256),
 }
 #: Units of :data:`BOUNDS`, said in the messages.
 UNITS: dict[str, str] = {"rate": " Hz", "margins rate": " Hz", "duration": " s",
-                         "period": " s", "length": " m", "height": " m"}
+                         "period": " s", "length": " m", "height": " m",
+                         "step": " m"}
 #: The gait fields :func:`crawl_gait` changes -> their bounds in :data:`BOUNDS` (``None``:
 #: finite, the gait checks the rest, e.g. a duty factor in (0, 1)).
 GAIT_CHANGES: dict[str, str | None] = {"period": "period", "duty_factor": None,
-                                       "step_length": "length", "step_height": "height"}
+                                       "step_length": "step", "step_height": "height"}
 
 
 def _type_name(value: Any) -> str:

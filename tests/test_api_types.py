@@ -85,7 +85,8 @@ def test_the_bounds_are_the_command_lines():
 
     types = {"rate": common.RATE, "margins rate": common.MARGINS_RATE,
              "cycles": common.CYCLES, "duration": common.DURATION, "period": common.PERIOD,
-             "length": common.LENGTH, "height": common.STEP_HEIGHT}
+             "length": common.LENGTH, "height": common.STEP_HEIGHT,
+             "step": common.STEP_LENGTH}
     for name, parse in types.items():
         low, high = _api.BOUNDS[name]
         assert parse(repr(low)) == low and parse(repr(high)) == high, name

@@ -62,6 +62,8 @@ def test_bad_options_exit_2(tmp_path, bad):
 @pytest.mark.parametrize("flag, value, expected", [
     ("--duty-factor", "0.5", "in [0.75, 1) (a crawl lifts one leg at a time)"),
     ("--step-height", "-0.1", "expected a step height [m] in [0, 100]"),  # named no option
+    ("--step-length", "0", "expected a step length [m] in [1e-06, 100]"),  # was accepted
+    ("--step-length", "-0.3", "expected a step length [m] in [1e-06, 100]"),
 ])
 def test_bad_gait_values_are_one_line_errors_naming_the_option(tmp_path, capsys, flag, value,
                                                                 expected):

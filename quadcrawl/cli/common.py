@@ -134,6 +134,8 @@ def bounded_float(what: str, low: float, high: float, note: str = "") -> Callabl
 LENGTH = bounded_float("length [m]", -SCALES["m"][1], SCALES["m"][1])
 #: A swing height: not below the ground (gait.step_height).
 STEP_HEIGHT = bounded_float("step height [m]", 0.0, SCALES["m"][1])
+#: A stride: forward, a positive length as in the design file (gait.step_length).
+STEP_LENGTH = bounded_float("step length [m]", *SCALES["m"])
 DURATION = bounded_float("duration [s]", *SCALES["s"])
 #: A gait period: the design file's range (gait.period_s).
 PERIOD = bounded_float("period [s]", 0.01, 60.0, "(a crawl cycle)")

@@ -28,10 +28,10 @@ from pathlib import Path
 
 from quadcrawl.cli.common import (
     CYCLES,
-    LENGTH,
     PERIOD,
     RATE,
     STEP_HEIGHT,
+    STEP_LENGTH,
     add_design_argument,
     add_json_argument,
     design_of,
@@ -65,8 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--period", type=PERIOD, metavar="S", help="cycle period [s]")
     parser.add_argument("--duty-factor", type=duty_factor, metavar="B",
                         help="duty factor, in [0.75, 1)")
-    parser.add_argument("--step-length", type=LENGTH, metavar="M",
-                        help="stride per swing [m]")
+    parser.add_argument("--step-length", type=STEP_LENGTH, metavar="M",
+                        help="stride per swing [m], > 0")
     parser.add_argument("--step-height", type=STEP_HEIGHT, metavar="M",
                         help="swing height [m], >= 0")
     parser.add_argument("--no-sway", action="store_true",
