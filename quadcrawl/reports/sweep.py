@@ -8,6 +8,10 @@
 * ``metrics_by_controller.png``: the distribution of every kept metric per controller;
 * ``effect_<parameter>.png``: peak tilt and fall rate against each varied parameter;
 * ``terrains.png``: peak tilt on each terrain, per controller (several terrains only);
+* ``pump_curve.png`` and a section *The pump the design needs* (a study that varies
+  ``hydraulics.pump_flow_l_min``): the supply, tracking, walked distance and falls against
+  the pump flow, one line per accumulator size, and the smallest pump within bounds
+  (:mod:`quadcrawl.reports.pump_curve` states the rule);
 * ``summary.json``: the same numbers for machines;
 * ``replay/<run_id>.toml``: the design of each worst case whose design differs from the
   base (base design plus the run's overrides), for ``quadcrawl simulate --design``.
@@ -35,6 +39,13 @@ from quadcrawl.errors import QuadcrawlError
 from quadcrawl.output import MARKER, check_writable, write_files
 from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.reports.plotting import png_bytes, pyplot
+from quadcrawl.reports.pump_curve import (
+    PUMP_FIGURE,
+    is_pump_study,
+    pump_figure,
+    pump_lines,
+    pump_summary,
+)
 from quadcrawl.schema import toml_text
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep import MEASURED_RUNNERS, RESULTS, read_results
@@ -148,6 +159,9 @@ def sweep_report(study: Study, out: str | Path) -> SweepReport:
         if design_file is not None:
             files[design_file] = text.encode()
     summary = _summary(study, runs, worst, {k: v[0] for k, v in replays.items()})
+    if is_pump_study(study) and runs:
+        summary["pump"] = pump_summary(study, runs)
+        files[PUMP_FIGURE] = pump_figure(study, summary["pump"])
     text = _markdown(study, runs, summary, figures)
     body = {"generated_by": f"{MARKER} (quadcrawl sweep)", **summary}
     ordered = {REPORT: text.encode(),
@@ -174,7 +188,8 @@ def report_targets(study: Study) -> list[str]:
     of them that could be, so that they can be checked before the first run.
     """
     names = [REPORT, SUMMARY, METRICS_FIGURE, TERRAIN_FIGURE,
-             *(effect_name(p.path) for p in study.parameters)]
+             *(effect_name(p.path) for p in study.parameters),
+             *([PUMP_FIGURE] if is_pump_study(study) else [])]
     return names + [f"{REPLAY}/{spec.run_id}.toml" for spec in study.runs if spec.overrides]
 
 
@@ -532,6 +547,8 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
         ("controller", "runs", "ok", "fell", "error", "passed",
          "peak tilt median / p90 / max [deg]"), tuple(rows), numeric=(1, 2, 3, 4, 5)))
     lines.append("")
+    if "pump" in summary:
+        lines += pump_lines(study, summary["pump"], PUMP_FIGURE)
     for name, title in figures:
         lines += [f"![{title}]({name})", ""]
     if summary["best"]:

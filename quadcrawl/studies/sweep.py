@@ -126,7 +126,21 @@ def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
         "averaged_support_lost_s": 0.015 * tilt, "tipping_s": 0.005 * tilt,
         "min_cop_margin_m": 0.06 - 0.004 * tilt, "max_stance_slip_m": 0.002 * tilt,
         "peak_swing_push_n": 100.0 * tilt,
+        **_synthetic_supply(dict(spec.overrides), spec.duration, rng),
     }
+
+
+def _synthetic_supply(overrides: dict[str, Any], duration: float,
+                      rng: np.random.Generator) -> dict[str, float]:
+    """Made-up valve-servo metrics: a supply that sinks as the pump falls below 16 l/min."""
+    pump = float(overrides.get("hydraulics.pump_flow_l_min", 20.0))
+    volume = float(overrides.get("hydraulics.accumulator_volume_l", 1.0))
+    share = min(1.0, (pump + 4.0 * volume) / 16.0) * rng.uniform(0.97, 1.0)
+    return {"min_supply_pressure_pa": 21.0e6 * share ** 4,
+            "mean_pump_flow_l_min": min(pump, 16.0 * share),
+            "pump_saturated_fraction": min(1.0, 16.0 / max(pump, 1e-3)),
+            "hydraulic_energy_j": 21.0e6 * min(pump, 16.0) / 6.0e4 * duration,
+            "tracking_rms_m": 0.0008 / max(share, 0.05) ** 2}
 
 
 #: Built-in runners by name.
