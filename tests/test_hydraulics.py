@@ -278,3 +278,66 @@ def test_dynamic_adds_the_p99_and_peak_of_a_short_run(tmp_path, capsys):
         assert c["over"] == (c["peak_n"] >= 0.99 * c["max_force_n"])
     assert data["verdict"].endswith("(quasi-static and dynamic)")
     assert code == (1 if data["over_limits"] else 0)
+
+
+# --- the design's own supply ------------------------------------------------------------
+
+SUPPLY_CASES = [  # (pump l/min, accumulator l) -> carries the gait, words of the verdict
+    ((20.0, 1.0), True, "at or above the gait's mean flow"),
+    ((30.0, 0.0), True, "no accumulator"),  # above the peak flow: no deficit to hold
+    ((0.1, 1.0), False, "hydraulics.pump_flow_l_min = 0.1 l/min is below"),
+    ((0.0, 1.0), False, "no pump (hydraulics.pump_flow_l_min = 0)"),
+    ((0.0, 0.0), False, "no supply"),
+    ((17.0, 0.0), False, "set hydraulics.accumulator_volume_l to at least"),
+]
+
+
+@pytest.mark.parametrize(("supply", "ok", "words"), SUPPLY_CASES)
+def test_the_designs_own_supply_is_judged(supply, ok, words):
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+
+    pump, volume = supply
+    design = load_design(overrides={"hydraulics.pump_flow_l_min": pump,
+                                    "hydraulics.accumulator_volume_l": volume})
+    sizing = size_hydraulics(design, rate=RATE)
+    check = check_supply(sizing, advise_supply(sizing))
+    assert check.ok is ok and words in check.verdict, check.verdict
+    mean = sizing.summary()["mean_flow_l_min"]
+    assert check.needed_pump_flow_l_min == pytest.approx(mean)
+    if not ok and pump < mean:
+        assert f"at least {mean:.1f} l/min" in check.verdict
+    if check.needed_accumulator_l is not None and not ok:  # the value named is enough
+        bigger = load_design(overrides={"hydraulics.pump_flow_l_min": pump,
+                                        "hydraulics.accumulator_volume_l":
+                                            check.needed_accumulator_l})
+        resized = size_hydraulics(bigger, rate=RATE)
+        assert check_supply(resized, advise_supply(resized)).ok
+
+
+def test_the_command_refuses_a_pump_short_of_the_mean_flow(tmp_path, capsys):
+    path = tmp_path / "small_pump.toml"
+    path.write_text("[hydraulics]\npump_flow_l_min = 0.1\n")
+    code = main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "h"),
+                 "--no-figures", "--rate", str(RATE)])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert code == 1 and last.startswith("NOT WITHIN LIMITS")
+    assert "hydraulics.pump_flow_l_min = 0.1 l/min" in last and "at least" in last
+    assert "does NOT carry the gait" in (tmp_path / "h" / "hydraulics.md").read_text()
+    code = main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "j"),
+                 "--no-figures", "--rate", str(RATE), "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 1 and data["supply_ok"] is False and data["within_limits"] is False
+    assert "hydraulics.pump_flow_l_min" in data["supply_check"]["verdict"]
+
+
+@pytest.mark.parametrize("figures", [False, True])
+def test_the_page_links_only_files_that_exist(tmp_path, capsys, figures):
+    import re
+
+    out = tmp_path / "h"
+    assert main(["hydraulics", "--out", str(out), "--rate", str(RATE),
+                 *([] if figures else ["--no-figures"])]) == 0
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", (out / "hydraulics.md").read_text())
+    assert bool(links) is figures
+    for link in links:
+        assert (out / link).is_file(), link

@@ -11,9 +11,16 @@ reports the p99 and peak rod force of each cylinder; the verdict then also needs
 dynamic peak below :data:`DYNAMIC_LIMIT` of the cylinder's ``max_force`` (at the limit the
 servo saturates).
 
-Exit codes: 0 every cylinder within its limits; 1 some cylinder beyond a force, speed or
-valve-envelope limit, quasi-static or (``--dynamic``) in the run (the files are written,
-the verdict names it); 2 an error (bad design, a foreign file in the way).
+The design's own supply is judged too (:func:`quadcrawl.hydraulics.recommend.check_supply`):
+``hydraulics.pump_flow_l_min`` against the gait's mean flow (0: no pump, the accumulator
+alone), ``hydraulics.accumulator_volume_l`` against the largest deficit beyond that pump;
+a supply that does not carry the gait makes the verdict ``NOT WITHIN LIMITS``, naming the
+key and the value needed.
+
+Exit codes: 0 every cylinder within its limits and the supply carries the gait; 1 some
+cylinder beyond a force, speed or valve-envelope limit, quasi-static or (``--dynamic``) in
+the run, or a supply that does not carry the gait (the files are written, the verdict names
+it); 2 an error (bad design, a foreign file in the way).
 """
 
 from __future__ import annotations
@@ -58,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Size the hydraulics, write the report, print the summary."""
-    from quadcrawl.hydraulics.recommend import advise_supply
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
     from quadcrawl.hydraulics.sizing import DYNAMIC_NOTE, size_hydraulics
     from quadcrawl.output import check_writable, write_files
     from quadcrawl.reports.hydraulics_files import sizing_files
@@ -74,13 +81,16 @@ def run(args: argparse.Namespace) -> int:
     write_files(out, files, "hydraulics")
     summary = sizing.summary()
     advice = advise_supply(sizing)
+    supply = check_supply(sizing, advice)
     summary["recommended_supply"] = dataclasses.asdict(advice)
+    summary["supply_check"] = dataclasses.asdict(supply)
     over = sizing.over_limits()
     dynamic_over = [] if dynamic is None else [n for n, c in dynamic.items() if c["over"]]
     bad = over + [n for n in dynamic_over if n not in over]
-    verdict = _verdict(bad, dynamic is not None)
+    verdict = _verdict(bad, dynamic is not None, supply.ok)
     if args.json:
-        print_result("hydraulics", out, list(files), verdict, within_limits=not bad,
+        print_result("hydraulics", out, list(files), verdict,
+                     within_limits=not bad and supply.ok, supply_ok=supply.ok,
                      over_limits=bad, quasi_static_over_limits=over,
                      dynamic_checked=dynamic is not None, dynamic=dynamic,
                      dynamic_note=None if dynamic is not None else DYNAMIC_NOTE, **summary)
@@ -101,16 +111,20 @@ def run(args: argparse.Namespace) -> int:
               f"{advice.deficit_l:.3f} L); the static load needs "
               f"{advice.static_pressure_pa / 1e6:.1f} MPa ({advice.static_cylinder}); check it "
               "with simulate --servo valve")
+        print(f"design's supply {'carries' if supply.ok else 'does NOT carry'} the gait: "
+              f"{supply.verdict}")
         print(f"wrote {len(files)} files to {out}: {', '.join(files)}")
-        print(verdict + (f": cylinder(s) {', '.join(bad)} beyond a force, speed or "
-                         "valve-envelope limit (see hydraulics.md)" if bad else "")
+        reasons = ([f"cylinder(s) {', '.join(bad)} beyond a force, speed or valve-envelope "
+                    "limit (see hydraulics.md)"] if bad else []) + \
+            ([] if supply.ok else [f"supply: {supply.verdict}"])
+        print(verdict + (": " + "; ".join(reasons) if reasons else "")
               + ("" if dynamic is not None else f"; {DYNAMIC_NOTE}"))
-    return EXIT_OVER_LIMITS if bad else 0
+    return EXIT_OVER_LIMITS if bad or not supply.ok else 0
 
 
-def _verdict(bad: list[str], dynamic: bool) -> str:
+def _verdict(bad: list[str], dynamic: bool, supply_ok: bool = True) -> str:
     """``WITHIN LIMITS`` / ``NOT WITHIN LIMITS``, saying what was checked."""
-    word = "NOT WITHIN LIMITS" if bad else "WITHIN LIMITS"
+    word = "NOT WITHIN LIMITS" if bad or not supply_ok else "WITHIN LIMITS"
     return f"{word} ({'quasi-static and dynamic' if dynamic else 'quasi-static only'})"
 
 

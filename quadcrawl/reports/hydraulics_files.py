@@ -68,8 +68,30 @@ def totals_table(sizing: HydraulicSizing) -> str:
                      + [f"| {a} | {b} |" for a, b in rows])
 
 
-def sizing_markdown(sizing: HydraulicSizing) -> str:
-    """The report of ``quadcrawl hydraulics``."""
+def supply_lines(sizing: HydraulicSizing) -> list[str]:
+    """The section on the supply: the recommendation and the design's own pump, judged."""
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+
+    advice = advise_supply(sizing)
+    check = check_supply(sizing, advice)
+    h = sizing.design.hydraulics
+    return ["## Supply", "",
+            f"The design's supply: pump `hydraulics.pump_flow_l_min` = {h.pump_flow_l_min:g} "
+            f"l/min, accumulator `hydraulics.accumulator_volume_l` = "
+            f"{h.accumulator_volume_l:g} l precharged to "
+            f"{h.accumulator_precharge_pa / 1e6:.3g} MPa (0: none).", "",
+            f"**{'It carries the gait' if check.ok else 'It does NOT carry the gait'}**: "
+            f"{check.verdict}.", "",
+            f"Recommended: a pump of {advice.pump_flow_l_min:g} l/min and an accumulator of "
+            f"{advice.accumulator_volume_l:g} l precharged to "
+            f"{advice.accumulator_precharge_pa / 1e6:.3g} MPa (largest deficit "
+            f"{advice.deficit_l:.3f} l); the static load needs "
+            f"{advice.static_pressure_pa / 1e6:.3g} MPa ({advice.static_cylinder}). "
+            "`quadcrawl simulate --servo valve` checks it in closed loop.", ""]
+
+
+def sizing_markdown(sizing: HydraulicSizing, figures: bool = True) -> str:
+    """The report of ``quadcrawl hydraulics``; it links the figures only when drawn."""
     s = sizing.summary()
     return "\n".join([
         f"<!-- {MARKER} (quadcrawl hydraulics) -->",
@@ -79,9 +101,10 @@ def sizing_markdown(sizing: HydraulicSizing) -> str:
         f"{s['mass_kg']:.1f} kg. Loads: {s['distribution']}; rod forces through the leg "
         "Jacobian's transpose. Envelope: |f| / max_force + (v / max_speed)^2 (at most 1 "
         "inside the valve's load parabola).", "",
-        "## Pump", "", totals_table(sizing), "",
+        "## Pump", "", totals_table(sizing), "", *supply_lines(sizing),
         "## Cylinders (peaks over the four legs)", "", cylinder_table(sizing), "",
-        "![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""])
+        *(["![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""]
+          if figures else ["Figures left out (`--no-figures`).", ""])])
 
 
 def sizing_csv(sizing: HydraulicSizing) -> str:
@@ -109,7 +132,7 @@ def _json(data: dict[str, Any], command: str) -> str:
 def sizing_files(sizing: HydraulicSizing, figures: bool = True) -> dict[str, str | bytes]:
     """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures."""
     files: dict[str, str | bytes] = {
-        "hydraulics.md": sizing_markdown(sizing),
+        "hydraulics.md": sizing_markdown(sizing, figures),
         "hydraulics.json": _json(sizing.summary(), "quadcrawl hydraulics"),
         "hydraulics.csv": sizing_csv(sizing)}
     if figures:
@@ -130,8 +153,8 @@ def merit_table(before: dict[str, float], after: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
-def optimisation_markdown(result: Optimisation) -> str:
-    """The before/after report of ``quadcrawl optimize``."""
+def optimisation_markdown(result: Optimisation, figures: bool = True) -> str:
+    """The before/after report of ``quadcrawl optimize``; it links the figures only when drawn."""
     before, after = (figures_of_merit(s) for s in (result.before_sizing, result.after_sizing))
     values = "\n".join(f"| `{k}` | {v:.6g} |" for k, v in result.values.items())
     checks = "\n".join(f"| {k} | {'passed' if v is True else v} |"
@@ -150,8 +173,9 @@ def optimisation_markdown(result: Optimisation) -> str:
         "| check | result |", "|---|---|", checks, "",
         "### Before", "", cylinder_table(result.before_sizing), "",
         "### After", "", cylinder_table(result.after_sizing), "",
-        "![flow before and after](flow_before_after.png)", "",
-        "![force against stroke, after](force_stroke_after.png)", ""])
+        *(["![flow before and after](flow_before_after.png)", "",
+           "![force against stroke, after](force_stroke_after.png)", ""]
+          if figures else ["Figures left out (`--no-figures`).", ""])])
 
 
 def _catalogue_lines(result: Optimisation) -> list[str]:
@@ -181,7 +205,7 @@ def optimisation_files(result: Optimisation, design_file: str,
     summary = {**result.summary(), "design_file": design_file}
     files: dict[str, str | bytes] = {
         "optimized.toml": result.toml,
-        "optimize.md": optimisation_markdown(result),
+        "optimize.md": optimisation_markdown(result, figures),
         "optimize.json": _json(summary, "quadcrawl optimize")}
     if figures:
         from quadcrawl.reports.hydraulics_figures import before_after_figure, force_stroke_figure
