@@ -48,7 +48,7 @@ PUMP_FIGURE = "pump_curve.png"
 #: Share of the planned distance a run must walk to have crossed the course.
 WALKED_FRACTION = 0.8
 #: Largest RMS tracking error of the cylinders a run may have [m] (5 mm: the valve servo
-#: tracks the reference gait within about 1 mm on a sufficient supply; 31 mm when it runs dry).
+#: tracks the reference gait within about 0.5 mm on a sufficient supply, 31 mm when it runs dry).
 TRACKING_RMS_LIMIT = 0.005
 #: Keys that change the supply only, not the loads or the gait: left out when the static
 #: pressure and the planned distance of a run's design are computed (one sizing per variant).
