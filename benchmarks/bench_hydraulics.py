@@ -2,7 +2,8 @@
 
 Measures one 1 ms tick of the reference robot's twelve valve-controlled cylinders and the
 supply (quadcrawl.export.hydraulics), for several sub-step counts: the generated C in a C
-loop (the issue's number, goal <= 2 us a tick), the same C through ctypes, and the NumPy
+loop (the issue's number, goal <= 2 us a tick; the best wall and CPU time of ``--repeats``
+blocks, the CPU time robust to a loaded machine), the same C through ctypes, and the NumPy
 reference. The generated C is compiled with the export's flags (-O2); ``--native`` adds
 ``-O3 -march=native`` for the C loop. ``--json`` prints the table as JSON.
 """
@@ -33,41 +34,51 @@ BENCH_MAIN = r"""/* {marker}: benchmark main of bench_hydraulics.py */
 
 int hydraulic_step(const double** arg, double** res, long long int* iw, double* w, int mem);
 
-static double now(void) {{
+static double now(clockid_t clock) {{
   struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
+  clock_gettime(clock, &ts);
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }}
 
 int main(int argc, char** argv) {{
   long n = argc > 1 ? atol(argv[1]) : 100000;
+  int repeats = argc > 2 ? atoi(argv[2]) : 5;
   static double state[{state}], next[{state}], u[{n}], y[{n}], v[{n}], f[{n}], means[{means}];
   static const double start[{state}] = {{{start}}};
   const double* arg[4] = {{state, u, y, v}};
   double* res[3] = {{next, f, means}};
-  double sink = 0.0, t0, t1;
+  double sink = 0.0, wall = 1e30, cpu = 1e30, w0, c0;
   long i;
-  int k;
+  int k, r;
   for (k = 0; k < {state}; ++k) state[k] = start[k];
   for (k = 0; k < {n}; ++k) {{
     u[k] = 0.3 * ((k % 3) - 1); y[k] = 0.01 * k; v[k] = 0.02 * ((k % 5) - 2);
   }}
-  t0 = now();
-  for (i = 0; i < n; ++i) {{
-    hydraulic_step(arg, res, 0, 0, 0);
-    for (k = 0; k < {state}; ++k) state[k] = next[k];
-    u[i % {n}] = -u[i % {n}];
-    sink += f[0];
+  for (r = 0; r < repeats; ++r) {{
+    w0 = now(CLOCK_MONOTONIC);
+    c0 = now(CLOCK_PROCESS_CPUTIME_ID);
+    for (i = 0; i < n; ++i) {{
+      hydraulic_step(arg, res, 0, 0, 0);
+      for (k = 0; k < {state}; ++k) state[k] = next[k];
+      u[i % {n}] = -u[i % {n}];
+      sink += f[0];
+    }}
+    c0 = now(CLOCK_PROCESS_CPUTIME_ID) - c0;
+    w0 = now(CLOCK_MONOTONIC) - w0;
+    if (w0 < wall) wall = w0;
+    if (c0 < cpu) cpu = c0;
   }}
-  t1 = now();
-  printf("%.6f %g\n", (t1 - t0) / (double)n * 1e6, sink);
+  printf("%.6f %.6f %g\n", wall / (double)n * 1e6, cpu / (double)n * 1e6, sink);
   return 0;
 }}
 """
 
 
-def c_loop(circuit: Circuit, substeps: int, ticks: int, native: bool) -> float:
-    """Microseconds per tick of the generated C in a C loop."""
+def c_loop(circuit: Circuit, substeps: int, ticks: int, native: bool,
+           repeats: int = 5) -> tuple[float, float]:
+    """Microseconds per tick of the generated C in a C loop: best wall and CPU time of
+    ``repeats`` blocks of ``ticks`` (the CPU time leaves out the time a loaded machine
+    gives to other processes)."""
     _, outputs = io_sizes(circuit)
     start = circuit.initial_state(np.full(circuit.size, 3000.0))
     main = BENCH_MAIN.format(marker=MARKER, state=circuit.state_size, n=circuit.size,
@@ -80,9 +91,9 @@ def c_loop(circuit: Circuit, substeps: int, ticks: int, native: bool) -> float:
         bench.write_text(main, encoding="utf-8")
         program = compile_executable([code, bench], Path(folder, "bench"),
                                      flags=("-O3", "-march=native") if native else ())
-        out = subprocess.run([str(program), str(ticks)], capture_output=True, text=True,
-                             check=True).stdout.split()
-    return float(out[0])
+        out = subprocess.run([str(program), str(ticks), str(repeats)], capture_output=True,
+                             text=True, check=True).stdout.split()
+    return float(out[0]), float(out[1])
 
 
 def through_ctypes(circuit: Circuit, substeps: int, ticks: int) -> float:
@@ -109,6 +120,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--substeps", default="1,2,4,8", help="sub-step counts, comma separated")
     parser.add_argument("--ticks", type=int, default=100000)
+    parser.add_argument("--repeats", type=int, default=5, help="blocks of --ticks; the best")
     parser.add_argument("--native", action="store_true")
     parser.add_argument("--ctypes", action="store_true", help="also time the ctypes call")
     parser.add_argument("--json", action="store_true")
@@ -116,9 +128,11 @@ def main() -> None:
     circuit = Circuit.from_design(load_design())
     rows = []
     for substeps in (int(s) for s in args.substeps.split(",")):
-        row = {"substeps": substeps, "c_loop_us": c_loop(circuit, substeps, args.ticks, False)}
+        wall, cpu = c_loop(circuit, substeps, args.ticks, False, args.repeats)
+        row = {"substeps": substeps, "c_loop_us": wall, "c_loop_cpu_us": cpu}
         if args.native:
-            row["c_loop_native_us"] = c_loop(circuit, substeps, args.ticks, True)
+            wall, cpu = c_loop(circuit, substeps, args.ticks, True, args.repeats)
+            row["c_loop_native_us"], row["c_loop_native_cpu_us"] = wall, cpu
         if args.ctypes:
             row["ctypes_us"] = through_ctypes(circuit, substeps, args.ticks // 10)
         row["numpy_us"] = numpy_reference(circuit, substeps, 20)

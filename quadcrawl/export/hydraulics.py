@@ -58,9 +58,19 @@ def casadi_function(circuit: Circuit, tick: float = TICK,
                            [n for n, _ in inputs], [n for n, _ in outputs])
 
 
+#: CasADi's C99 bodies of its ``fmax``/``fmin`` helpers and the branch-free selections that
+#: replace them: libm's ``fmax`` is a call at -O2 (it must order NaNs), the selection one
+#: ``maxsd``. Equal for every number; the second argument is always a constant here, so a
+#: NaN first argument still gives the constant, as ``fmax`` does.
+_MIN_MAX = (("  return fmax(x, y);", "  return x>y ? x : y;"),
+            ("  return fmin(x, y);", "  return x<y ? x : y;"))
+
+
 def c_source(circuit: Circuit, tick: float = TICK, substeps: int = SUBSTEPS) -> str:
     """C99 of ``hydraulic_step`` (CasADi's generator), with quadcrawl's marker."""
     code, _ = generate_c("quadcrawl_hydraulics", [casadi_function(circuit, tick, substeps)])
+    for call, selection in _MIN_MAX:
+        code = code.replace(call, selection)
     header = (f"/* {MARKER} (quadcrawl simulate): hydraulic circuit of the simulation loop, "
               f"{circuit.size} cylinders and the supply, {substeps} sub-steps of a "
               f"{tick:g} s tick; do not edit. */\n")

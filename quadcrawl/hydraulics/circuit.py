@@ -164,7 +164,7 @@ def circuit_step(m: MathBackend, circuit: Circuit, state: Any, commands: Any, po
             new_a.append(pressure_step(m, c, p_a[i], dp_a, j_a, h))
             new_b.append(pressure_step(m, c, p_b[i], dp_b, j_b, h))
         new_s, pump, relief = supply_step(m, circuit.supply, p_s, drawn, drawn_slope, h)
-        saturated = m.where(pump >= circuit.supply.pump_flow * (1.0 - 1e-9), 1.0, 0.0)
+        saturated = 1.0 * (pump >= circuit.supply.pump_flow * (1.0 - 1e-9))
         sums["pump_flow"] = sums["pump_flow"] + pump
         sums["relief_flow"] = sums["relief_flow"] + relief
         sums["drawn_flow"] = sums["drawn_flow"] + drawn

@@ -33,7 +33,7 @@ from quadcrawl.design.design import Hydraulics
 from quadcrawl.errors import DesignError
 from quadcrawl.hydraulics.valve import M3_S_PER_L_MIN
 from quadcrawl.mathbackend.backend import MathBackend
-from quadcrawl.mathbackend.operations import clip
+from quadcrawl.mathbackend.operations import bounded
 
 #: Oil in the supply line between pump, accumulator and valves [m^3] (1 l).
 LINE_VOLUME = 1.0e-3
@@ -109,16 +109,16 @@ class Supply:
 def pump_flow(m: MathBackend, supply: Supply, pressure: Any) -> tuple[Any, Any]:
     """Pump flow [m^3/s] at supply ``pressure`` [Pa] and its slope [m^3/(s Pa)] (<= 0)."""
     share = (supply.setting - pressure) / supply.band
-    inside = (share > 0.0) * (share < 1.0)
-    return (supply.pump_flow * clip(m, share, 0.0, 1.0),
-            m.where(inside > 0.5, -supply.pump_flow / supply.band, 0.0))
+    inside = 1.0 * (share > 0.0) * (share < 1.0)  # a flag, 0 or 1: selects by a product
+    return (supply.pump_flow * bounded(m, share, 0.0, 1.0),
+            inside * (-supply.pump_flow / supply.band))
 
 
 def relief_flow(m: MathBackend, supply: Supply, pressure: Any) -> tuple[Any, Any]:
     """Relief flow to tank [m^3/s] at ``pressure`` [Pa] and its slope [m^3/(s Pa)] (>= 0)."""
-    over = pressure > supply.relief_pressure
-    return (m.where(over, supply.relief_gradient * (pressure - supply.relief_pressure), 0.0),
-            m.where(over, supply.relief_gradient, 0.0))
+    over = 1.0 * (pressure > supply.relief_pressure)
+    return (supply.relief_gradient * m.fmax(pressure - supply.relief_pressure, 0.0),
+            over * supply.relief_gradient)
 
 
 def capacitance(m: MathBackend, supply: Supply, pressure: Any) -> Any:
@@ -126,10 +126,10 @@ def capacitance(m: MathBackend, supply: Supply, pressure: Any) -> Any:
     line = supply.line_volume / supply.bulk_modulus
     if supply.accumulator_volume <= 0.0:
         return line + 0.0 * pressure
-    charged = pressure > supply.precharge
-    safe = m.where(charged, pressure, supply.precharge)
+    charged = 1.0 * (pressure > supply.precharge)
+    safe = m.fmax(pressure, supply.precharge)
     gas = supply.accumulator_volume * (supply.precharge / safe) ** (1.0 / supply.exponent)
-    return line + m.where(charged, gas / (supply.exponent * safe), 0.0)
+    return line + charged * (gas / (supply.exponent * safe))
 
 
 def supply_step(m: MathBackend, supply: Supply, pressure: Any, drawn: Any, drawn_slope: Any,
@@ -154,7 +154,7 @@ def supply_step(m: MathBackend, supply: Supply, pressure: Any, drawn: Any, drawn
     rate = (pump - relief - drawn) / store
     slope = (pump_slope - relief_slope - drawn_slope) / store
     top = supply.relief_pressure + RELIEF_OVERRIDE * 10.0
-    return clip(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, top), pump, relief
+    return bounded(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, top), pump, relief
 
 
 def stored_energy(supply: Supply, pressure: float) -> float:

@@ -39,7 +39,7 @@ from typing import Any
 from quadcrawl.design.design import Cylinder, Hydraulics
 from quadcrawl.errors import DesignError
 from quadcrawl.mathbackend.backend import MathBackend
-from quadcrawl.mathbackend.operations import clip
+from quadcrawl.mathbackend.operations import bounded
 
 #: Litres per minute to cubic metres per second.
 M3_S_PER_L_MIN = 1.0 / 60_000.0
@@ -155,7 +155,7 @@ def spool_step(m: MathBackend, cylinder: ValveCylinder, spool: Any, command: Any
         dt: Time step [s].
     """
     decay = 1.0 - math.exp(-cylinder.bandwidth * dt)
-    return spool + decay * (clip(m, command, -1.0, 1.0) - spool)
+    return spool + decay * (bounded(m, command, -1.0, 1.0) - spool)
 
 
 def port_flows(m: MathBackend, cylinder: ValveCylinder, spool: Any, supply: Any,
@@ -176,26 +176,29 @@ def port_flows(m: MathBackend, cylinder: ValveCylinder, spool: Any, supply: Any,
         :math:`\partial q_A/\partial p_A`, :math:`\partial q_B/\partial p_B` (<= 0);
         ``dq_supply``: :math:`\partial q_{supply}/\partial p_s` (>= 0).
     """
-    opening = cylinder.valve_gain * m.where(spool < 0.0, -spool, spool)
-    forward = spool > 0.0
-    drop_a = m.where(forward, supply - p_a, p_a)
-    drop_b = m.where(forward, p_b, supply - p_b)
+    # Branch-free (fewer instructions in the generated C): the flag ``forward`` is 0 or 1,
+    # so ``forward * a + back * b`` selects exactly, and the signed gain K_v x carries the
+    # direction of both flows.
+    opening = cylinder.valve_gain * m.fabs(spool)
+    gain = cylinder.valve_gain * spool
+    forward = 1.0 * (spool > 0.0)
+    back = 1.0 - forward
+    drop_a = forward * (supply - p_a) + back * p_a
+    drop_b = forward * p_b + back * (supply - p_b)
     root_a, slope_a = signed_root(m, drop_a, cylinder.laminar_drop)
     root_b, slope_b = signed_root(m, drop_b, cylinder.laminar_drop)
-    q_a = m.where(forward, opening * root_a, -opening * root_a)
-    q_b = m.where(forward, -opening * root_b, opening * root_b)
     return {
-        "q_a": q_a, "q_b": q_b,
-        "q_supply": m.where(forward, q_a, q_b),
+        "q_a": gain * root_a, "q_b": -gain * root_b,
+        "q_supply": opening * (forward * root_a + back * root_b),
         "loss": opening * (root_a * drop_a + root_b * drop_b),
         "dq_a": -opening * slope_a, "dq_b": -opening * slope_b,
-        "dq_supply": m.where(forward, opening * slope_a, opening * slope_b),
+        "dq_supply": opening * (forward * slope_a + back * slope_b),
     }
 
 
 def chamber_volumes(m: MathBackend, cylinder: ValveCylinder, position: Any) -> tuple[Any, Any]:
     """Chamber volumes ``(V_A, V_B)`` [m^3] at rod position ``position`` [m] from retracted."""
-    s = clip(m, position, 0.0, cylinder.stroke)
+    s = bounded(m, position, 0.0, cylinder.stroke)
     return (cylinder.hose_volume + cylinder.piston_area * s,
             cylinder.hose_volume + cylinder.annulus_area * (cylinder.stroke - s))
 
@@ -234,7 +237,7 @@ def pressure_step(m: MathBackend, cylinder: ValveCylinder, pressure: Any, rate: 
     ``p + dt f / (1 - dt df/dp)``: with ``df/dp <= 0`` the denominator is at least 1, so
     the step cannot overshoot however stiff the chamber (see docs/theory/hydraulics.md).
     """
-    return clip(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, cylinder.relief_pressure)
+    return bounded(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, cylinder.relief_pressure)
 
 
 def hydraulic_force(cylinder: ValveCylinder, p_a: Any, p_b: Any) -> Any:

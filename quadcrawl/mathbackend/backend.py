@@ -32,6 +32,10 @@ class MathBackend:
         floor: Largest integer not above ``x``.
         fmod: ``fmod(a, b) = a - b trunc(a / b)``, the C function: the result has the
             sign of ``a`` (unlike Python's ``%``).
+        fmin: ``min(a, b)``, elementwise; one instruction in CasADi (C's ``fmin``), where a
+            ``where`` selection costs several.
+        fmax: ``max(a, b)``, likewise.
+        fabs: ``|x|``, likewise.
     """
 
     name: str
@@ -44,6 +48,9 @@ class MathBackend:
     where: Callable[[Any, Any, Any], Any]
     floor: Callable[[Any], Any]
     fmod: Callable[[Any, Any], Any]
+    fmin: Callable[[Any, Any], Any]
+    fmax: Callable[[Any, Any], Any]
+    fabs: Callable[[Any], Any]
 
 
 def _sympy_backend() -> MathBackend:
@@ -57,7 +64,8 @@ def _sympy_backend() -> MathBackend:
         return a - b * sympy.sign(q) * sympy.floor(sympy.Abs(q))
 
     return MathBackend("sympy", sympy.sin, sympy.cos, sympy.acos, sympy.atan2, sympy.sqrt,
-                       sympy.pi, where=where, floor=sympy.floor, fmod=fmod)
+                       sympy.pi, where=where, floor=sympy.floor, fmod=fmod, fmin=sympy.Min,
+                       fmax=sympy.Max, fabs=sympy.Abs)
 
 
 def _casadi_backend() -> MathBackend:
@@ -67,11 +75,13 @@ def _casadi_backend() -> MathBackend:
         return casadi.if_else(cond, a, b)
 
     return MathBackend("casadi", casadi.sin, casadi.cos, casadi.acos, casadi.atan2,
-                       casadi.sqrt, np.pi, where=where, floor=casadi.floor, fmod=casadi.fmod)
+                       casadi.sqrt, np.pi, where=where, floor=casadi.floor, fmod=casadi.fmod,
+                       fmin=casadi.fmin, fmax=casadi.fmax, fabs=casadi.fabs)
 
 
 NUMPY = MathBackend("numpy", np.sin, np.cos, np.arccos, np.arctan2, np.sqrt, np.pi,
-                    where=np.where, floor=np.floor, fmod=np.fmod)
+                    where=np.where, floor=np.floor, fmod=np.fmod, fmin=np.fmin, fmax=np.fmax,
+                    fabs=np.fabs)
 
 #: The SymPy backend (closed-form expressions); built by the module's ``__getattr__``.
 SYMPY: MathBackend

@@ -69,6 +69,16 @@ def clip(m: MathBackend, x: Any, low: Any, high: Any) -> Any:
     return m.where(x < low, low, m.where(x > high, high, x))
 
 
+def bounded(m: MathBackend, x: Any, low: Any, high: Any) -> Any:
+    """``x`` limited to ``[low, high]`` (``low <= high``) by ``fmax`` and ``fmin``.
+
+    The value of :func:`clip` for every number, in two CasADi instructions instead of
+    two selections (and a NaN becomes ``low``). :func:`clip` stays where generated code
+    must not change (the controller's goldens).
+    """
+    return m.fmin(m.fmax(x, low), high)
+
+
 @dataclass(frozen=True)
 class Dual:
     """A dual number ``value + tangent * eps`` with ``eps**2 = 0`` (forward-mode AD).
@@ -128,8 +138,9 @@ def lift(x: Any) -> Dual:
 def dual_backend(base: MathBackend) -> MathBackend:
     """Return a backend over :class:`Dual` numbers whose parts are ``base`` expressions.
 
-    Only the smooth functions of the leg equations are differentiated; ``where`` selects
-    value and tangent together. ``floor`` and ``fmod`` are not available on duals.
+    Only the smooth functions of the leg equations are differentiated; ``where`` (and
+    ``fmin``, ``fmax``, ``fabs``, written with it) selects value and tangent together.
+    ``floor`` and ``fmod`` are not available on duals.
     """
 
     def sin(x: Any) -> Dual:
@@ -163,5 +174,15 @@ def dual_backend(base: MathBackend) -> MathBackend:
     def unavailable(*_: Any) -> Any:
         raise TypeError("floor and fmod are not differentiable: not available on duals")
 
+    def fmin(a: Any, b: Any) -> Dual:
+        return where(lift(a).value < lift(b).value, a, b)
+
+    def fmax(a: Any, b: Any) -> Dual:
+        return where(lift(a).value > lift(b).value, a, b)
+
+    def fabs(x: Any) -> Dual:
+        return where(lift(x).value < 0.0, -lift(x), x)
+
     return replace(base, name=f"dual-{base.name}", sin=sin, cos=cos, acos=acos, atan2=atan2,
-                   sqrt=sqrt, where=where, floor=unavailable, fmod=unavailable)
+                   sqrt=sqrt, where=where, floor=unavailable, fmod=unavailable, fmin=fmin,
+                   fmax=fmax, fabs=fabs)
