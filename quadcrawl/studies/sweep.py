@@ -126,7 +126,8 @@ def synthetic_runner(spec: RunSpec) -> dict[str, Any]:
         "averaged_support_lost_s": 0.015 * tilt, "tipping_s": 0.005 * tilt,
         "min_cop_margin_m": 0.06 - 0.004 * tilt, "max_stance_slip_m": 0.002 * tilt,
         "peak_swing_push_n": 100.0 * tilt,
-        **_synthetic_supply(dict(spec.overrides), spec.duration, rng),
+        **(_synthetic_supply(dict(spec.overrides), spec.duration, rng)  # a valve run only
+           if dict(spec.overrides).get("hydraulics.servo") == "valve" else {}),
     }
 
 
