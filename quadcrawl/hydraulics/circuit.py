@@ -33,7 +33,7 @@ from quadcrawl.errors import DesignError
 from quadcrawl.hydraulics.supply import Supply, supply_step
 from quadcrawl.hydraulics.valve import (
     ValveCylinder,
-    chamber_rates,
+    chamber_flows,
     hydraulic_force,
     port_flows,
     pressure_step,
@@ -153,16 +153,16 @@ def circuit_step(m: MathBackend, circuit: Circuit, state: Any, commands: Any, po
         for i, c in enumerate(circuit.cylinders):
             flows = port_flows(m, c, spool[i], p_s, p_a[i], p_b[i])
             position = positions[i] + speeds[i] * t
-            dp_a, dp_b, j_a, j_b = chamber_rates(m, c, flows, p_a[i], p_b[i], position,
-                                                 speeds[i])
+            q_a, q_b, dq_a, dq_b, c_a, c_b = chamber_flows(m, c, flows, p_a[i], p_b[i],
+                                                           position, speeds[i])
             drawn = drawn + flows["q_supply"]
             drawn_slope = drawn_slope + flows["dq_supply"]
             sums["throttle_power"] = sums["throttle_power"] + flows["loss"]
             sums["leak_power"] = sums["leak_power"] + c.leakage * (p_a[i] - p_b[i]) ** 2
             sums["piston_power"] = (sums["piston_power"]
                                     + hydraulic_force(c, p_a[i], p_b[i]) * speeds[i])
-            new_a.append(pressure_step(m, c, p_a[i], dp_a, j_a, h))
-            new_b.append(pressure_step(m, c, p_b[i], dp_b, j_b, h))
+            new_a.append(pressure_step(m, c, p_a[i], q_a, dq_a, c_a, h))
+            new_b.append(pressure_step(m, c, p_b[i], q_b, dq_b, c_b, h))
         new_s, pump, relief = supply_step(m, circuit.supply, p_s, drawn, drawn_slope, h)
         saturated = 1.0 * (pump >= circuit.supply.pump_flow * (1.0 - 1e-9))
         sums["pump_flow"] = sums["pump_flow"] + pump

@@ -26,8 +26,8 @@ piston chamber A and the rod (annulus) chamber B.
 
 Every function is written over a :class:`~quadcrawl.mathbackend.backend.MathBackend`, so
 that NumPy (the reference and the test rig) and CasADi (the generated C) evaluate the same
-equations. :func:`chamber_rates` also returns each rate's derivative with respect to its
-own pressure, for the semi-implicit sub-step of :mod:`quadcrawl.hydraulics.circuit`.
+equations. :func:`chamber_flows` also returns each net flow's derivative with respect to
+its own pressure, for the semi-implicit sub-step of :mod:`quadcrawl.hydraulics.circuit`.
 """
 
 from __future__ import annotations
@@ -203,9 +203,14 @@ def chamber_volumes(m: MathBackend, cylinder: ValveCylinder, position: Any) -> t
             cylinder.hose_volume + cylinder.annulus_area * (cylinder.stroke - s))
 
 
-def chamber_rates(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any], p_a: Any,
-                  p_b: Any, position: Any, speed: Any) -> tuple[Any, Any, Any, Any]:
-    """Pressure rates [Pa/s] of both chambers and their own-pressure derivatives [1/s].
+def chamber_flows(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any], p_a: Any,
+                  p_b: Any, position: Any, speed: Any) -> tuple[Any, ...]:
+    r"""Net flows compressing both chambers, their own-pressure derivatives, compliances.
+
+    The pressure rates are :math:`\dot p = (\beta / V)\,q` with the net flow ``q`` (valve
+    flow less the piston's displacement and the leakage); :func:`pressure_step` takes
+    ``q``, :math:`\partial q/\partial p` and the compliance :math:`V/\beta` rather than
+    the rate, so that a sub-step costs one division per chamber.
 
     Args:
         m: The math backend.
@@ -217,27 +222,29 @@ def chamber_rates(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any]
         speed: Rod speed [m/s] (positive: extending).
 
     Returns:
-        ``(dp_a, dp_b, j_a, j_b)`` with ``j = d(dp)/dp`` (<= 0).
+        ``(q_a, q_b, dq_a, dq_b, c_a, c_b)``: net flows [m^3/s], their derivatives
+        :math:`\partial q/\partial p` [m^3/(s Pa)] (<= 0) and compliances [m^3/Pa] (> 0).
     """
     v_a, v_b = chamber_volumes(m, cylinder, position)
     leak = cylinder.leakage * (p_a - p_b)
-    stiff_a = cylinder.bulk_modulus / v_a
-    stiff_b = cylinder.bulk_modulus / v_b
-    dp_a = stiff_a * (flows["q_a"] - cylinder.piston_area * speed - leak)
-    dp_b = stiff_b * (flows["q_b"] + cylinder.annulus_area * speed + leak)
-    j_a = stiff_a * (flows["dq_a"] - cylinder.leakage)
-    j_b = stiff_b * (flows["dq_b"] - cylinder.leakage)
-    return dp_a, dp_b, j_a, j_b
+    q_a = flows["q_a"] - cylinder.piston_area * speed - leak
+    q_b = flows["q_b"] + cylinder.annulus_area * speed + leak
+    compliance = 1.0 / cylinder.bulk_modulus
+    return (q_a, q_b, flows["dq_a"] - cylinder.leakage, flows["dq_b"] - cylinder.leakage,
+            v_a * compliance, v_b * compliance)
 
 
-def pressure_step(m: MathBackend, cylinder: ValveCylinder, pressure: Any, rate: Any,
-                  slope: Any, dt: float) -> Any:
+def pressure_step(m: MathBackend, cylinder: ValveCylinder, pressure: Any, flow: Any,
+                  slope: Any, compliance: Any, dt: float) -> Any:
     """Linearly implicit Euler step of one pressure, bounded by tank and relief [Pa].
 
-    ``p + dt f / (1 - dt df/dp)``: with ``df/dp <= 0`` the denominator is at least 1, so
-    the step cannot overshoot however stiff the chamber (see docs/theory/hydraulics.md).
+    ``p + dt f / (1 - dt df/dp)`` with the rate ``f = q / c`` (:func:`chamber_flows`),
+    written ``p + dt q / (c - dt dq/dp)``: with ``dq/dp <= 0`` the denominator is at least
+    the compliance ``c > 0``, so the step cannot overshoot however stiff the chamber (see
+    docs/theory/hydraulics.md).
     """
-    return bounded(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, cylinder.relief_pressure)
+    step = dt * flow / (compliance - dt * slope)
+    return bounded(m, pressure + step, 0.0, cylinder.relief_pressure)
 
 
 def hydraulic_force(cylinder: ValveCylinder, p_a: Any, p_b: Any) -> Any:
