@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -36,10 +36,27 @@ from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.reports.page import Table, markdown_table
 from quadcrawl.reports.plotting import png_bytes, pyplot
-from quadcrawl.studies.spec import Study
+from quadcrawl.studies.spec import RunSpec, Study
 
-if TYPE_CHECKING:
-    from quadcrawl.reports.sweep import Run
+
+class Run(Protocol):
+    """A recorded run as :class:`quadcrawl.reports.sweep.Run` has it (what is read here)."""
+
+    @property
+    def spec(self) -> RunSpec:
+        """The run's spec."""
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"fell"`` or ``"error"``."""
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """Kept metrics, parsed."""
+
+    @property
+    def tilt(self) -> float | None:
+        """Peak tilt [deg], ``None`` if not kept."""
 
 PUMP_KEY = "hydraulics.pump_flow_l_min"
 ACCUMULATOR_KEY = "hydraulics.accumulator_volume_l"
