@@ -104,3 +104,24 @@ def test_no_pump_within_bounds_is_said(tmp_path):
 def test_a_study_without_a_pump_axis_has_no_pump_section(tmp_path):
     study = _study(tmp_path, {"hydraulics.accumulator_volume_l": [0.0, 1.0]})
     assert PUMP_FIGURE not in report_targets(study)
+
+
+def test_random_pump_draws_get_a_curve_too(tmp_path):
+    _study(tmp_path, {"hydraulics.pump_flow_l_min": {"uniform": [4.0, 30.0]}})
+    study = load_study(_samples(tmp_path, 6))  # six seeded draws of the pump
+    out = tmp_path / "out"
+    run_sweep(study, out, workers=1, runner="synthetic")
+    report = sweep_report(study, out)
+    pump = report.summary["pump"]
+    assert len(pump["points"]) == 6 and PUMP_FIGURE in report.files
+    passing = [p["pump_flow_l_min"] for p in pump["points"] if p["within_bounds"]]
+    assert pump["smallest_pump_l_min"] == (min(passing) if passing else None)
+    for point in pump["points"]:  # the synthetic runner's tilt is made up, the rest kept
+        assert point["not_checked"] == []
+
+
+def _samples(tmp_path, samples):
+    path = tmp_path / "pump.toml"
+    text = path.read_text()
+    path.write_text(f"samples = {samples}\n" + text)
+    return path

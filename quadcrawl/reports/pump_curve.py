@@ -340,9 +340,11 @@ def pump_lines(study: Study, pump: dict[str, Any], figure: str | None) -> list[s
         if line["smallest_pump_l_min"] is None:
             lines.append(head + "no pump within bounds")
         else:
+            failing = line["larger_failing_l_min"]
+            listed = ", ".join(f"{x:g}" for x in failing[:5]) + (", ..." if len(failing) > 5
+                                                                 else "")
             lines.append(head + f"smallest pump {line['smallest_pump_l_min']:g} l/min"
-                         + (f" (but {', '.join(f'{x:g}' for x in line['larger_failing_l_min'])}"
-                            " l/min fail: not monotone)" if line["larger_failing_l_min"] else ""))
+                         + (f" (but {listed} l/min fail: not monotone)" if failing else ""))
     lines.append("")
     unchecked = sorted({n for p in pump["points"] for n in p["not_checked"]},
                        key=CHECKS.index)
