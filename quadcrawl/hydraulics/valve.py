@@ -26,8 +26,8 @@ piston chamber A and the rod (annulus) chamber B.
 
 Every function is written over a :class:`~quadcrawl.mathbackend.backend.MathBackend`, so
 that NumPy (the reference and the test rig) and CasADi (the generated C) evaluate the same
-equations. :func:`chamber_rates` also returns each rate's derivative with respect to its
-own pressure, for the semi-implicit sub-step of :mod:`quadcrawl.hydraulics.circuit`.
+equations. :func:`chamber_flows` also returns each net flow's derivative with respect to
+its own pressure, for the semi-implicit sub-step of :mod:`quadcrawl.hydraulics.circuit`.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from typing import Any
 from quadcrawl.design.design import Cylinder, Hydraulics
 from quadcrawl.errors import DesignError
 from quadcrawl.mathbackend.backend import MathBackend
-from quadcrawl.mathbackend.operations import clip
+from quadcrawl.mathbackend.operations import bounded
 
 #: Litres per minute to cubic metres per second.
 M3_S_PER_L_MIN = 1.0 / 60_000.0
@@ -155,7 +155,7 @@ def spool_step(m: MathBackend, cylinder: ValveCylinder, spool: Any, command: Any
         dt: Time step [s].
     """
     decay = 1.0 - math.exp(-cylinder.bandwidth * dt)
-    return spool + decay * (clip(m, command, -1.0, 1.0) - spool)
+    return spool + decay * (bounded(m, command, -1.0, 1.0) - spool)
 
 
 def port_flows(m: MathBackend, cylinder: ValveCylinder, spool: Any, supply: Any,
@@ -176,33 +176,41 @@ def port_flows(m: MathBackend, cylinder: ValveCylinder, spool: Any, supply: Any,
         :math:`\partial q_A/\partial p_A`, :math:`\partial q_B/\partial p_B` (<= 0);
         ``dq_supply``: :math:`\partial q_{supply}/\partial p_s` (>= 0).
     """
-    opening = cylinder.valve_gain * m.where(spool < 0.0, -spool, spool)
-    forward = spool > 0.0
-    drop_a = m.where(forward, supply - p_a, p_a)
-    drop_b = m.where(forward, p_b, supply - p_b)
+    # Branch-free (fewer instructions in the generated C): the flag ``forward`` is 0 or 1,
+    # so ``forward * a + back * b`` selects exactly, and the signed gain K_v x carries the
+    # direction of both flows.
+    opening = cylinder.valve_gain * m.fabs(spool)
+    gain = cylinder.valve_gain * spool
+    forward = 1.0 * (spool > 0.0)
+    back = 1.0 - forward
+    drop_a = forward * (supply - p_a) + back * p_a
+    drop_b = forward * p_b + back * (supply - p_b)
     root_a, slope_a = signed_root(m, drop_a, cylinder.laminar_drop)
     root_b, slope_b = signed_root(m, drop_b, cylinder.laminar_drop)
-    q_a = m.where(forward, opening * root_a, -opening * root_a)
-    q_b = m.where(forward, -opening * root_b, opening * root_b)
     return {
-        "q_a": q_a, "q_b": q_b,
-        "q_supply": m.where(forward, q_a, q_b),
+        "q_a": gain * root_a, "q_b": -gain * root_b,
+        "q_supply": opening * (forward * root_a + back * root_b),
         "loss": opening * (root_a * drop_a + root_b * drop_b),
         "dq_a": -opening * slope_a, "dq_b": -opening * slope_b,
-        "dq_supply": m.where(forward, opening * slope_a, opening * slope_b),
+        "dq_supply": opening * (forward * slope_a + back * slope_b),
     }
 
 
 def chamber_volumes(m: MathBackend, cylinder: ValveCylinder, position: Any) -> tuple[Any, Any]:
     """Chamber volumes ``(V_A, V_B)`` [m^3] at rod position ``position`` [m] from retracted."""
-    s = clip(m, position, 0.0, cylinder.stroke)
+    s = bounded(m, position, 0.0, cylinder.stroke)
     return (cylinder.hose_volume + cylinder.piston_area * s,
             cylinder.hose_volume + cylinder.annulus_area * (cylinder.stroke - s))
 
 
-def chamber_rates(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any], p_a: Any,
-                  p_b: Any, position: Any, speed: Any) -> tuple[Any, Any, Any, Any]:
-    """Pressure rates [Pa/s] of both chambers and their own-pressure derivatives [1/s].
+def chamber_flows(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any], p_a: Any,
+                  p_b: Any, position: Any, speed: Any) -> tuple[Any, ...]:
+    r"""Net flows compressing both chambers, their own-pressure derivatives, compliances.
+
+    The pressure rates are :math:`\dot p = (\beta / V)\,q` with the net flow ``q`` (valve
+    flow less the piston's displacement and the leakage); :func:`pressure_step` takes
+    ``q``, :math:`\partial q/\partial p` and the compliance :math:`V/\beta` rather than
+    the rate, so that a sub-step costs one division per chamber.
 
     Args:
         m: The math backend.
@@ -214,27 +222,29 @@ def chamber_rates(m: MathBackend, cylinder: ValveCylinder, flows: dict[str, Any]
         speed: Rod speed [m/s] (positive: extending).
 
     Returns:
-        ``(dp_a, dp_b, j_a, j_b)`` with ``j = d(dp)/dp`` (<= 0).
+        ``(q_a, q_b, dq_a, dq_b, c_a, c_b)``: net flows [m^3/s], their derivatives
+        :math:`\partial q/\partial p` [m^3/(s Pa)] (<= 0) and compliances [m^3/Pa] (> 0).
     """
     v_a, v_b = chamber_volumes(m, cylinder, position)
     leak = cylinder.leakage * (p_a - p_b)
-    stiff_a = cylinder.bulk_modulus / v_a
-    stiff_b = cylinder.bulk_modulus / v_b
-    dp_a = stiff_a * (flows["q_a"] - cylinder.piston_area * speed - leak)
-    dp_b = stiff_b * (flows["q_b"] + cylinder.annulus_area * speed + leak)
-    j_a = stiff_a * (flows["dq_a"] - cylinder.leakage)
-    j_b = stiff_b * (flows["dq_b"] - cylinder.leakage)
-    return dp_a, dp_b, j_a, j_b
+    q_a = flows["q_a"] - cylinder.piston_area * speed - leak
+    q_b = flows["q_b"] + cylinder.annulus_area * speed + leak
+    compliance = 1.0 / cylinder.bulk_modulus
+    return (q_a, q_b, flows["dq_a"] - cylinder.leakage, flows["dq_b"] - cylinder.leakage,
+            v_a * compliance, v_b * compliance)
 
 
-def pressure_step(m: MathBackend, cylinder: ValveCylinder, pressure: Any, rate: Any,
-                  slope: Any, dt: float) -> Any:
+def pressure_step(m: MathBackend, cylinder: ValveCylinder, pressure: Any, flow: Any,
+                  slope: Any, compliance: Any, dt: float) -> Any:
     """Linearly implicit Euler step of one pressure, bounded by tank and relief [Pa].
 
-    ``p + dt f / (1 - dt df/dp)``: with ``df/dp <= 0`` the denominator is at least 1, so
-    the step cannot overshoot however stiff the chamber (see docs/theory/hydraulics.md).
+    ``p + dt f / (1 - dt df/dp)`` with the rate ``f = q / c`` (:func:`chamber_flows`),
+    written ``p + dt q / (c - dt dq/dp)``: with ``dq/dp <= 0`` the denominator is at least
+    the compliance ``c > 0``, so the step cannot overshoot however stiff the chamber (see
+    docs/theory/hydraulics.md).
     """
-    return clip(m, pressure + dt * rate / (1.0 - dt * slope), 0.0, cylinder.relief_pressure)
+    step = dt * flow / (compliance - dt * slope)
+    return bounded(m, pressure + step, 0.0, cylinder.relief_pressure)
 
 
 def hydraulic_force(cylinder: ValveCylinder, p_a: Any, p_b: Any) -> Any:
