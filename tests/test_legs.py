@@ -416,7 +416,7 @@ def test_mirror_identities_in_generated_c(tmp_path, design):
     assert worst < 1e-12, worst
 
 
-@pytest.mark.parametrize("command", [["urdf"], ["export"], ["simulate", "--duration", "1"]])
+@pytest.mark.parametrize("command", [["export"], ["simulate", "--duration", "1"]])
 def test_commands_not_yet_per_leg_refuse_in_one_line(tmp_path, capsys, command):
     from quadcrawl.cli import main
 
@@ -426,3 +426,68 @@ def test_commands_not_yet_per_leg_refuse_in_one_line(tmp_path, capsys, command):
     err = capsys.readouterr().err
     assert "legs: " in err and "does not yet take mirrored legs" in err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+# --- The URDF and the Pinocchio model, per leg ----------------------------------------------
+
+
+def _urdf_legs(text):
+    """The URDF's text of each leg (from its ``<!-- leg X -->`` to the next)."""
+    parts = text.split("  <!-- leg ")
+    return {part[:2]: part for part in parts[1:]}
+
+
+def test_urdf_builds_each_leg_from_its_own_table(design):
+    from quadcrawl.model.mass_model import robot_urdf
+
+    reference = _urdf_legs(robot_urdf(design))
+    d = load_design(overrides={"legs.LB.D_h": 0.16, "legs.LB.L": 0.255,
+                               "legs.LB.cylinders.up.max": 0.47,
+                               "legs.LB.cylinders.up.min": 0.29})
+    legs = _urdf_legs(robot_urdf(d))
+    assert set(legs) == set(LEGS)
+    for leg in ("LF", "RF", "RB"):
+        assert legs[leg] == reference[leg]
+    assert legs["LB"] != reference["LB"]
+    assert f'<origin xyz="{2 * 0.255:.12g} 0 0"' in legs["LB"]  # its own link length
+
+
+def test_urdf_mirrors_the_chain_not_the_angles(mirrored_hind):
+    from quadcrawl.model.mass_model import robot_urdf
+
+    legs = _urdf_legs(robot_urdf(mirrored_hind))
+    assert '<axis xyz="-1 0 0"/>' in legs["LF"] and '<axis xyz="-1 0 0"/>' in legs["LB"]
+    assert '<axis xyz="1 0 0"/>' in legs["RF"] and '<axis xyz="1 0 0"/>' in legs["RB"]
+    turned = f'rpy="0 0 {np.pi:.12g}"'
+    assert [turned in legs[leg] for leg in LEGS] == [False, False, True, True]
+
+
+@pytest.mark.parametrize("text", [MIRRORED_HIND, ONE_LEG_OVERRIDDEN])
+def test_pinocchio_puts_each_foot_where_its_legs_ik_says(tmp_path, text):
+    """Pinocchio's FK of the per-leg URDF at each leg's IK joint angles is the foot."""
+    from quadcrawl.kinematics.frames import leg_to_body
+    from quadcrawl.model.mass_model import robot_model
+
+    d = design_file(tmp_path, text)
+    model = robot_model(d)
+    body = np.array([0.1, -0.05, 0.9])
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for foot in rng.uniform([-0.1, -0.06, 0.78], [0.1, 0.06, 0.88], size=(8, 3)):
+        feet = np.array([leg_to_body(foot, d.hips.of(leg)) for leg in LEGS])
+        q = model.configuration_from_feet(body, feet)
+        worst = max(worst, float(np.abs(model.foot_positions(q) - body - feet).max()))
+    assert worst < 1e-12, worst
+
+
+def test_urdf_files_of_a_mirrored_design_keep_the_pose_inside_each_legs_limits(
+        tmp_path, mirrored_hind):
+    import json
+
+    from quadcrawl.export.robot_description import write_urdf
+
+    write_urdf(mirrored_hind, tmp_path)
+    pose = json.loads((tmp_path / "standing_pose.json").read_text("utf-8"))
+    for name, angle in pose["joints_rad"].items():
+        lower, upper = pose["limits_rad"][name]
+        assert lower - 1e-12 <= angle <= upper + 1e-12, name

@@ -2,8 +2,8 @@
 
 ``quadcrawl urdf --out DIR`` and :func:`write_urdf` write two files:
 
-* ``<robot>.urdf``: :func:`~quadcrawl.model.urdf.urdf_text` with the joint limits of the
-  cylinder strokes (:func:`~quadcrawl.kinematics.joints.joint_limits`); each ankle is a
+* ``<robot>.urdf``: :func:`~quadcrawl.model.urdf.urdf_text` with each leg's joint limits of
+  its own cylinder strokes (:func:`~quadcrawl.kinematics.joints.joint_limits`); each ankle is a
   ``<mimic>`` of its knee (ankle = -knee / 2), so a tool sees 12 independent joints. The
   link masses add up to the design's total mass.
 * ``standing_pose.json``: the reference pose in which the robot stands, every joint inside
@@ -26,8 +26,8 @@ from quadcrawl.export.codegen import SourceFile
 from quadcrawl.export.library import write_files
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.frames import body_to_leg
-from quadcrawl.kinematics.joints import joint_limits, joints_from_foot
-from quadcrawl.model.urdf import JOINTS, joint_name, urdf_text
+from quadcrawl.kinematics.mirror import legs_kinematics
+from quadcrawl.model.urdf import JOINTS, joint_name, leg_limits, urdf_text
 from quadcrawl.output import MARKER
 
 #: Name of the pose file written beside the URDF.
@@ -42,9 +42,10 @@ def standing_pose(design: Design) -> dict[str, Any]:
     """
     gait = CrawlGait.from_design(design)
     joints: dict[str, float] = {}
+    kinematics = legs_kinematics(design)
     for leg in LEGS:
         foot = body_to_leg(gait.stance_foot(leg), gait.hip(leg))
-        angles = joints_from_foot(design.leg, foot, design.cylinders)
+        angles = kinematics[leg].joints(foot)
         for joint, angle in zip(JOINTS, np.asarray(angles, dtype=float), strict=True):
             joints[joint_name(leg, joint)] = float(angle) + 0.0  # no -0.0
     return {"body_height_m": float(gait.body_height), "joints_rad": joints}
@@ -56,16 +57,14 @@ def urdf_files(design: Design, robot_name: str = "quadcrawl") -> list[SourceFile
     Raises:
         WorkspaceError: The standing pose leaves the workspace (see :func:`standing_pose`).
     """
-    design.require_uniform_legs("the URDF (one link chain and joint limits for every leg)")
-    limits = joint_limits(design.leg, design.cylinders)
+    limits = leg_limits(design)
     pose = standing_pose(design)
     body = {"generated_by": f"{MARKER} (quadcrawl urdf)", "urdf": f"{robot_name}.urdf",
             "frame": "body origin above flat ground, level, x forward (REP-103)", **pose,
-            "limits_rad": {joint_name(leg, joint): [lower, upper]
+            "limits_rad": {joint_name(leg, joint): [row[0], row[1]]
                            for leg in LEGS
-                           for joint, lower, upper in zip(JOINTS, limits.lower, limits.upper,
-                                                          strict=True)}}
-    return [SourceFile(f"{robot_name}.urdf", urdf_text(design, limits.rows(), robot_name)),
+                           for joint, row in zip(JOINTS, limits[leg], strict=True)}}
+    return [SourceFile(f"{robot_name}.urdf", urdf_text(design, limits, robot_name)),
             SourceFile(POSE_FILE, json.dumps(body, indent=2, allow_nan=False) + "\n")]
 
 

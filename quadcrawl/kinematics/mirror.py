@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from quadcrawl.design.design import LEGS, Cylinders, Design, LegGeometry
 from quadcrawl.kinematics import leg as drawn
 from quadcrawl.kinematics.frames import IDENTITY, Mirror
+from quadcrawl.kinematics.joints import JointLimits, joint_limits, joints_from_foot
 
 __all__ = ["IDENTITY", "LegKinematics", "Mirror", "leg_kinematics", "legs_kinematics"]
 
@@ -68,6 +69,19 @@ class LegKinematics:
         """Every quantity of eqs 1-14 (angles of the drawn leg's equations at ``S p``)."""
         return drawn.inverse_solution(self.geometry, self.mirror.point(foot),
                                       self._strokes(check_strokes))
+
+    def joints(self, foot: ArrayLike, check_strokes: bool = True) -> Array:
+        """Serial-equivalent joint angles [rad] (abduction, hip, knee, ankle) for a foot [m].
+
+        The drawn leg's angles at ``S p``: the URDF mirrors the leg's chain (its
+        abduction axis, its hip's turn; :mod:`quadcrawl.model.urdf`), not its angles.
+        """
+        return joints_from_foot(self.geometry, self.mirror.point(foot),
+                                self._strokes(check_strokes))
+
+    def joint_limits(self) -> JointLimits:
+        """The serial equivalent's joint limits of this leg's strokes (mirror-free)."""
+        return joint_limits(self.geometry, self.cylinders)
 
     def ik_jacobian(self, foot: ArrayLike) -> Array:
         """``d cy / d p`` [m/m], shape (..., 3, 3): ``J_drawn(S p) S``."""

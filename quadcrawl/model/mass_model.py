@@ -22,8 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import QuadcrawlError
 from quadcrawl.kinematics.frames import body_to_leg
-from quadcrawl.kinematics.joints import joint_limits, joints_from_foot
-from quadcrawl.model.urdf import JOINTS, foot_frame, joint_name, urdf_text
+from quadcrawl.kinematics.mirror import legs_kinematics
+from quadcrawl.model.urdf import JOINTS, foot_frame, joint_name, leg_limits, urdf_text
 
 Array = NDArray[np.float64]
 
@@ -32,8 +32,8 @@ FREE_FLYER_NQ = 7
 
 
 def robot_urdf(design: Design) -> str:
-    """Return the design's URDF, with joint limits from its cylinder strokes."""
-    return urdf_text(design, joint_limits(design.leg, design.cylinders).rows())
+    """Return the design's URDF, each leg's joint limits from its own cylinder strokes."""
+    return urdf_text(design, leg_limits(design))
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,10 +110,10 @@ class RobotModel:
         feet = np.asarray(feet_body, dtype=float)
         single = feet.ndim == 2
         feet = feet.reshape(-1, len(LEGS), 3)
-        cylinders = self.design.cylinders if check_strokes else None
+        kinematics = legs_kinematics(self.design)
         angles = np.stack([
-            joints_from_foot(self.design.leg, body_to_leg(feet[:, i], self.design.hips.of(leg)),
-                             cylinders)
+            kinematics[leg].joints(body_to_leg(feet[:, i], self.design.hips.of(leg)),
+                                   check_strokes)
             for i, leg in enumerate(LEGS)], axis=1)
         q = self.configuration(np.atleast_2d(body_position), angles)
         return q[0] if single else q

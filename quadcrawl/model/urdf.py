@@ -13,6 +13,15 @@ Links and joints (``X`` is a leg name of :data:`~quadcrawl.design.design.LEGS`):
 * ``X_foot_fixed`` (fixed) -> ``X_foot``: a massless frame at the foot tip (an explicit
   zero inertial: PyBullet gives a link without one a mass of 1 kg).
 
+Each leg is built from its own geometry (``design.leg_of``) and joint limits. A leg that is
+the drawn leg's mirror image (``[legs]``, :class:`~quadcrawl.kinematics.frames.Mirror`) keeps
+the drawn leg's joint angles and limits and mirrors its chain instead: mirrored in y, its
+abduction turns about body -x; mirrored front-to-back, its hip joint is turned by pi about
+body z, so the sagittal links point backward (the rotations about +y are unchanged by a
+mirror in y, and a mirror in x is that turn composed with one). The servo model and the
+cylinder lengths of a joint state are therefore the same functions of a leg's geometry
+for every mirror.
+
 This is the serial equivalent of the paper's leg (see :mod:`quadcrawl.kinematics.joints`):
 the ankle is a joint of its own whose angle is always ``-knee / 2`` (the pantograph's
 constraint), declared as a ``<mimic>`` of the knee so that tools which read it see 12
@@ -30,14 +39,16 @@ it loads with ``URDF_USE_INERTIA_FROM_FILE``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from quadcrawl.design.design import LEGS, Design
+from quadcrawl.design.design import DRAWN_LEG, LEGS, Design
 from quadcrawl.errors import DesignError
+from quadcrawl.kinematics.frames import Mirror
 from quadcrawl.kinematics.joints import JOINTS
+from quadcrawl.kinematics.mirror import legs_kinematics
 from quadcrawl.output import MARKER
 
 #: One joint's (lower [rad], upper [rad], effort [N m], velocity [rad/s]).
@@ -124,9 +135,11 @@ def _rod_link(name: str, mass: float, length: float, radius: float,
 def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
            axis: tuple[float, float, float] | None = None,
            limit: tuple[float, float, float, float] | None = None,
-           mimic: tuple[str, float] | None = None) -> str:
+           mimic: tuple[str, float] | None = None,
+           rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> str:
+    turn = "0 0 0" if not any(rpy) else _v(rpy)
     text = (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n'
-            f'    <child link="{child}"/>\n    <origin xyz="{_v(xyz)}" rpy="0 0 0"/>\n')
+            f'    <child link="{child}"/>\n    <origin xyz="{_v(xyz)}" rpy="{turn}"/>\n')
     if axis is not None:
         text += f'    <axis xyz="{_v(axis)}"/>\n'
     if limit is not None:
@@ -139,7 +152,7 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, floa
     return text + "  </joint>\n"
 
 
-def thigh_com_x(design: Design) -> float:
+def thigh_com_x(design: Design, leg: str = DRAWN_LEG) -> float:
     r"""Centre of mass [m] of the serial thigh along its x, so the leg's COM is the mechanism's.
 
     On the robot both link l (``thigh``) and link s (``shank``) pivot at the hip; they are
@@ -149,24 +162,30 @@ def thigh_com_x(design: Design) -> float:
     :math:`L - 2 L\, m_s / m_l` removes the extra :math:`2 L m_s e(\gamma_l)`, and the
     first moment of the two links (hence the robot's centre of mass) is exact for every
     pose. Their rotational inertia is that of the two rods about their own centres.
+    ``L`` is that of ``leg`` (``design.leg_of``).
     """
-    m = design.leg_masses
-    return design.leg.L - 2 * design.leg.L * m.shank / m.thigh
+    m, length = design.leg_masses, design.leg_of(leg).L
+    return length - 2 * length * m.shank / m.thigh
 
 
 def _leg(design: Design, leg: str, limits: Sequence[Limit]) -> str:
-    g, m = design.leg, design.leg_masses
+    g, m = design.leg_of(leg), design.leg_masses
+    mirror = Mirror.of(design, leg)
     links = {"abduction": f"{leg}_hip_link", "hip": f"{leg}_thigh", "knee": f"{leg}_shank",
              "ankle": f"{leg}_foot_segment"}
     origins = {"abduction": tuple(design.hips.of(leg)), "hip": (0.0, 0.0, 0.0),
                "knee": (2 * g.L, 0.0, 0.0), "ankle": (2 * g.L, 0.0, 0.0)}
-    axes = {"abduction": (1.0, 0.0, 0.0)}
+    axes = {"abduction": (-1.0 if mirror.y else 1.0, 0.0, 0.0)}
+    turns = {"hip": (0.0, 0.0, float(np.pi)) if mirror.x else (0.0, 0.0, 0.0)}
     parent = BODY_LINK
     text = f"  <!-- leg {leg} -->\n"
+    if not mirror.identity:
+        text += f"  <!-- {leg} is the drawn leg (RF) mirrored: {mirror.describe()} -->\n"
     for i, joint in enumerate(JOINTS):
         mimic = (joint_name(leg, "knee"), ANKLE_PER_KNEE) if joint == "ankle" else None
         text += _joint(joint_name(leg, joint), "revolute", parent, links[joint],
-                       origins[joint], axes.get(joint, (0.0, 1.0, 0.0)), limits[i], mimic)
+                       origins[joint], axes.get(joint, (0.0, 1.0, 0.0)), limits[i], mimic,
+                       turns.get(joint, (0.0, 0.0, 0.0)))
         parent = links[joint]
     hip_geometry = (f'<cylinder radius="{HIP_LINK_RADIUS:.12g}" '
                     f'length="{HIP_LINK_LENGTH:.12g}"/>')
@@ -175,7 +194,7 @@ def _leg(design: Design, leg: str, limits: Sequence[Limit]) -> str:
                          rod_inertia(m.hip, HIP_LINK_LENGTH, HIP_LINK_RADIUS))
              + _shape("visual", hip_geometry, (0.0, 0.0, 0.0), (0.0, float(np.pi / 2), 0.0))
              + "  </link>\n")
-    text += _rod_link(links["hip"], m.thigh, 2 * g.L, LINK_RADIUS, thigh_com_x(design))
+    text += _rod_link(links["hip"], m.thigh, 2 * g.L, LINK_RADIUS, thigh_com_x(design, leg))
     text += _rod_link(links["knee"], m.shank, 2 * g.L, LINK_RADIUS)
     foot = _rod_link(links["ankle"], m.foot, g.L_ft, LINK_RADIUS)
     sphere = _shape("collision", f'<sphere radius="{m.foot_radius:.12g}"/>',
@@ -186,6 +205,18 @@ def _leg(design: Design, leg: str, limits: Sequence[Limit]) -> str:
     text += (f'  <link name="{foot_frame(leg)}">\n'
              + _inertial(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) + "  </link>\n")
     return text
+
+
+def leg_limits(design: Design) -> dict[str, list[Limit]]:
+    """Each leg's joint limits (rows of ``urdf_text``), from its own geometry and strokes."""
+    limits: dict[str, list[Limit]] = {}
+    shared: dict[tuple[object, object], list[Limit]] = {}
+    for leg, kinematics in legs_kinematics(design).items():
+        key = (kinematics.geometry, kinematics.cylinders)
+        if key not in shared:  # one sweep per distinct geometry and strokes
+            shared[key] = kinematics.joint_limits().rows()
+        limits[leg] = shared[key]
+    return limits
 
 
 def _comment(text: str) -> str:
@@ -206,21 +237,32 @@ def _check_limits(limits: Sequence[Limit]) -> list[Limit]:
     return rows  # type: ignore[return-value]
 
 
-def urdf_text(design: Design, limits: Sequence[Limit], robot_name: str = "quadcrawl") -> str:
+def urdf_text(design: Design, limits: Sequence[Limit] | Mapping[str, Sequence[Limit]],
+              robot_name: str = "quadcrawl") -> str:
     """Build the URDF of ``design`` as text (the module docstring gives its structure).
 
     Args:
         design: The robot design.
         limits: Per joint of :data:`JOINTS`, (lower [rad], upper [rad], effort [N m],
-            velocity [rad/s]), shared by the four legs; usually
-            ``quadcrawl.kinematics.joints.joint_limits(design.leg, design.cylinders).rows()``
-            (the design layer cannot run the kinematics itself).
+            velocity [rad/s]), shared by the four legs, or such rows by leg name (every
+            leg of :data:`LEGS`); usually
+            ``quadcrawl.kinematics.joints.joint_limits(design.leg_of(leg),
+            design.cylinders_of(leg)).rows()`` (see
+            :func:`leg_limits`).
         robot_name: Value of the ``<robot name>`` attribute.
 
     Raises:
         DesignError: The limits are malformed.
     """
-    rows = _check_limits(limits)
+    if isinstance(limits, Mapping):
+        missing = [leg for leg in LEGS if leg not in limits]
+        if missing:
+            raise DesignError(f"joint limits: expected rows for every leg of {LEGS}, "
+                              f"missing {missing}")
+        rows = {leg: _check_limits(limits[leg]) for leg in LEGS}
+    else:
+        shared = _check_limits(limits)
+        rows = dict.fromkeys(LEGS, shared)
     b, p = design.body, design.payload
     text = ('<?xml version="1.0"?>\n'
             f"<!-- {MARKER}: URDF of {_comment(design.name)} ({_comment(design.source)}). "
@@ -232,5 +274,5 @@ def urdf_text(design: Design, limits: Sequence[Limit], robot_name: str = "quadcr
                       p.size, (0.0, 0.0, 0.0), False)
     text += _joint("payload_fixed", "fixed", BODY_LINK, PAYLOAD_LINK, p.com)
     for leg in LEGS:
-        text += _leg(design, leg, rows)
+        text += _leg(design, leg, rows[leg])
     return text + "</robot>\n"
