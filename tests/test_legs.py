@@ -337,12 +337,35 @@ def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrore
     from quadcrawl.simulation.servo import ServoModel
 
     assert design.uniform_legs and not mirrored_hind.uniform_legs
-    for build in (lambda d: FpfcModel.from_design(d, gait=_plain_plan(d).gait),
-                  ServoModel.from_design, optimise_design):
-        with pytest.raises(DesignError) as info:
-            build(mirrored_hind)
-        assert info.value.key == "legs" and "does not yet take mirrored legs" in str(info.value)
-    ServoModel.from_design(design)
+    with pytest.raises(DesignError) as info:
+        optimise_design(mirrored_hind)
+    assert info.value.key == "legs" and "does not yet take mirrored legs" in str(info.value)
+    # the controller and the servo model are per leg: they take it
+    assert len(FpfcModel.from_design(mirrored_hind, gait=_plain_plan(mirrored_hind).gait).legs)
+    assert ServoModel.from_design(mirrored_hind).legs == ()  # a mirror is not a geometry
+    assert ServoModel.from_design(design).legs == ()
+
+
+def test_servo_model_takes_each_legs_own_geometry(tmp_path, design):
+    from quadcrawl.simulation.servo import N_CYLINDERS, N_JOINTS, ServoModel, evaluate_numpy
+
+    d = design_file(tmp_path, ONE_LEG_OVERRIDDEN)
+    model, reference = ServoModel.from_design(d), ServoModel.from_design(design)
+    rng = np.random.default_rng(2)
+    stance = LegKinematics.of(design, "RF").joints(np.array([0.03, 0.02, 0.85]))
+    q = np.tile(stance, 4) + rng.uniform(-0.02, 0.02, N_JOINTS)
+    torques, commands = rng.uniform(-50, 50, N_JOINTS), np.full(N_CYLINDERS, 0.37)
+    out = evaluate_numpy(model, q, torques, commands, np.zeros(N_CYLINDERS))
+    ref = evaluate_numpy(reference, q, torques, commands, np.zeros(N_CYLINDERS))
+    lb = slice(3 * LEGS.index("LB"), 3 * LEGS.index("LB") + 3)
+    others = np.ones(N_CYLINDERS, dtype=bool)
+    others[lb] = False
+    np.testing.assert_array_equal(out["lengths"][others], ref["lengths"][others])
+    assert np.abs(out["lengths"][lb] - ref["lengths"][lb]).max() > 1e-3
+    # LB's lengths are its own mechanism's at the angles its IK gives
+    own = LegKinematics.of(d, "LB")
+    foot = own.fk(out["lengths"][lb], check_strokes=False)
+    np.testing.assert_allclose(own.joints(foot, False)[:3], q[4 * 2:4 * 2 + 3], atol=1e-9)
 
 
 def test_python_api_names_the_leg(mirrored_hind):
@@ -416,13 +439,12 @@ def test_mirror_identities_in_generated_c(tmp_path, design):
     assert worst < 1e-12, worst
 
 
-@pytest.mark.parametrize("command", [["export"], ["simulate", "--duration", "1"]])
-def test_commands_not_yet_per_leg_refuse_in_one_line(tmp_path, capsys, command):
+def test_optimize_refuses_in_one_line(tmp_path, capsys):
     from quadcrawl.cli import main
 
     path = tmp_path / "legs.toml"
     path.write_text(MIRRORED_HIND, encoding="utf-8")
-    assert main([*command, "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
+    assert main(["optimize", "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
     err = capsys.readouterr().err
     assert "legs: " in err and "does not yet take mirrored legs" in err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
@@ -491,3 +513,74 @@ def test_urdf_files_of_a_mirrored_design_keep_the_pose_inside_each_legs_limits(
     for name, angle in pose["joints_rad"].items():
         lower, upper = pose["limits_rad"][name]
         assert lower - 1e-12 <= angle <= upper + 1e-12, name
+
+
+# --- The FPFC step and its export, per leg ----------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def overridden(tmp_path_factory):
+    """A mirrored-hind design whose LB leg has its own geometry and up cylinder."""
+    return design_file(tmp_path_factory.mktemp("legs"), ONE_LEG_OVERRIDDEN)
+
+
+def test_fpfc_step_runs_each_legs_own_kinematics(design, overridden):
+    from quadcrawl.control.fpfc import _cylinders, _measured_foot
+    from quadcrawl.control.parameters import FpfcModel
+    from quadcrawl.kinematics.frames import leg_to_body, vector_leg_to_body
+    from quadcrawl.mathbackend.backend import NUMPY
+
+    gait = _plain_plan(overridden).gait
+    model = FpfcModel.from_design(overridden, gait=gait)
+    reference = FpfcModel.from_design(design, gait=gait)
+    assert reference.legs == () and len(model.legs) == 4
+    foot, velocity = np.array([0.06, 0.02, 0.84]), np.array([0.1, -0.05, 0.2])
+    for leg in LEGS:
+        own = LegKinematics.of(overridden, leg)
+        body = leg_to_body(foot, gait.hip(leg))
+        commands, rates = _cylinders(NUMPY, model, leg, body, vector_leg_to_body(velocity))
+        np.testing.assert_allclose(commands, own.ik(foot), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rates, own.ik_jacobian(foot) @ velocity, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(_measured_foot(NUMPY, model, leg, commands), body,
+                                   rtol=0, atol=1e-12)
+    drawn = _cylinders(NUMPY, reference, "RF", leg_to_body(foot, gait.hip("RF")), velocity)
+    mirrored = _cylinders(NUMPY, model, "RB", leg_to_body(foot * [-1, 1, 1], gait.hip("RB")),
+                          velocity * [-1, 1, 1])
+    np.testing.assert_allclose(mirrored[0], drawn[0], rtol=0, atol=1e-12)
+
+
+def test_export_generates_one_kinematics_per_distinct_geometry(tmp_path, design, overridden):
+    import ctypes
+
+    from quadcrawl.export import library
+    from quadcrawl.export.compiler import find_compiler
+
+    files = {f.name: f.text for f in library.export_files(
+        overridden, gait=_plain_plan(overridden).gait)}
+    header = files["quadcrawl.h"]
+    assert "int quadcrawl_leg_ik_LB(const double p[3], double cy[3]);" in header
+    assert "quadcrawl_leg_ik_RB" not in header  # a mirror shares the drawn leg's functions
+    assert "#define QUADCRAWL_LEG_LB_MIRROR_X 1" in header
+    assert "RB: quadcrawl_leg_ik / quadcrawl_leg_fk at (-x, y, z)" in header
+    plain = {f.name: f.text for f in library.export_files(design, gait=_plain_plan(design).gait)}
+    assert "Per-leg geometry" not in plain["quadcrawl.h"]
+    module = tmp_path / "module"
+    library.write_files([library.SourceFile(n, t) for n, t in files.items()], module, "export")
+    generated = library.load_python_module(module / "quadcrawl_generated.py").module
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    lib = ctypes.CDLL(str(library.build_library(module)))
+    rng = np.random.default_rng(11)
+    for foot in rng.uniform([-0.1, -0.06, 0.78], [0.1, 0.06, 0.88], size=(6, 3)):
+        for leg in LEGS:
+            own = LegKinematics.of(overridden, leg)
+            suffix = "_LB" if leg == "LB" else ""
+            p = (ctypes.c_double * 3)(*own.mirror.point(foot))
+            cy, back = (ctypes.c_double * 3)(), (ctypes.c_double * 3)()
+            assert getattr(lib, f"quadcrawl_leg_ik{suffix}")(p, cy) == 0
+            np.testing.assert_allclose(list(cy), own.ik(foot), rtol=0, atol=1e-12)
+            assert getattr(lib, f"quadcrawl_leg_fk{suffix}")(cy, back) == 0
+            np.testing.assert_allclose(own.mirror.point(list(back)), foot, rtol=0, atol=1e-12)
+            numpy_ik = getattr(generated, f"leg_ik{suffix}")
+            np.testing.assert_allclose(numpy_ik(own.mirror.point(foot)), own.ik(foot),
+                                       rtol=0, atol=1e-12)

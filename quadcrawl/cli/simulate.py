@@ -93,7 +93,6 @@ def run(args: argparse.Namespace) -> int:
     from quadcrawl.simulation.terrain import load_terrain
 
     design = design_of(args)
-    design.require_uniform_legs("the simulation (its FPFC controller and servo model)")
     if args.servo is not None:
         design = replace(design, hydraulics=replace(design.hydraulics, servo=args.servo))
     terrain = load_terrain(args.terrain, args.seed)

@@ -423,12 +423,12 @@ def _level_height(point: Sequence[Any], trig: tuple[Any, Any, Any, Any]) -> Any:
 
 def _measured_foot(m: MathBackend, model: FpfcModel, leg: str,
                    lengths: Sequence[Any]) -> tuple[Any, Any, Any]:
-    """Measured foot tip in the body frame [m] (eqs 15-25 on the clamped lengths)."""
-    strokes = model.cylinders.as_tuple()
+    """Measured foot tip in the body frame [m] (the leg's eqs 15-25 on its clamped lengths)."""
+    strokes = model.cylinders_of(leg).as_tuple()
     clamped = {name: clip(m, value, c.min, c.max)
                for name, value, c in zip(CYLINDERS, lengths, strokes, strict=True)}
-    values = evaluate(FORWARD, m, {**model.leg.as_dict(), **clamped})
-    body = axes_body_to_leg([values[n] for n in FOOT])
+    values = evaluate(FORWARD, m, {**model.leg_of(leg).as_dict(), **clamped})
+    body = axes_body_to_leg(model.mirror_of(leg).axes([values[n] for n in FOOT]))
     hip = model.gait.hip(leg)
     return (body[0] + hip[0], body[1] + hip[1], body[2] + hip[2])
 
@@ -438,21 +438,23 @@ def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[An
     """Length commands [m] and rates [m/s] for a body-frame foot target and velocity.
 
     The leg IK (eqs 1-14) on dual numbers: the commands and their rates (the IK Jacobian
-    times the foot velocity) in one pass. A target beyond :attr:`FpfcModel.reach` is
-    pulled back, commands are clamped to the strokes, a clamped cylinder gets rate 0.
+    times the foot velocity) in one pass, of the leg's own geometry at its mirrored point
+    (:class:`~quadcrawl.kinematics.frames.Mirror`). A target beyond the leg's reach
+    (:meth:`FpfcModel.reach_of`) is pulled back, commands are clamped to the leg's strokes,
+    a clamped cylinder gets rate 0.
     """
-    hip = model.gait.hip(leg)
-    p = axes_body_to_leg([c - h for c, h in zip(position, hip, strict=True)])
-    v = axes_body_to_leg(velocity)
+    hip, mirror, reach = model.gait.hip(leg), model.mirror_of(leg), model.reach_of(leg)
+    p = mirror.axes(axes_body_to_leg([c - h for c, h in zip(position, hip, strict=True)]))
+    v = mirror.axes(axes_body_to_leg(velocity))
     radius = m.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
-    far = flag(m, radius > model.reach)
-    scale = select(m, far, model.reach / radius, 1.0)
+    far = flag(m, radius > reach)
+    scale = select(m, far, reach / radius, 1.0)
     dm = dual_backend(m)
     known = {name: Dual(p[k] * scale, select(m, far, 0.0 * v[k], v[k]))
              for k, name in enumerate(FOOT)}
-    values = evaluate(INVERSE, dm, {**model.leg.as_dict(), **known})
+    values = evaluate(INVERSE, dm, {**model.leg_of(leg).as_dict(), **known})
     commands, rates = [], []
-    for name, c in zip(CYLINDERS, model.cylinders.as_tuple(), strict=True):
+    for name, c in zip(CYLINDERS, model.cylinders_of(leg).as_tuple(), strict=True):
         length = values[name]
         outside = either(flag(m, length.value < c.min), flag(m, length.value > c.max))
         commands.append(clip(m, length.value, c.min, c.max))

@@ -77,7 +77,7 @@ def input_ranges(model: FpfcModel) -> dict[str, tuple[float, float]]:
     for leg in LEGS:
         ranges[f"{leg}_force"] = (-MAX_FORCE, MAX_FORCE)
     for leg in LEGS:
-        for name, c in zip(CYLINDERS, model.cylinders.as_tuple(), strict=True):
+        for name, c in zip(CYLINDERS, model.cylinders_of(leg).as_tuple(), strict=True):
             margin = LENGTH_MARGIN * (c.max - c.min)
             ranges[f"{leg}_{name}"] = (c.min - margin, c.max + margin)
     ranges["use_contact"] = ranges["use_attitude"] = (0.0, 1.0)
@@ -89,7 +89,7 @@ def _neutral(model: FpfcModel, name: str, t_prev: Any) -> Any:
     if name == "t":
         return t_prev
     for leg in LEGS:
-        for cy, c in zip(CYLINDERS, model.cylinders.as_tuple(), strict=True):
+        for cy, c in zip(CYLINDERS, model.cylinders_of(leg).as_tuple(), strict=True):
             if name == f"{leg}_{cy}":
                 return 0.5 * (c.min + c.max) + 0.0 * t_prev
     return 0.0 * t_prev
@@ -120,20 +120,21 @@ def sanitised(m: MathBackend, model: FpfcModel, inputs: dict[str, Any],
     return safe, fault
 
 
-def _inside(model: FpfcModel, points: np.ndarray) -> np.ndarray:
-    """Which leg-frame foot tips (N, 3) [m] are in the workspace with every cylinder in stroke."""
-    known = {**model.leg.as_dict(), **{n: points[:, k] for k, n in enumerate(FOOT)}}
+def _inside(model: FpfcModel, leg: str, points: np.ndarray) -> np.ndarray:
+    """Which foot tips (N, 3) [m] of ``leg`` (its leg frame) are in its workspace and strokes."""
+    points = model.mirror_of(leg).point(points)
+    known = {**model.leg_of(leg).as_dict(), **{n: points[:, k] for k, n in enumerate(FOOT)}}
     with np.errstate(all="ignore"):
         values = evaluate(INVERSE, NUMPY, known)
         inside = np.ones(points.shape[0], dtype=bool)
         for c in INVERSE_CONDITIONS:
             inside &= np.asarray(slack(c, NUMPY, values)) > 0.0
-        for n, c in zip(CYLINDERS, model.cylinders.as_tuple(), strict=True):
+        for n, c in zip(CYLINDERS, model.cylinders_of(leg).as_tuple(), strict=True):
             inside &= (values[n] >= c.min) & (values[n] <= c.max)
     return inside
 
 
-def _reach(model: FpfcModel, point: Sequence[float], direction: float) -> float:
+def _reach(model: FpfcModel, leg: str, point: Sequence[float], direction: float) -> float:
     """Largest move [m] of ``point`` along ``direction`` * leg-frame z that stays inside.
 
     The moves are scanned in steps of :data:`TRAVEL_STEP` up to the leg's length, so the
@@ -143,9 +144,10 @@ def _reach(model: FpfcModel, point: Sequence[float], direction: float) -> float:
     axis = np.array([0.0, 0.0, direction])
 
     def inside(moves: np.ndarray) -> np.ndarray:
-        return _inside(model, start + moves[:, None] * axis)
+        return _inside(model, leg, start + moves[:, None] * axis)
 
-    moves = np.arange(0.0, 4.0 * model.leg.L + model.leg.L_ft, TRAVEL_STEP)
+    geometry = model.leg_of(leg)
+    moves = np.arange(0.0, 4.0 * geometry.L + geometry.L_ft, TRAVEL_STEP)
     outside = np.flatnonzero(~inside(moves))
     if outside.size == 0:
         return float(moves[-1])
@@ -171,7 +173,7 @@ def leg_travel(model: FpfcModel) -> tuple[tuple[float, float], ...]:
         hip = model.gait.hip(leg)
         foot = model.gait.stance_foot(leg)
         point = axes_body_to_leg([f - h for f, h in zip(foot, hip, strict=True)])
-        out.append((_reach(model, point, -1.0), _reach(model, point, 1.0)))
+        out.append((_reach(model, leg, point, -1.0), _reach(model, leg, point, 1.0)))
     return tuple(out)
 
 

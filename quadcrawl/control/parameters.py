@@ -14,10 +14,18 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.control.attitude import AttitudeLaw
-from quadcrawl.design.design import FPFC_EXTENSIONS, LEGS, Cylinders, Design, LegGeometry
+from quadcrawl.design.design import (
+    DRAWN_LEG,
+    FPFC_EXTENSIONS,
+    LEGS,
+    Cylinders,
+    Design,
+    LegGeometry,
+)
 from quadcrawl.errors import DesignError
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import FORWARD, evaluate
+from quadcrawl.kinematics.frames import IDENTITY, Mirror
 from quadcrawl.mathbackend.backend import NUMPY
 from quadcrawl.mathbackend.operations import FLAG_ON
 from quadcrawl.schema import described, setting
@@ -110,8 +118,8 @@ class FpfcModel:
 
     Attributes:
         gait: The nominal crawl gait.
-        leg: Leg geometry (all four legs alike).
-        cylinders: Strokes of the cylinders.
+        leg: Leg geometry of the drawn leg (RF; every leg's when ``legs`` is empty).
+        cylinders: Strokes of the drawn leg's cylinders.
         attitude: The attitude law.
         contact_force: Force above which a foot touches [N].
         settings: The other constants.
@@ -122,6 +130,10 @@ class FpfcModel:
         com: Centre of mass in the body frame [m] (the design standing on its plan).
         extensions: The extensions beyond the paper the step runs (``design.fpfc``'s,
             names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`).
+        legs: Per leg of :data:`~quadcrawl.design.design.LEGS`, its ``(geometry,
+            cylinders, mirror)`` (``design.leg_of``, ``cylinders_of``, ``mirror_of``);
+            empty when every leg is the drawn one, so such a model (and the code
+            generated from it) is the one without per-leg tables.
     """
 
     gait: CrawlGait
@@ -136,9 +148,30 @@ class FpfcModel:
     stall_timeout: float = 2.0
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     extensions: tuple[str, ...] = FPFC_EXTENSIONS
+    legs: tuple[tuple[LegGeometry, Cylinders, Mirror], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extensions", checked_extensions(self.extensions))
+        if self.legs and len(self.legs) != len(LEGS):
+            raise DesignError(f"expected one (geometry, cylinders, mirror) per leg of {LEGS}, "
+                              f"got {len(self.legs)}", "<FPFC model>", "legs")
+
+    def _of(self, leg: str) -> tuple[LegGeometry, Cylinders, Mirror]:
+        if not self.legs:
+            return (self.leg, self.cylinders, IDENTITY)
+        return self.legs[LEGS.index(leg)]
+
+    def leg_of(self, leg: str) -> LegGeometry:
+        """The geometry of one leg (drawn-leg frame)."""
+        return self._of(leg)[0]
+
+    def cylinders_of(self, leg: str) -> Cylinders:
+        """The cylinders of one leg."""
+        return self._of(leg)[1]
+
+    def mirror_of(self, leg: str) -> Mirror:
+        """The frame change of one leg against the drawn one."""
+        return self._of(leg)[2]
 
     @classmethod
     def from_design(cls, design: Design, settings: FpfcSettings | None = None,
@@ -148,7 +181,6 @@ class FpfcModel:
         ``gait`` defaults to the gait the design walks,
         :func:`~quadcrawl.stability.design_gait.design_gait` (with its body sway).
         """
-        design.require_uniform_legs("the FPFC controller (and its C export and simulation)")
         if gait is None:
             from quadcrawl.stability.design_gait import design_gait
 
@@ -160,7 +192,10 @@ class FpfcModel:
                    swing_force=design.hydraulics.swing_force_fraction,
                    timing=design.gait.timing, liftoff_margin=design.fpfc.liftoff_margin,
                    stall_timeout=design.fpfc.stall_timeout, com=_body_com(design, gait),
-                   extensions=checked_extensions(design.fpfc.extensions, design.source))
+                   extensions=checked_extensions(design.fpfc.extensions, design.source),
+                   legs=() if design.uniform_legs else tuple(
+                       (design.leg_of(leg), design.cylinders_of(leg),
+                        Mirror(*design.mirror_of(leg))) for leg in LEGS))
 
     def runs(self, extension: str) -> bool:
         """Whether the step runs ``extension`` (a name of ``FPFC_EXTENSIONS``)."""
@@ -170,8 +205,12 @@ class FpfcModel:
 
     @property
     def reach(self) -> float:
-        """Largest hip-to-foot-tip distance a target may have [m] (reach guard)."""
-        known = {"alpha": ALPHA_MIN, **self.leg.as_dict()}
+        """Largest hip-to-foot-tip distance a target of the drawn leg may have [m]."""
+        return self.reach_of(DRAWN_LEG)
+
+    def reach_of(self, leg: str) -> float:
+        """Largest hip-to-foot-tip distance a target of ``leg`` may have [m] (reach guard)."""
+        known = {"alpha": ALPHA_MIN, **self.leg_of(leg).as_dict()}
         return float(evaluate(_REACH_CHAIN, NUMPY, known)["L_p"])
 
 

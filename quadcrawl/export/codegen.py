@@ -36,7 +36,7 @@ from quadcrawl.control.fpfc import (
     initial_state_function,
 )
 from quadcrawl.control.guard import input_ranges, leg_travel
-from quadcrawl.design.design import LEGS, Design
+from quadcrawl.design.design import LEGS, Design, LegGeometry
 from quadcrawl.design.digest import design_digest
 from quadcrawl.export.casadi_c import generate_c
 from quadcrawl.gait.crawl import CrawlGait, foot_body
@@ -178,6 +178,63 @@ def _plan_function(model: FpfcModel) -> casadi.Function:
     return casadi.Function("foot_plan", [t], outputs, ["t"], ["p", "v", "a"])
 
 
+@dataclass(frozen=True)
+class ExportedGeometry:
+    """One distinct leg geometry whose IK and FK the export generates.
+
+    Attributes:
+        suffix: Of its function names: ``""`` for the ``[leg]`` table's geometry (the
+            drawn leg's), else ``"_"`` and the legs that use it (``"_LB"``).
+        legs: The legs built from it (empty if every leg overrides ``[leg]``).
+        leg: The geometry, in the drawn leg's frame (a mirrored leg calls its functions
+            at its mirrored point, :class:`~quadcrawl.kinematics.frames.Mirror`).
+    """
+
+    suffix: str
+    legs: tuple[str, ...]
+    leg: LegGeometry
+
+
+def exported_geometries(model: FpfcModel) -> tuple[ExportedGeometry, ...]:
+    """The ``[leg]`` table's geometry, then each other distinct geometry of the legs.
+
+    A mirror is a frame change, not a geometry: the legs mirrored from the drawn leg
+    share its functions. A leg with its own ``[legs.<LEG>]`` geometry gets its own.
+    """
+    groups: dict[LegGeometry, list[str]] = {model.leg: []}
+    for leg in LEGS:
+        groups.setdefault(model.leg_of(leg), []).append(leg)
+    return tuple(ExportedGeometry("" if geometry == model.leg else "_" + "_".join(legs),
+                                  tuple(legs), geometry)
+                 for geometry, legs in groups.items())
+
+
+#: The exported kinematics functions of one geometry (the suffix follows each name).
+KINEMATICS = UNITS["quadcrawl_kinematics"]
+
+
+def units(model: FpfcModel) -> dict[str, tuple[str, ...]]:
+    """:data:`UNITS` with the kinematics of every geometry of ``model``.
+
+    See :func:`exported_geometries`; :data:`UNITS` itself for a model whose legs share one.
+    """
+    extra = tuple(f"{name}{g.suffix}" for g in exported_geometries(model)[1:]
+                  for name in KINEMATICS)
+    return {**UNITS, "quadcrawl_kinematics": UNITS["quadcrawl_kinematics"] + extra}
+
+
+def _kinematics_functions(geometry: ExportedGeometry) -> dict[str, casadi.Function]:
+    leg, s = geometry.leg, geometry.suffix
+    return {
+        f"leg_ik{s}": _renamed(casadi_functions.ik_checked_function(leg), f"leg_ik{s}"),
+        f"leg_fk{s}": _renamed(casadi_functions.fk_function(leg), f"leg_fk{s}"),
+        f"leg_ik_jacobian{s}": _row_major(casadi_functions.ik_jacobian_function(leg),
+                                          f"leg_ik_jacobian{s}"),
+        f"leg_fk_jacobian{s}": _row_major(casadi_functions.fk_jacobian_function(leg),
+                                          f"leg_fk_jacobian{s}"),
+    }
+
+
 @lru_cache(maxsize=8)
 def exported_functions(model: FpfcModel) -> dict[str, casadi.Function]:
     """Build the exported CasADi functions by their short name (see :data:`UNITS`).
@@ -189,20 +246,20 @@ def exported_functions(model: FpfcModel) -> dict[str, casadi.Function]:
       ``leg_fk_jacobian(cy[3]) -> J[9]`` (``d p / d cy``);
     * ``foot_plan(t) -> (p[12], v[12], a[12])``: nominal feet in the body frame;
     * ``fpfc_initial_state(t) -> state``, ``fpfc_step(state, inputs) -> (new_state,
-      outputs)``.
+      outputs)`` (each leg's own IK, FK and strokes inside).
+
+    The four kinematics functions are those of the ``[leg]`` table's geometry; a design
+    whose legs override it has them again for each other geometry, named with its suffix
+    (``leg_ik_LB``, :func:`exported_geometries`), after the plain ones.
     """
-    leg = model.leg
-    return {
-        "leg_ik": _renamed(casadi_functions.ik_checked_function(leg), "leg_ik"),
-        "leg_fk": _renamed(casadi_functions.fk_function(leg), "leg_fk"),
-        "leg_ik_jacobian": _row_major(casadi_functions.ik_jacobian_function(leg),
-                                      "leg_ik_jacobian"),
-        "leg_fk_jacobian": _row_major(casadi_functions.fk_jacobian_function(leg),
-                                      "leg_fk_jacobian"),
-        "foot_plan": _plan_function(model),
-        "fpfc_initial_state": initial_state_function(model),
-        "fpfc_step": fpfc_function(model),
-    }
+    geometries = exported_geometries(model)
+    kinematics = _kinematics_functions(geometries[0])
+    rest = {"foot_plan": _plan_function(model),
+            "fpfc_initial_state": initial_state_function(model),
+            "fpfc_step": fpfc_function(model)}
+    for geometry in geometries[1:]:
+        kinematics.update(_kinematics_functions(geometry))
+    return {**kinematics, **rest}
 
 
 def _c_named(function: casadi.Function) -> casadi.Function:
@@ -334,6 +391,42 @@ def _ranges_block(model: FpfcModel) -> list[str]:
     return lines
 
 
+def _legs_api(model: FpfcModel) -> str:
+    """The header's per-leg block: which kinematics each leg calls, at which point.
+
+    Empty when every leg is the drawn one (the header is then the one without it).
+    """
+    geometries = exported_geometries(model)
+    if len(geometries) == 1 and all(model.mirror_of(leg).identity for leg in LEGS):
+        return ""
+    lines = ["/* Per-leg geometry ([legs] of the design). Each leg calls the kinematics of its",
+             " * geometry, in the drawn leg's (RF's) frame: a mirrored leg passes its foot",
+             " * mirrored, (x, -y, z) for a left leg mirrored in y, (-x, y, z) for a hind leg",
+             " * mirrored front-to-back (and gets its foot back mirrored the same way):"]
+    for leg in LEGS:
+        suffix = next(g.suffix for g in geometries if leg in g.legs)
+        lines.append(f" *   {leg}: quadcrawl_leg_ik{suffix} / quadcrawl_leg_fk{suffix} at "
+                     f"{model.mirror_of(leg).describe()}")
+    lines.append(" * The FPFC step below runs each leg's own kinematics and strokes. */")
+    for leg in LEGS:
+        mirror = model.mirror_of(leg)
+        lines.append(f"#define QUADCRAWL_LEG_{leg}_MIRROR_X {int(mirror.x)}")
+        lines.append(f"#define QUADCRAWL_LEG_{leg}_MIRROR_Y {int(mirror.y)}")
+    for geometry in geometries[1:]:
+        s = geometry.suffix
+        lines += [
+            "",
+            f"/* The kinematics of the geometry of {', '.join(geometry.legs)} (its "
+            "[legs.<LEG>] table), as",
+            " * quadcrawl_leg_ik ... above. */",
+            f"int quadcrawl_leg_ik{s}(const double p[3], double cy[3]);",
+            f"int quadcrawl_leg_fk{s}(const double cy[3], double p[3]);",
+            f"int quadcrawl_leg_ik_jacobian{s}(const double p[3], double jac[9]);",
+            f"int quadcrawl_leg_fk_jacobian{s}(const double cy[3], double jac[9]);",
+        ]
+    return "\n".join(lines) + "\n\n"
+
+
 def public_header(provenance: Provenance, model: FpfcModel) -> str:
     """``quadcrawl.h``: the clean C API, with every argument's unit."""
     lines = [
@@ -351,7 +444,7 @@ def public_header(provenance: Provenance, model: FpfcModel) -> str:
         *_layout_block("OUTPUT", OUTPUT_NAMES), "",
         *_ranges_block(model), "",
         *_ik_codes_block(), "",
-        _API,
+        _API + _legs_api(model),
         "#ifdef __cplusplus", "}", "#endif", "", "#endif /* QUADCRAWL_H */", "",
     ]
     return c_comment(lines) + "\n" + "\n".join(body)
@@ -425,22 +518,37 @@ int quadcrawl_leg_ik(const double p[3], double cy[3]) {
 """
 
 
-def wrapper_source(provenance: Provenance) -> str:
-    """``quadcrawl.c``: the clean entry points over CasADi's."""
+def _kinematics_wrappers(suffix: str) -> list[str]:
+    """The wrapper's IK, FK and Jacobians of one geometry (``suffix`` of its names)."""
+    checked = _CHECKED_KINEMATICS
+    for name in ("quadcrawl_leg_fk", "quadcrawl_leg_ik", "leg_fk_unchecked",
+                 "leg_ik_unchecked"):
+        checked = checked.replace(f"{name}(", f"{name}{suffix}(")
+    s = suffix
+    return [
+        _wrapper_function(f"static int leg_ik_unchecked{s}(const double p[3], double cy[3])",
+                          f"leg_ik{s}", [("p", 3)], ["cy"], code=True),
+        _wrapper_function(f"static int leg_fk_unchecked{s}(const double cy[3], double p[3])",
+                          f"leg_fk{s}", [("cy", 3)], ["p"]),
+        checked,
+        _wrapper_function(f"int quadcrawl_leg_ik_jacobian{s}(const double p[3], "
+                          "double jac[9])", f"leg_ik_jacobian{s}", [("p", 3)], ["jac"]),
+        _wrapper_function(f"int quadcrawl_leg_fk_jacobian{s}(const double cy[3], "
+                          "double jac[9])", f"leg_fk_jacobian{s}", [("cy", 3)], ["jac"]),
+    ]
+
+
+def wrapper_source(provenance: Provenance, suffixes: Sequence[str] = ("",)) -> str:
+    """``quadcrawl.c``: the clean entry points over CasADi's.
+
+    ``suffixes``: of each geometry's kinematics (:func:`exported_geometries`).
+    """
     header = c_comment(provenance.lines(
         "Clean entry points over the CasADi-generated functions (static work arrays)."))
     parts = [
         header, '#include <math.h>\n#include <string.h>\n\n#include "quadcrawl.h"',
         *(f'#include "{stem}.h"' for stem in UNITS), "",
-        _wrapper_function("static int leg_ik_unchecked(const double p[3], double cy[3])",
-                          "leg_ik", [("p", 3)], ["cy"], code=True),
-        _wrapper_function("static int leg_fk_unchecked(const double cy[3], double p[3])",
-                          "leg_fk", [("cy", 3)], ["p"]),
-        _CHECKED_KINEMATICS,
-        _wrapper_function("int quadcrawl_leg_ik_jacobian(const double p[3], double jac[9])",
-                          "leg_ik_jacobian", [("p", 3)], ["jac"]),
-        _wrapper_function("int quadcrawl_leg_fk_jacobian(const double cy[3], double jac[9])",
-                          "leg_fk_jacobian", [("cy", 3)], ["jac"]),
+        *(line for suffix in suffixes for line in _kinematics_wrappers(suffix)),
         _wrapper_function("int quadcrawl_foot_plan(double t, double p[12], double v[12], "
                           "double a[12])", "foot_plan", [("t", 0)], ["p", "v", "a"]),
         _wrapper_function("int quadcrawl_fpfc_initial_state(double t, "
@@ -476,9 +584,10 @@ def c_sources(design: Design, settings: FpfcSettings | None = None,
     model = model_of(design, settings, gait)
     provenance = Provenance.of(design, model)
     functions = exported_functions(model)
+    suffixes = [g.suffix for g in exported_geometries(model)]
     files = [SourceFile("quadcrawl.h", public_header(provenance, model)),
-             SourceFile("quadcrawl.c", wrapper_source(provenance))]
-    for stem, names in UNITS.items():
+             SourceFile("quadcrawl.c", wrapper_source(provenance, suffixes))]
+    for stem, names in units(model).items():
         code, header = _casadi_unit(stem, [functions[n] for n in names])
         what = f"CasADi {casadi.__version__} C99 code of: {', '.join(names)}."
         banner = c_comment(provenance.lines(what))

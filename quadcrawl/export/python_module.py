@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
@@ -21,7 +22,14 @@ import casadi
 from quadcrawl.control.fpfc import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, FpfcSettings
 from quadcrawl.design.design import Design
 from quadcrawl.errors import ExportError
-from quadcrawl.export.codegen import Provenance, exported_functions, hash_comment, model_of
+from quadcrawl.export.codegen import (
+    ExportedGeometry,
+    Provenance,
+    exported_functions,
+    exported_geometries,
+    hash_comment,
+    model_of,
+)
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import INVERSE_CONDITIONS
 
@@ -281,4 +289,28 @@ def generated_module(design: Design, settings: FpfcSettings | None = None,
     extra = _PUBLIC.format(state=STATE_NAMES, inputs=INPUT_NAMES, outputs=OUTPUT_NAMES,
                            digest=provenance.digest,
                            conditions=tuple(c.name for c in INVERSE_CONDITIONS))
-    return module_source(header, doc, [(n, f, _DOCS[n]) for n, f in functions.items()], extra)
+    geometries = exported_geometries(model)
+    for geometry in geometries[1:]:
+        extra += "\n\n" + _suffixed_kinematics(geometry.suffix, geometry.legs)
+    return module_source(header, doc, [(n, f, _doc(n, geometries))
+                                       for n, f in functions.items()], extra)
+
+
+#: The public kinematics wrappers of ``_PUBLIC`` (from ``def leg_ik`` to ``def foot_plan``).
+_KINEMATICS_PUBLIC = _PUBLIC[_PUBLIC.index("def leg_ik(p):"):_PUBLIC.index("def foot_plan(t):")]
+
+
+def _suffixed_kinematics(suffix: str, legs: tuple[str, ...]) -> str:
+    """The public kinematics wrappers again, for the geometry of ``legs`` (``suffix``)."""
+    text = re.sub(r"\b(_?leg_(?:ik|fk)(?:_jacobian|_checked)?)\(", rf"\1{suffix}(",
+                  _KINEMATICS_PUBLIC)
+    return f"# The kinematics of the geometry of {', '.join(legs)}.\n\n" + text.rstrip()
+
+
+def _doc(name: str, geometries: Sequence[ExportedGeometry]) -> str:
+    """The one-line doc of an exported function, its geometry named for a suffixed one."""
+    for geometry in geometries[1:]:
+        if geometry.suffix and name.endswith(geometry.suffix):
+            return (f"{_DOCS[name[:-len(geometry.suffix)]]} Geometry of "
+                    f"{', '.join(geometry.legs)}.")
+    return _DOCS[name]

@@ -72,9 +72,13 @@ class Circuit:
 
     @classmethod
     def from_design(cls, design: Design) -> Circuit:
-        """The twelve cylinders of ``design`` (legs of ``LEGS``, each up, dn, sw) and its supply."""
-        leg = tuple(ValveCylinder.of(c, design.hydraulics) for c in design.cylinders.as_tuple())
-        return cls(leg * len(LEGS), Supply.of(design.hydraulics))
+        """The twelve cylinders of ``design`` (legs of ``LEGS``, each up, dn, sw) and its supply.
+
+        Each leg's own cylinders (``design.cylinders_of``).
+        """
+        return cls(tuple(ValveCylinder.of(c, design.hydraulics) for leg in LEGS
+                         for c in design.cylinders_of(leg).as_tuple()),
+                   Supply.of(design.hydraulics))
 
     @property
     def size(self) -> int:

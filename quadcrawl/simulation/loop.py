@@ -60,8 +60,7 @@ from quadcrawl.errors import SimulationError
 from quadcrawl.export.compiler import compiler_found
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import CYLINDERS
-from quadcrawl.kinematics.joints import joints_from_foot
-from quadcrawl.kinematics.leg import inverse_kinematics
+from quadcrawl.kinematics.mirror import legs_kinematics
 from quadcrawl.mathbackend.operations import FLAG_ON
 from quadcrawl.simulation.controllers import CONTROLLERS, check_controller, make_controller
 from quadcrawl.simulation.loaded_support import loaded_support, saturated, support_lost
@@ -134,9 +133,12 @@ class SimulationResult:
 
 def _initial_pose(design: Design, gait: CrawlGait) -> tuple[Array, Array, Array]:
     """Body origin [m], 16 joint angles [rad] and 12 cylinder lengths [m] at t = 0."""
-    feet = np.array([gait.foot(leg, 0.0, "leg")[0] for leg in LEGS])
-    angles = np.concatenate([joints_from_foot(design.leg, foot) for foot in feet])
-    lengths = inverse_kinematics(design.leg, feet).reshape(-1)
+    kinematics = legs_kinematics(design)
+    feet = [gait.foot(leg, 0.0, "leg")[0] for leg in LEGS]
+    angles = np.concatenate([kinematics[leg].joints(foot, False)
+                             for leg, foot in zip(LEGS, feet, strict=True)])
+    lengths = np.concatenate([kinematics[leg].ik(foot, False)
+                              for leg, foot in zip(LEGS, feet, strict=True)])
     return np.asarray(gait.body(0.0)[0]), angles, lengths
 
 
@@ -457,7 +459,7 @@ class _Run:
         self.wall = 0.0
         self.physics = 0.0
         self.phases = dict.fromkeys(PHASES, 0.0)
-        strokes = [c for _ in LEGS for c in design.cylinders.as_tuple()]
+        strokes = [c for leg in LEGS for c in design.cylinders_of(leg).as_tuple()]
         self.stroke_low = np.array([c.min for c in strokes])
         self.stroke_high = np.array([c.max for c in strokes])
         self.force_limit = np.array([c.max_force for c in strokes])
@@ -633,8 +635,8 @@ class _Run:
         }
         extra: dict[str, Array] = {}
         metrics.update(self._support(n, extra))
-        limits = np.array([c.max_force for _ in LEGS
-                           for c in self.design.cylinders.as_tuple()])
+        limits = np.array([c.max_force for leg in LEGS
+                           for c in self.design.cylinders_of(leg).as_tuple()])
         ratio = force / limits if n else np.zeros((1, limits.size))
         info = {
             "controller_backend": self.control.backend, "servo_backend": self.servo.backend,

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -87,11 +87,15 @@ class ServoModel:
     """Constants of the servo model.
 
     Attributes:
-        leg: Leg geometry (all four legs alike).
-        cylinders: Strokes, speed and force limits.
+        leg: Leg geometry of the drawn leg (every leg's when ``legs`` is empty).
+        cylinders: Its strokes, speed and force limits.
         bandwidth: Position servo bandwidth :math:`K` [1/s].
         ankle_bandwidth: Bandwidth of the ankle's pantograph emulation :math:`K_a` [1/s].
         ankle_torque: Torque limit of the ankle motor [N m] (structure, not a cylinder).
+        legs: Per leg of ``LEGS``, its ``(geometry, cylinders)``; empty when every leg has
+            the drawn leg's. A mirror does not enter: the URDF mirrors a leg's chain, not
+            its joint angles (:mod:`quadcrawl.model.urdf`), so the lengths of a joint
+            state are the same functions of a leg's geometry for every mirror.
     """
 
     leg: LegGeometry
@@ -99,6 +103,7 @@ class ServoModel:
     bandwidth: float
     ankle_bandwidth: float = 300.0
     ankle_torque: float = 50000.0
+    legs: tuple[tuple[LegGeometry, Cylinders], ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("bandwidth", "ankle_bandwidth", "ankle_torque"):
@@ -106,12 +111,24 @@ class ServoModel:
             if not (np.isfinite(value) and value > 0.0):
                 raise DesignError(f"expected a positive finite value, got {value!r}",
                                   "<servo model>", name)
+        if self.legs and len(self.legs) != len(LEGS):
+            raise DesignError(f"expected one (geometry, cylinders) per leg of {LEGS}, got "
+                              f"{len(self.legs)}", "<servo model>", "legs")
 
     @classmethod
     def from_design(cls, design: Design) -> ServoModel:
         """Build the servo model of ``design`` (bandwidth from ``design.hydraulics``)."""
-        design.require_uniform_legs("the simulation's cylinder servo model")
-        return cls(design.leg, design.cylinders, design.hydraulics.bandwidth)
+        legs = tuple((design.leg_of(leg), design.cylinders_of(leg)) for leg in LEGS)
+        same = all(leg == (design.leg, design.cylinders) for leg in legs)
+        return cls(design.leg, design.cylinders, design.hydraulics.bandwidth,
+                   legs=() if same else legs)
+
+    def of(self, index: int) -> ServoModel:
+        """The servo model of the leg at ``index`` of ``LEGS`` alone (its ``legs`` empty)."""
+        if not self.legs:
+            return self
+        leg, cylinders = self.legs[index]
+        return replace(self, leg=leg, cylinders=cylinders, legs=())
 
 
 # --- The model, over a math backend --------------------------------------------------
@@ -211,7 +228,7 @@ def measure(m: MathBackend, model: ServoModel, q: Sequence[Any],
     reactions: list[Any] = []
     for i in range(len(LEGS)):
         joints = slice(i * N_LEG_JOINTS, (i + 1) * N_LEG_JOINTS)
-        y, a = lengths_and_levers(m, model, q[joints])
+        y, a = lengths_and_levers(m, model.of(i), q[joints])
         lengths += y
         levers += a
         forces += rod_forces(a, torques[joints])
@@ -228,7 +245,7 @@ def actuate(m: MathBackend, model: ServoModel, q: Sequence[Any], lengths: Sequen
     for i in range(len(LEGS)):
         joints = slice(i * N_LEG_JOINTS, (i + 1) * N_LEG_JOINTS)
         cylinders = slice(i * 3, (i + 1) * 3)
-        t, lim = joint_targets(m, model, q[joints], lengths[cylinders], levers[cylinders],
+        t, lim = joint_targets(m, model.of(i), q[joints], lengths[cylinders], levers[cylinders],
                                commands[cylinders], rates[cylinders])
         targets += t
         limits += lim

@@ -76,7 +76,7 @@ class ValveServo:
         self._hydraulics = hydraulic_functions(self.circuit, compiled, 1.0 / rate, substeps)
         self.backend = self._hydraulics.backend
         self.dt = 1.0 / rate
-        cylinders = [c for _ in LEGS for c in design.cylinders.as_tuple()]
+        cylinders = [c for leg in LEGS for c in design.cylinders_of(leg).as_tuple()]
         self._low = np.array([c.min for c in cylinders])
         self._high = np.array([c.max for c in cylinders])
         self._gain = design.hydraulics.bandwidth
