@@ -315,20 +315,33 @@ def test_hydraulics_per_leg(design, mirrored_hind):
 
     ref = size_hydraulics(design, CrawlGait.from_design(design), rate=100.0)
     mh = size_hydraulics(mirrored_hind, CrawlGait.from_design(mirrored_hind), rate=100.0)
-    np.testing.assert_array_equal(mh.reactions, ref.reactions)  # same masses, same plan
+    # The mass model mirrors the hind legs' links (the URDF per leg): the robot's centre
+    # of mass moves back by 6.9 mm, so the feet share the same weight differently.
+    np.testing.assert_allclose(mh.reactions.sum(axis=1), ref.reactions.sum(axis=1), rtol=1e-9)
+    assert 1.0 < np.abs(mh.reactions - ref.reactions).max() < 0.02 * ref.reactions.max()
     summary, reference = mh.summary()["legs"], ref.summary()["legs"]
     assert set(summary) == set(LEGS)
-    assert summary["RF"] == reference["RF"]  # the drawn leg itself
-    # LF is mirrored in y, but the plain plan keeps every foot at y_p = 0 (foot_y = 0)
-    assert summary["LF"] == reference["LF"]
+    for leg in LEGS:  # the same feet: every stroke used is the drawn leg's, or its trade
+        for name, other in (("up", "dn"), ("dn", "up"), ("sw", "sw")):
+            own = other if leg in ("LB", "RB") else name
+            assert summary[leg][name]["stroke_used_m"] == pytest.approx(
+                reference[leg][own]["stroke_used_m"], rel=1e-9, abs=1e-12)
     for leg in ("LB", "RB"):
         up, dn = summary[leg]["up"], summary[leg]["dn"]
         # The reference's mounts make beta_up = 40 deg + theta - alpha and beta_dn = 220 deg
         # - theta - alpha with D_up = D_dn: theta -> 180 deg - theta (x -> -x) trades them,
-        # so a hind leg mirrored front-to-back has its up cylinder do the drawn leg's dn work.
-        assert up["peak_force_n"] == pytest.approx(reference[leg]["dn"]["peak_force_n"], rel=1e-9)
-        assert dn["peak_force_n"] == pytest.approx(reference[leg]["up"]["peak_force_n"], rel=1e-9)
+        # so a hind leg mirrored front-to-back has its up cylinder do the drawn leg's dn
+        # work, under foot forces that differ by the moved centre of mass (within 2 %).
+        assert up["peak_force_n"] == pytest.approx(reference[leg]["dn"]["peak_force_n"], rel=0.02)
+        assert dn["peak_force_n"] == pytest.approx(reference[leg]["up"]["peak_force_n"], rel=0.02)
         assert np.abs(mh.forces[:, LEGS.index(leg)] - ref.forces[:, LEGS.index(leg)]).max() > 100
+
+
+def test_mirrored_hind_leg_trades_up_and_dn_exactly_under_one_foot_force(design, mirrored_hind):
+    foot, force = np.array([0.07, 0.02, 0.84]), np.array([150.0, -80.0, -1600.0])
+    drawn = LegKinematics.of(design, "RB").cylinder_forces(foot, force)
+    mirrored = LegKinematics.of(mirrored_hind, "RB").cylinder_forces(foot, force)
+    np.testing.assert_allclose(mirrored, drawn[[1, 0, 2]], rtol=1e-9)
 
 
 def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrored_hind):
@@ -393,15 +406,17 @@ def test_howto_page_shows_the_computed_table():
     assert len(computed) == 12
     for row in computed:
         assert row in page, row
-    # and the symmetries the page states: front legs and every sw cylinder unchanged,
-    # the hind legs' up and dn trading their work
+    # and the symmetries the page states: every stroke used is the reference's, the hind
+    # legs' up and dn trading theirs; the forces move by the centre of mass (a few %)
     split = [r.strip("| ").split(" | ") for r in computed]
     cells = {(c[0], c[1]): c[2:] for c in split}
+    trade = {"up": "dn", "dn": "up", "sw": "sw"}
     for (leg, name), c in cells.items():
-        if leg in ("LF", "RF") or name == "sw":
-            assert c[:3] == c[3:6]
-    for leg in ("LB", "RB"):
-        assert cells[(leg, "up")][3:6] == cells[(leg, "dn")][:3]
+        own = trade[name] if leg in ("LB", "RB") else name
+        assert c[5] == cells[(leg, own)][2]
+        for k in (0, 1):
+            reference, mirrored = float(cells[(leg, own)][k]), float(c[3 + k])
+            assert abs(mirrored - reference) <= 0.03 * max(reference, 100.0)
 
 
 def test_mirror_identities_in_generated_c(tmp_path, design):

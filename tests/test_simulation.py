@@ -479,3 +479,30 @@ def test_twenty_random_terrains_full(design):
         m = simulate(design, "random", "fpfc", 38.0, seed=seed).metrics
         good += int(max(m["peak_pitch_deg"], m["peak_roll_deg"]) < 5.0 and not m["fell"])
     assert good >= 19
+
+
+@pytest.mark.parametrize("overrides", [
+    {"legs.hind": "mirrored", "legs.mirror_left": True},
+    {"legs.hind": "mirrored", "legs.mirror_left": True, "legs.LB.D_h": 0.16,
+     "legs.LB.lambda_l_deg": 101.0, "legs.LB.cylinders.up.max": 0.47,
+     "legs.LB.cylinders.up.min": 0.29}])
+def test_per_leg_design_stands_on_its_planned_feet(overrides):
+    """PyBullet puts each foot of the loop's first pose on the plan, and the servo model
+    reads each leg's own IK lengths there (issue 23: the simulation is per leg)."""
+    from quadcrawl.gait.crawl import CrawlGait
+    from quadcrawl.simulation.loop import _initial_pose
+    from quadcrawl.simulation.servo import ServoModel, evaluate_numpy
+
+    d = load_design(overrides=overrides)
+    gait = CrawlGait.from_design(d)
+    body, angles, lengths = _initial_pose(d, gait)
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        robot = SimRobot(client, d, body, angles)
+        planned = np.array([gait.foot(leg, 0.0, "body")[0] for leg in LEGS]) + body
+        np.testing.assert_allclose(robot.foot_tips(), planned, atol=1e-9)
+    finally:
+        pybullet.disconnect(client)
+    out = evaluate_numpy(ServoModel.from_design(d), angles, np.zeros(16), lengths,
+                         np.zeros(12))
+    np.testing.assert_allclose(out["lengths"], lengths, atol=1e-12)

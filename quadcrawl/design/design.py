@@ -514,8 +514,8 @@ class Design:
             raise DesignError(
                 f"{what} builds every leg as the drawn one (RF) and does not yet take "
                 "mirrored legs or per-leg tables: expected mirror_left = false, hind = "
-                "\"same\" and no [legs.<LEG>] table (ik, fk, derive, trajectory, margins "
-                "and hydraulics take them)", self.source, "legs")
+                "\"same\" and no [legs.<LEG>] table (ik, fk, derive, trajectory, margins, "
+                "hydraulics, urdf, export and simulate take them)", self.source, "legs")
 
     def leg_groups(self) -> list[tuple[tuple[str, ...], LegGeometry, Cylinders,
                                        tuple[bool, bool]]]:
