@@ -351,8 +351,9 @@ def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrore
 
     assert design.uniform_legs and not mirrored_hind.uniform_legs
     with pytest.raises(DesignError) as info:
-        optimise_design(mirrored_hind)
-    assert info.value.key == "legs" and "does not yet take mirrored legs" in str(info.value)
+        optimise_design(load_design(overrides={"legs.LB.D_h": 0.16}))
+    assert info.value.key == "legs" and "does not yet take per-leg tables" in str(info.value)
+    assert "got one for LB" in str(info.value)
     # the controller and the servo model are per leg: they take it
     assert len(FpfcModel.from_design(mirrored_hind, gait=_plain_plan(mirrored_hind).gait).legs)
     assert ServoModel.from_design(mirrored_hind).legs == ()  # a mirror is not a geometry
@@ -454,14 +455,15 @@ def test_mirror_identities_in_generated_c(tmp_path, design):
     assert worst < 1e-12, worst
 
 
-def test_optimize_refuses_in_one_line(tmp_path, capsys):
+def test_optimize_refuses_a_per_leg_table_in_one_line(tmp_path, capsys):
     from quadcrawl.cli import main
 
     path = tmp_path / "legs.toml"
-    path.write_text(MIRRORED_HIND, encoding="utf-8")
+    path.write_text(ONE_LEG_OVERRIDDEN, encoding="utf-8")
     assert main(["optimize", "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
     err = capsys.readouterr().err
-    assert "legs: " in err and "does not yet take mirrored legs" in err
+    assert "legs: " in err and "does not yet take per-leg tables" in err
+    assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
@@ -599,3 +601,26 @@ def test_export_generates_one_kinematics_per_distinct_geometry(tmp_path, design,
             numpy_ik = getattr(generated, f"leg_ik{suffix}")
             np.testing.assert_allclose(numpy_ik(own.mirror.point(foot)), own.ik(foot),
                                        rtol=0, atol=1e-12)
+
+
+def test_optimiser_sees_each_mirrored_leg_through_its_mirror(mirrored_hind):
+    """The optimiser's rod forces at the start are the per-leg sizing's (one geometry,
+    each mirrored leg's feet, velocities and pushes mirrored into it)."""
+    from quadcrawl.gait.crawl import CrawlGait
+    from quadcrawl.hydraulics import optimisation
+    from quadcrawl.hydraulics.sizing import size_hydraulics
+
+    sizing = size_hydraulics(mirrored_hind, CrawlGait.from_design(mirrored_hind), rate=20.0)
+    data = optimisation.problem_data(sizing)
+    geometry = np.array([getattr(mirrored_hind.leg, n) for n in optimisation._GEOMETRY])
+    point = optimisation.point_function()
+    stance = data.stance_p.shape[1]
+    _, _, force, _ = point.map(stance)(data.stance_p, np.zeros_like(data.stance_p),
+                                       data.stance_f, geometry)
+    expected = sizing.forces[sizing.plan.contact]
+    np.testing.assert_allclose(np.asarray(force).T, expected, rtol=0, atol=1e-9)
+    moving = data.moving_p.shape[1]
+    _, speed, _, _ = point.map(moving)(data.moving_p, data.moving_v,
+                                       np.zeros_like(data.moving_p), geometry)
+    speeds = np.asarray(speed).T.reshape(sizing.plan.times.size, len(LEGS), 3)
+    np.testing.assert_allclose(speeds, sizing.plan.cylinder_speeds, rtol=0, atol=1e-9)

@@ -50,7 +50,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadcrawl.design.design import LEGS, Cylinder, Design, LegGeometry
-from quadcrawl.errors import OptimisationError, WorkspaceError, raise_if_interrupted
+from quadcrawl.errors import (
+    DesignError,
+    OptimisationError,
+    WorkspaceError,
+    raise_if_interrupted,
+)
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.hydraulics.catalogue import CATALOGUES, snap_cylinders
 from quadcrawl.hydraulics.flow import smooth_flow
@@ -63,7 +68,7 @@ from quadcrawl.hydraulics.variables import (
     STROKE_KEYS,
 )
 from quadcrawl.kinematics.equations import INVERSE, evaluate
-from quadcrawl.kinematics.frames import vector_body_to_leg
+from quadcrawl.kinematics.frames import Mirror, vector_body_to_leg
 from quadcrawl.kinematics.leg import inverse_solution
 from quadcrawl.mathbackend.backend import CASADI
 
@@ -294,15 +299,30 @@ def apply_values(design: Design, values: dict[str, float]) -> Design:
 # --- the problem data ------------------------------------------------------------------
 
 
+def mirror_signs(design: Design) -> Array:
+    """Per leg of ``LEGS``, the diagonal of its mirror ``S`` (4, 3).
+
+    The optimiser varies one geometry, the drawn leg's: a mirrored leg's foot, velocity
+    and push enter its equations as ``S p``, ``S v``, ``S F``
+    (:class:`~quadcrawl.kinematics.frames.Mirror`).
+    """
+    return np.array([Mirror.of(design, leg).signs for leg in LEGS])
+
+
+def _drawn(sizing: HydraulicSizing, values: Array) -> Array:
+    """Per-leg vectors (..., 4, 3) in the drawn leg's frame (each leg's mirror applied)."""
+    return values * mirror_signs(sizing.design)
+
+
 def workspace_points(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
                      grid: tuple[int, int, int] = WORKSPACE_GRID) -> Array:
-    """Foot tips [m] (leg frame) that must stay reachable, (N, 3).
+    """Foot tips [m] (the drawn leg's frame) that must stay reachable, (N, 3).
 
-    The plan's feet of all four legs (all share the leg frame) and a grid over their
-    bounding box, its z range widened by ``allowance`` both ways for the FPFC's
-    leg-length corrections.
+    The plan's feet of all four legs (a mirrored leg's mirrored, :func:`mirror_signs`)
+    and a grid over their bounding box, its z range widened by ``allowance`` both ways
+    for the FPFC's leg-length corrections.
     """
-    feet = sizing.plan.foot_leg.position.reshape(-1, 3)
+    feet = _drawn(sizing, sizing.plan.foot_leg.position).reshape(-1, 3)
     low, high = feet.min(axis=0), feet.max(axis=0)
     low[2] -= allowance
     high[2] += allowance
@@ -315,7 +335,7 @@ def _foot_pushes(sizing: HydraulicSizing) -> Array:
     """Force the leg pushes the ground with [N], leg axes, (T, 4, 3)."""
     push = np.zeros((*sizing.reactions.shape, 3))
     push[..., 2] = -sizing.reactions
-    return vector_body_to_leg(push)
+    return _drawn(sizing, vector_body_to_leg(push))
 
 
 @dataclass(frozen=True, eq=False)
@@ -333,10 +353,12 @@ def problem_data(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE) -> 
     plan = sizing.plan
     contact = plan.contact
     pushes = _foot_pushes(sizing)
-    return _Data(stance_p=plan.foot_leg.position[contact].T,
+    feet, velocities = (_drawn(sizing, v) for v in (plan.foot_leg.position,
+                                                     plan.foot_leg.velocity))
+    return _Data(stance_p=feet[contact].T,
                  stance_f=pushes[contact].T,
-                 moving_p=plan.foot_leg.position.reshape(-1, 3).T,
-                 moving_v=plan.foot_leg.velocity.reshape(-1, 3).T,
+                 moving_p=feet.reshape(-1, 3).T,
+                 moving_v=velocities.reshape(-1, 3).T,
                  samples=plan.times.size,
                  workspace=workspace_points(sizing, allowance).T)
 
@@ -569,10 +591,12 @@ def toml_values(variables_: Sequence[Variable], x: Array) -> dict[str, float]:
 
 
 def _event_points(design: Design, gait: CrawlGait) -> Array:
-    """Leg-frame foot tips of all legs at every lift-off and touch-down [m]."""
+    """Foot tips of all legs at every lift-off and touch-down [m] (the drawn leg's frame)."""
     times = np.array([t for leg in LEGS for t in (gait.lift_off(leg), gait.touch_down(leg))])
     times = np.concatenate([times - 1e-9, times + 1e-9]) % gait.period
-    return np.concatenate([gait.foot(leg, times, "leg")[0] for leg in LEGS])
+    signs = mirror_signs(design)
+    return np.concatenate([gait.foot(leg, times, "leg")[0] * signs[i]
+                           for i, leg in enumerate(LEGS)])
 
 
 def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
@@ -645,10 +669,16 @@ def optimise_design(design: Design, objective: str = "peak_force",
     Raises:
         OptimisationError: Unknown objective, key or catalogue, no feasible design (with
             the reason), or the optimised (or catalogue) design failed its recheck.
-        DesignError: The design's legs differ (``[legs]``): the optimiser varies ``[leg]``
-            and ``[cylinders]`` for all four legs alike, not yet front and hind pairs.
+        DesignError: The design has a per-leg table (``[legs.<LEG>]``): the optimiser
+            varies ``[leg]`` and ``[cylinders]`` for all four legs alike (mirrored legs
+            see them through their mirror), not yet front and hind pairs apart.
     """
-    design.require_uniform_legs("optimize")
+    if design.legs.overrides:
+        raise DesignError(
+            "optimize varies [leg] and [cylinders] for all four legs alike (a mirrored leg "
+            "through its mirror) and does not yet take per-leg tables: expected no "
+            "[legs.<LEG>] table, got one for "
+            f"{', '.join(leg for leg, _ in design.legs.overrides)}", design.source, "legs")
     from quadcrawl.design.writer import design_toml
     from quadcrawl.stability.design_gait import design_gait
 
