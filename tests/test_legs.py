@@ -624,3 +624,37 @@ def test_optimiser_sees_each_mirrored_leg_through_its_mirror(mirrored_hind):
                                        np.zeros_like(data.moving_p), geometry)
     speeds = np.asarray(speed).T.reshape(sizing.plan.times.size, len(LEGS), 3)
     np.testing.assert_allclose(speeds, sizing.plan.cylinder_speeds, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(geometries(), angles)
+def test_urdf_chain_of_random_geometries_reaches_each_legs_foot(leg, a):
+    """Pinocchio's feet of the per-leg URDF, on geometries never seen, at each leg's IK
+    joint angles: the mirrored chain (abduction axis, hip turn) is the mirror's."""
+    import pinocchio as pin
+
+    from quadcrawl.design import load_design as reference
+    from quadcrawl.design.design import Legs
+    from quadcrawl.kinematics.frames import leg_to_body
+    from quadcrawl.model.urdf import foot_frame, joint_name, urdf_text
+
+    d = dataclasses_replace(reference(), leg=leg, legs=Legs(True, "mirrored"))
+    model = pin.buildModelFromXML(urdf_text(d, [(-3.0, 3.0, 1.0, 1.0)] * 4))
+    data = model.createData()
+    q = pin.neutral(model)
+    drawn = reachable_foot(leg, *a)
+    for name in LEGS:
+        own = LegKinematics.of(d, name)
+        foot = own.mirror.point(drawn)  # reachable by this leg
+        try:
+            angles = own.joints(foot, check_strokes=False)
+        except WorkspaceError as error:  # a random geometry may put beta outside (0, pi)
+            assert error.condition.startswith("beta_")
+            return
+        for joint, value in zip(("abduction", "hip", "knee", "ankle"), angles, strict=True):
+            q[model.joints[model.getJointId(joint_name(name, joint))].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    for name in LEGS:
+        tip = data.oMf[model.getFrameId(foot_frame(name))].translation
+        expected = leg_to_body(LegKinematics.of(d, name).mirror.point(drawn), d.hips.of(name))
+        np.testing.assert_allclose(tip, expected, rtol=0, atol=1e-12)
