@@ -315,20 +315,33 @@ def test_hydraulics_per_leg(design, mirrored_hind):
 
     ref = size_hydraulics(design, CrawlGait.from_design(design), rate=100.0)
     mh = size_hydraulics(mirrored_hind, CrawlGait.from_design(mirrored_hind), rate=100.0)
-    np.testing.assert_array_equal(mh.reactions, ref.reactions)  # same masses, same plan
+    # The mass model mirrors the hind legs' links (the URDF per leg): the robot's centre
+    # of mass moves back by 6.9 mm, so the feet share the same weight differently.
+    np.testing.assert_allclose(mh.reactions.sum(axis=1), ref.reactions.sum(axis=1), rtol=1e-9)
+    assert 1.0 < np.abs(mh.reactions - ref.reactions).max() < 0.02 * ref.reactions.max()
     summary, reference = mh.summary()["legs"], ref.summary()["legs"]
     assert set(summary) == set(LEGS)
-    assert summary["RF"] == reference["RF"]  # the drawn leg itself
-    # LF is mirrored in y, but the plain plan keeps every foot at y_p = 0 (foot_y = 0)
-    assert summary["LF"] == reference["LF"]
+    for leg in LEGS:  # the same feet: every stroke used is the drawn leg's, or its trade
+        for name, other in (("up", "dn"), ("dn", "up"), ("sw", "sw")):
+            own = other if leg in ("LB", "RB") else name
+            assert summary[leg][name]["stroke_used_m"] == pytest.approx(
+                reference[leg][own]["stroke_used_m"], rel=1e-9, abs=1e-12)
     for leg in ("LB", "RB"):
         up, dn = summary[leg]["up"], summary[leg]["dn"]
         # The reference's mounts make beta_up = 40 deg + theta - alpha and beta_dn = 220 deg
         # - theta - alpha with D_up = D_dn: theta -> 180 deg - theta (x -> -x) trades them,
-        # so a hind leg mirrored front-to-back has its up cylinder do the drawn leg's dn work.
-        assert up["peak_force_n"] == pytest.approx(reference[leg]["dn"]["peak_force_n"], rel=1e-9)
-        assert dn["peak_force_n"] == pytest.approx(reference[leg]["up"]["peak_force_n"], rel=1e-9)
+        # so a hind leg mirrored front-to-back has its up cylinder do the drawn leg's dn
+        # work, under foot forces that differ by the moved centre of mass (within 2 %).
+        assert up["peak_force_n"] == pytest.approx(reference[leg]["dn"]["peak_force_n"], rel=0.02)
+        assert dn["peak_force_n"] == pytest.approx(reference[leg]["up"]["peak_force_n"], rel=0.02)
         assert np.abs(mh.forces[:, LEGS.index(leg)] - ref.forces[:, LEGS.index(leg)]).max() > 100
+
+
+def test_mirrored_hind_leg_trades_up_and_dn_exactly_under_one_foot_force(design, mirrored_hind):
+    foot, force = np.array([0.07, 0.02, 0.84]), np.array([150.0, -80.0, -1600.0])
+    drawn = LegKinematics.of(design, "RB").cylinder_forces(foot, force)
+    mirrored = LegKinematics.of(mirrored_hind, "RB").cylinder_forces(foot, force)
+    np.testing.assert_allclose(mirrored, drawn[[1, 0, 2]], rtol=1e-9)
 
 
 def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrored_hind):
@@ -337,12 +350,36 @@ def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrore
     from quadcrawl.simulation.servo import ServoModel
 
     assert design.uniform_legs and not mirrored_hind.uniform_legs
-    for build in (lambda d: FpfcModel.from_design(d, gait=_plain_plan(d).gait),
-                  ServoModel.from_design, optimise_design):
-        with pytest.raises(DesignError) as info:
-            build(mirrored_hind)
-        assert info.value.key == "legs" and "does not yet take mirrored legs" in str(info.value)
-    ServoModel.from_design(design)
+    with pytest.raises(DesignError) as info:
+        optimise_design(load_design(overrides={"legs.LB.D_h": 0.16}))
+    assert info.value.key == "legs" and "does not yet take per-leg tables" in str(info.value)
+    assert "got one for LB" in str(info.value)
+    # the controller and the servo model are per leg: they take it
+    assert len(FpfcModel.from_design(mirrored_hind, gait=_plain_plan(mirrored_hind).gait).legs)
+    assert ServoModel.from_design(mirrored_hind).legs == ()  # a mirror is not a geometry
+    assert ServoModel.from_design(design).legs == ()
+
+
+def test_servo_model_takes_each_legs_own_geometry(tmp_path, design):
+    from quadcrawl.simulation.servo import N_CYLINDERS, N_JOINTS, ServoModel, evaluate_numpy
+
+    d = design_file(tmp_path, ONE_LEG_OVERRIDDEN)
+    model, reference = ServoModel.from_design(d), ServoModel.from_design(design)
+    rng = np.random.default_rng(2)
+    stance = LegKinematics.of(design, "RF").joints(np.array([0.03, 0.02, 0.85]))
+    q = np.tile(stance, 4) + rng.uniform(-0.02, 0.02, N_JOINTS)
+    torques, commands = rng.uniform(-50, 50, N_JOINTS), np.full(N_CYLINDERS, 0.37)
+    out = evaluate_numpy(model, q, torques, commands, np.zeros(N_CYLINDERS))
+    ref = evaluate_numpy(reference, q, torques, commands, np.zeros(N_CYLINDERS))
+    lb = slice(3 * LEGS.index("LB"), 3 * LEGS.index("LB") + 3)
+    others = np.ones(N_CYLINDERS, dtype=bool)
+    others[lb] = False
+    np.testing.assert_array_equal(out["lengths"][others], ref["lengths"][others])
+    assert np.abs(out["lengths"][lb] - ref["lengths"][lb]).max() > 1e-3
+    # LB's lengths are its own mechanism's at the angles its IK gives
+    own = LegKinematics.of(d, "LB")
+    foot = own.fk(out["lengths"][lb], check_strokes=False)
+    np.testing.assert_allclose(own.joints(foot, False)[:3], q[4 * 2:4 * 2 + 3], atol=1e-9)
 
 
 def test_python_api_names_the_leg(mirrored_hind):
@@ -370,15 +407,17 @@ def test_howto_page_shows_the_computed_table():
     assert len(computed) == 12
     for row in computed:
         assert row in page, row
-    # and the symmetries the page states: front legs and every sw cylinder unchanged,
-    # the hind legs' up and dn trading their work
+    # and the symmetries the page states: every stroke used is the reference's, the hind
+    # legs' up and dn trading theirs; the forces move by the centre of mass (a few %)
     split = [r.strip("| ").split(" | ") for r in computed]
     cells = {(c[0], c[1]): c[2:] for c in split}
+    trade = {"up": "dn", "dn": "up", "sw": "sw"}
     for (leg, name), c in cells.items():
-        if leg in ("LF", "RF") or name == "sw":
-            assert c[:3] == c[3:6]
-    for leg in ("LB", "RB"):
-        assert cells[(leg, "up")][3:6] == cells[(leg, "dn")][:3]
+        own = trade[name] if leg in ("LB", "RB") else name
+        assert c[5] == cells[(leg, own)][2]
+        for k in (0, 1):
+            reference, mirrored = float(cells[(leg, own)][k]), float(c[3 + k])
+            assert abs(mirrored - reference) <= 0.03 * max(reference, 100.0)
 
 
 def test_mirror_identities_in_generated_c(tmp_path, design):
@@ -416,13 +455,206 @@ def test_mirror_identities_in_generated_c(tmp_path, design):
     assert worst < 1e-12, worst
 
 
-@pytest.mark.parametrize("command", [["urdf"], ["export"], ["simulate", "--duration", "1"]])
-def test_commands_not_yet_per_leg_refuse_in_one_line(tmp_path, capsys, command):
+def test_optimize_refuses_a_per_leg_table_in_one_line(tmp_path, capsys):
     from quadcrawl.cli import main
 
     path = tmp_path / "legs.toml"
-    path.write_text(MIRRORED_HIND, encoding="utf-8")
-    assert main([*command, "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
+    path.write_text(ONE_LEG_OVERRIDDEN, encoding="utf-8")
+    assert main(["optimize", "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
     err = capsys.readouterr().err
-    assert "legs: " in err and "does not yet take mirrored legs" in err
+    assert "legs: " in err and "does not yet take per-leg tables" in err
+    assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+# --- The URDF and the Pinocchio model, per leg ----------------------------------------------
+
+
+def _urdf_legs(text):
+    """The URDF's text of each leg (from its ``<!-- leg X -->`` to the next)."""
+    parts = text.split("  <!-- leg ")
+    return {part[:2]: part for part in parts[1:]}
+
+
+def test_urdf_builds_each_leg_from_its_own_table(design):
+    from quadcrawl.model.mass_model import robot_urdf
+
+    reference = _urdf_legs(robot_urdf(design))
+    d = load_design(overrides={"legs.LB.D_h": 0.16, "legs.LB.L": 0.255,
+                               "legs.LB.cylinders.up.max": 0.47,
+                               "legs.LB.cylinders.up.min": 0.29})
+    legs = _urdf_legs(robot_urdf(d))
+    assert set(legs) == set(LEGS)
+    for leg in ("LF", "RF", "RB"):
+        assert legs[leg] == reference[leg]
+    assert legs["LB"] != reference["LB"]
+    assert f'<origin xyz="{2 * 0.255:.12g} 0 0"' in legs["LB"]  # its own link length
+
+
+def test_urdf_mirrors_the_chain_not_the_angles(mirrored_hind):
+    from quadcrawl.model.mass_model import robot_urdf
+
+    legs = _urdf_legs(robot_urdf(mirrored_hind))
+    assert '<axis xyz="-1 0 0"/>' in legs["LF"] and '<axis xyz="-1 0 0"/>' in legs["LB"]
+    assert '<axis xyz="1 0 0"/>' in legs["RF"] and '<axis xyz="1 0 0"/>' in legs["RB"]
+    turned = f'rpy="0 0 {np.pi:.12g}"'
+    assert [turned in legs[leg] for leg in LEGS] == [False, False, True, True]
+
+
+@pytest.mark.parametrize("text", [MIRRORED_HIND, ONE_LEG_OVERRIDDEN])
+def test_pinocchio_puts_each_foot_where_its_legs_ik_says(tmp_path, text):
+    """Pinocchio's FK of the per-leg URDF at each leg's IK joint angles is the foot."""
+    from quadcrawl.kinematics.frames import leg_to_body
+    from quadcrawl.model.mass_model import robot_model
+
+    d = design_file(tmp_path, text)
+    model = robot_model(d)
+    body = np.array([0.1, -0.05, 0.9])
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for foot in rng.uniform([-0.1, -0.06, 0.78], [0.1, 0.06, 0.88], size=(8, 3)):
+        feet = np.array([leg_to_body(foot, d.hips.of(leg)) for leg in LEGS])
+        q = model.configuration_from_feet(body, feet)
+        worst = max(worst, float(np.abs(model.foot_positions(q) - body - feet).max()))
+    assert worst < 1e-12, worst
+
+
+def test_urdf_files_of_a_mirrored_design_keep_the_pose_inside_each_legs_limits(
+        tmp_path, mirrored_hind):
+    import json
+
+    from quadcrawl.export.robot_description import write_urdf
+
+    write_urdf(mirrored_hind, tmp_path)
+    pose = json.loads((tmp_path / "standing_pose.json").read_text("utf-8"))
+    for name, angle in pose["joints_rad"].items():
+        lower, upper = pose["limits_rad"][name]
+        assert lower - 1e-12 <= angle <= upper + 1e-12, name
+
+
+# --- The FPFC step and its export, per leg ----------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def overridden(tmp_path_factory):
+    """A mirrored-hind design whose LB leg has its own geometry and up cylinder."""
+    return design_file(tmp_path_factory.mktemp("legs"), ONE_LEG_OVERRIDDEN)
+
+
+def test_fpfc_step_runs_each_legs_own_kinematics(design, overridden):
+    from quadcrawl.control.fpfc import _cylinders, _measured_foot
+    from quadcrawl.control.parameters import FpfcModel
+    from quadcrawl.kinematics.frames import leg_to_body, vector_leg_to_body
+    from quadcrawl.mathbackend.backend import NUMPY
+
+    gait = _plain_plan(overridden).gait
+    model = FpfcModel.from_design(overridden, gait=gait)
+    reference = FpfcModel.from_design(design, gait=gait)
+    assert reference.legs == () and len(model.legs) == 4
+    foot, velocity = np.array([0.06, 0.02, 0.84]), np.array([0.1, -0.05, 0.2])
+    for leg in LEGS:
+        own = LegKinematics.of(overridden, leg)
+        body = leg_to_body(foot, gait.hip(leg))
+        commands, rates = _cylinders(NUMPY, model, leg, body, vector_leg_to_body(velocity))
+        np.testing.assert_allclose(commands, own.ik(foot), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rates, own.ik_jacobian(foot) @ velocity, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(_measured_foot(NUMPY, model, leg, commands), body,
+                                   rtol=0, atol=1e-12)
+    drawn = _cylinders(NUMPY, reference, "RF", leg_to_body(foot, gait.hip("RF")), velocity)
+    mirrored = _cylinders(NUMPY, model, "RB", leg_to_body(foot * [-1, 1, 1], gait.hip("RB")),
+                          velocity * [-1, 1, 1])
+    np.testing.assert_allclose(mirrored[0], drawn[0], rtol=0, atol=1e-12)
+
+
+def test_export_generates_one_kinematics_per_distinct_geometry(tmp_path, design, overridden):
+    import ctypes
+
+    from quadcrawl.export import library
+    from quadcrawl.export.compiler import find_compiler
+
+    files = {f.name: f.text for f in library.export_files(
+        overridden, gait=_plain_plan(overridden).gait)}
+    header = files["quadcrawl.h"]
+    assert "int quadcrawl_leg_ik_LB(const double p[3], double cy[3]);" in header
+    assert "quadcrawl_leg_ik_RB" not in header  # a mirror shares the drawn leg's functions
+    assert "#define QUADCRAWL_LEG_LB_MIRROR_X 1" in header
+    assert "RB: quadcrawl_leg_ik / quadcrawl_leg_fk at (-x, y, z)" in header
+    plain = {f.name: f.text for f in library.export_files(design, gait=_plain_plan(design).gait)}
+    assert "Per-leg geometry" not in plain["quadcrawl.h"]
+    module = tmp_path / "module"
+    library.write_files([library.SourceFile(n, t) for n, t in files.items()], module, "export")
+    generated = library.load_python_module(module / "quadcrawl_generated.py").module
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    lib = ctypes.CDLL(str(library.build_library(module)))
+    rng = np.random.default_rng(11)
+    for foot in rng.uniform([-0.1, -0.06, 0.78], [0.1, 0.06, 0.88], size=(6, 3)):
+        for leg in LEGS:
+            own = LegKinematics.of(overridden, leg)
+            suffix = "_LB" if leg == "LB" else ""
+            p = (ctypes.c_double * 3)(*own.mirror.point(foot))
+            cy, back = (ctypes.c_double * 3)(), (ctypes.c_double * 3)()
+            assert getattr(lib, f"quadcrawl_leg_ik{suffix}")(p, cy) == 0
+            np.testing.assert_allclose(list(cy), own.ik(foot), rtol=0, atol=1e-12)
+            assert getattr(lib, f"quadcrawl_leg_fk{suffix}")(cy, back) == 0
+            np.testing.assert_allclose(own.mirror.point(list(back)), foot, rtol=0, atol=1e-12)
+            numpy_ik = getattr(generated, f"leg_ik{suffix}")
+            np.testing.assert_allclose(numpy_ik(own.mirror.point(foot)), own.ik(foot),
+                                       rtol=0, atol=1e-12)
+
+
+def test_optimiser_sees_each_mirrored_leg_through_its_mirror(mirrored_hind):
+    """The optimiser's rod forces at the start are the per-leg sizing's (one geometry,
+    each mirrored leg's feet, velocities and pushes mirrored into it)."""
+    from quadcrawl.gait.crawl import CrawlGait
+    from quadcrawl.hydraulics import optimisation
+    from quadcrawl.hydraulics.sizing import size_hydraulics
+
+    sizing = size_hydraulics(mirrored_hind, CrawlGait.from_design(mirrored_hind), rate=20.0)
+    data = optimisation.problem_data(sizing)
+    geometry = np.array([getattr(mirrored_hind.leg, n) for n in optimisation._GEOMETRY])
+    point = optimisation.point_function()
+    stance = data.stance_p.shape[1]
+    _, _, force, _ = point.map(stance)(data.stance_p, np.zeros_like(data.stance_p),
+                                       data.stance_f, geometry)
+    expected = sizing.forces[sizing.plan.contact]
+    np.testing.assert_allclose(np.asarray(force).T, expected, rtol=0, atol=1e-9)
+    moving = data.moving_p.shape[1]
+    _, speed, _, _ = point.map(moving)(data.moving_p, data.moving_v,
+                                       np.zeros_like(data.moving_p), geometry)
+    speeds = np.asarray(speed).T.reshape(sizing.plan.times.size, len(LEGS), 3)
+    np.testing.assert_allclose(speeds, sizing.plan.cylinder_speeds, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(geometries(), angles)
+def test_urdf_chain_of_random_geometries_reaches_each_legs_foot(leg, a):
+    """Pinocchio's feet of the per-leg URDF, on geometries never seen, at each leg's IK
+    joint angles: the mirrored chain (abduction axis, hip turn) is the mirror's."""
+    import pinocchio as pin
+
+    from quadcrawl.design import load_design as reference
+    from quadcrawl.design.design import Legs
+    from quadcrawl.kinematics.frames import leg_to_body
+    from quadcrawl.model.urdf import foot_frame, joint_name, urdf_text
+
+    d = dataclasses_replace(reference(), leg=leg, legs=Legs(True, "mirrored"))
+    model = pin.buildModelFromXML(urdf_text(d, [(-3.0, 3.0, 1.0, 1.0)] * 4))
+    data = model.createData()
+    q = pin.neutral(model)
+    drawn = reachable_foot(leg, *a)
+    for name in LEGS:
+        own = LegKinematics.of(d, name)
+        foot = own.mirror.point(drawn)  # reachable by this leg
+        try:
+            angles = own.joints(foot, check_strokes=False)
+        except WorkspaceError as error:  # a random geometry may put beta outside (0, pi)
+            assert error.condition.startswith("beta_")
+            return
+        for joint, value in zip(("abduction", "hip", "knee", "ankle"), angles, strict=True):
+            q[model.joints[model.getJointId(joint_name(name, joint))].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    for name in LEGS:
+        tip = data.oMf[model.getFrameId(foot_frame(name))].translation
+        expected = leg_to_body(LegKinematics.of(d, name).mirror.point(drawn), d.hips.of(name))
+        np.testing.assert_allclose(tip, expected, rtol=0, atol=1e-12)
