@@ -21,20 +21,24 @@ from quadcrawl.control.fpfc import (
     OUTPUT_NAMES,
     STATE_NAMES,
     FpfcController,
+    FpfcInputs,
     FpfcModel,
     FpfcOutputs,
     FpfcState,
     _deadlines,
+    fpfc_function,
     pack_inputs,
+    share_loads,
 )
 from quadcrawl.design import load_design
-from quadcrawl.design.design import FPFC_EXTENSIONS, LEGS
+from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, FPFC_EXTENSIONS, LEGS
 from quadcrawl.errors import DesignError
 from quadcrawl.export import codegen
 from quadcrawl.export.library import load_python_module
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import CYLINDERS
 from quadcrawl.kinematics.leg import inverse_kinematics
+from quadcrawl.mathbackend.backend import NUMPY
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "golden" / "export"
@@ -88,8 +92,9 @@ def swing_time(gait: CrawlGait, leg: str, progress: float) -> float:
 # --- The key ---------------------------------------------------------------------------
 
 
-def test_the_key_defaults_to_every_extension_and_takes_any_subset():
-    assert load_design().fpfc.extensions == FPFC_EXTENSIONS
+def test_the_key_defaults_to_the_default_set_and_takes_any_subset():
+    assert load_design().fpfc.extensions == FPFC_DEFAULT_EXTENSIONS
+    assert set(FPFC_EXTENSIONS) - set(FPFC_DEFAULT_EXTENSIONS) == {"load_sharing"}
     assert load_design(overrides={"fpfc.extensions": []}).fpfc.extensions == ()
     some = load_design(overrides={"fpfc.extensions": ["soft_swing", "events"]})
     assert some.fpfc.extensions == ("events", "soft_swing")  # the order of the stages
@@ -109,6 +114,12 @@ def test_a_bad_extension_list_is_a_located_error(value):
 def test_a_model_refuses_an_unknown_extension(full):
     with pytest.raises(DesignError, match=r"fpfc\.extensions.*levelling.*'hover'"):
         replace(full, extensions=("hover",))
+
+
+def test_a_model_runs_at_most_one_twist_law(design):
+    both_laws = load_design(overrides={"fpfc.extensions": ["diagonal_balance", "load_sharing"]})
+    with pytest.raises(DesignError, match=r"fpfc\.extensions.*at most one of.*got both"):
+        FpfcModel.from_design(both_laws, gait=CrawlGait.from_design(both_laws))
 
 
 def test_the_default_key_keeps_the_design_hash_of_the_goldens(design):
@@ -272,6 +283,88 @@ def test_snag_climb(design, full, plain):
     lf = [OI[f"{leg}_{cy}_rate"] for cy in CYLINDERS]
     assert np.abs(on_out[lf] - off_out[lf]).max() > 1e-3  # it lifts faster, stops advancing
     assert run(without(full, "snag_climb"), x, u)[0][SI["LF_climb"]] == 0.0
+
+
+def _feet_xy(gait: CrawlGait, t: float) -> np.ndarray:
+    return np.stack([gait.foot(leg, t, "body")[0][:2] for leg in LEGS])
+
+
+def _with_load_sharing(model: FpfcModel) -> FpfcModel:
+    """``model`` with ``load_sharing`` in place of ``diagonal_balance``."""
+    names = [e for e in model.extensions if e != "diagonal_balance"]
+    return replace(model, extensions=(*names, "load_sharing"))
+
+
+#: Four feet down at t = 1.7 s of the plain gait, not a parallelogram (the hind feet a
+#: step apart), and a twist: LF and RB carry the load.
+TWISTED = (1500.0, 100.0, 100.0, 1500.0)
+
+
+def test_load_sharing(design, full, plain):
+    t = 1.7
+    assert not any(plain.phase_of(leg, t)[0] for leg in LEGS)  # four feet down
+    x = start(full, t)
+    u = on_plan(plain, design, t, forces=TWISTED)
+    on_new = run(only(full, "load_sharing"), x, u)[0]
+    off_new = run(only(full), x, u)[0]
+    grounds = np.array([on_new[SI[f"{leg}_ground"]] for leg in LEGS])
+    assert grounds[0] > 0.0 > grounds[1]  # the overloaded LF shortens, RF lengthens
+    assert grounds[3] > 0.0 > grounds[2]
+    assert [off_new[SI[f"{leg}_ground"]] for leg in LEGS] == [0.0] * 4
+    default_new = run(full, x, u)[0]
+    assert "load_sharing" not in full.extensions  # selectable, not in the default set
+    shared_new = run(_with_load_sharing(full), x, u)[0]
+    assert shared_new[SI["LF_ground"]] != default_new[SI["LF_ground"]]
+    # the corrections move neither the mean height nor the two tilts (the null space) ...
+    basis = np.column_stack([np.ones(4), _feet_xy(plain, t)])
+    np.testing.assert_allclose(basis.T @ grounds, 0.0, atol=1e-9 * np.abs(grounds).max())
+    # ... which the diagonal balance's +-1 does not keep on these feet (not a rectangle)
+    diagonal = run(only(full, "diagonal_balance"), x, u)[0]
+    twist = np.array([diagonal[SI[f"{leg}_ground"]] for leg in LEGS])
+    assert np.abs(basis.T @ twist)[1:].max() > 1e-3 * np.abs(twist).max()
+
+
+def test_load_sharing_is_bounded_and_equals_the_diagonal_balance_on_a_rectangle(full):
+    model = only(full, "load_sharing")
+    state = FpfcState.of(list(FpfcController(model).initial_state(1.7)))
+    assert all(state.legs[leg].touched == 1.0 for leg in LEGS)  # four feet down at 1.7 s
+    rectangle = {"LF": (0.6, 0.3), "RF": (0.6, -0.3), "LB": (-0.6, 0.3), "RB": (-0.6, -0.3)}
+    s = full.settings
+    for forces, bounded in ((TWISTED, False), ((1.0e5, 0.0, 0.0, 1.0e5), True)):
+        inputs = FpfcInputs.of(dict(zip(INPUT_NAMES, on_inputs(forces), strict=True)))
+        rates = share_loads(NUMPY, model, state, inputs, rectangle, 1.0)
+        difference = forces[0] + forces[3] - forces[1] - forces[2]
+        expected = min(s.balance_gain * difference / 2, s.balance_speed)
+        assert [rates[leg] for leg in LEGS] == pytest.approx(
+            [expected, -expected, -expected, expected], rel=1e-9)
+        assert bool(abs(rates["LF"]) == pytest.approx(s.balance_speed)) is bounded
+    off = share_loads(NUMPY, model, state, inputs, rectangle, 0.0)  # use_contact off
+    assert list(off.values()) == [0.0] * 4
+
+
+def on_inputs(forces) -> list[float]:
+    """An input vector of a standing robot with ``forces`` [N] (only the forces are read)."""
+    return list(pack_inputs(1.7, 0.0, 0.0, forces, np.ones((4, 3)), True, True))
+
+
+def test_load_sharing_leaves_a_three_foot_support_alone(design, full, plain):
+    leg = "LF"
+    t = swing_time(plain, leg, 0.5)
+    x = start(full, t)
+    u = on_plan(plain, design, t, forces=(0.0, 100.0, 1500.0, 1500.0))
+    new = run(only(full, "load_sharing"), x, u)[0]
+    assert [new[SI[f"{other}_ground"]] for other in LEGS] == [0.0] * 4  # determinate
+
+
+def test_load_sharing_exports_as_the_numpy_step(design, full, plain):
+    model = _with_load_sharing(full)
+    t = 1.7
+    x, u = start(model, t), on_plan(plain, design, t, forces=TWISTED)
+    new, out = run(model, x, u)
+    c_new, c_out = (np.asarray(v).ravel() for v in fpfc_function(model)(x, u))
+    np.testing.assert_allclose(c_new, new, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c_out, out, rtol=0, atol=1e-12)
+    assert fpfc_function(model).n_nodes() > fpfc_function(full).n_nodes()
 
 
 def test_soft_swing(design, full, plain):

@@ -23,7 +23,8 @@ The step is written as named stages. **The paper** (section 4) comes first:
   (:func:`~quadcrawl.gait.crawl.foot_body`) and the leg IK (eqs 1-14, :func:`_cylinders`).
 
 Then **one function per extension** beyond the paper, each switched by its name in
-``design.fpfc.extensions`` (:data:`~quadcrawl.design.design.FPFC_EXTENSIONS`, default all;
+``design.fpfc.extensions`` (:data:`~quadcrawl.design.design.FPFC_EXTENSIONS`, default
+:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, all but ``load_sharing``;
 ``extensions = []`` runs the paper alone). The switch acts when the expression is built,
 so a step without an extension has no trace of it (in the generated C neither):
 
@@ -34,6 +35,7 @@ so a step without an extension has no trace of it (in the generated C neither):
 ``body_height``         :func:`follow_body_height`: the body follows the feet's ground
 ``expected_ground``     :func:`expected_ground_of`: a swing aims at the other feet's ground
 ``diagonal_balance``    :func:`balance_diagonals`: four feet down, the twist is removed
+``load_sharing``        :func:`share_loads`: four feet down, each foot's load to its share
 ``lost_ground``         :func:`lost_ground`: an unloaded stance foot seeks the ground
 ``snag_climb``          :func:`snag_climb`: a swing foot held by a face climbs over it
 ``soft_swing``          :func:`soft_swing`: a swinging leg uses part of its force
@@ -208,6 +210,9 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
 #: held-back motion of a snagged foot is divided by, so the hold stays finite when a snag
 #: comes at the very end of the profile [fraction].
 HOLD_FADE_FLOOR = 0.05
+#: Added to the squared size of the twist :math:`n \cdot n` [m^4] (``load_sharing``), so
+#: the load law stays finite on feet in a line (the reference's feet give about 0.3 m^4).
+TWIST_FLOOR = 1.0e-12
 #: The unit swing of eq 31 (start 0, length 1, duration 1 [normalised]) whose profile
 #: blends the contact offsets in and out over a swing.
 _UNIT_SWING = (0.0, 1.0, 1.0)
@@ -346,13 +351,15 @@ class Terrain(NamedTuple):
     * ``body_rate``: its rate [m/s];
     * ``expected``: ground expected under the leg's foothold [m] (``expected_ground``; the
       swing aims at it and the hole search goes below it; off: the nominal ground);
-    * ``balance``: ground rate of the diagonal balance [m/s] (``diagonal_balance``).
+    * ``balance``: ground rate of the diagonal balance [m/s] (``diagonal_balance``);
+    * ``share``: ground rate of the load sharing [m/s] (``load_sharing``).
     """
 
     body: Any = None
     body_rate: Any = None
     expected: Any = None
     balance: Any = None
+    share: Any = None
 
 
 class GaitClock(NamedTuple):
@@ -433,6 +440,13 @@ def _measured_foot(m: MathBackend, model: FpfcModel, leg: str,
     return (body[0] + hip[0], body[1] + hip[1], body[2] + hip[2])
 
 
+def _measured_feet(m: MathBackend, model: FpfcModel, inputs: FpfcInputs,
+                   trig: tuple[Any, Any, Any, Any]) -> dict[str, tuple[Any, Any]]:
+    """The four measured feet, levelled by the measured tilt: (x, y) [m] per leg."""
+    return {leg: level_xy(_measured_foot(m, model, leg, inputs.lengths[leg]), trig)
+            for leg in LEGS}
+
+
 def _cylinders(m: MathBackend, model: FpfcModel, leg: str, position: Sequence[Any],
                velocity: Sequence[Any]) -> tuple[list[Any], list[Any]]:
     """Length commands [m] and rates [m/s] for a body-frame foot target and velocity.
@@ -489,9 +503,9 @@ def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegS
     (:func:`_measured_foot` levelled by the measured tilt, above the nominal ground
     ``ground_z``); with no touch after the swing the hole search extends by
     ``hole_speed * dt`` up to ``hole_depth``. The extensions :func:`lost_ground`,
-    :func:`snag_climb`, ``body_height`` and ``diagonal_balance`` (through ``terrain``)
-    add their terms when they run; grounds are latched above the start's nominal
-    ground, so the body height offset is added to the measurement.
+    :func:`snag_climb`, ``body_height``, ``diagonal_balance`` and ``load_sharing``
+    (through ``terrain``) add their terms when they run; grounds are latched above the
+    start's nominal ground, so the body height offset is added to the measurement.
     """
     s = model.settings
     lift = both(swing, negation(flag(m, old.swing > FLAG_ON)))
@@ -512,6 +526,7 @@ def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegS
     ground = select(m, latch, _plus(measured_ground, terrain.body), old.ground)
     moved = _minus(ground, None if seeking is None else s.seek_speed * dt * seeking)
     moved = _plus(moved, None if terrain.balance is None else terrain.balance * dt)
+    moved = _plus(moved, None if terrain.share is None else terrain.share * dt)
     if moved is not ground:  # the ground moves: never below the hole search's floor
         floor = smaller(m, ground, (0.0 if terrain.expected is None else terrain.expected)
                         - s.hole_depth)
@@ -532,7 +547,8 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
     31; after the touch: the latched ground; stance: the latched ground; hole search:
     ``hole`` below the swing's aim. Terms of the extensions ``snag_climb``
     (``climb``), ``lost_ground`` (the seek speed), ``body_height`` (every target moves
-    down by the offset) and ``diagonal_balance`` are added when they run.
+    down by the offset), ``diagonal_balance`` and ``load_sharing`` are added when they
+    run.
 
     Args:
         m: The math backend.
@@ -560,10 +576,11 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
             _minus(_plus(vz - (_minus(lifted(), target) + s.touchdown_depth) * slope, climbing),
                    body_rate))
     held = (_minus(ground_z + new.ground, body),
-            _plus(_minus(ground_vz, body_rate), terrain.balance))
+            _plus(_plus(_minus(ground_vz, body_rate), terrain.balance), terrain.share))
     seek = None if new.seeking is None else s.seek_speed * new.seeking
     stance = (_minus(pz + new.ground, body),
-              _plus(_minus(_minus(vz, seek), body_rate), terrain.balance))
+              _plus(_plus(_minus(_minus(vz, seek), body_rate), terrain.balance),
+                    terrain.share))
     search = (_minus(_plus(pz, target) - s.touchdown_depth - new.hole, body),
               _minus(vz - select(m, flag(m, new.hole < s.hole_depth), s.hole_speed, 0.0),
                      body_rate))
@@ -594,21 +611,22 @@ def levelling(m: MathBackend, model: FpfcModel, dt: Any, level: tuple[Any, Any],
 
 
 def event_timing(m: MathBackend, model: FpfcModel, t: Any, dt: Any, state: FpfcState,
-                 inputs: FpfcInputs, trig: tuple[Any, Any, Any, Any]) -> GaitClock:
+                 inputs: FpfcInputs, trig: tuple[Any, Any, Any, Any],
+                 feet: dict[str, tuple[Any, Any]] | None = None) -> GaitClock:
     r"""Extension ``events`` (with ``gait.timing = "events"``): the gait time as a state.
 
     :math:`\tau \leftarrow \tau + r\,\Delta t` with a rate :math:`r` that brakes before a
     lift-off that is not yet allowed (the previous swing leg has landed, the three other
     feet carry load and the measured COM is ``liftoff_margin`` inside their triangle;
     :mod:`quadcrawl.control.crawl_events`). Off, or with ``gait.timing = "clock"``: the
-    plan is read at the input time, :math:`\tau = t`, :math:`r = 1`.
+    plan is read at the input time, :math:`\tau = t`, :math:`r = 1`. ``feet``: the
+    measured feet, level-frame (x, y) [m], when another stage has them already (else
+    measured here).
     """
     if model.timing == "clock" or not model.runs("events"):
         return GaitClock(t, 1.0 + 0.0 * t, 0.0 * t, 0.0 * t)
-    feet = {}
-    for leg in LEGS:
-        foot = _measured_foot(m, model, leg, inputs.lengths[leg])
-        feet[leg] = level_xy(foot, trig)
+    if feet is None:
+        feet = _measured_feet(m, model, inputs, trig)
     old = {"gait_t": state.gait_t, "gait_rate": state.gait_rate, "stall": state.stall}
     touched = {leg: state.legs[leg].touched for leg in LEGS}
     allowed = liftoff_permissions(
@@ -685,6 +703,52 @@ def balance_diagonals(m: MathBackend, model: FpfcModel, state: FpfcState, inputs
                             model.settings.balance_gain, model.settings.balance_speed, four)
 
 
+def share_loads(m: MathBackend, model: FpfcModel, state: FpfcState, inputs: FpfcInputs,
+                feet: dict[str, tuple[Any, Any]], use_contact: Any) -> dict[str, Any]:
+    r"""Extension ``load_sharing``: ground rates [m/s] that bring each foot to its share.
+
+    The static share :math:`f` of the measured total load is determinate on three feet
+    (the leg lengths cannot change it without moving the body) and on four the
+    minimum-norm solution of :math:`\sum f_i = W`, :math:`\sum f_i x_i = W c_x`,
+    :math:`\sum f_i y_i = W c_y`. A correction :math:`\delta` of the grounds may not move
+    the body's height or tilt, so it lies in the null space of :math:`B^T`,
+    :math:`B = [1, x_i, y_i]` over the measured feet ``feet`` (level frame [m]): on three
+    feet that space is empty, on four it is the twist
+    :math:`n_i = (-1)^i \det B_{\neg i}` (twice the signed area of the triangle of the
+    other three feet). The minimum-norm share lies in the column space of :math:`B`, so
+    :math:`n \cdot f = 0` and the excess's null-space part is
+    :math:`n\,(n \cdot F) / (n \cdot n)`:
+    :math:`\dot g_i = k_l\,n_i\,(n \cdot F) / (n \cdot n)`,
+    :math:`k_l = 2` ``balance_gain``, scaled as a whole so that the largest is at most
+    ``balance_speed`` (a common scale keeps it in the null space). An overloaded foot's
+    ground rises (its leg shortens). Acts with four feet touched down (and
+    ``use_contact``). ``diagonal_balance`` uses the pattern :math:`\pm 1` of a rectangle
+    instead, which tilts the body when the crawl's feet are not one.
+    """
+    s = model.settings
+    four = use_contact
+    for leg in LEGS:
+        four = both(four, flag(m, state.legs[leg].touched > FLAG_ON))
+    normal = []
+    for i, leg in enumerate(LEGS):
+        (ax, ay), (bx, by), (cx, cy) = (feet[o] for o in LEGS if o != leg)
+        area = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+        normal.append(area if i % 2 == 0 else -area)
+    dot = normal[0] * inputs.force[LEGS[0]]
+    size = normal[0] * normal[0]
+    for n, leg in zip(normal[1:], LEGS[1:], strict=True):
+        dot = dot + n * inputs.force[leg]
+        size = size + n * n
+    excess = 2.0 * s.balance_gain * dot / (size + TWIST_FLOOR)
+    peak: Any = None
+    for n in normal:
+        size_of = larger(m, n * excess, -n * excess)
+        peak = size_of if peak is None else larger(m, peak, size_of)
+    scale = s.balance_speed / larger(m, peak, s.balance_speed)
+    return {leg: select(m, four, n * excess * scale, 0.0 * n)
+            for leg, n in zip(LEGS, normal, strict=True)}
+
+
 def lost_ground(m: MathBackend, model: FpfcModel, dt: Any, old: LegState, swing: Any,
                 touched: Any, contact: Any) -> tuple[Any, Any]:
     r"""Extension ``lost_ground``: a touched-down stance foot without load seeks the ground.
@@ -738,8 +802,8 @@ def soft_swing(model: FpfcModel, swing: Any) -> Any:
 EXTENSION_STAGES: dict[str, Callable[..., Any]] = {
     "levelling": levelling, "events": event_timing, "deadlines": deadline_events,
     "body_height": follow_body_height, "expected_ground": expected_ground_of,
-    "diagonal_balance": balance_diagonals, "lost_ground": lost_ground,
-    "snag_climb": snag_climb, "soft_swing": soft_swing}
+    "diagonal_balance": balance_diagonals, "load_sharing": share_loads,
+    "lost_ground": lost_ground, "snag_climb": snag_climb, "soft_swing": soft_swing}
 assert tuple(EXTENSION_STAGES) == FPFC_EXTENSIONS, "one stage per extension name"
 
 
@@ -791,7 +855,7 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     The order: the input guard; the paper's attitude law (:func:`paper_attitude`) and the
     ``levelling`` integral, bounded by the strokes; the gait time (``events``,
     ``deadlines``); the terrain estimate (``body_height``, ``expected_ground``,
-    ``diagonal_balance``); per leg the paper's contact (with ``lost_ground`` and
+    ``diagonal_balance``, ``load_sharing``); per leg the paper's contact (with ``lost_ground`` and
     ``snag_climb``) and the IK; the force scales (``soft_swing``); a fault holds the state.
 
     Args:
@@ -825,17 +889,23 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     changes = bounded_changes(m, leg_travel(model), [
         select(m, use_attitude, _plus(c, c_level), 0.0 * c)
         for c, c_level in zip(changes, extra, strict=True)])
-    clock = event_timing(m, model, t, dt, s, u, trig)
+    # measured once when the load law needs them too (the events measure their own else,
+    # so a step without load_sharing is the one of before, node for node)
+    feet = _measured_feet(m, model, u, trig) if model.runs("load_sharing") else None
+    clock = event_timing(m, model, t, dt, s, u, trig, feet)
     grounds = {leg: s.legs[leg].ground for leg in LEGS}
     height, height_rate = (follow_body_height(m, model, s.body_height, grounds, dt, use_contact)
                            if model.runs("body_height") else (None, None))
     balance = (balance_diagonals(m, model, s, u, use_contact)
                if model.runs("diagonal_balance") else dict.fromkeys(LEGS))
+    share = (share_loads(m, model, s, u, feet, use_contact) if feet is not None
+             else dict.fromkeys(LEGS))
     legs, commands, rates, scales = {}, {}, {}, {}
     for leg, change in zip(LEGS, changes, strict=True):
         terrain = Terrain(height, height_rate,
                           expected_ground_of(m, model, leg, grounds)
-                          if model.runs("expected_ground") else None, balance[leg])
+                          if model.runs("expected_ground") else None, balance[leg],
+                          share[leg])
         legs[leg], commands[leg], rates[leg] = _leg_step(m, model, leg, clock, dt, s, u, trig,
                                                          use_contact, change, terrain)
         scales[leg] = (soft_swing(model, legs[leg].swing) if model.runs("soft_swing")

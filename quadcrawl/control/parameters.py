@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.control.attitude import AttitudeLaw
-from quadcrawl.design.design import FPFC_EXTENSIONS, LEGS, Cylinders, Design, LegGeometry
+from quadcrawl.design.design import (
+    FPFC_DEFAULT_EXTENSIONS,
+    FPFC_EXTENSIONS,
+    LEGS,
+    Cylinders,
+    Design,
+    LegGeometry,
+)
 from quadcrawl.errors import DesignError
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import FORWARD, evaluate
@@ -24,8 +31,11 @@ from quadcrawl.schema import described, setting
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
 ALPHA_MIN = 0.05
+#: The two twist corrections of a four-foot support, of which a step runs at most one.
+TWIST_LAWS: tuple[str, ...] = ("diagonal_balance", "load_sharing")
 
-__all__ = ["ALPHA_MIN", "FLAG_ON", "FpfcModel", "FpfcSettings", "checked_extensions"]
+__all__ = ["ALPHA_MIN", "FLAG_ON", "TWIST_LAWS", "FpfcModel", "FpfcSettings",
+           "checked_extensions"]
 
 
 def _setting(default: float, unit: str, progress: bool = False) -> Any:
@@ -54,8 +64,11 @@ class FpfcSettings:
         level_limit: Largest levelling integral [rad].
         height_time: Time constant of the body height following the ground [s].
         balance_gain: Ground rate per newton of diagonal load difference in four-foot
-            support [m/(N s)].
-        balance_speed: Largest ground rate of the diagonal balance [m/s].
+            support [m/(N s)]; ``load_sharing`` acts with twice it per newton of a foot's
+            twist excess (on a rectangle that excess is half the diagonals' difference,
+            so both forms of the twist correction act alike there).
+        balance_speed: Largest ground rate of the diagonal balance [m/s], and of the load
+            sharing (its largest foot's).
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -92,7 +105,7 @@ def checked_extensions(names: Any, source: str = "<fpfc model>") -> tuple[str, .
 
     Raises:
         DesignError: A name is not an extension (the message names ``fpfc.extensions``
-            and the known names), or one is given twice.
+            and the known names), one is given twice, or both :data:`TWIST_LAWS` are.
     """
     values = list(names) if isinstance(names, tuple | list | frozenset | set) else [names]
     for name in values:
@@ -101,6 +114,9 @@ def checked_extensions(names: Any, source: str = "<fpfc model>") -> tuple[str, .
                               f"name {name!r}", source, "fpfc.extensions")
     if len(set(values)) != len(values):
         raise DesignError(f"expected each name once, got {values!r}", source, "fpfc.extensions")
+    if set(TWIST_LAWS) <= set(values):
+        raise DesignError(f"expected at most one of {list(TWIST_LAWS)} (two forms of the same "
+                          f"twist correction), got both", source, "fpfc.extensions")
     return tuple(name for name in FPFC_EXTENSIONS if name in values)
 
 
@@ -121,7 +137,8 @@ class FpfcModel:
         stall_timeout: ``design.fpfc.stall_timeout`` [s].
         com: Centre of mass in the body frame [m] (the design standing on its plan).
         extensions: The extensions beyond the paper the step runs (``design.fpfc``'s,
-            names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`).
+            names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`; default
+            :data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`).
     """
 
     gait: CrawlGait
@@ -135,7 +152,7 @@ class FpfcModel:
     liftoff_margin: float = 0.02
     stall_timeout: float = 2.0
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    extensions: tuple[str, ...] = FPFC_EXTENSIONS
+    extensions: tuple[str, ...] = FPFC_DEFAULT_EXTENSIONS
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extensions", checked_extensions(self.extensions))

@@ -69,7 +69,12 @@ FPFC_MODES: tuple[str, ...] = ("derived", "paper")
 #: step applies them (:mod:`quadcrawl.control.fpfc`); none of them: the paper's law alone.
 FPFC_EXTENSIONS: tuple[str, ...] = (
     "levelling", "events", "deadlines", "body_height", "expected_ground", "diagonal_balance",
-    "lost_ground", "snag_climb", "soft_swing")
+    "load_sharing", "lost_ground", "snag_climb", "soft_swing")
+#: The extensions a design runs when ``fpfc.extensions`` is not given: all but
+#: ``load_sharing`` (selectable; its ablation is in errata S8), whose twist correction
+#: ``diagonal_balance`` makes on a rectangle of feet.
+FPFC_DEFAULT_EXTENSIONS: tuple[str, ...] = tuple(
+    name for name in FPFC_EXTENSIONS if name != "load_sharing")
 #: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
 GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: Servo models of the simulation (``hydraulics.servo``): the ideal velocity servo, or the
@@ -361,7 +366,8 @@ class Fpfc:
         stall_timeout: Hold of the gait phase [s] past which the stall is reported (the
             lift-off still waits for its support).
         extensions: The step's extensions beyond the paper that run, names from
-            :data:`FPFC_EXTENSIONS` (default: all; empty: the paper's law alone).
+            :data:`FPFC_EXTENSIONS` (default :data:`FPFC_DEFAULT_EXTENSIONS`; empty: the
+            paper's law alone).
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", THRESHOLD_ANGLE))
@@ -373,7 +379,7 @@ class Fpfc:
     level_rate: float = field(metadata=_meta(None, NonNegative("1/s")))
     liftoff_margin: float = field(default=0.02, metadata=_meta(None, NonNegative("m")))
     stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
-    extensions: tuple[str, ...] = field(default=FPFC_EXTENSIONS,
+    extensions: tuple[str, ...] = field(default=FPFC_DEFAULT_EXTENSIONS,
                                         metadata=_meta(None, Subset(FPFC_EXTENSIONS)))
 
 

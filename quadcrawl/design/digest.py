@@ -6,14 +6,16 @@ import dataclasses
 import hashlib
 import json
 
-from quadcrawl.design.design import FPFC_EXTENSIONS, Design, Legs
+from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, Design, Legs
 
 
 def design_digest(design: Design) -> str:
     """Hash of every value of a design (its source excluded): ``sha256:<16 hex>``.
 
-    ``fpfc.extensions`` counts only when it is not the default (all of them), so the hash
-    of a design is the one it had before the key existed. ``[feet]`` (the simulation's
+    ``fpfc.extensions`` counts only when it is not the default set
+    (:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, every extension there was
+    before ``load_sharing``), so the hash of a design is the one it had before the key
+    existed. ``[feet]`` (the simulation's
     contact pads) never enters the generated code and is left out; ``[legs]`` counts only
     when its legs are not four unmirrored copies of the drawn one (the reading before the
     table existed).
@@ -21,7 +23,7 @@ def design_digest(design: Design) -> str:
     values = dataclasses.asdict(design)
     values.pop("source", None)
     values.pop("feet", None)
-    if design.fpfc.extensions == FPFC_EXTENSIONS:
+    if design.fpfc.extensions == FPFC_DEFAULT_EXTENSIONS:
         values["fpfc"].pop("extensions")
     if design.legs == Legs(mirror_left=False, hind="same"):
         values.pop("legs")
