@@ -324,20 +324,21 @@ def test_load_sharing(design, full, plain):
     assert np.abs(basis.T @ twist)[1:].max() > 1e-3 * np.abs(twist).max()
 
 
-def test_load_sharing_is_bounded_and_equals_the_diagonal_balance_on_a_rectangle(full):
+def test_load_sharing_is_bounded_and_the_diagonal_pattern_on_a_rectangle(full):
     model = only(full, "load_sharing")
     state = FpfcState.of(list(FpfcController(model).initial_state(1.7)))
     assert all(state.legs[leg].touched == 1.0 for leg in LEGS)  # four feet down at 1.7 s
     rectangle = {"LF": (0.6, 0.3), "RF": (0.6, -0.3), "LB": (-0.6, 0.3), "RB": (-0.6, -0.3)}
     s = full.settings
-    for forces, bounded in ((TWISTED, False), ((1.0e5, 0.0, 0.0, 1.0e5), True)):
+    for forces, bounded in (((1500.0, 100.0, 500.0, 600.0), False),
+                            ((3000.0, 100.0, 100.0, 3000.0), True)):
         inputs = FpfcInputs.of(dict(zip(INPUT_NAMES, on_inputs(forces), strict=True)))
         rates = share_loads(NUMPY, model, state, inputs, rectangle, 1.0)
-        difference = forces[0] + forces[3] - forces[1] - forces[2]
-        expected = min(s.balance_gain * difference / 2, s.balance_speed)
+        difference = forces[0] + forces[3] - forces[1] - forces[2]  # the twist excess x 4
+        expected = min(s.load_gain * difference / 4, s.load_speed)
         assert [rates[leg] for leg in LEGS] == pytest.approx(
             [expected, -expected, -expected, expected], rel=1e-9)
-        assert bool(abs(rates["LF"]) == pytest.approx(s.balance_speed)) is bounded
+        assert bool(abs(rates["LF"]) == pytest.approx(s.load_speed)) is bounded
     off = share_loads(NUMPY, model, state, inputs, rectangle, 0.0)  # use_contact off
     assert list(off.values()) == [0.0] * 4
 

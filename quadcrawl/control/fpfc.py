@@ -718,9 +718,9 @@ def share_loads(m: MathBackend, model: FpfcModel, state: FpfcState, inputs: Fpfc
     other three feet). The minimum-norm share lies in the column space of :math:`B`, so
     :math:`n \cdot f = 0` and the excess's null-space part is
     :math:`n\,(n \cdot F) / (n \cdot n)`:
-    :math:`\dot g_i = k_l\,n_i\,(n \cdot F) / (n \cdot n)`,
-    :math:`k_l = 2` ``balance_gain``, scaled as a whole so that the largest is at most
-    ``balance_speed`` (a common scale keeps it in the null space). An overloaded foot's
+    :math:`\dot g_i = k_l\,n_i\,(n \cdot F) / (n \cdot n)` (``load_gain``), scaled as a
+    whole so that the largest is at most ``load_speed`` (a common scale keeps it in the
+    null space). An overloaded foot's
     ground rises (its leg shortens). Acts with four feet touched down (and
     ``use_contact``). ``diagonal_balance`` uses the pattern :math:`\pm 1` of a rectangle
     instead, which tilts the body when the crawl's feet are not one.
@@ -739,12 +739,12 @@ def share_loads(m: MathBackend, model: FpfcModel, state: FpfcState, inputs: Fpfc
     for n, leg in zip(normal[1:], LEGS[1:], strict=True):
         dot = dot + n * inputs.force[leg]
         size = size + n * n
-    excess = 2.0 * s.balance_gain * dot / (size + TWIST_FLOOR)
+    excess = s.load_gain * dot / (size + TWIST_FLOOR)
     peak: Any = None
     for n in normal:
         size_of = larger(m, n * excess, -n * excess)
         peak = size_of if peak is None else larger(m, peak, size_of)
-    scale = s.balance_speed / larger(m, peak, s.balance_speed)
+    scale = s.load_speed / larger(m, peak, s.load_speed)
     return {leg: select(m, four, n * excess * scale, 0.0 * n)
             for leg, n in zip(LEGS, normal, strict=True)}
 

@@ -64,11 +64,18 @@ class FpfcSettings:
         level_limit: Largest levelling integral [rad].
         height_time: Time constant of the body height following the ground [s].
         balance_gain: Ground rate per newton of diagonal load difference in four-foot
-            support [m/(N s)]; ``load_sharing`` acts with twice it per newton of a foot's
-            twist excess (on a rectangle that excess is half the diagonals' difference,
-            so both forms of the twist correction act alike there).
-        balance_speed: Largest ground rate of the diagonal balance [m/s], and of the load
-            sharing (its largest foot's).
+            support [m/(N s)].
+        balance_speed: Largest ground rate of the diagonal balance [m/s].
+        load_gain: Ground rate per newton of a foot's twist excess in four-foot support
+            [m/(N s)] (``load_sharing``). A twist of the grounds by :math:`a` changes
+            the loads by :math:`K a` on feet of stiffness :math:`K`, so the law's time
+            constant is :math:`1/(k_l K)`: 0.44 s on soil of 37.5 kN/m (the ``soft-left``
+            patch, where a four-foot stance lasts 0.4 s), 17 ms on the 1e6 N/m pads, where
+            ``load_speed`` bounds it. The diagonal balance's gain (``2 balance_gain``
+            here) gives 4.4 s on soil, too slow to share a load before the next lift-off
+            (errata S8).
+        load_speed: Largest ground rate of the load sharing [m/s] (its largest foot's):
+            2.5 cm of a soil foot's sink within a 0.5 s four-foot stance.
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -84,6 +91,8 @@ class FpfcSettings:
     height_time: float = _setting(1.0, "s")
     balance_gain: float = _setting(3.0e-6, "m/(N s)")
     balance_speed: float = _setting(0.01, "m/s")
+    load_gain: float = _setting(6.0e-5, "m/(N s)")
+    load_speed: float = _setting(0.05, "m/s")
 
     def __post_init__(self) -> None:
         for item in fields(self):

@@ -7,7 +7,8 @@
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.15 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
- *   balance_gain 3e-06 m/(N s), balance_speed 0.01 m/s.
+ *   balance_gain 3e-06 m/(N s), balance_speed 0.01 m/s, load_gain 6e-05 m/(N s),
+ *   load_speed 0.05 m/s.
  * Gait: the design's (CrawlGait.from_design).
  */
 
