@@ -72,8 +72,9 @@ class FpfcSettings:
             constant is :math:`1/(k_l K)`: 0.44 s on soil of 37.5 kN/m (the ``soft-left``
             patch, where a four-foot stance lasts 0.4 s), 17 ms on the 1e6 N/m pads, where
             ``load_speed`` bounds it. The diagonal balance's gain (``2 balance_gain``
-            here) gives 4.4 s on soil, too slow to share a load before the next lift-off
-            (errata S8).
+            here) gives 4.4 s on soil, too slow to share a load before the next lift-off.
+            Meant for compliant feet: on the simulation's rigid contacts (unbounded
+            stiffness) it chatters through the servo's lag (errata S8).
         load_speed: Largest ground rate of the load sharing [m/s] (its largest foot's):
             2.5 cm of a soil foot's sink within a 0.5 s four-foot stance.
     """
