@@ -16,6 +16,7 @@ import numpy as np
 from quadcrawl.control.attitude import AttitudeLaw
 from quadcrawl.design.design import (
     DRAWN_LEG,
+    FPFC_DEFAULT_EXTENSIONS,
     FPFC_EXTENSIONS,
     LEGS,
     Cylinders,
@@ -32,8 +33,11 @@ from quadcrawl.schema import described, setting
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
 ALPHA_MIN = 0.05
+#: The two twist corrections of a four-foot support, of which a step runs at most one.
+TWIST_LAWS: tuple[str, ...] = ("diagonal_balance", "load_sharing")
 
-__all__ = ["ALPHA_MIN", "FLAG_ON", "FpfcModel", "FpfcSettings", "checked_extensions"]
+__all__ = ["ALPHA_MIN", "FLAG_ON", "TWIST_LAWS", "FpfcModel", "FpfcSettings",
+           "checked_extensions"]
 
 
 def _setting(default: float, unit: str, progress: bool = False) -> Any:
@@ -64,6 +68,17 @@ class FpfcSettings:
         balance_gain: Ground rate per newton of diagonal load difference in four-foot
             support [m/(N s)].
         balance_speed: Largest ground rate of the diagonal balance [m/s].
+        load_gain: Ground rate per newton of a foot's twist excess in four-foot support
+            [m/(N s)] (``load_sharing``). A twist of the grounds by :math:`a` changes
+            the loads by :math:`K a` on feet of stiffness :math:`K`, so the law's time
+            constant is :math:`1/(k_l K)`: 0.44 s on soil of 37.5 kN/m (the ``soft-left``
+            patch, where a four-foot stance lasts 0.4 s), 17 ms on the 1e6 N/m pads, where
+            ``load_speed`` bounds it. The diagonal balance's gain (``2 balance_gain``
+            here) gives 4.4 s on soil, too slow to share a load before the next lift-off.
+            Meant for compliant feet: on the simulation's rigid contacts (unbounded
+            stiffness) it chatters through the servo's lag (errata S8).
+        load_speed: Largest ground rate of the load sharing [m/s] (its largest foot's):
+            2.5 cm of a soil foot's sink within a 0.5 s four-foot stance.
     """
 
     touchdown_depth: float = _setting(0.01, "m")
@@ -79,6 +94,8 @@ class FpfcSettings:
     height_time: float = _setting(1.0, "s")
     balance_gain: float = _setting(3.0e-6, "m/(N s)")
     balance_speed: float = _setting(0.01, "m/s")
+    load_gain: float = _setting(6.0e-5, "m/(N s)")
+    load_speed: float = _setting(0.05, "m/s")
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -100,7 +117,7 @@ def checked_extensions(names: Any, source: str = "<fpfc model>") -> tuple[str, .
 
     Raises:
         DesignError: A name is not an extension (the message names ``fpfc.extensions``
-            and the known names), or one is given twice.
+            and the known names), one is given twice, or both :data:`TWIST_LAWS` are.
     """
     values = list(names) if isinstance(names, tuple | list | frozenset | set) else [names]
     for name in values:
@@ -109,6 +126,9 @@ def checked_extensions(names: Any, source: str = "<fpfc model>") -> tuple[str, .
                               f"name {name!r}", source, "fpfc.extensions")
     if len(set(values)) != len(values):
         raise DesignError(f"expected each name once, got {values!r}", source, "fpfc.extensions")
+    if set(TWIST_LAWS) <= set(values):
+        raise DesignError(f"expected at most one of {list(TWIST_LAWS)} (two forms of the same "
+                          f"twist correction), got both", source, "fpfc.extensions")
     return tuple(name for name in FPFC_EXTENSIONS if name in values)
 
 
@@ -129,7 +149,8 @@ class FpfcModel:
         stall_timeout: ``design.fpfc.stall_timeout`` [s].
         com: Centre of mass in the body frame [m] (the design standing on its plan).
         extensions: The extensions beyond the paper the step runs (``design.fpfc``'s,
-            names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`).
+            names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`; default
+            :data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`).
         legs: Per leg of :data:`~quadcrawl.design.design.LEGS`, its ``(geometry,
             cylinders, mirror)`` (``design.leg_of``, ``cylinders_of``, ``mirror_of``);
             empty when every leg is the drawn one, so such a model (and the code
@@ -147,7 +168,7 @@ class FpfcModel:
     liftoff_margin: float = 0.02
     stall_timeout: float = 2.0
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    extensions: tuple[str, ...] = FPFC_EXTENSIONS
+    extensions: tuple[str, ...] = FPFC_DEFAULT_EXTENSIONS
     legs: tuple[tuple[LegGeometry, Cylinders, Mirror], ...] = ()
 
     def __post_init__(self) -> None:
