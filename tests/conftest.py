@@ -23,10 +23,17 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.enviro
 def compiled_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """Compiled libraries go to a folder of this session, never to the user's cache.
 
-    The variable is inherited by worker processes (process pools, Dask clusters).
+    The variable is inherited by worker processes (process pools, Dask clusters). Under
+    pytest-xdist the workers of one run share the folder (its entries are written under a
+    lock and renamed into place), so a library or a sway is built once per run, not once
+    per worker.
     """
     with pytest.MonkeyPatch.context() as patch:
-        folder = tmp_path_factory.mktemp("compiled")
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            folder = tmp_path_factory.getbasetemp().parent / "compiled"
+            folder.mkdir(mode=0o700, exist_ok=True)
+        else:
+            folder = tmp_path_factory.mktemp("compiled")
         patch.setenv("QUADCRAWL_CACHE_DIR", str(folder))
         yield folder
 
@@ -100,3 +107,18 @@ def reference(design, plain):
     from quadcrawl.control.fpfc import FpfcController
 
     return FpfcController.from_design(design, gait=plain)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Run the long tests first, the longest (``slow(minutes=...)``) before the others.
+
+    pytest-xdist hands tests out in this order, so a test of several minutes starts while
+    the other workers still have the quick ones to take: the run ends when its last test
+    does, not a long test after it. The order is otherwise the collection's.
+    """
+
+    def weight(item: pytest.Item) -> float:
+        marker = item.get_closest_marker("slow")
+        return -1.0 if marker is None else float(marker.kwargs.get("minutes", 0.0))
+
+    items.sort(key=weight, reverse=True)

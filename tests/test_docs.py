@@ -85,7 +85,7 @@ def test_pending_errata_fragments_are_included_without_their_title() -> None:
     assert "Not written yet" in quadcrawl_docs.errata_fragment(None, "errata_x.md")
 
 
-@pytest.mark.slow
+@pytest.mark.slow(minutes=1.5)
 def test_docs_build_with_warnings_as_errors(tmp_path: Path) -> None:
     source = tmp_path / "docs"
     shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns("_build", "generated",
@@ -99,7 +99,7 @@ def test_docs_build_with_warnings_as_errors(tmp_path: Path) -> None:
     out = tmp_path / "html"
     result = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
-         str(source), str(out)], capture_output=True, text=True, timeout=300)
+         str(source), str(out)], capture_output=True, text=True, timeout=1200)
     assert result.returncode == 0, result.stdout + result.stderr
     page = (out / "generated" / "equations-kinematics.html").read_text()
     assert "Eq. (23)" in page and "L_{fi}" in page

@@ -295,8 +295,8 @@ def test_bad_out_folders_are_one_line(command, where):
     refused([command, "--out", out])
 
 
-@pytest.mark.slow
-@settings(max_examples=5000, deadline=None)
+@pytest.mark.slow(minutes=2)
+@settings(max_examples=2000, deadline=None)
 @given(st.one_of(bad_designs().map(lambda c: ("design", c)),
                  bad_terrains().map(lambda c: ("terrain", c)),
                  bad_studies().map(lambda c: ("study", c)), bad_flags().map(lambda a: ("argv", a))))

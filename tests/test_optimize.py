@@ -142,7 +142,7 @@ def test_an_infeasible_problem_gives_the_reason_not_a_solver_dump(tmp_path, capf
     assert not (tmp_path / "optimized.toml").exists()
 
 
-@pytest.mark.slow
+@pytest.mark.slow(minutes=1)
 def test_the_optimised_design_crawls_paper_humps_with_fpfc(design, optimised):
     """Within the reference's tilt bound of the paper scenario (1.5 deg, test_simulation)."""
     from quadcrawl.simulation.loop import simulate

@@ -92,7 +92,7 @@ def _run(lines: list[str], cwd: Path, env: dict[str, str], timeout: float
     return done
 
 
-@pytest.mark.slow
+@pytest.mark.slow(minutes=2)
 def test_getting_started_commands_run_verbatim(tmp_path):
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
@@ -111,7 +111,7 @@ def test_getting_started_commands_run_verbatim(tmp_path):
     assert (work / "urdf" / "quadcrawl.urdf").is_file()
 
 
-@pytest.mark.slow
+@pytest.mark.slow(minutes=4)
 def test_the_readme_quick_start_from_an_empty_folder(tmp_path):
     """Clone, fresh venv, ``pip install . && quadcrawl report``, then the test command.
 

@@ -471,7 +471,7 @@ def test_paper_scenario_full(terrain, bound):
     assert tilted > 3.0 and tilted > 2.0 * level
 
 
-@pytest.mark.slow
+@pytest.mark.slow(minutes=2)
 def test_twenty_random_terrains_full(design):
     """The issue's robustness check: 19 of 20 seeded random terrains below 5 deg, no fall."""
     good = 0
