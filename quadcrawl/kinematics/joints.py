@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import casadi
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -46,7 +46,9 @@ from quadcrawl.design.design import Cylinders, LegGeometry
 from quadcrawl.errors import WorkspaceError
 from quadcrawl.kinematics.equations import CYLINDERS, FORWARD, evaluate
 from quadcrawl.kinematics.leg import forward_solution, inverse_solution
-from quadcrawl.mathbackend.backend import CASADI
+
+if TYPE_CHECKING:  # CasADi loads where the joint limits are swept, not at import
+    import casadi
 
 Array = NDArray[np.float64]
 
@@ -135,6 +137,10 @@ _ANGLE_OF = {"cy_up": "gamma_l", "cy_dn": "gamma_s", "cy_sw": "theta_sw"}
 
 def _angle_functions(leg: LegGeometry) -> dict[str, casadi.Function]:
     """Per cylinder, its angle (eqs 15-20) and d angle / d length, as CasADi functions."""
+    import casadi
+
+    from quadcrawl.mathbackend.backend import CASADI
+
     lengths = {name: casadi.SX.sym(name) for name in CYLINDERS}
     values = evaluate(FORWARD[:6], CASADI, {**leg.as_dict(), **lengths})
     out = {}
