@@ -99,11 +99,18 @@ def design_toml(design: Design, command: str, notes: dict[str, str] | None = Non
             "# A complete design: every key is given; units as commented (SI, angles in deg).",
             "# Load it with --design."]
     return "\n".join([*head, "", *_lines(design, "", notes or {}),
-                      *_override_lines(design)]) + "\n"
+                      *_override_lines(design, notes or {})]) + "\n"
 
 
-def _override_lines(design: Design) -> list[str]:
-    """The per-leg tables ``[legs.LF]``, ``[legs.LF.cylinders.up]``, ... of a design."""
+def _note(notes: dict[str, str], key: str) -> str:
+    return f"   # {notes[key]}" if key in notes else ""
+
+
+def _override_lines(design: Design, notes: dict[str, str]) -> list[str]:
+    """The per-leg tables ``[legs.LF]``, ``[legs.LF.cylinders.up]``, ... of a design.
+
+    ``notes`` comment their keys by dotted name (``"legs.LB.D_h"``).
+    """
     checks = {f.name: (f.metadata.get("toml") or f.name, f.metadata["check"])
               for f in dataclasses.fields(type(design.leg))}
     lines: list[str] = []
@@ -111,8 +118,10 @@ def _override_lines(design: Design) -> list[str]:
         lines += ["", f"[legs.{name}]"]
         for field_name, value in override.leg:
             key, check = checks[field_name]
-            lines.append(f"{key} = {_value(value, check)}")
+            lines.append(f"{key} = {_value(value, check)}{_note(notes, f'legs.{name}.{key}')}")
         for cylinder, values in override.cylinders:
             lines += ["", f"[legs.{name}.cylinders.{cylinder}]"]
-            lines += [f"{key} = {_value(value, None)}" for key, value in values]
+            where = f"legs.{name}.cylinders.{cylinder}"
+            lines += [f"{key} = {_value(value, None)}{_note(notes, f'{where}.{key}')}"
+                      for key, value in values]
     return lines

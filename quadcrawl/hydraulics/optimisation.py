@@ -49,7 +49,7 @@ import casadi
 import numpy as np
 from numpy.typing import NDArray
 
-from quadcrawl.design.design import LEGS, Cylinder, Design, LegGeometry
+from quadcrawl.design.design import LEGS, Cylinder, Cylinders, Design, LegGeometry, LegOverride
 from quadcrawl.errors import (
     DesignError,
     OptimisationError,
@@ -57,7 +57,7 @@ from quadcrawl.errors import (
     raise_if_interrupted,
 )
 from quadcrawl.gait.crawl import CrawlGait
-from quadcrawl.hydraulics.catalogue import CATALOGUES, snap_cylinders
+from quadcrawl.hydraulics.catalogue import CATALOGUES
 from quadcrawl.hydraulics.flow import smooth_flow
 from quadcrawl.hydraulics.sizing import NAMES, HydraulicSizing, size_hydraulics
 from quadcrawl.hydraulics.variables import (
@@ -65,6 +65,8 @@ from quadcrawl.hydraulics.variables import (
     GROUPS,
     MOUNT_KEYS,
     OBJECTIVES,
+    PAIR_LEGS,
+    PAIRS,
     STROKE_KEYS,
 )
 from quadcrawl.kinematics.equations import INVERSE, evaluate
@@ -124,12 +126,20 @@ class Variable:
         start: Its value in the starting design.
         lower: Lower bound.
         upper: Upper bound.
+        pair: ``"front"`` or ``"hind"``: the key of that pair alone (``pairs =
+            "separate"``); ``None``: of all four legs.
     """
 
     key: str
     start: float
     lower: float
     upper: float
+    pair: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The key as reported: ``"hind.leg.D_h"`` for a pair's, else :attr:`key`."""
+        return f"{self.pair}.{self.key}" if self.pair else self.key
 
     @property
     def is_angle(self) -> bool:
@@ -257,43 +267,137 @@ def resolve_keys(names: Sequence[str]) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _start_value(design: Design, key: str) -> float:
+def _start_value(leg: LegGeometry, cylinders: Cylinders, key: str) -> float:
     section, *rest = key.split(".")
     if section == "leg":
-        return float(getattr(design.leg, rest[0].removesuffix("_deg")))
-    return float(getattr(getattr(design.cylinders, rest[0]), rest[1]))
+        return float(getattr(leg, rest[0].removesuffix("_deg")))
+    return float(getattr(getattr(cylinders, rest[0]), rest[1]))
 
 
-def variables(design: Design, keys: Sequence[str]) -> tuple[Variable, ...]:
-    """The decision variables with their bounds (:data:`BOUNDS`)."""
+def pair_geometry(design: Design, pair: str) -> tuple[LegGeometry, Cylinders]:
+    """The geometry and cylinders of a pair (``"front"``, ``"hind"``): its right leg's."""
+    leg = PAIR_LEGS[pair][-1]
+    return design.leg_of(leg), design.cylinders_of(leg)
+
+
+def check_pairs(design: Design, pairs: str = "shared") -> None:
+    """Refuse a design the optimiser cannot vary by pairs.
+
+    The left and right legs of each pair must be built alike (mirror images through
+    ``legs.mirror_left``); with ``pairs = "shared"`` the front and hind pairs too.
+
+    Raises:
+        OptimisationError: ``pairs`` is not one of :data:`PAIRS`.
+        DesignError: Located at the first per-leg table that breaks a pair (or, shared,
+            makes the hind pair differ from the front pair).
+    """
+    if pairs not in PAIRS:
+        raise OptimisationError(f"unknown pairs {pairs!r}: expected one of {', '.join(PAIRS)}")
+    tables = dict(design.legs.overrides)
+    for pair, (left, right) in PAIR_LEGS.items():
+        if pair_geometry(design, pair) != (design.leg_of(left), design.cylinders_of(left)):
+            leg = left if left in tables else right
+            raise DesignError(
+                f"optimize keeps the {pair} legs {left} and {right} mirror images of one "
+                f"geometry: expected their per-leg tables to be equal, got {left} and {right} "
+                "built differently", design.source, f"legs.{leg}")
+    if pairs == "shared" and pair_geometry(design, "front") != pair_geometry(design, "hind"):
+        leg = next(leg for leg in ("LB", "RB", "LF", "RF") if leg in tables)
+        raise DesignError(
+            "the front and hind pairs are built differently, and pairs = \"shared\" varies "
+            "one geometry for all four legs: expected pairs = \"separate\" (or no per-leg "
+            "table)", design.source, f"legs.{leg}")
+
+
+def variables(design: Design, keys: Sequence[str],
+              pairs: str = "shared") -> tuple[Variable, ...]:
+    """The decision variables with their bounds (:data:`BOUNDS`).
+
+    ``pairs = "separate"``: every key twice, the front pair's and the hind pair's, each
+    starting from that pair's geometry.
+    """
     out = []
-    for key in keys:
-        start = _start_value(design, key)
-        if key.endswith("_deg"):
-            half = math.radians(BOUNDS["angle_deg"])
-            out.append(Variable(key, start, start - half, start + half))
-        else:
-            share = BOUNDS["bore" if key.endswith(".bore") else "length"]
-            upper = start * (1 + share)
-            if key in ("leg.D_up", "leg.D_dn"):
-                upper = min(upper, LINK_PIN_SHARE * 2 * design.leg.L)
-            out.append(Variable(key, start, start * (1 - share), upper))
+    for pair in ("front", "hind") if pairs == "separate" else (None,):
+        leg, cylinders = pair_geometry(design, pair or "front")
+        for key in keys:
+            start = _start_value(leg, cylinders, key)
+            if key.endswith("_deg"):
+                half = math.radians(BOUNDS["angle_deg"])
+                out.append(Variable(key, start, start - half, start + half, pair))
+            else:
+                share = BOUNDS["bore" if key.endswith(".bore") else "length"]
+                upper = start * (1 + share)
+                if key in ("leg.D_up", "leg.D_dn"):
+                    upper = min(upper, LINK_PIN_SHARE * 2 * leg.L)
+                out.append(Variable(key, start, start * (1 - share), upper, pair))
     return tuple(out)
 
 
-def apply_values(design: Design, values: dict[str, float]) -> Design:
-    """``design`` with the variables (field name -> SI value) set; rods follow bores."""
-    leg = dataclasses.replace(design.leg, **{k: v for k, v in values.items() if "." not in k})
-    cylinders = {}
-    for name, cylinder in zip(NAMES, design.cylinders.as_tuple(), strict=True):
+def _applied(leg: LegGeometry, cylinders: Cylinders,
+             values: dict[str, float]) -> tuple[LegGeometry, Cylinders]:
+    """``leg`` and ``cylinders`` with the values (field name -> SI) set; rods follow bores."""
+    leg = dataclasses.replace(leg, **{k: v for k, v in values.items() if "." not in k})
+    changed = {}
+    for name, cylinder in zip(NAMES, cylinders.as_tuple(), strict=True):
         changes = {k.split(".")[1]: v for k, v in values.items() if k.startswith(name + ".")}
         if "bore" in changes:
             ratio = changes["bore"] / cylinder.bore
             changes["rod"] = cylinder.rod * ratio
             changes["max_force"] = cylinder.max_force * ratio**2
-        cylinders[name] = dataclasses.replace(cylinder, **changes)
-    return dataclasses.replace(design, leg=leg,
-                               cylinders=dataclasses.replace(design.cylinders, **cylinders))
+        changed[name] = dataclasses.replace(cylinder, **changes)
+    return leg, dataclasses.replace(cylinders, **changed)
+
+
+def apply_values(design: Design, values: dict[str, float]) -> Design:
+    """``design`` with the variables (field name -> SI value) set; rods follow bores."""
+    leg, cylinders = _applied(design.leg, design.cylinders, values)
+    return dataclasses.replace(design, leg=leg, cylinders=cylinders)
+
+
+def _changes(base: Any, other: Any) -> tuple[tuple[str, Any], ...]:
+    return tuple((f.name, getattr(other, f.name)) for f in dataclasses.fields(base)
+                 if getattr(other, f.name) != getattr(base, f.name))
+
+
+def paired_design(design: Design, front: tuple[LegGeometry, Cylinders],
+                  hind: tuple[LegGeometry, Cylinders]) -> Design:
+    """``design`` with the front pair as ``[leg]`` and ``[cylinders]``, the hind pair apart.
+
+    The hind pair's geometry, where it differs, goes to the tables ``[legs.LB]`` and
+    ``[legs.RB]``. The legs' other per-leg tables are folded in (they are pair-consistent,
+    :func:`check_pairs`).
+    """
+    leg, cylinders = hind
+    override = LegOverride(
+        _changes(front[0], leg),
+        tuple((name, values) for name in NAMES
+              if (values := _changes(getattr(front[1], name), getattr(cylinders, name)))))
+    tables = tuple((name, override) for name in PAIR_LEGS["hind"]) if (
+        override.leg or override.cylinders) else ()
+    return dataclasses.replace(design, leg=front[0], cylinders=front[1],
+                               legs=dataclasses.replace(design.legs, overrides=tables))
+
+
+def apply_pair_values(design: Design, variables_: Sequence[Variable], x: Array) -> Design:
+    """``design`` with the optimiser's point ``x`` set, each pair's variables on its pair."""
+    geometry = {}
+    for pair in ("front", "hind"):
+        values = {v.name: float(value) for v, value in zip(variables_, x, strict=True)
+                  if v.pair in (None, pair)}
+        geometry[pair] = _applied(*pair_geometry(design, pair), values)
+    return paired_design(design, geometry["front"], geometry["hind"])
+
+
+def snap_pairs(design: Design) -> Design:
+    """``design`` with every pair's bores and rods snapped to ISO 3320 sizes."""
+    from quadcrawl.hydraulics.catalogue import catalogue_cylinder
+
+    def snapped(pair: str) -> tuple[LegGeometry, Cylinders]:
+        leg, cylinders = pair_geometry(design, pair)
+        return leg, dataclasses.replace(cylinders, **{
+            name: catalogue_cylinder(getattr(cylinders, name)) for name in NAMES})
+
+    return paired_design(design, snapped("front"), snapped("hind"))
 
 
 # --- the problem data ------------------------------------------------------------------
@@ -314,15 +418,20 @@ def _drawn(sizing: HydraulicSizing, values: Array) -> Array:
     return values * mirror_signs(sizing.design)
 
 
+def _columns(legs: Sequence[str]) -> list[int]:
+    return [LEGS.index(leg) for leg in legs]
+
+
 def workspace_points(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
-                     grid: tuple[int, int, int] = WORKSPACE_GRID) -> Array:
+                     grid: tuple[int, int, int] = WORKSPACE_GRID,
+                     legs: Sequence[str] = LEGS) -> Array:
     """Foot tips [m] (the drawn leg's frame) that must stay reachable, (N, 3).
 
-    The plan's feet of all four legs (a mirrored leg's mirrored, :func:`mirror_signs`)
+    The plan's feet of ``legs`` (a mirrored leg's mirrored, :func:`mirror_signs`)
     and a grid over their bounding box, its z range widened by ``allowance`` both ways
     for the FPFC's leg-length corrections.
     """
-    feet = _drawn(sizing, sizing.plan.foot_leg.position).reshape(-1, 3)
+    feet = _drawn(sizing, sizing.plan.foot_leg.position)[:, _columns(legs)].reshape(-1, 3)
     low, high = feet.min(axis=0), feet.max(axis=0)
     low[2] -= allowance
     high[2] += allowance
@@ -342,25 +451,29 @@ def _foot_pushes(sizing: HydraulicSizing) -> Array:
 class _Data:
     stance_p: Array      # (3, S) stance foot tips [m]
     stance_f: Array      # (3, S) pushes [N]
-    moving_p: Array      # (3, T*4) every foot tip, time-major
-    moving_v: Array      # (3, T*4) foot velocities [m/s]
+    moving_p: Array      # (3, T*n) every foot tip of the n legs, time-major
+    moving_v: Array      # (3, T*n) foot velocities [m/s]
     samples: int         # T
     workspace: Array     # (3, W)
+    legs: tuple[str, ...] = LEGS
 
 
-def problem_data(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE) -> _Data:
-    """Arrays of the optimisation, from a sizing of the starting design."""
+def problem_data(sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
+                 legs: Sequence[str] = LEGS) -> _Data:
+    """Arrays of the optimisation for ``legs``, from a sizing of the starting design."""
     plan = sizing.plan
-    contact = plan.contact
-    pushes = _foot_pushes(sizing)
-    feet, velocities = (_drawn(sizing, v) for v in (plan.foot_leg.position,
-                                                     plan.foot_leg.velocity))
+    columns = _columns(legs)
+    contact = plan.contact[:, columns]
+    pushes = _foot_pushes(sizing)[:, columns]
+    feet, velocities = (_drawn(sizing, v)[:, columns] for v in (plan.foot_leg.position,
+                                                                 plan.foot_leg.velocity))
     return _Data(stance_p=feet[contact].T,
                  stance_f=pushes[contact].T,
                  moving_p=feet.reshape(-1, 3).T,
                  moving_v=velocities.reshape(-1, 3).T,
                  samples=plan.times.size,
-                 workspace=workspace_points(sizing, allowance).T)
+                 workspace=workspace_points(sizing, allowance, legs=legs).T,
+                 legs=tuple(legs))
 
 
 # --- the CasADi model ------------------------------------------------------------------
@@ -397,9 +510,10 @@ class _Problem:
     groups: list[tuple[str, Any, float, float]] = field(default_factory=list)
     f: Any = None
 
-    def value(self, name: str, default: float) -> Any:
+    def value(self, name: str, default: float, pair: str | None = None) -> Any:
+        """The variable ``name`` of ``pair`` (or of all legs), else ``default``."""
         for k, var in enumerate(self.variables):
-            if var.name == name:
+            if var.name == name and var.pair in (None, pair):
                 return self.x[k]
         return default
 
@@ -408,24 +522,70 @@ class _Problem:
         self.groups.append((name, casadi.vec(expression), lower, upper))
 
 
-def _cylinder_symbols(problem: _Problem, j: int) -> dict[str, Any]:
+def _cylinder_symbols(problem: _Problem, j: int, cylinders: Cylinders,
+                      pair: str | None) -> dict[str, Any]:
     name = NAMES[j]
-    c: Cylinder = problem.design.cylinders.as_tuple()[j]
-    bore = problem.value(f"{name}.bore", c.bore)
+    c: Cylinder = cylinders.as_tuple()[j]
+    bore = problem.value(f"{name}.bore", c.bore, pair)
     ratio = bore / c.bore
-    return {"min": problem.value(f"{name}.min", c.min), "max": problem.value(f"{name}.max", c.max),
+    return {"min": problem.value(f"{name}.min", c.min, pair),
+            "max": problem.value(f"{name}.max", c.max, pair),
             "piston": c.piston_area * ratio**2, "annulus": c.annulus_area * ratio**2,
             "max_force": c.max_force * ratio**2, "cylinder": c}
 
 
 def build_problem(design: Design, objective: str, variables_: tuple[Variable, ...],
-                  data: _Data, headroom: float = FORCE_HEADROOM) -> _Problem:
-    """Assemble the NLP (see the module docstring)."""
+                  data: _Data | dict[str, _Data], headroom: float = FORCE_HEADROOM
+                  ) -> _Problem:
+    """Assemble the NLP (see the module docstring).
+
+    ``data``: one :class:`_Data` of all four legs (one geometry), or one per pair
+    (``{"front": ..., "hind": ...}``), each pair constrained with its own geometry and
+    variables; the objective spans them all.
+    """
     problem = _Problem(design, objective, variables_)
-    extra = 4 if objective == "peak_force" else (1 if objective == "peak_flow" else 0)
+    parts = data if isinstance(data, dict) else {None: data}
+    extra = 3 * len(parts) + 1 if objective == "peak_force" else int(objective == "peak_flow")
     problem.extra = extra
     problem.x = casadi.MX.sym("x", len(variables_) + extra)
-    geometry = casadi.vertcat(*(problem.value(n, getattr(design.leg, n)) for n in _GEOMETRY))
+    forces, per_time = [], 0
+    for pair, part in parts.items():
+        force, flow = _pair_constraints(problem, part, pair, headroom)
+        forces.append(force)
+        per_time = per_time + flow
+    samples = next(iter(parts.values())).samples
+    n = len(variables_)
+    if objective == "peak_force":
+        # the largest peak, plus 1 % of each pair's per-cylinder peaks (their mean over
+        # the pairs): no cylinder of either pair is left worse for free
+        peaks = problem.x[n:n + 3 * len(parts)]
+        top = problem.x[n + 3 * len(parts)]
+        for k, force in enumerate(forces):
+            for j in range(3):
+                peak = peaks[3 * k + j]
+                problem.constrain("epigraph", casadi.vertcat(peak - force[j, :] / FORCE_SCALE,
+                                                             peak + force[j, :] / FORCE_SCALE))
+        problem.constrain("epigraph", top - peaks)
+        problem.f = top + 0.01 * casadi.sum1(peaks) / len(parts)
+    elif objective == "peak_flow":
+        top = problem.x[n]
+        problem.constrain("epigraph", top - per_time * 6e4)
+        problem.f = top
+    else:
+        problem.f = casadi.sum2(per_time) / samples * 6e4
+    return problem
+
+
+def _pair_constraints(problem: _Problem, data: _Data, pair: str | None,
+                      headroom: float) -> tuple[Any, Any]:
+    """Constrain the legs of ``data`` with their geometry (``pair``'s, or all legs').
+
+    Returns their stance rod forces (3, S) [N] and pump flow per sample (1, T) [m^3/s].
+    """
+    design = problem.design
+    own_leg, own_cylinders = pair_geometry(design, pair or "front")
+    where = f"{pair} pair: " if pair else ""
+    geometry = casadi.vertcat(*(problem.value(n, getattr(own_leg, n), pair) for n in _GEOMETRY))
     point = point_function()
     zeros = np.zeros_like(data.workspace)
     cy_w, _, _, beta_w = point.map(data.workspace.shape[1])(data.workspace, zeros, zeros,
@@ -434,53 +594,38 @@ def build_problem(design: Design, objective: str, variables_: tuple[Variable, ..
         data.stance_p, np.zeros_like(data.stance_p), data.stance_f, geometry)
     _, speed, _, _ = point.map(data.moving_p.shape[1])(data.moving_p, data.moving_v,
                                                        np.zeros_like(data.moving_p), geometry)
-    leg = {n: problem.value(n, getattr(design.leg, n)) for n in _GEOMETRY}
+    leg = {n: problem.value(n, getattr(own_leg, n), pair) for n in _GEOMETRY}
     triangles = (("D_up", "D_h"), ("D_dn", "D_h"), ("D_dn_s", "D_up_s"))
     dead = design.hydraulics.dead_length
     flows = 0
     for j, name in enumerate(NAMES):
-        c = _cylinder_symbols(problem, j)
+        c = _cylinder_symbols(problem, j, own_cylinders, pair)
         a, b = (leg[n] for n in triangles[j])
-        problem.constrain(f"cylinders.{name}: workspace >= min + margin",
+        problem.constrain(f"{where}cylinders.{name}: workspace >= min + margin",
                           cy_w[j, :] - c["min"] - STROKE_MARGIN)
-        problem.constrain(f"cylinders.{name}: workspace <= max - margin",
+        problem.constrain(f"{where}cylinders.{name}: workspace <= max - margin",
                           c["max"] - STROKE_MARGIN - cy_w[j, :])
         beta_margin = BETA_MARGIN + BETA_TIGHTENING
-        problem.constrain(f"beta_{name} >= {math.degrees(beta_margin):g} deg",
+        problem.constrain(f"{where}beta_{name} >= {math.degrees(beta_margin):g} deg",
                           beta_w[j, :] - beta_margin)
-        problem.constrain(f"beta_{name} <= {180 - math.degrees(beta_margin):g} deg",
+        problem.constrain(f"{where}beta_{name} <= {180 - math.degrees(beta_margin):g} deg",
                           math.pi - beta_margin - beta_w[j, :])
-        problem.constrain(f"cylinders.{name}: min >= stroke + dead length",
+        problem.constrain(f"{where}cylinders.{name}: min >= stroke + dead length",
                           2 * c["min"] - c["max"] - dead)
-        problem.constrain(f"cylinders.{name}: min above the flat mount triangle",
+        problem.constrain(f"{where}cylinders.{name}: min above the flat mount triangle",
                           casadi.vertcat(c["min"] - (a - b), c["min"] - (b - a)) - TRIANGLE_MARGIN)
-        problem.constrain(f"cylinders.{name}: max below the flat mount triangle",
+        problem.constrain(f"{where}cylinders.{name}: max below the flat mount triangle",
                           a + b - c["max"] - TRIANGLE_MARGIN)
         limit = c["max_force"] / headroom * (1 - FORCE_TIGHTENING)
-        problem.constrain(f"cylinders.{name}: |quasi-static force| <= max_force / {headroom:g}",
-                          casadi.vertcat(limit - force[j, :], limit + force[j, :]) / FORCE_SCALE)
-        problem.constrain(f"cylinders.{name}: |speed| <= max_speed",
+        problem.constrain(
+            f"{where}cylinders.{name}: |quasi-static force| <= max_force / {headroom:g}",
+            casadi.vertcat(limit - force[j, :], limit + force[j, :]) / FORCE_SCALE)
+        problem.constrain(f"{where}cylinders.{name}: |speed| <= max_speed",
                           casadi.vertcat(c["cylinder"].max_speed - speed[j, :],
                                          c["cylinder"].max_speed + speed[j, :]))
         flows = flows + smooth_flow(CASADI, speed[j, :], c["piston"], c["annulus"],
                                     FLOW_SMOOTHING)
-    per_time = casadi.sum1(casadi.reshape(flows, len(LEGS), data.samples))
-    n = len(variables_)
-    if objective == "peak_force":
-        peaks = problem.x[n:n + 3]
-        top = problem.x[n + 3]
-        for j in range(3):
-            problem.constrain("epigraph", casadi.vertcat(peaks[j] - force[j, :] / FORCE_SCALE,
-                                                         peaks[j] + force[j, :] / FORCE_SCALE))
-        problem.constrain("epigraph", top - peaks)
-        problem.f = top + 0.01 * casadi.sum1(peaks)
-    elif objective == "peak_flow":
-        top = problem.x[n]
-        problem.constrain("epigraph", top - per_time * 6e4)
-        problem.f = top
-    else:
-        problem.f = casadi.sum2(per_time) / data.samples * 6e4
-    return problem
+    return force, casadi.sum1(casadi.reshape(flows, len(data.legs), data.samples))
 
 
 # --- solving ---------------------------------------------------------------------------
@@ -568,35 +713,65 @@ def _initial_epigraph(problem: _Problem, x0: Array, g_function: casadi.Function)
         offset += size
     x = x0.copy()
     if problem.objective == "peak_force":
-        # three groups (peak_j - f, peak_j + f), then (top - peaks): slack = 1e9 -|f|
-        peaks = [1e9 - s.min() for s in slacks[:3]]
-        x[n:n + 3] = np.array(peaks) * 1.001 + 1e-6
-        x[n + 3] = max(peaks) * 1.002 + 2e-6
+        # per pair three groups (peak_j - f, peak_j + f), then (top - peaks):
+        # slack = 1e9 - |f|
+        peaks = [1e9 - s.min() for s in slacks[:-1]]
+        x[n:n + len(peaks)] = np.array(peaks) * 1.001 + 1e-6
+        x[n + len(peaks)] = max(peaks) * 1.002 + 2e-6
     else:
         x[n] = (1e9 - slacks[0].min()) * 1.001 + 1e-6
     return x
 
 
-def _value_dict(variables_: Sequence[Variable], x: Array) -> dict[str, float]:
-    return {v.name: float(value) for v, value in zip(variables_, x, strict=True)}
-
-
 def toml_values(variables_: Sequence[Variable], x: Array) -> dict[str, float]:
-    """The optimised values by TOML key, in TOML units (metres, degrees)."""
-    return {v.key: float(math.degrees(value) if v.is_angle else value)
+    """The optimised values by :attr:`Variable.label`, in TOML units (metres, degrees)."""
+    return {v.label: float(math.degrees(value) if v.is_angle else value)
             for v, value in zip(variables_, x, strict=True)}
+
+
+def _notes(variables_: Sequence[Variable], objective: str) -> dict[str, str]:
+    """Comments of the written keys: a pair's on ``[leg]`` (front) or ``[legs.LB]``."""
+    out = {}
+    for v in variables_:
+        note = f"optimised for {objective} (was {_toml_start(v)})"
+        if v.pair == "hind":
+            section, rest = v.key.split(".", 1)
+            for leg in PAIR_LEGS["hind"]:
+                out[f"legs.{leg}.{rest}" if section == "leg" else f"legs.{leg}.{v.key}"] = note
+        else:
+            out[v.key] = note if v.pair is None else f"front pair {note}"
+    return out
 
 
 # --- the recheck -----------------------------------------------------------------------
 
 
-def _event_points(design: Design, gait: CrawlGait) -> Array:
-    """Foot tips of all legs at every lift-off and touch-down [m] (the drawn leg's frame)."""
+def _event_points(design: Design, gait: CrawlGait, legs: Sequence[str] = LEGS) -> Array:
+    """Foot tips of ``legs`` at every lift-off and touch-down [m] (the drawn leg's frame)."""
     times = np.array([t for leg in LEGS for t in (gait.lift_off(leg), gait.touch_down(leg))])
     times = np.concatenate([times - 1e-9, times + 1e-9]) % gait.period
     signs = mirror_signs(design)
-    return np.concatenate([gait.foot(leg, times, "leg")[0] * signs[i]
-                           for i, leg in enumerate(LEGS)])
+    return np.concatenate([gait.foot(leg, times, "leg")[0] * signs[LEGS.index(leg)]
+                           for leg in legs])
+
+
+def _workspace_finding(design: Design, sizing: HydraulicSizing, allowance: float) -> Any:
+    """Strokes and betas of each pair on its own feet's dense grid and events."""
+    gait = sizing.plan.gait
+    for pair, legs in PAIR_LEGS.items():
+        points = np.vstack([workspace_points(sizing, allowance, (13, 9, 13), legs),
+                            _event_points(design, gait, legs)])
+        leg, cylinders = pair_geometry(design, pair)
+        try:
+            solution = inverse_solution(leg, points, cylinders)
+        except WorkspaceError as error:
+            return f"{pair} legs {', '.join(legs)}: {error}"
+        betas = np.stack([solution[f"beta_{n}"] for n in NAMES])
+        worst = float(np.minimum(betas, np.pi - betas).min())
+        if worst < BETA_MARGIN - 1e-6:
+            return (f"{pair} legs {', '.join(legs)}: a beta angle comes "
+                    f"{math.degrees(worst):.1f} deg from a singularity")
+    return True
 
 
 def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALLOWANCE,
@@ -604,26 +779,17 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
     """Check a design on a dense grid, at the support events and by the other layers.
 
     Returns:
-        Findings by name: ``workspace`` (strokes and betas on the dense grid and the
-        events), ``forces`` and ``speeds`` (within limits), ``feasibility`` (the
-        trajectory check of :mod:`quadcrawl.stability.feasibility` at 1 kHz),
+        Findings by name: ``workspace`` (strokes and betas of each pair, its own
+        geometry, on its own feet's dense grid and the events), ``forces`` and
+        ``speeds`` (within each leg's limits), ``feasibility`` (the trajectory
+        check of :mod:`quadcrawl.stability.feasibility` at 1 kHz),
         ``margins`` (the sway met the required static margin), each ``True`` or a reason.
     """
     from quadcrawl.gait.plan import plan_gait
     from quadcrawl.stability.feasibility import check_plan
 
     gait = sizing.plan.gait
-    points = np.vstack([workspace_points(sizing, allowance, (13, 9, 13)),
-                        _event_points(design, gait)])
-    out: dict[str, Any] = {}
-    try:
-        solution = inverse_solution(design.leg, points, design.cylinders)
-        betas = np.stack([solution[f"beta_{n}"] for n in NAMES])
-        worst = float(np.minimum(betas, np.pi - betas).min())
-        out["workspace"] = True if worst >= BETA_MARGIN - 1e-6 else (
-            f"a beta angle comes {math.degrees(worst):.1f} deg from a singularity")
-    except WorkspaceError as error:
-        out["workspace"] = str(error)
+    out: dict[str, Any] = {"workspace": _workspace_finding(design, sizing, allowance)}
     s = sizing.summary()["cylinders"]
     out["forces"] = all(c["force_ratio"] * headroom <= 1 + 1e-4 for c in s.values()) or (
         f"a quasi-static rod force above max_force / {headroom:g}")
@@ -647,6 +813,7 @@ def optimise_design(design: Design, objective: str = "peak_force",
                     vary: Sequence[str] | None = None, *, starts: int = 3, seed: int = 0,
                     allowance: float = FPFC_ALLOWANCE, rate: float = OPTIMISATION_RATE,
                     headroom: float = FORCE_HEADROOM, catalogue: str = "iso3320",
+                    pairs: str = "shared",
                     progress: Callable[[int, int, str], None] | None = None
                     ) -> Optimisation:
     """Optimise cylinder mounts, strokes (and bores) of ``design`` for ``objective``.
@@ -664,21 +831,22 @@ def optimise_design(design: Design, objective: str = "peak_force",
         catalogue: ``"iso3320"``: snap the bores and rods of the optimum to ISO 3320
             sizes (:mod:`quadcrawl.hydraulics.catalogue`) and recheck that design too;
             ``"none"``: keep the continuous optimum.
+        pairs: ``"shared"``: one geometry for all four legs (a mirrored leg through its
+            mirror); ``"separate"``: every key of ``vary`` once for the front pair and once
+            for the hind pair, each pair constrained on its own feet, loads and speeds; the
+            hind pair's values are written as the tables ``[legs.LB]`` and ``[legs.RB]``.
+            Left and right legs of a pair share their geometry (mirror images through
+            ``legs.mirror_left``).
         progress: Called as ``progress(done, total, step)`` before each step.
 
     Raises:
         OptimisationError: Unknown objective, key or catalogue, no feasible design (with
             the reason), or the optimised (or catalogue) design failed its recheck.
-        DesignError: The design has a per-leg table (``[legs.<LEG>]``): the optimiser
-            varies ``[leg]`` and ``[cylinders]`` for all four legs alike (mirrored legs
-            see them through their mirror), not yet front and hind pairs apart.
+        DesignError: A per-leg table that builds the left and right legs of a pair
+            differently, or (``pairs = "shared"``) the hind pair unlike the front pair
+            (:func:`check_pairs`).
     """
-    if design.legs.overrides:
-        raise DesignError(
-            "optimize varies [leg] and [cylinders] for all four legs alike (a mirrored leg "
-            "through its mirror) and does not yet take per-leg tables: expected no "
-            "[legs.<LEG>] table, got one for "
-            f"{', '.join(leg for leg, _ in design.legs.overrides)}", design.source, "legs")
+    check_pairs(design, pairs)
     from quadcrawl.design.writer import design_toml
     from quadcrawl.stability.design_gait import design_gait
 
@@ -697,18 +865,20 @@ def optimise_design(design: Design, objective: str = "peak_force",
     say(0, total, "the design's gait and sizing")
     gait = design_gait(design)
     coarse = size_hydraulics(design, gait, rate=rate)
-    variables_ = variables(design, keys)
-    problem = build_problem(design, objective, variables_, problem_data(coarse, allowance),
-                            headroom)
+    variables_ = variables(design, keys, pairs)
+    data = ({pair: problem_data(coarse, allowance, legs) for pair, legs in PAIR_LEGS.items()}
+            if pairs == "separate" else problem_data(coarse, allowance))
+    problem = build_problem(design, objective, variables_, data, headroom)
     say(1, total, "the problem")
     x, log = solve(problem, starts, seed,
                    lambda k: say(2 + k, total, f"IPOPT start {k + 1} of {starts}"))
     say(2 + starts, total, "recheck")
     values = toml_values(variables_, x)
-    candidate = apply_values(design, _value_dict(variables_, x))
-    notes = {key: f"optimised for {objective} (was {_toml_start(v)})"
-             for key, v in zip(keys, variables_, strict=True)}
-    text = design_toml(candidate, f"quadcrawl optimize --objective {objective}", notes)
+    candidate = apply_pair_values(design, variables_, x)
+    notes = _notes(variables_, objective)
+    command = f"quadcrawl optimize --objective {objective}" + (
+        " --pairs separate" if pairs == "separate" else "")
+    text = design_toml(candidate, command, notes)
     after = _load_text(text, design.source)
     dense = rate * RECHECK_DENSITY
     after_gait = dataclasses.replace(gait)  # same gait: masses, links and plan unchanged
@@ -719,19 +889,19 @@ def optimise_design(design: Design, objective: str = "peak_force",
     if catalogue != "none":
         say(3 + starts, total, "catalogue sizes and their recheck")
         continuous = Continuous(after, after_sizing, checks)
-        snapped = snap_cylinders(after)
+        snapped = snap_pairs(after)
         notes.update({f"cylinders.{name}.{what}": f"ISO 3320 size (continuous optimum "
                       f"{1e3 * getattr(getattr(after.cylinders, name), what):.2f} mm)"
                       for name in NAMES for what in ("bore", "rod")})
-        text = design_toml(snapped, f"quadcrawl optimize --objective {objective} "
-                           f"--catalogue {catalogue}", notes)
+        text = design_toml(snapped, f"{command} --catalogue {catalogue}", notes)
         after = _load_text(text, design.source)
         after_sizing = size_hydraulics(after, after_gait, rate=dense)
         checks = _rechecked(after, after_sizing, allowance, headroom,
                             "the ISO 3320 design (bores and rods snapped to catalogue sizes)",
                             " (give --catalogue none for the continuous optimum)")
     say(total, total, "done")
-    return Optimisation(objective, design, after, text, keys, values, before_sizing,
+    varied = tuple(v.label for v in variables_)
+    return Optimisation(objective, design, after, text, varied, values, before_sizing,
                         after_sizing, checks, tuple(log), time.perf_counter() - started,
                         catalogue, continuous)
 

@@ -24,3 +24,10 @@ BORE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.bore" for n in NAMES)
 #: Names ``--vary`` accepts for groups of keys.
 GROUPS: dict[str, tuple[str, ...]] = {"mounts": MOUNT_KEYS, "strokes": STROKE_KEYS,
                                       "bores": BORE_KEYS}
+
+#: How ``optimize`` relates the pairs: ``shared`` (one geometry for all four legs, a
+#: mirrored leg seeing it through its mirror) or ``separate`` (the front pair and the hind
+#: pair each their own; left and right of a pair stay mirror images).
+PAIRS: tuple[str, ...] = ("shared", "separate")
+#: The legs of each pair, right leg (the drawn frame's) last.
+PAIR_LEGS: dict[str, tuple[str, ...]] = {"front": ("LF", "RF"), "hind": ("LB", "RB")}
