@@ -350,10 +350,10 @@ def test_parts_not_yet_per_leg_refuse_a_design_whose_legs_differ(design, mirrore
     from quadcrawl.simulation.servo import ServoModel
 
     assert design.uniform_legs and not mirrored_hind.uniform_legs
+    # optimize keeps the legs of a pair mirror images of one geometry
     with pytest.raises(DesignError) as info:
-        optimise_design(load_design(overrides={"legs.LB.D_h": 0.16}))
-    assert info.value.key == "legs" and "does not yet take per-leg tables" in str(info.value)
-    assert "got one for LB" in str(info.value)
+        optimise_design(load_design(overrides={"legs.LB.D_h": 0.16}), pairs="separate")
+    assert info.value.key == "legs.LB" and "LB and RB built differently" in str(info.value)
     # the controller and the servo model are per leg: they take it
     assert len(FpfcModel.from_design(mirrored_hind, gait=_plain_plan(mirrored_hind).gait).legs)
     assert ServoModel.from_design(mirrored_hind).legs == ()  # a mirror is not a geometry
@@ -460,11 +460,48 @@ def test_optimize_refuses_a_per_leg_table_in_one_line(tmp_path, capsys):
 
     path = tmp_path / "legs.toml"
     path.write_text(ONE_LEG_OVERRIDDEN, encoding="utf-8")
-    assert main(["optimize", "--out", str(tmp_path / "out"), "--design", str(path)]) != 0
+    for pairs in ("shared", "separate"):
+        out = tmp_path / f"out-{pairs}"
+        assert main(["optimize", "--out", str(out), "--design", str(path), "--pairs",
+                     pairs]) != 0
+        err = capsys.readouterr().err
+        assert "legs.LB: " in err and "mirror images of one geometry" in err
+        assert len(err.strip().splitlines()) == 1
+        assert not out.exists() or not any(out.iterdir())
+
+
+PAIR_OVERRIDDEN = MIRRORED_HIND + """
+[legs.LB]
+D_h = 0.16
+[legs.RB]
+D_h = 0.16
+"""
+
+
+def test_optimize_takes_pair_consistent_tables_and_varies_each_pair(tmp_path, capsys):
+    import json
+
+    from quadcrawl.cli import main
+
+    path = tmp_path / "pairs.toml"
+    path.write_text(PAIR_OVERRIDDEN, encoding="utf-8")
+    common = ["optimize", "--design", str(path), "--vary", "leg.D_h", "--starts", "1",
+              "--catalogue", "none", "--no-figures"]
+    # one geometry cannot hold two pairs: refused, pointing at the pairs
+    assert main([*common, "--out", str(tmp_path / "shared")]) != 0
     err = capsys.readouterr().err
-    assert "legs: " in err and "does not yet take per-leg tables" in err
-    assert len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    assert "legs.LB: " in err and 'pairs = "separate"' in err and err.count("\n") == 1
+    out = tmp_path / "separate"
+    assert main([*common, "--pairs", "separate", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["varied"] == ["front.leg.D_h", "hind.leg.D_h"]
+    assert all(v is True for k, v in summary["checks"].items() if k != "min_static_margin_m")
+    written = load_design(summary["design_file"])
+    assert written.leg.D_h == pytest.approx(summary["values"]["front.leg.D_h"])
+    for leg in ("LB", "RB"):
+        assert written.leg_of(leg).D_h == pytest.approx(summary["values"]["hind.leg.D_h"])
+    assert written.legs.hind == "mirrored" and written.legs.mirror_left
+    assert "(was 0.16)" in (out / "optimized.toml").read_text().split("[legs.LB]")[1]
 
 
 # --- The URDF and the Pinocchio model, per leg ----------------------------------------------

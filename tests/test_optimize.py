@@ -194,3 +194,60 @@ def test_optimize_snaps_bores_to_the_catalogue_and_reports_both(tmp_path, capsys
     assert summary["continuous"]["peak_flow_l_min"] <= summary["after"]["peak_flow_l_min"]
     assert all(v is True for k, v in summary["checks"].items() if k != "min_static_margin_m")
     assert "Catalogue sizes (ISO 3320)" in (out / "optimize.md").read_text()
+
+
+# --- front and hind pairs apart (pairs = "separate") -----------------------------------------
+
+#: A payload 0.3 m aft of the body centre loads the hind feet more than the front feet;
+#: the left legs are mirror images of the right ones.
+AFT_PAYLOAD = {"payload.com": [-0.3, 0.0, 0.3], "legs.mirror_left": True}
+
+
+@pytest.fixture(scope="module")
+def aft_pairs():
+    """The aft-payload design optimised with one geometry and with the pairs apart."""
+    aft = load_design(overrides=AFT_PAYLOAD)
+    return {pairs: optimise_design(aft, "peak_force", starts=1, catalogue="none", pairs=pairs)
+            for pairs in ("shared", "separate")}
+
+
+def test_separate_pairs_give_the_more_loaded_hind_pair_its_own_geometry(aft_pairs):
+    separate = aft_pairs["separate"]
+    values = separate.values
+    assert set(separate.varied) == {f"{pair}.{key}" for pair in ("front", "hind")
+                                    for key in MOUNT_KEYS + STROKE_KEYS}
+    gaps = {key: abs(values[f"front.{key}"] - values[f"hind.{key}"])
+            for key in MOUNT_KEYS + STROKE_KEYS}
+    assert gaps["leg.lambda_l_deg"] > 1.0, gaps
+    assert max(gaps[k] for k in STROKE_KEYS) > 0.01, gaps
+    after = separate.after
+    assert after.leg_of("LF") == after.leg_of("RF") == after.leg
+    assert after.leg_of("LB") == after.leg_of("RB") != after.leg
+    assert after.cylinders_of("LB") == after.cylinders_of("RB") != after.cylinders
+    assert after.leg_of("RB").lambda_l == pytest.approx(
+        math.radians(values["hind.leg.lambda_l_deg"]), abs=1e-12)
+    assert all(v is True for k, v in separate.checks.items() if k != "min_static_margin_m")
+
+
+def test_separate_pairs_are_no_worse_than_one_geometry(aft_pairs):
+    """One geometry is a feasible point of the pairs' problem: the optimum cannot be worse."""
+    shared, separate = aft_pairs["shared"], aft_pairs["separate"]
+    assert separate.starts[0]["objective"] <= shared.starts[0]["objective"] * (1 + 1e-6)
+    assert (separate.after_sizing.peak_force
+            <= shared.after_sizing.peak_force * (1 + 1e-6))
+    assert shared.after.legs.overrides == ()
+
+
+def test_the_written_pairs_design_loads_with_left_and_right_mirror_images(tmp_path, aft_pairs):
+    separate = aft_pairs["separate"]
+    path = tmp_path / "optimized.toml"
+    path.write_text(separate.toml, encoding="utf-8")
+    loaded = load_design(path)
+    assert [leg for leg, _ in loaded.legs.overrides] == ["LB", "RB"]
+    assert loaded.legs.mirror_left and loaded.legs.hind == "same"
+    for leg in ("LF", "RF", "LB", "RB"):
+        assert loaded.leg_of(leg) == pytest.approx(separate.after.leg_of(leg))
+    groups = [legs for legs, *_ in loaded.leg_groups()]
+    assert sorted(map(sorted, groups)) == [["LB"], ["LF"], ["RB"], ["RF"]]  # mirrors apart
+    assert "[legs.LB]" in separate.toml and "--pairs separate" in separate.toml
+    assert "optimised for peak_force (was" in separate.toml.split("[legs.LB]")[1]
