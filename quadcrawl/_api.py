@@ -514,7 +514,8 @@ def size_hydraulics(design: Design, walk: CrawlGait | None = None) -> HydraulicS
 
 
 def optimize(design: Design, objective: str = "peak_force",
-             vary: Sequence[str] | None = None, *, catalogue: str = "iso3320") -> Optimisation:
+             vary: Sequence[str] | None = None, *, catalogue: str = "iso3320",
+             pairs: str = "shared") -> Optimisation:
     """Cylinder mounts, strokes and bores by IPOPT: ``quadcrawl optimize --objective``.
 
     Args:
@@ -524,6 +525,9 @@ def optimize(design: Design, objective: str = "peak_force",
             objective uses).
         catalogue: ``"iso3320"``: bores and rods snapped to ISO 3320 sizes (the
             command's ``--catalogue``); ``"none"``: the continuous optimum.
+        pairs: ``"shared"``: one geometry for all four legs; ``"separate"``: the front
+            and hind pairs apart, the hind pair written as ``[legs.LB]``/``[legs.RB]``
+            (the command's ``--pairs``).
 
     Returns:
         The result: ``.after`` is the optimised (catalogue) design, rechecked on a dense
@@ -542,9 +546,9 @@ def optimize(design: Design, objective: str = "peak_force",
             raise TypeError(f"`vary`: expected a list of design keys, got {_type_name(vary)}")
         if not vary:
             raise ArgumentError("`vary` is empty: name the keys to vary, or None for all")
-    catalogue = _text("catalogue", catalogue)
+    catalogue, pairs = _text("catalogue", catalogue), _text("pairs", pairs)
     return optimise_design(design, objective, None if vary is None else list(vary),
-                           catalogue=catalogue)
+                           catalogue=catalogue, pairs=pairs)
 
 
 def report(design: Design, out: str | Path, *,

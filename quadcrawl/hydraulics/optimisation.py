@@ -31,6 +31,13 @@ grid (:func:`workspace_points`: the gait's feet, a grid over their bounding box,
 * each variable within :data:`BOUNDS` of its starting value, and the link pins of the
   up and dn cylinders on their links (:data:`LINK_PIN_SHARE` of 2 L at most).
 
+With ``pairs = "separate"`` every variable is there once for the front pair and once for
+the hind pair (:data:`~quadcrawl.hydraulics.variables.PAIR_LEGS`); each pair is constrained
+with its own geometry on its own feet, loads and speeds, and ``peak_force`` minimises the
+largest peak of either pair plus 1 % of each pair's per-cylinder peaks. Left and right legs
+of a pair share one geometry (mirror images through ``legs.mirror_left``); the hind pair is
+written as the tables ``[legs.LB]`` and ``[legs.RB]`` (:func:`paired_design`).
+
 Several starts (the design and seeded perturbations of it); the best converged one is
 rechecked (:func:`recheck`) on a grid :data:`RECHECK_DENSITY` times denser, at every
 support event, and by the loader, the trajectory feasibility and the margins.
