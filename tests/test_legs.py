@@ -486,7 +486,7 @@ def test_optimize_takes_pair_consistent_tables_and_varies_each_pair(tmp_path, ca
     path = tmp_path / "pairs.toml"
     path.write_text(PAIR_OVERRIDDEN, encoding="utf-8")
     common = ["optimize", "--design", str(path), "--vary", "leg.D_h", "--starts", "1",
-              "--catalogue", "none", "--no-figures"]
+              "--no-figures"]
     # one geometry cannot hold two pairs: refused, pointing at the pairs
     assert main([*common, "--out", str(tmp_path / "shared")]) != 0
     err = capsys.readouterr().err
@@ -495,6 +495,7 @@ def test_optimize_takes_pair_consistent_tables_and_varies_each_pair(tmp_path, ca
     assert main([*common, "--pairs", "separate", "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["varied"] == ["front.leg.D_h", "hind.leg.D_h"]
+    assert summary["catalogue"] == "iso3320" and "hind_cylinders" not in summary
     assert all(v is True for k, v in summary["checks"].items() if k != "min_static_margin_m")
     written = load_design(summary["design_file"])
     assert written.leg.D_h == pytest.approx(summary["values"]["front.leg.D_h"])

@@ -121,7 +121,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _sizes(design: Any) -> str:
-    """``up 40/22, dn 40/22, sw 32/18 mm``."""
-    parts = [f"{name} {1e3 * c.bore:.4g}/{1e3 * c.rod:.4g}"
-             for name, c in zip(("up", "dn", "sw"), design.cylinders.as_tuple(), strict=True)]
-    return ", ".join(parts) + " mm"
+    """``up 40/22, dn 40/22, sw 32/18 mm`` (and the hind pair's when they differ)."""
+    def sizes(cylinders: Any) -> str:
+        return ", ".join(f"{name} {1e3 * c.bore:.4g}/{1e3 * c.rod:.4g}"
+                         for name, c in zip(("up", "dn", "sw"), cylinders.as_tuple(),
+                                            strict=True)) + " mm"
+
+    front, hind = sizes(design.cylinders_of("RF")), sizes(design.cylinders_of("RB"))
+    return front if hind == front else f"front {front}; hind {hind}"

@@ -199,7 +199,8 @@ class Optimisation:
         """JSON: ``objective``, ``before``, ``after`` (figures of merit), ``varied``, ...
 
         With a catalogue, ``after`` is the catalogue design, ``continuous`` the continuous
-        optimum's figures and ``cylinders`` the bores and rods of both [m].
+        optimum's figures and ``cylinders`` the bores and rods of both [m] (the front
+        pair's; ``hind_cylinders`` the hind pair's when they differ).
         """
         out = {"objective": self.objective, "catalogue": self.catalogue,
                "before": figures_of_merit(self.before_sizing),
@@ -209,13 +210,20 @@ class Optimisation:
         if self.continuous is not None:
             out["continuous"] = figures_of_merit(self.continuous.sizing)
             out["continuous_checks"] = self.continuous.checks
-            out["cylinders"] = {
-                name: {"continuous_bore_m": getattr(self.continuous.design.cylinders, name).bore,
-                       "continuous_rod_m": getattr(self.continuous.design.cylinders, name).rod,
-                       "bore_m": getattr(self.after.cylinders, name).bore,
-                       "rod_m": getattr(self.after.cylinders, name).rod}
-                for name in NAMES}
+            sizes = {pair: _sizes(pair_geometry(self.continuous.design, pair)[1],
+                                  pair_geometry(self.after, pair)[1]) for pair in PAIR_LEGS}
+            out["cylinders"] = sizes["front"]
+            if sizes["hind"] != sizes["front"]:
+                out["hind_cylinders"] = sizes["hind"]
         return out
+
+
+def _sizes(continuous: Cylinders, snapped: Cylinders) -> dict[str, dict[str, float]]:
+    """Continuous and catalogue bores and rods of each cylinder [m]."""
+    return {name: {"continuous_bore_m": getattr(continuous, name).bore,
+                   "continuous_rod_m": getattr(continuous, name).rod,
+                   "bore_m": getattr(snapped, name).bore, "rod_m": getattr(snapped, name).rod}
+            for name in NAMES}
 
 
 @dataclass(frozen=True)
@@ -897,9 +905,16 @@ def optimise_design(design: Design, objective: str = "peak_force",
         say(3 + starts, total, "catalogue sizes and their recheck")
         continuous = Continuous(after, after_sizing, checks)
         snapped = snap_pairs(after)
-        notes.update({f"cylinders.{name}.{what}": f"ISO 3320 size (continuous optimum "
-                      f"{1e3 * getattr(getattr(after.cylinders, name), what):.2f} mm)"
-                      for name in NAMES for what in ("bore", "rod")})
+        hind = pair_geometry(after, "hind")[1]
+        for name in NAMES:
+            for what in ("bore", "rod"):
+                notes[f"cylinders.{name}.{what}"] = (
+                    "ISO 3320 size (continuous optimum "
+                    f"{1e3 * getattr(getattr(after.cylinders, name), what):.2f} mm)")
+                for leg in PAIR_LEGS["hind"]:
+                    notes[f"legs.{leg}.cylinders.{name}.{what}"] = (
+                        "ISO 3320 size (continuous optimum "
+                        f"{1e3 * getattr(getattr(hind, name), what):.2f} mm)")
         text = design_toml(snapped, f"{command} --catalogue {catalogue}", notes)
         after = _load_text(text, design.source)
         after_sizing = size_hydraulics(after, after_gait, rate=dense)

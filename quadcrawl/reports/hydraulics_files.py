@@ -182,10 +182,14 @@ def _catalogue_lines(result: Optimisation) -> list[str]:
     """The continuous optimum beside the catalogue design, when the sizes were snapped."""
     if result.continuous is None:
         return ["The bores and rods are the continuous optimum's (`--catalogue none`).", ""]
+    summary = result.summary()
+    pairs = [("", summary["cylinders"])]
+    if "hind_cylinders" in summary:
+        pairs = [("front ", summary["cylinders"]), ("hind ", summary["hind_cylinders"])]
     rows = "\n".join(
-        f"| {name} | {1e3 * c['continuous_bore_m']:.2f} / {1e3 * c['continuous_rod_m']:.2f} | "
-        f"{1e3 * c['bore_m']:.0f} / {1e3 * c['rod_m']:.0f} |"
-        for name, c in result.summary()["cylinders"].items())
+        f"| {pair}{name} | {1e3 * c['continuous_bore_m']:.2f} / "
+        f"{1e3 * c['continuous_rod_m']:.2f} | {1e3 * c['bore_m']:.0f} / {1e3 * c['rod_m']:.0f} |"
+        for pair, sizes in pairs for name, c in sizes.items())
     cont = figures_of_merit(result.continuous.sizing)
     return ["## Catalogue sizes (ISO 3320)", "",
             "Each bore is the smallest ISO 3320 bore at least the optimum's, each rod the "
