@@ -2,7 +2,9 @@
 
 ``--catalogue iso3320`` (the default) snaps the optimum's bores and rods to ISO 3320 sizes
 and rechecks that design; the files give both (``--catalogue none``: the continuous
-optimum alone). Progress goes to stderr.
+optimum alone). ``--pairs separate`` varies the front and hind pairs apart (left and right
+of a pair stay mirror images) and writes the hind pair as ``[legs.LB]`` and ``[legs.RB]``.
+Progress goes to stderr.
 
 Writes into ``--out``: ``optimized.toml`` (a complete, commented design that loads with
 ``--design``: the catalogue design), ``optimize.md`` (the before/after report),

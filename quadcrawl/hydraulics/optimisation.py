@@ -169,8 +169,9 @@ class Optimisation:
         before: The starting design.
         after: The optimised design (loaded back from its TOML text, so fully validated).
         toml: The optimised design as a complete, commented TOML file.
-        varied: The keys varied.
-        values: Their optimised values (TOML units: metres, degrees).
+        varied: The keys varied (:attr:`Variable.label`: ``front.<key>`` and
+            ``hind.<key>`` with ``pairs = "separate"``).
+        values: Their optimised values by label (TOML units: metres, degrees).
         before_sizing: Sizing of ``before`` on the recheck grid.
         after_sizing: Sizing of ``after`` on the recheck grid.
         checks: The recheck's findings by name (``True``: passed), e.g. ``"feasibility"``.
