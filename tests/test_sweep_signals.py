@@ -194,20 +194,26 @@ def test_the_flock_lock_refuses_another_process(tmp_path):
 # ----------------------------------------------------------------------------- signals
 
 
+def _signal_while_running(process, out, sig):
+    """Send ``sig`` once both workers hold runs; return the workers' pids and stderr."""
+    try:
+        assert _wait_for(lambda: len(_workers_of(process.pid)) == 2 and any(
+            (out / ".running").glob("*")) if (out / ".running").exists() else False)
+        workers = _workers_of(process.pid)
+        process.send_signal(sig)
+        _, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    return workers, stderr
+
+
 @needs_proc
 def test_sigterm_stops_the_sweep_like_ctrl_c_and_leaves_no_worker(tmp_path):
     study = _study(tmp_path)
     out = tmp_path / "out"
     process = _sweep_process(study, out, "sleepy_runner", workers=2)
-    try:
-        assert _wait_for(lambda: len(_workers_of(process.pid)) == 2 and any(
-            (out / ".running").glob("*")) if (out / ".running").exists() else False)
-        workers = _workers_of(process.pid)
-        process.send_signal(signal.SIGTERM)
-        _, stderr = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
+    workers, stderr = _signal_while_running(process, out, signal.SIGTERM)
     assert process.returncode == 143, stderr  # 128 + SIGTERM, as a shell reports it
     assert "interrupted (signal SIGTERM)" in stderr and "Traceback" not in stderr
     assert _wait_for(lambda: not _alive(workers), timeout=5.0), _alive(workers)
@@ -222,15 +228,7 @@ def test_ctrl_c_stops_the_sweep_and_the_next_run_into_the_folder_completes(tmp_p
     gate.write_text("closed")
     monkeypatch.setenv(GATE, str(gate))
     process = _sweep_process(study, out, "gated_runner", workers=2)
-    try:
-        assert _wait_for(lambda: len(_workers_of(process.pid)) == 2 and any(
-            (out / ".running").glob("*")) if (out / ".running").exists() else False)
-        workers = _workers_of(process.pid)
-        process.send_signal(signal.SIGINT)
-        _, stderr = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
+    workers, stderr = _signal_while_running(process, out, signal.SIGINT)
     assert process.returncode == 130, stderr
     last = stderr.strip().splitlines()[-1]
     assert "interrupted" in last and "Traceback" not in stderr, stderr
