@@ -132,6 +132,15 @@ def test_unknown_keys_and_objectives_are_refused(tmp_path, capsys):
     assert not (tmp_path / "o" / "optimized.toml").exists()
 
 
+def test_keys_the_objective_does_not_depend_on_are_refused(tmp_path, capsys):
+    """peak_force does not depend on the bores: varied, they drifted to 63 mm (more flow)."""
+    assert main(["optimize", "--vary", "bores", "--objective", "peak_force", "--starts", "1",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "peak_force" in err and "cylinders.up.bore" in err
+    assert not (tmp_path / "o").exists()
+
+
 def test_an_infeasible_problem_gives_the_reason_not_a_solver_dump(tmp_path, capfd):
     """Quasi-static forces below a hundredth of the limits cannot be had by the strokes."""
     assert main(["optimize", "--vary", "strokes", "--headroom", "100", "--starts", "1",

@@ -75,6 +75,7 @@ from quadcrawl.hydraulics.variables import (
     PAIR_LEGS,
     PAIRS,
     STROKE_KEYS,
+    UNRELATED_KEYS,
 )
 from quadcrawl.kinematics.equations import INVERSE, evaluate
 from quadcrawl.kinematics.frames import Mirror, vector_body_to_leg
@@ -260,6 +261,26 @@ def figures_of_merit(sizing: HydraulicSizing) -> dict[str, float]:
 def default_keys(objective: str) -> tuple[str, ...]:
     """Every mount and stroke key, and the bores for ``peak_flow``."""
     return MOUNT_KEYS + STROKE_KEYS + (BORE_KEYS if objective == "peak_flow" else ())
+
+
+def check_related(objective: str, keys: Sequence[str]) -> None:
+    """Refuse keys ``objective`` does not depend on (:data:`UNRELATED_KEYS`).
+
+    Nothing would hold such a variable at its start: the optimiser would return it
+    anywhere inside its bounds and constraints, a design no better and maybe worse
+    (larger bores: more flow and energy for the same peak force).
+
+    Raises:
+        OptimisationError: Naming the keys and the objective.
+    """
+    unrelated = [k for k in keys if k in UNRELATED_KEYS.get(objective, ())]
+    if unrelated:
+        others = ", ".join(o for o in OBJECTIVES if not set(unrelated) & set(
+            UNRELATED_KEYS.get(o, ())))
+        raise OptimisationError(
+            f"objective {objective} does not depend on {', '.join(unrelated)} (the "
+            f"quasi-static rod forces do not depend on the bores): they would drift; leave "
+            f"them out or choose an objective that depends on them ({others})")
 
 
 def resolve_keys(names: Sequence[str]) -> tuple[str, ...]:
@@ -856,7 +877,8 @@ def optimise_design(design: Design, objective: str = "peak_force",
         progress: Called as ``progress(done, total, step)`` before each step.
 
     Raises:
-        OptimisationError: Unknown objective, key or catalogue, no feasible design (with
+        OptimisationError: Unknown objective, key or catalogue, a key the objective does
+            not depend on (:func:`check_related`), no feasible design (with
             the reason), or the optimised (or catalogue) design failed its recheck.
         DesignError: A per-leg table that builds the left and right legs of a pair
             differently, or (``pairs = "shared"``) the hind pair unlike the front pair
@@ -876,6 +898,7 @@ def optimise_design(design: Design, objective: str = "peak_force",
         raise OptimisationError(f"unknown catalogue {catalogue!r}: expected one of "
                                 f"{', '.join(CATALOGUES)}")
     keys = resolve_keys(vary) if vary else default_keys(objective)
+    check_related(objective, keys)
     total = 4 + starts + (catalogue != "none")
     say = progress or (lambda _done, _total, _step: None)
     say(0, total, "the design's gait and sizing")

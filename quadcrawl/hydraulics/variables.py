@@ -21,6 +21,10 @@ STROKE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.{end}" for n in NAMES
                                      for end in ("min", "max"))
 #: Bore keys (varied by default only for ``peak_flow``).
 BORE_KEYS: tuple[str, ...] = tuple(f"cylinders.{n}.bore" for n in NAMES)
+#: Keys each objective does not depend on, so that varying them would let them drift
+#: anywhere the constraints allow: the quasi-static rod forces ``f = J^-T F`` do not
+#: depend on the bores.
+UNRELATED_KEYS: dict[str, tuple[str, ...]] = {"peak_force": BORE_KEYS}
 #: Names ``--vary`` accepts for groups of keys.
 GROUPS: dict[str, tuple[str, ...]] = {"mounts": MOUNT_KEYS, "strokes": STROKE_KEYS,
                                       "bores": BORE_KEYS}
