@@ -95,14 +95,18 @@ def test_the_optimised_design_passes_feasibility_and_margins(optimised):
     assert check_plan(after, plan_gait(after, gait)).feasible
     margins = gait_margins(after, gait)
     assert margins.static.min() >= after.stability.required_margin - 1e-6
-    assert all(v is True for k, v in optimised.checks.items() if k != "min_static_margin_m")
+    assert all(v is True for k, v in optimised.checks.items()
+               if k not in ("min_static_margin_m", "supply"))
 
 
 def test_command_writes_a_design_that_loads(tmp_path, capsys, optimised):
     out = tmp_path / "opt"
+    # the lower peak force costs flow: the optimum draws more than the reference's pump
     assert main(["optimize", "--objective", "peak_force", "--vary", "leg.D_h,strokes",
-                 "--starts", "1", "--out", str(out), "--json"]) == 0
+                 "--starts", "1", "--out", str(out), "--json"]) == 1
     summary = json.loads(capsys.readouterr().out)
+    assert summary["supply_ok"] is False
+    assert "hydraulics.pump_flow_l_min = 20 l/min is below" in summary["checks"]["supply"]
     assert set(summary) >= {"objective", "before", "after", "design_file", "varied"}
     assert summary["varied"] == ["leg.D_h", *STROKE_KEYS]
     for name in ("optimized.toml", "optimize.md", "optimize.json", "flow_before_after.png",
@@ -139,6 +143,19 @@ def test_keys_the_objective_does_not_depend_on_are_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "peak_force" in err and "cylinders.up.bore" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_recheck_judges_the_supply_as_hydraulics_does(tmp_path, capsys):
+    """A pump below the gait's mean flow: optimize exits 1 naming it, as ``hydraulics`` does."""
+    design = tmp_path / "p5.toml"
+    design.write_text("[hydraulics]\npump_flow_l_min = 5\n")
+    assert main(["optimize", "--design", str(design), "--vary", "leg.D_h", "--starts", "1",
+                 "--no-figures", "--out", str(tmp_path / "o")]) == 1
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert "supply does NOT carry" in last and "hydraulics.pump_flow_l_min = 5" in last
+    assert main(["hydraulics", "--design", str(tmp_path / "o" / "optimized.toml"),
+                 "--no-figures", "--out", str(tmp_path / "h")]) == 1
+    assert "NOT WITHIN LIMITS" in capsys.readouterr().out
 
 
 def test_an_infeasible_problem_gives_the_reason_not_a_solver_dump(tmp_path, capfd):
@@ -235,7 +252,9 @@ def test_separate_pairs_give_the_more_loaded_hind_pair_its_own_geometry(aft_pair
     assert after.cylinders_of("LB") == after.cylinders_of("RB") != after.cylinders
     assert after.leg_of("RB").lambda_l == pytest.approx(
         math.radians(values["hind.leg.lambda_l_deg"]), abs=1e-12)
-    assert all(v is True for k, v in separate.checks.items() if k != "min_static_margin_m")
+    # the supply is reported, not required: the aft payload's flow exceeds the 20 L/min pump
+    assert all(v is True for k, v in separate.checks.items()
+               if k not in ("min_static_margin_m", "supply"))
 
 
 def test_separate_pairs_are_no_worse_than_one_geometry(aft_pairs):

@@ -40,7 +40,8 @@ written as the tables ``[legs.LB]`` and ``[legs.RB]`` (:func:`paired_design`).
 
 Several starts (the design and seeded perturbations of it); the best converged one is
 rechecked (:func:`recheck`) on a grid :data:`RECHECK_DENSITY` times denser, at every
-support event, and by the loader, the trajectory feasibility and the margins.
+support event, and by the loader, the trajectory feasibility, the margins and the
+design's supply (:func:`~quadcrawl.hydraulics.recommend.check_supply`).
 """
 
 from __future__ import annotations
@@ -820,7 +821,12 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
         geometry, on its own feet's dense grid and the events), ``forces`` and
         ``speeds`` (within each leg's limits), ``feasibility`` (the trajectory
         check of :mod:`quadcrawl.stability.feasibility` at 1 kHz),
-        ``margins`` (the sway met the required static margin), each ``True`` or a reason.
+        ``margins`` (the sway met the required static margin), ``supply`` (the
+        design's pump and accumulator carry the gait:
+        :func:`~quadcrawl.hydraulics.recommend.check_supply`, as ``quadcrawl
+        hydraulics`` judges them; a result, not a failure of the optimisation: the
+        verdict names the pump or accumulator the written design needs), each ``True``
+        or a reason.
     """
     from quadcrawl.gait.plan import plan_gait
     from quadcrawl.stability.feasibility import check_plan
@@ -839,6 +845,10 @@ def recheck(design: Design, sizing: HydraulicSizing, allowance: float = FPFC_ALL
     required = design.stability.required_margin if design.stability.sway else 0.0
     out["margins"] = True if margin >= required - 1e-6 else (
         f"static margin {margin:.4g} m below {required:.4g} m")
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+
+    supply = check_supply(sizing, advise_supply(sizing))
+    out["supply"] = True if supply.ok else supply.verdict
     out["min_static_margin_m"] = margin
     return out
 
@@ -954,13 +964,14 @@ def optimise_design(design: Design, objective: str = "peak_force",
 
 def _rechecked(design: Design, sizing: HydraulicSizing, allowance: float, headroom: float,
                what: str, hint: str = "") -> dict[str, Any]:
-    """:func:`recheck`, raising on its first failed finding.
+    """:func:`recheck`, raising on its first failed finding but ``supply`` (reported).
 
     Raises:
         OptimisationError: Naming ``what`` failed which check and why.
     """
     checks = recheck(design, sizing, allowance, headroom)
-    failed = {k: v for k, v in checks.items() if v is not True and k != "min_static_margin_m"}
+    failed = {k: v for k, v in checks.items() if v is not True
+              and k not in ("min_static_margin_m", "supply")}
     if failed:
         name, reason = next(iter(failed.items()))
         raise OptimisationError(f"{what} failed the recheck ({name}): {reason}{hint}")
