@@ -92,6 +92,20 @@ def test_an_infeasible_gait_fails_and_sets_the_exit_code(tmp_path) -> None:
     assert summary["stages"]["gait"]["findings"]
 
 
+def test_the_hydraulics_stage_fails_a_supply_hydraulics_fails(tmp_path) -> None:
+    """No pump and no accumulator: ``hydraulics`` says NOT WITHIN LIMITS, so must the page."""
+    design_file = tmp_path / "p0.toml"
+    design_file.write_text("[hydraulics]\npump_flow_l_min = 0\n")
+    assert cli.main(["hydraulics", "--design", str(design_file), "--no-figures",
+                     "--out", str(tmp_path / "h")]) == 1
+    out = tmp_path / "out"
+    assert cli.main(["report", "--design", str(design_file), "--out", str(out),
+                     "--stages", "hydraulics"]) == 1
+    stage = json.loads((out / "report.json").read_text())["stages"]["hydraulics"]
+    assert stage["status"] == "failed"
+    assert "hydraulics.pump_flow_l_min = 0" in json.dumps(stage)
+
+
 def test_unknown_stage_is_a_usage_error(tmp_path, capsys) -> None:
     assert cli.main(["report", "--out", str(tmp_path), "--stages", "gait,dance"]) == 2
     assert "dance" in capsys.readouterr().err

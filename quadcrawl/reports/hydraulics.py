@@ -2,12 +2,15 @@
 
 It sizes the design's hydraulics along its gait (:func:`quadcrawl.hydraulics.size_hydraulics`)
 and passes when every cylinder stays within its force and speed limits and inside the
-valve's load envelope; the pump figures (flow, power, energy per metre, cost of
-transport) are reported, not judged.
+valve's load envelope, and the design's own pump and accumulator carry the gait
+(:func:`quadcrawl.hydraulics.recommend.check_supply`, the verdict of ``quadcrawl
+hydraulics``); the other pump figures (power, energy per metre, cost of transport) are
+reported, not judged.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from quadcrawl.design.design import Design
@@ -28,7 +31,8 @@ def _cylinder_rows(summary: dict) -> tuple[tuple[str, ...], ...]:
 
 
 def hydraulics_stage(design: Design) -> StageResult:
-    """Size the hydraulics of the design's gait; pass if every cylinder is within limits."""
+    """Size the design's gait; pass if every cylinder is within limits and the supply holds."""
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
     from quadcrawl.hydraulics.sizing import DYNAMIC_NOTE, size_hydraulics
     from quadcrawl.reports.hydraulics_figures import flow_figure, force_stroke_figure
 
@@ -36,10 +40,16 @@ def hydraulics_stage(design: Design) -> StageResult:
     sizing = size_hydraulics(design)
     s = sizing.summary()
     over = sizing.over_limits()
+    advice = advise_supply(sizing)
+    supply = check_supply(sizing, advice)
+    s["recommended_supply"] = dataclasses.asdict(advice)
+    s["supply_check"] = dataclasses.asdict(supply)
     verdict = (f"every cylinder within its quasi-static force, speed and valve limits; pump "
                f"{s['peak_flow_l_min']:.1f} L/min peak at {s['supply_pressure_pa'] / 1e6:g} MPa"
                if not over else f"cylinder(s) {', '.join(over)} beyond a quasi-static force, "
                                 "speed or valve-envelope limit")
+    verdict += (f"; the design's supply {'carries' if supply.ok else 'does NOT carry'} the "
+                f"gait: {supply.verdict}")
     verdict += "; dynamic forces: see the simulation stage's p99 and peak force"
     blocks: list[Block] = [
         Paragraph(f"Quasi-static rod forces along one period of the design's gait: the "
@@ -55,7 +65,9 @@ def hydraulics_stage(design: Design) -> StageResult:
             ("peak / mean hydraulic power",
              f"{s['peak_power_w'] / 1e3:.2f} / {s['mean_power_w'] / 1e3:.2f} kW"),
             ("energy per metre", f"{s['energy_per_metre_j'] / 1e3:.1f} kJ/m"),
-            ("cost of transport", f"{s['cost_of_transport']:.2f}"))),
+            ("cost of transport", f"{s['cost_of_transport']:.2f}"),
+            ("design's supply", ("carries the gait" if supply.ok else "does NOT carry the "
+                                 "gait") + f": {supply.verdict}"))),
         Figure("hydraulics_flow.png", flow_figure(sizing), "Pump flow and hydraulic power over "
                "one period."),
         Figure("hydraulics_force_stroke.png", force_stroke_figure(sizing), "Rod force against "
@@ -66,5 +78,6 @@ def hydraulics_stage(design: Design) -> StageResult:
         Paragraph("`quadcrawl optimize --objective peak_force|peak_flow|energy` places the "
                   "mounts, strokes and bores by IPOPT over the same equations."),
     ]
-    return StageResult("hydraulics", TITLE, Status.FAILED if over else Status.PASSED, verdict,
-                       time.perf_counter() - start, json_ready(s), tuple(blocks))
+    status = Status.FAILED if over or not supply.ok else Status.PASSED
+    return StageResult("hydraulics", TITLE, status, verdict, time.perf_counter() - start,
+                       json_ready(s), tuple(blocks))
