@@ -330,6 +330,18 @@ def test_the_command_refuses_a_pump_short_of_the_mean_flow(tmp_path, capsys):
     assert "hydraulics.pump_flow_l_min" in data["supply_check"]["verdict"]
 
 
+@pytest.mark.parametrize("rate", ["1", "5"])
+def test_a_rate_that_steps_over_the_swings_is_refused_as_trajectory_does(tmp_path, capsys,
+                                                                         rate):
+    """At 1 Hz the mean flow read 8.7 L/min (15.8 at 200 Hz): a 12 L/min pump passed."""
+    assert main(["hydraulics", "--rate", rate, "--no-figures", "--out", str(tmp_path / "h")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{rate} Hz" in err and "raise the rate" in err
+    assert not (tmp_path / "h").exists()
+    assert main(["trajectory", "--rate", rate, "--no-figures", "--out", str(tmp_path / "t")]) == 1
+    assert "raise the rate" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("figures", [False, True])
 def test_the_page_links_only_files_that_exist(tmp_path, capsys, figures):
     import re

@@ -20,7 +20,8 @@ key and the value needed.
 Exit codes: 0 every cylinder within its limits and the supply carries the gait; 1 some
 cylinder beyond a force, speed or valve-envelope limit, quasi-static or (``--dynamic``) in
 the run, or a supply that does not carry the gait (the files are written, the verdict names
-it); 2 an error (bad design, a foreign file in the way).
+it); 2 an error (bad design, a foreign file in the way, a ``--rate`` so low that the
+swings are stepped over: the flow would miss them; ``trajectory`` reports the same).
 """
 
 from __future__ import annotations
@@ -73,12 +74,17 @@ def run(args: argparse.Namespace) -> int:
 
     only_with("--dynamic", args.dynamic, terrain=args.terrain is not None,
               duration=args.duration is not None)
+    from quadcrawl.stability.design_gait import design_gait
+    from quadcrawl.stability.feasibility import check_sampling
+
     design = design_of(args)
+    gait = design_gait(design)
+    check_sampling(gait, args.rate)  # before the folder is made (size_hydraulics checks too)
     out = output_dir(args.out)
     names = ["hydraulics.md", "hydraulics.json", "hydraulics.csv"]
     check_writable([out / n for n in names + ([] if args.no_figures else
                                                ["flow.png", "force_stroke.png"])])
-    sizing = size_hydraulics(design, rate=args.rate)
+    sizing = size_hydraulics(design, gait, rate=args.rate)
     dynamic = _dynamic(design, args) if args.dynamic else None
     files = sizing_files(sizing, figures=not args.no_figures)
     write_files(out, files, "hydraulics")

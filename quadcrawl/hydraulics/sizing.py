@@ -203,13 +203,18 @@ def size_hydraulics(design: Design, gait: CrawlGait | None = None, *,
 
     Raises:
         WorkspaceError: A foot leaves the leg's workspace.
-        TrajectoryError: The design asks for a sway and none exists, or fewer than three
-            feet stand at some sample.
+        TrajectoryError: The design asks for a sway and none exists, fewer than three
+            feet stand at some sample, or ``rate`` steps over the swings
+            (:func:`~quadcrawl.stability.feasibility.check_sampling`: the flow would
+            miss them).
     """
+    from quadcrawl.stability.feasibility import check_sampling
+
     if gait is None:
         from quadcrawl.stability.design_gait import design_gait
 
         gait = design_gait(design)
+    check_sampling(gait, rate)
     plan = plan_gait(design, gait, rate=rate)
     reactions = foot_loads(design, plan)
     forces = rod_forces(design, plan, reactions)

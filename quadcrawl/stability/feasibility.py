@@ -271,14 +271,32 @@ def swing_samples_needed(gait: CrawlGait) -> int:
                for curve in (gait._swing_x, gait._swing_z))
 
 
-def _sampling_findings(plan: GaitPlan) -> list[Finding]:
-    gait, needed = plan.gait, swing_samples_needed(plan.gait)
-    samples = gait.swing_duration * plan.rate
+def sampling_findings(gait: CrawlGait, rate: float) -> list[Finding]:
+    """A finding per leg if a swing sampled at ``rate`` [Hz] spans too few samples.
+
+    Too few: fewer than its curves need (:func:`swing_samples_needed`).
+    """
+    needed = swing_samples_needed(gait)
+    samples = gait.swing_duration * rate
     if samples >= needed:
         return []
     return [Finding("sampling", leg, "samples per swing", "one per control point",
                     gait.lift_off(leg), samples, float(needed), needed - samples, "samples",
                     gait.lift_off(leg), gait.swing_duration) for leg in LEGS]
+
+
+def check_sampling(gait: CrawlGait, rate: float) -> None:
+    """Refuse a rate [Hz] at which the swings of ``gait`` are stepped over.
+
+    For a computation that sums over the samples (flow, energy), where an undersampled
+    swing gives a wrong number rather than a finding.
+
+    Raises:
+        TrajectoryError: Naming the rate, the samples per swing and those needed.
+    """
+    findings = sampling_findings(gait, rate)
+    if findings:
+        raise TrajectoryError(f"sampling rate {rate:g} Hz too low: {findings[0]}")
 
 
 def _workspace_finding(leg: str, times: NDArray, error: WorkspaceError) -> Finding:
@@ -305,7 +323,7 @@ def check_plan(design: Design, plan: GaitPlan, *,
         plan: The plan; its cylinder plan is computed here if it has none.
         max_foot_acceleration: Limit of the ground-relative foot acceleration [m/s^2].
     """
-    times, findings = plan.times, _sampling_findings(plan)
+    times, findings = plan.times, sampling_findings(plan.gait, plan.rate)
     accel = np.linalg.norm(plan.foot_world.acceleration, axis=-1)
     for i, leg in enumerate(LEGS):
         finding = _excess_finding("foot acceleration", leg, "foot acceleration",
