@@ -280,6 +280,33 @@ def test_dynamic_adds_the_p99_and_peak_of_a_short_run(tmp_path, capsys):
     assert code == (1 if data["over_limits"] else 0)
 
 
+def test_dynamic_judges_each_leg_against_its_own_max_force(design):
+    from quadcrawl.cli.hydraulics import judge_dynamic
+
+    d = load_design(overrides={"legs.LB.cylinders.sw.max_force": 4000.0})
+    legs = {leg: {n: {"peak_n": 5000.0, "p99_n": 3000.0} for n in NAMES} for leg in LEGS}
+    judged = judge_dynamic(d, legs, "flat", 1.0)
+    sw = judged["sw"]
+    assert sw["over"] and sw["max_force_n"] == 4000.0
+    assert [leg for leg, c in sw["legs"].items() if c["over"]] == ["LB"]
+    assert sw["legs"]["RF"]["max_force_n"] == design.cylinders.sw.max_force
+    assert not judged["up"]["over"] and not judged["dn"]["over"]
+
+
+@pytest.mark.slow
+def test_dynamic_names_the_leg_beyond_its_own_max_force(tmp_path, capsys):
+    # Before, the dynamic peaks were judged against [cylinders] alone: LB's sw, at 5.9 kN in
+    # this run against its own 3 kN, came out WITHIN LIMITS.
+    path = tmp_path / "lbf.toml"
+    path.write_text("[legs.LB]\ncylinders.sw = {max_force = 3000}\n", encoding="utf-8")
+    code = main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"),
+                 "--no-figures", "--dynamic", "--duration", "1"])
+    out = capsys.readouterr().out
+    assert code == 1 and "LB sw (dynamic)" in out.splitlines()[-1]
+    assert out.splitlines()[-1].startswith("NOT WITHIN LIMITS (quasi-static and dynamic)")
+    assert "dynamic LB sw:" in out and "of its 3.00 kN" in out
+
+
 # --- the design's own supply ------------------------------------------------------------
 
 SUPPLY_CASES = [  # (pump l/min, accumulator l) -> carries the gait, words of the verdict

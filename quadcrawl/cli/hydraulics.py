@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from typing import Any
 
 from quadcrawl.cli.common import (
     DURATION,
@@ -38,7 +39,7 @@ from quadcrawl.cli.common import (
     output_dir,
     print_result,
 )
-from quadcrawl.design import Design
+from quadcrawl.design import LEGS, Design
 
 #: Exit code of a gait that asks more of a cylinder than its limits (the files are written).
 EXIT_OVER_LIMITS = 1
@@ -88,7 +89,9 @@ def run(args: argparse.Namespace) -> int:
     summary["recommended_supply"] = dataclasses.asdict(advice)
     summary["supply_check"] = dataclasses.asdict(supply)
     over = sizing.over_limits()
-    dynamic_over = [] if dynamic is None else [n for n, c in dynamic.items() if c["over"]]
+    dynamic_over = [] if dynamic is None else [
+        f"{leg} {n} (dynamic)" for n, c in dynamic.items() for leg, o in c["legs"].items()
+        if o["over"]]
     bad = over + [n for n in dynamic_over if n not in over]
     verdict = _verdict(bad, dynamic is not None, supply.ok)
     if args.json:
@@ -108,6 +111,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"dynamic {name}: p99 {c['p99_n'] / 1e3:.2f} kN, peak {c['peak_n'] / 1e3:.2f} "
                   f"kN of {c['max_force_n'] / 1e3:.2f} kN (quasi-static "
                   f"{summary['cylinders'][name]['peak_force_n'] / 1e3:.2f} kN)")
+            for leg, o in c["legs"].items():
+                if o["over"] or o["max_force_n"] != c["max_force_n"]:
+                    print(f"dynamic {leg} {name}: p99 {o['p99_n'] / 1e3:.2f} kN, peak "
+                          f"{o['peak_n'] / 1e3:.2f} kN of its {o['max_force_n'] / 1e3:.2f} kN")
         print(f"recommended supply: pump {advice.pump_flow_l_min:.0f} L/min, accumulator "
               f"{advice.accumulator_volume_l:.1f} L precharged to "
               f"{advice.accumulator_precharge_pa / 1e6:.1f} MPa (largest deficit "
@@ -145,10 +152,31 @@ def _dynamic(design: Design, args: argparse.Namespace) -> dict[str, dict[str, fl
                        progress=bar.fraction)
     finally:
         bar.close()
-    out = {}
-    for name, forces in run.info["cylinder_forces_n"].items():
-        limit = getattr(design.cylinders, name).max_force
-        out[name] = {**forces, "max_force_n": limit,
-                     "over": bool(forces["peak_n"] >= DYNAMIC_LIMIT * limit),
+    return judge_dynamic(design, run.info["leg_cylinder_forces_n"], terrain, duration)
+
+
+def judge_dynamic(design: Design, legs: dict[str, dict[str, dict[str, float]]],
+                  terrain: str, duration: float) -> dict[str, dict[str, Any]]:
+    """Each leg's p99 and peak rod force [N] against that leg's own ``max_force``.
+
+    ``legs`` is a run's ``leg_cylinder_forces_n`` (leg -> cylinder -> ``peak_n``, ``p99_n``).
+    Per cylinder: the peak and p99 over the legs, ``over`` when any leg's peak reaches
+    :data:`DYNAMIC_LIMIT` of its own limit, and ``legs`` (each leg's figures, limit, ``over``);
+    ``max_force_n`` is the smallest limit over the legs.
+    """
+    from quadcrawl.hydraulics.variables import NAMES
+
+    out: dict[str, dict[str, Any]] = {}
+    for j, name in enumerate(NAMES):
+        per_leg = {}
+        for leg in LEGS:
+            forces = legs[leg][name]
+            limit = design.cylinders_of(leg).as_tuple()[j].max_force
+            per_leg[leg] = {**forces, "max_force_n": limit,
+                            "over": bool(forces["peak_n"] >= DYNAMIC_LIMIT * limit)}
+        out[name] = {"peak_n": max(c["peak_n"] for c in per_leg.values()),
+                     "p99_n": max(c["p99_n"] for c in per_leg.values()),
+                     "max_force_n": min(c["max_force_n"] for c in per_leg.values()),
+                     "over": any(c["over"] for c in per_leg.values()), "legs": per_leg,
                      "terrain": terrain, "duration_s": duration}
     return out

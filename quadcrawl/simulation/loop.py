@@ -343,6 +343,20 @@ def _cylinder_forces(force: Array) -> dict[str, dict[str, float]]:
     return out
 
 
+def _leg_cylinder_forces(force: Array) -> dict[str, dict[str, dict[str, float]]]:
+    """Peak and 99th-percentile |rod force| [N] of each leg's cylinders (leg -> up, dn, sw)."""
+    from quadcrawl.hydraulics.variables import NAMES
+
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for i, leg in enumerate(LEGS):
+        out[leg] = {}
+        for j, name in enumerate(NAMES):
+            values = force[:, i * len(NAMES) + j] if force.size else np.zeros(1)
+            out[leg][name] = {"peak_n": float(values.max()),
+                              "p99_n": float(np.percentile(values, 99))}
+    return out
+
+
 def simulate(design: Design, terrain: Terrain | str, controller: str, duration: float, *,
              seed: int | None = None, gui: bool = False,
              progress: Callable[[float], None] | None = None, frames: int = 0,
@@ -651,6 +665,7 @@ class _Run:
             "peak_tilt_deg": max(metrics["peak_pitch_deg"], metrics["peak_roll_deg"]),
             "peak_force_ratio": float(ratio.max()),
             "cylinder_forces_n": _cylinder_forces(force),
+            "leg_cylinder_forces_n": _leg_cylinder_forces(force),
             "force_saturation_fraction": float((ratio.max(axis=1) >= settings.saturation).mean()),
             "stall_timeouts": int(self.control.stall_timeouts),
             "frame_times": list(self.frame_times),
