@@ -307,6 +307,40 @@ def test_dynamic_names_the_leg_beyond_its_own_max_force(tmp_path, capsys):
     assert "dynamic LB sw:" in out and "of its 3.00 kN" in out
 
 
+@pytest.mark.slow
+def test_dynamic_results_go_into_the_report_and_the_json(tmp_path, capsys):
+    # Before, hydraulics.md and hydraulics.json held nothing of the run (stdout alone).
+    path = tmp_path / "lbf.toml"
+    path.write_text("[legs.LB]\ncylinders.sw = {max_force = 3000}\n", encoding="utf-8")
+    main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"), "--no-figures",
+          "--dynamic", "--duration", "1"])
+    capsys.readouterr()
+    data = json.loads((tmp_path / "o" / "hydraulics.json").read_text(encoding="utf-8"))
+    assert data["dynamic_run"]["fell"] is False and data["dynamic_run"]["duration_s"] == 1.0
+    assert data["dynamic"]["sw"]["legs"]["LB"] == {**data["dynamic"]["sw"]["legs"]["LB"],
+                                                  "max_force_n": 3000.0, "over": True}
+    report = (tmp_path / "o" / "hydraulics.md").read_text(encoding="utf-8")
+    section = report.split("## Dynamic check")[1]
+    assert "did not fall" in section and "| LB sw |" in section and "| RF up |" in section
+
+
+def test_a_fall_in_the_dynamic_run_is_not_within_limits(design):
+    from quadcrawl.cli.hydraulics import _verdict, fall_reason, judge_dynamic
+    from quadcrawl.reports.hydraulics_files import sizing_files
+
+    run = {"terrain": "flat", "duration_s": 2.0, "fell": True, "distance_m": 0.01,
+           "fall_reason": "the body dropped by more than 0.1 m", "fall_time_s": 0.8}
+    reason = fall_reason(run)
+    assert "fell" in reason and "dropped" in reason and "0.80 s" in reason
+    assert _verdict([reason], True).startswith("NOT WITHIN LIMITS")
+    assert fall_reason({**run, "fell": False, "fall_time_s": None}) == ""
+    legs = {leg: {n: {"peak_n": 100.0, "p99_n": 90.0} for n in NAMES} for leg in LEGS}
+    files = sizing_files(size_hydraulics(design, rate=50.0), figures=False,
+                         dynamic=judge_dynamic(design, legs, "flat", 2.0), dynamic_run=run)
+    assert "**The robot fell** (the body dropped" in files["hydraulics.md"]
+    assert json.loads(files["hydraulics.json"])["dynamic_run"]["fell"] is True
+
+
 # --- the design's own supply ------------------------------------------------------------
 
 SUPPLY_CASES = [  # (pump l/min, accumulator l) -> carries the gait, words of the verdict

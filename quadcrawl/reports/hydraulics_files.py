@@ -90,7 +90,36 @@ def supply_lines(sizing: HydraulicSizing) -> list[str]:
             "`quadcrawl simulate --servo valve` checks it in closed loop.", ""]
 
 
-def sizing_markdown(sizing: HydraulicSizing, figures: bool = True) -> str:
+def dynamic_lines(sizing: HydraulicSizing, dynamic: dict[str, Any] | None,
+                  run: dict[str, Any] | None) -> list[str]:
+    """The section on the ``--dynamic`` run: p99 and peak rod force per cylinder, the fall.
+
+    One row per cylinder when the four legs share their cylinders, else one per leg and
+    cylinder, each against that leg's own ``max_force``.
+    """
+    if dynamic is None or run is None:
+        return ["## Dynamic check", "", "Not run (`--dynamic` adds a short FPFC simulation).",
+                ""]
+    design = sizing.design
+    uniform = all(design.cylinders_of(leg) == design.cylinders for leg in LEGS)
+    lines = ["| cylinder | p99 [kN] | peak [kN] | limit [kN] | within |", "|---|---|---|---|---|"]
+    for name, c in dynamic.items():
+        rows = [(name, c)] if uniform else [(f"{leg} {name}", o) for leg, o in c["legs"].items()]
+        lines += [f"| {label} | {o['p99_n'] / 1e3:.2f} | {o['peak_n'] / 1e3:.2f} | "
+                  f"{o['max_force_n'] / 1e3:.2f} | {'no' if o['over'] else 'yes'} |"
+                  for label, o in rows]
+    fall = (f"**The robot fell** ({run['fall_reason'] or 'fell'}, at {run['fall_time_s']:.2f} s)"
+            if run["fell"] else "The robot did not fall")
+    return ["## Dynamic check", "",
+            f"FPFC simulation, {run['duration_s']:g} s on `{run['terrain']}`: {fall}; the body "
+            f"travelled {run['distance_m']:.3f} m. A peak must stay below 99 % of its "
+            "cylinder's `max_force`" + ("" if uniform else " (each leg's own)") + ".", "",
+            "\n".join(lines), ""]
+
+
+def sizing_markdown(sizing: HydraulicSizing, figures: bool = True,
+                    dynamic: dict[str, Any] | None = None,
+                    dynamic_run: dict[str, Any] | None = None) -> str:
     """The report of ``quadcrawl hydraulics``; it links the figures only when drawn."""
     s = sizing.summary()
     return "\n".join([
@@ -103,6 +132,7 @@ def sizing_markdown(sizing: HydraulicSizing, figures: bool = True) -> str:
         "inside the valve's load parabola).", "",
         "## Pump", "", totals_table(sizing), "", *supply_lines(sizing),
         "## Cylinders (peaks over the four legs)", "", cylinder_table(sizing), "",
+        *dynamic_lines(sizing, dynamic, dynamic_run),
         *(["![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""]
           if figures else ["Figures left out (`--no-figures`).", ""])])
 
@@ -129,11 +159,20 @@ def _json(data: dict[str, Any], command: str) -> str:
     return json.dumps(body, indent=2, allow_nan=False) + "\n"
 
 
-def sizing_files(sizing: HydraulicSizing, figures: bool = True) -> dict[str, str | bytes]:
-    """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures."""
+def sizing_files(sizing: HydraulicSizing, figures: bool = True,
+                 dynamic: dict[str, Any] | None = None,
+                 dynamic_run: dict[str, Any] | None = None) -> dict[str, str | bytes]:
+    """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures.
+
+    ``dynamic`` and ``dynamic_run`` (``hydraulics --dynamic``'s judged peaks and its run)
+    add the dynamic section to the report and the JSON (``dynamic``, ``dynamic_run``).
+    """
+    summary = sizing.summary()
+    if dynamic is not None:
+        summary = {**summary, "dynamic": dynamic, "dynamic_run": dynamic_run}
     files: dict[str, str | bytes] = {
-        "hydraulics.md": sizing_markdown(sizing, figures),
-        "hydraulics.json": _json(sizing.summary(), "quadcrawl hydraulics"),
+        "hydraulics.md": sizing_markdown(sizing, figures, dynamic, dynamic_run),
+        "hydraulics.json": _json(summary, "quadcrawl hydraulics"),
         "hydraulics.csv": sizing_csv(sizing)}
     if figures:
         from quadcrawl.reports.hydraulics_figures import flow_figure, force_stroke_figure
