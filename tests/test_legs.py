@@ -1,5 +1,6 @@
 """Per-leg geometry (issue 23): the [legs] keys, the mirror frame change, per-leg kinematics."""
 
+import json
 import math
 from dataclasses import replace as dataclasses_replace
 
@@ -696,3 +697,28 @@ def test_urdf_chain_of_random_geometries_reaches_each_legs_foot(leg, a):
         tip = data.oMf[model.getFrameId(foot_frame(name))].translation
         expected = leg_to_body(LegKinematics.of(d, name).mirror.point(drawn), d.hips.of(name))
         np.testing.assert_allclose(tip, expected, rtol=0, atol=1e-12)
+
+
+def test_hydraulics_reports_each_leg_against_its_own_limits(tmp_path, capsys):
+    # Before, the verdict said "cylinder(s) sw" without the leg, the table showed
+    # [cylinders]'s 0.30 m/s and legs.LB.sw in the JSON had no speed data.
+    from quadcrawl.cli import main
+
+    path = tmp_path / "lb.toml"
+    path.write_text("[legs.LB]\nD_h = 0.16\ncylinders.up = {min = 0.29, max = 0.47}\n"
+                    "cylinders.sw = {max_speed = 0.01}\n", encoding="utf-8")
+    assert main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"),
+                 "--no-figures"]) == 1
+    assert "cylinder(s) LB sw beyond" in capsys.readouterr().out.splitlines()[-1]
+    report = (tmp_path / "o" / "hydraulics.md").read_text(encoding="utf-8")
+    assert "## Cylinders (per leg, each against its own limits)" in report
+    lb_up = next(r for r in report.splitlines() if r.startswith("| LB up |"))
+    assert lb_up.endswith("| 0.290-0.470 |")
+    lb_sw = next(r for r in report.splitlines() if r.startswith("| LB sw |"))
+    assert lb_sw.split(" | ")[5] == "0.01"
+    data = json.loads((tmp_path / "o" / "hydraulics.json").read_text(encoding="utf-8"))
+    sw = data["legs"]["LB"]["sw"]
+    assert sw["max_speed_m_s"] == 0.01 and sw["speed_ratio"] > 1.0
+    assert sw["speed_ratio"] == pytest.approx(sw["peak_speed_m_s"] / 0.01)
+    assert data["legs"]["RF"]["sw"]["speed_ratio"] < 1.0
+    assert data["cylinders"]["sw"]["worst_leg"] == "LB"

@@ -101,21 +101,26 @@ class HydraulicSizing:
         """Peaks and limits of cylinder ``j`` (0 up, 1 dn, 2 sw) over the four legs.
 
         Limits and ratios are each leg's own (``design.cylinders_of``); the limits printed
-        are ``[cylinders]``'s, the ratios the worst leg's against its own cylinder.
+        are ``[cylinders]``'s, the ratios the worst leg's against its own cylinder, and
+        ``worst_leg`` names that leg (``None`` when the legs share ``[cylinders]``; each
+        leg's own figures are in :meth:`leg_summary`).
         """
         c = self.design.cylinders.as_tuple()[j]
         force, speed = self.forces[..., j], self.speeds[..., j]
         own = [self.design.cylinders_of(leg).as_tuple()[j] for leg in LEGS]
+        worst = None
         if all(o == c for o in own):
             flow = cylinder_flow(speed, c)
             ratios = (np.abs(force).max() / c.max_force, np.abs(speed).max() / c.max_speed,
                       envelope_ratio(force, speed, c).max())
         else:
             flow = np.stack([cylinder_flow(speed[:, i], o) for i, o in enumerate(own)], axis=1)
-            ratios = tuple(max(values) for values in zip(*(
-                (np.abs(force[:, i]).max() / o.max_force, np.abs(speed[:, i]).max() / o.max_speed,
-                 envelope_ratio(force[:, i], speed[:, i], o).max()) for i, o in enumerate(own)),
-                strict=True))
+            per_leg = [(np.abs(force[:, i]).max() / o.max_force,
+                        np.abs(speed[:, i]).max() / o.max_speed,
+                        envelope_ratio(force[:, i], speed[:, i], o).max())
+                       for i, o in enumerate(own)]
+            ratios = tuple(max(values) for values in zip(*per_leg, strict=True))
+            worst = LEGS[int(np.argmax([max(r) for r in per_leg]))]
         return {
             "peak_force_n": float(np.abs(force).max()),
             "mean_stance_force_n": float(np.abs(force[self.plan.contact]).mean()),
@@ -130,27 +135,51 @@ class HydraulicSizing:
             "force_ratio": float(ratios[0]),
             "speed_ratio": float(ratios[1]),
             "envelope_ratio": float(ratios[2]),
+            "worst_leg": worst,
         }
 
     def leg_summary(self, leg: str) -> dict[str, Any]:
-        """Peak rod force [N] (push and pull), stroke used and stroke [m] of one leg's cylinders."""
+        """Peaks of one leg's cylinders against that leg's own limits.
+
+        Per cylinder: peak rod force [N] (push and pull), peak speed [m/s], stroke used and
+        stroke [m], bore and rod [m], the limits and the force, speed and envelope ratios.
+        """
         i = LEGS.index(leg)
         out = {}
         for j, (name, c) in enumerate(zip(NAMES, self.design.cylinders_of(leg).as_tuple(),
                                           strict=True)):
             force, length = self.forces[:, i, j], self.lengths[:, i, j]
+            speed = self.speeds[:, i, j]
             out[name] = {"peak_force_n": float(np.abs(force).max()),
                          "peak_push_n": max(0.0, float(force.max())),
                          "peak_pull_n": max(0.0, float(-force.min())),
+                         "peak_speed_m_s": float(np.abs(speed).max()),
                          "stroke_used_m": [float(length.min()), float(length.max())],
-                         "stroke_m": [c.min, c.max], "max_force_n": c.max_force}
+                         "stroke_m": [c.min, c.max], "bore_m": c.bore, "rod_m": c.rod,
+                         "max_force_n": c.max_force, "max_speed_m_s": c.max_speed,
+                         "force_ratio": float(np.abs(force).max() / c.max_force),
+                         "speed_ratio": float(np.abs(speed).max() / c.max_speed),
+                         "envelope_ratio": float(envelope_ratio(force, speed, c).max())}
         return out
 
+    @property
+    def uniform_cylinders(self) -> bool:
+        """Whether the four legs share ``[cylinders]`` (no per-leg cylinder table)."""
+        return all(self.design.cylinders_of(leg) == self.design.cylinders for leg in LEGS)
+
     def over_limits(self) -> list[str]:
-        """The cylinders (``up``, ``dn``, ``sw``) beyond a force, speed or valve-envelope limit."""
-        return [name for j, name in enumerate(NAMES)
-                if max(self.cylinder_summary(j)[k] for k in ("force_ratio", "speed_ratio",
-                                                       "envelope_ratio")) > 1.0]
+        """The cylinders beyond a force, speed or valve-envelope limit.
+
+        ``up``, ``dn``, ``sw`` when the legs share their cylinders, else ``<leg> <cylinder>``
+        (``LB sw``), each leg against its own limits.
+        """
+        keys = ("force_ratio", "speed_ratio", "envelope_ratio")
+        if self.uniform_cylinders:
+            return [name for j, name in enumerate(NAMES)
+                    if max(self.cylinder_summary(j)[k] for k in keys) > 1.0]
+        legs = {leg: self.leg_summary(leg) for leg in LEGS}
+        return [f"{leg} {name}" for name in NAMES for leg in LEGS
+                if max(legs[leg][name][k] for k in keys) > 1.0]
 
     @property
     def peak_force(self) -> float:

@@ -37,15 +37,22 @@ MERIT_ROWS: tuple[tuple[str, str, float, str], ...] = (
 
 
 def cylinder_table(sizing: HydraulicSizing) -> str:
-    """Markdown table of the three cylinders (peaks over the four legs, limits)."""
-    s = sizing.summary()["cylinders"]
+    """Markdown table of the cylinders and their limits.
+
+    One row per cylinder (peaks over the four legs) when the legs share their cylinders,
+    else one per leg and cylinder, each against that leg's own limits.
+    """
+    s = sizing.summary()
+    if sizing.uniform_cylinders:
+        rows = [(name, s["cylinders"][name]) for name in NAMES]
+    else:
+        rows = [(f"{leg} {name}", s["legs"][leg][name]) for leg in LEGS for name in NAMES]
     lines = ["| cylinder | bore / rod [mm] | peak force [kN] | limit [kN] | peak speed [m/s] "
              "| limit [m/s] | envelope | stroke used [m] | stroke [m] |",
              "|---|---|---|---|---|---|---|---|---|"]
-    for name in NAMES:
-        c = s[name]
+    for label, c in rows:
         lines.append(
-            f"| {name} | {1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f} | "
+            f"| {label} | {1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f} | "
             f"{c['peak_force_n'] / 1e3:.2f} | {c['max_force_n'] / 1e3:.2f} | "
             f"{c['peak_speed_m_s']:.3f} | {c['max_speed_m_s']:.2f} | {c['envelope_ratio']:.2f} | "
             f"{c['stroke_used_m'][0]:.3f}-{c['stroke_used_m'][1]:.3f} | "
@@ -131,7 +138,8 @@ def sizing_markdown(sizing: HydraulicSizing, figures: bool = True,
         "Jacobian's transpose. Envelope: |f| / max_force + (v / max_speed)^2 (at most 1 "
         "inside the valve's load parabola).", "",
         "## Pump", "", totals_table(sizing), "", *supply_lines(sizing),
-        "## Cylinders (peaks over the four legs)", "", cylinder_table(sizing), "",
+        "## Cylinders (peaks over the four legs)" if sizing.uniform_cylinders else
+        "## Cylinders (per leg, each against its own limits)", "", cylinder_table(sizing), "",
         *dynamic_lines(sizing, dynamic, dynamic_run),
         *(["![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""]
           if figures else ["Figures left out (`--no-figures`).", ""])])
