@@ -722,3 +722,27 @@ def test_hydraulics_reports_each_leg_against_its_own_limits(tmp_path, capsys):
     assert sw["speed_ratio"] == pytest.approx(sw["peak_speed_m_s"] / 0.01)
     assert data["legs"]["RF"]["sw"]["speed_ratio"] < 1.0
     assert data["cylinders"]["sw"]["worst_leg"] == "LB"
+
+
+def test_the_reference_comment_example_of_a_per_leg_table_loads(tmp_path):
+    # Before, the example (cylinders.up = { max = 0.47 }) was refused: min 0.28 m cannot
+    # hold the 0.19 m stroke.
+    from importlib import resources
+
+    text = resources.files("quadcrawl.design").joinpath("reference.toml").read_text("utf-8")
+    lines = text.splitlines()
+    start = lines.index("#   [legs.LB]")
+    end = next(i for i in range(start, len(lines)) if not lines[i].startswith("#   "))
+    example = [line[4:] for line in lines[start:end]]
+    d = design_file(tmp_path, "\n".join(example) + "\n")
+    assert d.leg_of("LB").D_h == 0.16 and d.cylinders_of("LB").up.max == 0.47
+
+
+def test_an_inherited_min_is_named_as_inherited(tmp_path):
+    with pytest.raises(DesignError) as info:
+        design_file(tmp_path, "[legs.LB.cylinders.up]\nmax = 0.48\n")
+    assert info.value.key == "legs.LB.cylinders.up.min"
+    assert "min = 0.28 m (inherited from cylinders.up.min) cannot hold" in str(info.value)
+    with pytest.raises(DesignError) as info:
+        design_file(tmp_path, "[legs.LB.cylinders.up]\nmax = 0.48\nmin = 0.285\n")
+    assert "(inherited from" not in str(info.value)

@@ -337,13 +337,20 @@ def _check_cylinders(design: Design, source: str) -> None:
     """Every leg's cylinders checked (:func:`_check_leg_cylinders`), each leg's table once."""
     _check_leg_cylinders(design, design.leg, design.cylinders, source, "cylinders")
     for name, _ in design.legs.overrides:
+        given = {cyl: set(dict(values))
+                 for cyl, values in design.legs.override_of(name).cylinders}
         _check_leg_cylinders(design, design.leg_of(name), design.cylinders_of(name), source,
-                             f"legs.{name}.cylinders")
+                             f"legs.{name}.cylinders", given)
 
 
 def _check_leg_cylinders(design: Design, leg: LegGeometry, cylinders: Cylinders, source: str,
-                         table: str) -> None:
-    """Strokes ordered, reachable by the mount triangles, held by the body; rod < bore."""
+                         table: str, given: dict[str, set[str]] | None = None) -> None:
+    """Strokes ordered, reachable by the mount triangles, held by the body; rod < bore.
+
+    ``given``: the keys a per-leg table sets, cylinder by cylinder (``None``: the
+    ``[cylinders]`` table itself); an error on a key it does not set says the value was
+    inherited from ``[cylinders]``.
+    """
     sides = {"up": (leg.D_up, leg.D_h), "dn": (leg.D_dn, leg.D_h),
              "sw": (leg.D_dn_s, leg.D_up_s)}
     for name, (a, b) in sides.items():
@@ -372,8 +379,11 @@ def _check_leg_cylinders(design: Design, leg: LegGeometry, cylinders: Cylinders,
                 source, f"{key}.rod")
         dead = design.hydraulics.dead_length
         if cylinder.min + LENGTH_TOLERANCE < cylinder.stroke + dead:
+            inherited = (given is not None and "min" not in given.get(name, set()))
             raise DesignError(
-                f"retracted length min = {cylinder.min} m cannot hold the stroke "
+                f"retracted length min = {cylinder.min} m"
+                + (f" (inherited from cylinders.{name}.min)" if inherited else "")
+                + " cannot hold the stroke "
                 f"{cylinder.stroke:.6g} m plus the dead length {dead} m "
                 f"(hydraulics.dead_length): expected min >= {cylinder.stroke + dead:.6g} m",
                 source, f"{key}.min")
