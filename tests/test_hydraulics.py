@@ -375,6 +375,30 @@ def test_the_designs_own_supply_is_judged(supply, ok, words):
         assert check_supply(resized, advise_supply(resized)).ok
 
 
+def test_units_are_l_min_and_l_and_no_accumulator_is_said_so(tmp_path, capsys):
+    # Before: "L/min" and "l/min" side by side, "accumulator 0.0 L precharged to 16.1 MPa"
+    # for a slow gait, and "at least 0.3472 l" where the other volumes had 2 decimals.
+    import re
+
+    path = tmp_path / "slow.toml"
+    path.write_text("[gait]\nperiod_s = 60\n", encoding="utf-8")
+    main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"), "--no-figures"])
+    out = capsys.readouterr().out
+    report = (tmp_path / "o" / "hydraulics.md").read_text(encoding="utf-8")
+    for text in (out, report):
+        assert "L/min" not in text and not re.search(r"\d L\b", text)
+        assert "accumulator 0" not in text and "of 0 l" not in text
+    assert "no accumulator (the pump covers the gait's largest deficit)" in out
+    assert "no accumulator (the pump covers" in report
+    small = load_design(overrides={"hydraulics.pump_flow_l_min": 17.0,
+                                   "hydraulics.accumulator_volume_l": 0.0})
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+
+    sizing = size_hydraulics(small, rate=RATE)
+    verdict = check_supply(sizing, advise_supply(sizing)).verdict
+    assert re.search(r"at least \d+\.\d\d l,", verdict), verdict
+
+
 def test_the_command_refuses_a_pump_short_of_the_mean_flow(tmp_path, capsys):
     path = tmp_path / "small_pump.toml"
     path.write_text("[hydraulics]\npump_flow_l_min = 0.1\n")

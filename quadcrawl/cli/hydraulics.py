@@ -69,7 +69,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Size the hydraulics, write the report, print the summary."""
-    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+    from quadcrawl.hydraulics.recommend import accumulator_words, advise_supply, check_supply
     from quadcrawl.hydraulics.sizing import DYNAMIC_NOTE, size_hydraulics
     from quadcrawl.output import check_writable, write_files
     from quadcrawl.reports.hydraulics_files import sizing_files
@@ -107,8 +107,8 @@ def run(args: argparse.Namespace) -> int:
                      dynamic_note=None if dynamic is not None else DYNAMIC_NOTE, **summary)
     else:
         print(f"quasi-static peak rod force {summary['peak_cylinder_force_n'] / 1e3:.2f} kN; "
-              f"pump flow peak {summary['peak_flow_l_min']:.1f} L/min, mean "
-              f"{summary['mean_flow_l_min']:.1f} L/min; hydraulic power peak "
+              f"pump flow peak {summary['peak_flow_l_min']:.1f} l/min, mean "
+              f"{summary['mean_flow_l_min']:.1f} l/min; hydraulic power peak "
               f"{summary['peak_power_w'] / 1e3:.2f} kW, mean {summary['mean_power_w'] / 1e3:.2f} "
               f"kW; {summary['energy_per_metre_j'] / 1e3:.1f} kJ/m, cost of transport "
               f"{summary['cost_of_transport']:.2f}")
@@ -120,10 +120,9 @@ def run(args: argparse.Namespace) -> int:
                 if o["over"] or o["max_force_n"] != c["max_force_n"]:
                     print(f"dynamic {leg} {name}: p99 {o['p99_n'] / 1e3:.2f} kN, peak "
                           f"{o['peak_n'] / 1e3:.2f} kN of its {o['max_force_n'] / 1e3:.2f} kN")
-        print(f"recommended supply: pump {advice.pump_flow_l_min:.0f} L/min, accumulator "
-              f"{advice.accumulator_volume_l:.1f} L precharged to "
-              f"{advice.accumulator_precharge_pa / 1e6:.1f} MPa (largest deficit "
-              f"{advice.deficit_l:.3f} L); the static load needs "
+        print(f"recommended supply: pump {advice.pump_flow_l_min:.0f} l/min, "
+              f"{accumulator_words(advice)} (largest deficit "
+              f"{advice.deficit_l:.3f} l); the static load needs "
               f"{advice.static_pressure_pa / 1e6:.1f} MPa ({advice.static_cylinder}); check it "
               "with simulate --servo valve")
         print(f"design's supply {'carries' if supply.ok else 'does NOT carry'} the gait: "

@@ -109,12 +109,12 @@ def run(args: argparse.Namespace) -> int:
     if result.continuous is not None:
         cont = result.continuous.sizing.summary()
         print(f"continuous optimum: peak rod force {cont['peak_cylinder_force_n'] / 1e3:.2f} "
-              f"kN, peak flow {cont['peak_flow_l_min']:.1f} L/min; bores/rods "
+              f"kN, peak flow {cont['peak_flow_l_min']:.1f} l/min; bores/rods "
               + _sizes(result.continuous.design))
         print("ISO 3320 design: bores/rods " + _sizes(result.after))
     print(f"{args.objective}: peak rod force {before['peak_cylinder_force_n'] / 1e3:.2f} -> "
           f"{after['peak_cylinder_force_n'] / 1e3:.2f} kN, peak flow "
-          f"{before['peak_flow_l_min']:.1f} -> {after['peak_flow_l_min']:.1f} L/min, "
+          f"{before['peak_flow_l_min']:.1f} -> {after['peak_flow_l_min']:.1f} l/min, "
           f"energy {before['energy_per_metre_j'] / 1e3:.1f} -> "
           f"{after['energy_per_metre_j'] / 1e3:.1f} kJ/m ({result.elapsed:.1f} s)")
     print(f"wrote {len(files)} files to {out}: {', '.join(files)}")

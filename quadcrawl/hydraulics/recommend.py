@@ -106,6 +106,14 @@ def advise_supply(sizing: HydraulicSizing) -> SupplyAdvice:
                         static_pressure_pa=pressure, static_cylinder=cylinder)
 
 
+def accumulator_words(advice: SupplyAdvice) -> str:
+    """The recommended accumulator in words: its volume and precharge, or that none is needed."""
+    if advice.accumulator_volume_l <= 0.0:
+        return "no accumulator (the pump covers the gait's largest deficit)"
+    return (f"an accumulator of {advice.accumulator_volume_l:g} l precharged to "
+            f"{advice.accumulator_precharge_pa / 1e6:.3g} MPa")
+
+
 @dataclass(frozen=True)
 class SupplyCheck:
     """The design's own pump and accumulator judged against the gait's need.
@@ -159,8 +167,7 @@ def check_supply(sizing: HydraulicSizing, advice: SupplyAdvice) -> SupplyCheck:
     times = sizing.times
     dt = float(times[1] - times[0]) if times.size > 1 else 0.0
     deficit = 1e3 * largest_deficit(sizing.flow, pump / to_l_min, dt)
-    recommended = (f"{advice.pump_flow_l_min:g} l/min and {advice.accumulator_volume_l:g} l "
-                   "recommended")
+    recommended = f"{advice.pump_flow_l_min:g} l/min and {accumulator_words(advice)} recommended"
     storage = (f"the accumulator ({h.accumulator_volume_l:g} l precharged to "
                f"{h.accumulator_precharge_pa / 1e6:.3g} MPa) gives {usable:.3f} l between "
                f"{high / 1e6:.3g} and {(1.0 - DROOP) * high / 1e6:.3g} MPa"
@@ -200,6 +207,7 @@ def check_supply(sizing: HydraulicSizing, advice: SupplyAdvice) -> SupplyCheck:
                             f"largest deficit beyond the pump, {deficit:.3f} l", needed)
     return result(False, f"{storage}, less than the gait's largest deficit beyond the pump's "
                          f"{pump:g} l/min, {deficit:.3f} l: set "
-                         f"hydraulics.accumulator_volume_l to at least {needed:g} l, or "
+                         "hydraulics.accumulator_volume_l to at least "
+                         f"{math.ceil(100 * needed) / 100:.2f} l, or "
                          f"hydraulics.pump_flow_l_min to the peak flow {peak:.1f} l/min",
                   needed)

@@ -37,7 +37,7 @@ def hydraulics_stage(design: Design) -> StageResult:
     s = sizing.summary()
     over = sizing.over_limits()
     verdict = (f"every cylinder within its quasi-static force, speed and valve limits; pump "
-               f"{s['peak_flow_l_min']:.1f} L/min peak at {s['supply_pressure_pa'] / 1e6:g} MPa"
+               f"{s['peak_flow_l_min']:.1f} l/min peak at {s['supply_pressure_pa'] / 1e6:g} MPa"
                if not over else f"cylinder(s) {', '.join(over)} beyond a quasi-static force, "
                                 "speed or valve-envelope limit")
     verdict += "; dynamic forces: see the simulation stage's p99 and peak force"
@@ -51,7 +51,7 @@ def hydraulics_stage(design: Design) -> StageResult:
                "peak speed [m/s]", "limit [m/s]", "envelope"), _cylinder_rows(s),
               numeric=(2, 3, 4, 5, 6)),
         Table(("pump", "value"), (
-            ("peak / mean flow", f"{s['peak_flow_l_min']:.2f} / {s['mean_flow_l_min']:.2f} L/min"),
+            ("peak / mean flow", f"{s['peak_flow_l_min']:.2f} / {s['mean_flow_l_min']:.2f} l/min"),
             ("peak / mean hydraulic power",
              f"{s['peak_power_w'] / 1e3:.2f} / {s['mean_power_w'] / 1e3:.2f} kW"),
             ("energy per metre", f"{s['energy_per_metre_j'] / 1e3:.1f} kJ/m"),

@@ -14,14 +14,14 @@ from quadcrawl.reports.plotting import LEG_COLOURS, LEG_STYLES, png_bytes, pyplo
 
 
 def flow_figure(sizing: HydraulicSizing, title: str = "") -> bytes:
-    """Pump flow [L/min] and hydraulic power [kW] over one gait period."""
+    """Pump flow [l/min] and hydraulic power [kW] over one gait period."""
     plt = pyplot()
     t = sizing.times
     flow = sizing.flow * L_MIN_PER_M3_S
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     top.plot(t, flow, color="tab:blue", lw=1.3, label="Q(t)")
-    top.axhline(flow.mean(), color="k", ls="--", lw=0.8, label=f"mean {flow.mean():.1f} L/min")
-    top.set_ylabel("pump flow [L/min]")
+    top.axhline(flow.mean(), color="k", ls="--", lw=0.8, label=f"mean {flow.mean():.1f} l/min")
+    top.set_ylabel("pump flow [l/min]")
     top.set_ylim(0.0, 1.35 * max(float(flow.max()), 1e-9))  # room for the legend above
     top.legend(fontsize=8, loc="upper right", ncol=2)
     top.grid(alpha=0.3)
@@ -59,14 +59,14 @@ def force_stroke_figure(sizing: HydraulicSizing) -> bytes:
 
 
 def before_after_figure(before: HydraulicSizing, after: HydraulicSizing) -> bytes:
-    """Pump flow [L/min] and the largest |rod force| [kN] over time, before and after."""
+    """Pump flow [l/min] and the largest |rod force| [kN] over time, before and after."""
     plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for sizing, label, colour in ((before, "before", "0.5"), (after, "after", "tab:blue")):
         top.plot(sizing.times, sizing.flow * L_MIN_PER_M3_S, color=colour, lw=1.2, label=label)
         bottom.plot(sizing.times, abs(sizing.forces).max(axis=(1, 2)) / 1e3, color=colour,
                     lw=1.2, label=label)
-    top.set_ylabel("pump flow [L/min]")
+    top.set_ylabel("pump flow [l/min]")
     bottom.set_ylabel("largest |rod force| [kN]")
     bottom.set_xlabel("time t [s]")
     for ax in (top, bottom):

@@ -25,8 +25,8 @@ MERIT_ROWS: tuple[tuple[str, str, float, str], ...] = (
     ("up_peak_force_n", "up peak force [kN]", 1e-3, ".3f"),
     ("dn_peak_force_n", "dn peak force [kN]", 1e-3, ".3f"),
     ("sw_peak_force_n", "sw peak force [kN]", 1e-3, ".3f"),
-    ("peak_flow_l_min", "peak flow [L/min]", 1.0, ".2f"),
-    ("mean_flow_l_min", "mean flow [L/min]", 1.0, ".2f"),
+    ("peak_flow_l_min", "peak flow [l/min]", 1.0, ".2f"),
+    ("mean_flow_l_min", "mean flow [l/min]", 1.0, ".2f"),
     ("peak_power_w", "peak hydraulic power [kW]", 1e-3, ".2f"),
     ("mean_power_w", "mean hydraulic power [kW]", 1e-3, ".2f"),
     ("energy_per_metre_j", "energy per metre [kJ/m]", 1e-3, ".1f"),
@@ -63,8 +63,8 @@ def cylinder_table(sizing: HydraulicSizing) -> str:
 def totals_table(sizing: HydraulicSizing) -> str:
     """Markdown table of the pump figures."""
     s = sizing.summary()
-    rows = (("peak flow", f"{s['peak_flow_l_min']:.2f} L/min"),
-            ("mean flow", f"{s['mean_flow_l_min']:.2f} L/min"),
+    rows = (("peak flow", f"{s['peak_flow_l_min']:.2f} l/min"),
+            ("mean flow", f"{s['mean_flow_l_min']:.2f} l/min"),
             ("supply pressure", f"{s['supply_pressure_pa'] / 1e6:g} MPa"),
             ("peak hydraulic power", f"{s['peak_power_w'] / 1e3:.2f} kW"),
             ("mean hydraulic power", f"{s['mean_power_w'] / 1e3:.2f} kW"),
@@ -77,7 +77,7 @@ def totals_table(sizing: HydraulicSizing) -> str:
 
 def supply_lines(sizing: HydraulicSizing) -> list[str]:
     """The section on the supply: the recommendation and the design's own pump, judged."""
-    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+    from quadcrawl.hydraulics.recommend import accumulator_words, advise_supply, check_supply
 
     advice = advise_supply(sizing)
     check = check_supply(sizing, advice)
@@ -89,9 +89,8 @@ def supply_lines(sizing: HydraulicSizing) -> list[str]:
             f"{h.accumulator_precharge_pa / 1e6:.3g} MPa (0: none).", "",
             f"**{'It carries the gait' if check.ok else 'It does NOT carry the gait'}**: "
             f"{check.verdict}.", "",
-            f"Recommended: a pump of {advice.pump_flow_l_min:g} l/min and an accumulator of "
-            f"{advice.accumulator_volume_l:g} l precharged to "
-            f"{advice.accumulator_precharge_pa / 1e6:.3g} MPa (largest deficit "
+            f"Recommended: a pump of {advice.pump_flow_l_min:g} l/min and "
+            f"{accumulator_words(advice)} (largest deficit "
             f"{advice.deficit_l:.3f} l); the static load needs "
             f"{advice.static_pressure_pa / 1e6:.3g} MPa ({advice.static_cylinder}). "
             "`quadcrawl simulate --servo valve` checks it in closed loop.", ""]
@@ -146,7 +145,7 @@ def sizing_markdown(sizing: HydraulicSizing, figures: bool = True,
 
 
 def sizing_csv(sizing: HydraulicSizing) -> str:
-    """Time series: t, flow [L/min], power [W], per leg and cylinder force [N] and speed."""
+    """Time series: t, flow [l/min], power [W], per leg and cylinder force [N] and speed."""
     names, columns = ["t", "flow_l_min", "power_w"], [sizing.times,
                                                        sizing.flow * L_MIN_PER_M3_S, sizing.power]
     for i, leg in enumerate(LEGS):
@@ -156,7 +155,7 @@ def sizing_csv(sizing: HydraulicSizing) -> str:
             names += [f"{leg}_cy_{name}_force", f"{leg}_cy_{name}_speed"]
             columns += [sizing.forces[:, i, j], sizing.speeds[:, i, j]]
     buffer = io.StringIO()
-    buffer.write(f"# {MARKER} (quadcrawl hydraulics; SI units, flow in L/min)\n")
+    buffer.write(f"# {MARKER} (quadcrawl hydraulics; SI units, flow in l/min)\n")
     np.savetxt(buffer, np.column_stack(columns), fmt="%.10g", delimiter=",",
                header=",".join(names), comments="")
     return buffer.getvalue()
