@@ -125,3 +125,27 @@ def _samples(tmp_path, samples):
     text = path.read_text()
     path.write_text(f"samples = {samples}\n" + text)
     return path
+
+
+def test_a_single_valued_axis_is_a_setting_not_a_parameter(tmp_path):
+    # Before, the top-level servo = "valve" was listed as `hydraulics.servo: grid "valve"`,
+    # drawn as effect_hydraulics_servo.png and given a column among the best parameters.
+    study = _study(tmp_path, {"hydraulics.pump_flow_l_min": [8.0, 16.0],
+                              "hydraulics.accumulator_volume_l": [1.0]})
+    targets = report_targets(study)
+    assert "effect_hydraulics_servo.png" not in targets
+    assert "effect_hydraulics_accumulator_volume_l.png" not in targets
+    out = tmp_path / "out"
+    run_sweep(study, out, workers=1, runner=f"{HERE}:pump_runner")
+    report = sweep_report(study, out)
+    write_sweep_report(report, out)
+    assert not any(n.startswith("effect_hydraulics_servo") for n in report.files)
+    assert "effect_hydraulics_pump_flow_l_min.png" in report.files
+    text = (out / "report.md").read_text()
+    assert "hydraulics.servo`: grid" not in text
+    assert "Settings of the study" in text and '- `hydraulics.servo` = "valve"' in text
+    best = text.split("## Best parameters found")[1].split("##")[0]
+    header = next(line for line in best.splitlines() if line.startswith("|"))
+    assert "servo" not in header and "accumulator" not in header and "pump_flow" in header
+    assert report.summary["settings"] == {"hydraulics.servo": "valve",
+                                          "hydraulics.accumulator_volume_l": 1.0}

@@ -6,7 +6,9 @@
   below the study's ``tilt_limit_deg``), the best parameter values found, the worst cases
   with the exact ``quadcrawl simulate`` command that replays each, and the errors;
 * ``metrics_by_controller.png``: the distribution of every kept metric per controller;
-* ``effect_<parameter>.png``: peak tilt and fall rate against each varied parameter;
+* ``effect_<parameter>.png``: peak tilt and fall rate against each varied parameter (a
+  parameter with a single value, such as the top-level ``servo``, is a setting of the
+  study: listed as such, with no figure and no column among the best parameters);
 * ``terrains.png``: peak tilt on each terrain, per controller (several terrains only);
 * ``pump_curve.png`` and a section *The pump the design needs* (a study that varies
   ``hydraulics.pump_flow_l_min``): the supply, tracking, walked distance and falls against
@@ -46,8 +48,8 @@ from quadcrawl.reports.pump_curve import (
     pump_lines,
     pump_summary,
 )
-from quadcrawl.schema import toml_text
-from quadcrawl.studies.spec import RunSpec, Study
+from quadcrawl.schema import describe, toml_text
+from quadcrawl.studies.spec import Parameter, RunSpec, Study
 from quadcrawl.studies.sweep import MEASURED_RUNNERS, RESULTS, read_results
 
 REPORT = "report.md"
@@ -149,7 +151,7 @@ def sweep_report(study: Study, out: str | Path) -> SweepReport:
     if len(study.terrains) > 1 and any(r.tilt is not None for r in runs):
         files[TERRAIN_FIGURE] = terrain_figure(study, runs)
         figures.append((TERRAIN_FIGURE, "peak tilt per terrain"))
-    for parameter in study.parameters:
+    for parameter in varied(study):
         name = effect_name(parameter.path)
         files[name] = effect_figure(study, runs, parameter.path)
         figures.append((name, f"effect of {parameter.path}"))
@@ -188,7 +190,7 @@ def report_targets(study: Study) -> list[str]:
     of them that could be, so that they can be checked before the first run.
     """
     names = [REPORT, SUMMARY, METRICS_FIGURE, TERRAIN_FIGURE,
-             *(effect_name(p.path) for p in study.parameters),
+             *(effect_name(p.path) for p in varied(study)),
              *([PUMP_FIGURE] if is_pump_study(study) else [])]
     return names + [f"{REPLAY}/{spec.run_id}.toml" for spec in study.runs if spec.overrides]
 
@@ -200,6 +202,16 @@ def check_report_targets(study: Study, out: str | Path) -> None:
         QuadcrawlError: Such a file exists (or a directory stands where a file would go).
     """
     check_writable(Path(out) / name for name in report_targets(study))
+
+
+def varied(study: Study) -> list[Parameter]:
+    """The parameters that take more than one value (each gets an effect figure and a column)."""
+    return [p for p in study.parameters if len(set(map(repr, p.values))) > 1]
+
+
+def settings(study: Study) -> list[Parameter]:
+    """The parameters with a single value: settings of the study, not axes of it."""
+    return [p for p in study.parameters if len(set(map(repr, p.values))) <= 1]
 
 
 def effect_name(path: str) -> str:
@@ -284,6 +296,7 @@ def _summary(study: Study, runs: list[Run], worst: list[Run],
         "runs_total": len(study.runs),
         "runs_recorded": len(runs),
         "tilt_limit_deg": limit,
+        "settings": {p.path: _json_value(p.values[0]) for p in settings(study)},
         "controllers": {c: _stats([r for r in runs if r.spec.controller == c], limit)
                         for c in study.controllers},
         "best": best_variants(runs, limit) if study.parameters else [],
@@ -536,11 +549,15 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
         + ("" if len(runs) == len(study.runs) else " (resume the sweep for the rest)") + ".",
         "",
     ]
-    if study.parameters:
+    if varied(study):
         lines += ["Parameters:", ""]
-        lines += [f"- `{p.path}`: {p.describe()}" for p in study.parameters]
+        lines += [f"- `{p.path}`: {p.describe()}" for p in varied(study)]
         if study.samples > 1:
             lines.append(f"- {study.samples} joint draws of the random parameters")
+        lines.append("")
+    if settings(study):
+        lines += ["Settings of the study (one value, every run):", ""]
+        lines += [f"- `{p.path}` = {describe(p.values[0])}" for p in settings(study)]
         lines.append("")
     lines += [
         "## Per controller",
@@ -575,7 +592,7 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
 
 
 def _best_lines(study: Study, best: list[dict[str, Any]]) -> list[str]:
-    paths = [p.path for p in study.parameters]
+    paths = [p.path for p in varied(study)]
     lines = ["## Best parameters found", "",
              "Design variants ranked by falls and errors, then by the mean peak tilt over "
              "their runs (terrains, controllers apart).", ""]
