@@ -280,6 +280,67 @@ def test_dynamic_adds_the_p99_and_peak_of_a_short_run(tmp_path, capsys):
     assert code == (1 if data["over_limits"] else 0)
 
 
+def test_dynamic_judges_each_leg_against_its_own_max_force(design):
+    from quadcrawl.cli.hydraulics import judge_dynamic
+
+    d = load_design(overrides={"legs.LB.cylinders.sw.max_force": 4000.0})
+    legs = {leg: {n: {"peak_n": 5000.0, "p99_n": 3000.0} for n in NAMES} for leg in LEGS}
+    judged = judge_dynamic(d, legs, "flat", 1.0)
+    sw = judged["sw"]
+    assert sw["over"] and sw["max_force_n"] == 4000.0
+    assert [leg for leg, c in sw["legs"].items() if c["over"]] == ["LB"]
+    assert sw["legs"]["RF"]["max_force_n"] == design.cylinders.sw.max_force
+    assert not judged["up"]["over"] and not judged["dn"]["over"]
+
+
+@pytest.mark.slow
+def test_dynamic_names_the_leg_beyond_its_own_max_force(tmp_path, capsys):
+    # Before, the dynamic peaks were judged against [cylinders] alone: LB's sw, at 5.9 kN in
+    # this run against its own 3 kN, came out WITHIN LIMITS.
+    path = tmp_path / "lbf.toml"
+    path.write_text("[legs.LB]\ncylinders.sw = {max_force = 3000}\n", encoding="utf-8")
+    code = main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"),
+                 "--no-figures", "--dynamic", "--duration", "1"])
+    out = capsys.readouterr().out
+    assert code == 1 and "LB sw (dynamic)" in out.splitlines()[-1]
+    assert out.splitlines()[-1].startswith("NOT WITHIN LIMITS (quasi-static and dynamic)")
+    assert "dynamic LB sw:" in out and "of its 3.00 kN" in out
+
+
+@pytest.mark.slow
+def test_dynamic_results_go_into_the_report_and_the_json(tmp_path, capsys):
+    # Before, hydraulics.md and hydraulics.json held nothing of the run (stdout alone).
+    path = tmp_path / "lbf.toml"
+    path.write_text("[legs.LB]\ncylinders.sw = {max_force = 3000}\n", encoding="utf-8")
+    main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"), "--no-figures",
+          "--dynamic", "--duration", "1"])
+    capsys.readouterr()
+    data = json.loads((tmp_path / "o" / "hydraulics.json").read_text(encoding="utf-8"))
+    assert data["dynamic_run"]["fell"] is False and data["dynamic_run"]["duration_s"] == 1.0
+    assert data["dynamic"]["sw"]["legs"]["LB"] == {**data["dynamic"]["sw"]["legs"]["LB"],
+                                                  "max_force_n": 3000.0, "over": True}
+    report = (tmp_path / "o" / "hydraulics.md").read_text(encoding="utf-8")
+    section = report.split("## Dynamic check")[1]
+    assert "did not fall" in section and "| LB sw |" in section and "| RF up |" in section
+
+
+def test_a_fall_in_the_dynamic_run_is_not_within_limits(design):
+    from quadcrawl.cli.hydraulics import _verdict, fall_reason, judge_dynamic
+    from quadcrawl.reports.hydraulics_files import sizing_files
+
+    run = {"terrain": "flat", "duration_s": 2.0, "fell": True, "distance_m": 0.01,
+           "fall_reason": "the body dropped by more than 0.1 m", "fall_time_s": 0.8}
+    reason = fall_reason(run)
+    assert "fell" in reason and "dropped" in reason and "0.80 s" in reason
+    assert _verdict([reason], True).startswith("NOT WITHIN LIMITS")
+    assert fall_reason({**run, "fell": False, "fall_time_s": None}) == ""
+    legs = {leg: {n: {"peak_n": 100.0, "p99_n": 90.0} for n in NAMES} for leg in LEGS}
+    files = sizing_files(size_hydraulics(design, rate=50.0), figures=False,
+                         dynamic=judge_dynamic(design, legs, "flat", 2.0), dynamic_run=run)
+    assert "**The robot fell** (the body dropped" in files["hydraulics.md"]
+    assert json.loads(files["hydraulics.json"])["dynamic_run"]["fell"] is True
+
+
 # --- the design's own supply ------------------------------------------------------------
 
 SUPPLY_CASES = [  # (pump l/min, accumulator l) -> carries the gait, words of the verdict
@@ -312,6 +373,30 @@ def test_the_designs_own_supply_is_judged(supply, ok, words):
                                             check.needed_accumulator_l})
         resized = size_hydraulics(bigger, rate=RATE)
         assert check_supply(resized, advise_supply(resized)).ok
+
+
+def test_units_are_l_min_and_l_and_no_accumulator_is_said_so(tmp_path, capsys):
+    # Before: "L/min" and "l/min" side by side, "accumulator 0.0 L precharged to 16.1 MPa"
+    # for a slow gait, and "at least 0.3472 l" where the other volumes had 2 decimals.
+    import re
+
+    path = tmp_path / "slow.toml"
+    path.write_text("[gait]\nperiod_s = 60\n", encoding="utf-8")
+    main(["hydraulics", "--design", str(path), "--out", str(tmp_path / "o"), "--no-figures"])
+    out = capsys.readouterr().out
+    report = (tmp_path / "o" / "hydraulics.md").read_text(encoding="utf-8")
+    for text in (out, report):
+        assert "L/min" not in text and not re.search(r"\d L\b", text)
+        assert "accumulator 0" not in text and "of 0 l" not in text
+    assert "no accumulator (the pump covers the gait's largest deficit)" in out
+    assert "no accumulator (the pump covers" in report
+    small = load_design(overrides={"hydraulics.pump_flow_l_min": 17.0,
+                                   "hydraulics.accumulator_volume_l": 0.0})
+    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+
+    sizing = size_hydraulics(small, rate=RATE)
+    verdict = check_supply(sizing, advise_supply(sizing)).verdict
+    assert re.search(r"at least \d+\.\d\d l,", verdict), verdict
 
 
 def test_the_command_refuses_a_pump_short_of_the_mean_flow(tmp_path, capsys):

@@ -25,8 +25,8 @@ MERIT_ROWS: tuple[tuple[str, str, float, str], ...] = (
     ("up_peak_force_n", "up peak force [kN]", 1e-3, ".3f"),
     ("dn_peak_force_n", "dn peak force [kN]", 1e-3, ".3f"),
     ("sw_peak_force_n", "sw peak force [kN]", 1e-3, ".3f"),
-    ("peak_flow_l_min", "peak flow [L/min]", 1.0, ".2f"),
-    ("mean_flow_l_min", "mean flow [L/min]", 1.0, ".2f"),
+    ("peak_flow_l_min", "peak flow [l/min]", 1.0, ".2f"),
+    ("mean_flow_l_min", "mean flow [l/min]", 1.0, ".2f"),
     ("peak_power_w", "peak hydraulic power [kW]", 1e-3, ".2f"),
     ("mean_power_w", "mean hydraulic power [kW]", 1e-3, ".2f"),
     ("energy_per_metre_j", "energy per metre [kJ/m]", 1e-3, ".1f"),
@@ -37,15 +37,22 @@ MERIT_ROWS: tuple[tuple[str, str, float, str], ...] = (
 
 
 def cylinder_table(sizing: HydraulicSizing) -> str:
-    """Markdown table of the three cylinders (peaks over the four legs, limits)."""
-    s = sizing.summary()["cylinders"]
+    """Markdown table of the cylinders and their limits.
+
+    One row per cylinder (peaks over the four legs) when the legs share their cylinders,
+    else one per leg and cylinder, each against that leg's own limits.
+    """
+    s = sizing.summary()
+    if sizing.uniform_cylinders:
+        rows = [(name, s["cylinders"][name]) for name in NAMES]
+    else:
+        rows = [(f"{leg} {name}", s["legs"][leg][name]) for leg in LEGS for name in NAMES]
     lines = ["| cylinder | bore / rod [mm] | peak force [kN] | limit [kN] | peak speed [m/s] "
              "| limit [m/s] | envelope | stroke used [m] | stroke [m] |",
              "|---|---|---|---|---|---|---|---|---|"]
-    for name in NAMES:
-        c = s[name]
+    for label, c in rows:
         lines.append(
-            f"| {name} | {1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f} | "
+            f"| {label} | {1e3 * c['bore_m']:.1f} / {1e3 * c['rod_m']:.1f} | "
             f"{c['peak_force_n'] / 1e3:.2f} | {c['max_force_n'] / 1e3:.2f} | "
             f"{c['peak_speed_m_s']:.3f} | {c['max_speed_m_s']:.2f} | {c['envelope_ratio']:.2f} | "
             f"{c['stroke_used_m'][0]:.3f}-{c['stroke_used_m'][1]:.3f} | "
@@ -56,8 +63,8 @@ def cylinder_table(sizing: HydraulicSizing) -> str:
 def totals_table(sizing: HydraulicSizing) -> str:
     """Markdown table of the pump figures."""
     s = sizing.summary()
-    rows = (("peak flow", f"{s['peak_flow_l_min']:.2f} L/min"),
-            ("mean flow", f"{s['mean_flow_l_min']:.2f} L/min"),
+    rows = (("peak flow", f"{s['peak_flow_l_min']:.2f} l/min"),
+            ("mean flow", f"{s['mean_flow_l_min']:.2f} l/min"),
             ("supply pressure", f"{s['supply_pressure_pa'] / 1e6:g} MPa"),
             ("peak hydraulic power", f"{s['peak_power_w'] / 1e3:.2f} kW"),
             ("mean hydraulic power", f"{s['mean_power_w'] / 1e3:.2f} kW"),
@@ -70,7 +77,7 @@ def totals_table(sizing: HydraulicSizing) -> str:
 
 def supply_lines(sizing: HydraulicSizing) -> list[str]:
     """The section on the supply: the recommendation and the design's own pump, judged."""
-    from quadcrawl.hydraulics.recommend import advise_supply, check_supply
+    from quadcrawl.hydraulics.recommend import accumulator_words, advise_supply, check_supply
 
     advice = advise_supply(sizing)
     check = check_supply(sizing, advice)
@@ -82,15 +89,43 @@ def supply_lines(sizing: HydraulicSizing) -> list[str]:
             f"{h.accumulator_precharge_pa / 1e6:.3g} MPa (0: none).", "",
             f"**{'It carries the gait' if check.ok else 'It does NOT carry the gait'}**: "
             f"{check.verdict}.", "",
-            f"Recommended: a pump of {advice.pump_flow_l_min:g} l/min and an accumulator of "
-            f"{advice.accumulator_volume_l:g} l precharged to "
-            f"{advice.accumulator_precharge_pa / 1e6:.3g} MPa (largest deficit "
+            f"Recommended: a pump of {advice.pump_flow_l_min:g} l/min and "
+            f"{accumulator_words(advice)} (largest deficit "
             f"{advice.deficit_l:.3f} l); the static load needs "
             f"{advice.static_pressure_pa / 1e6:.3g} MPa ({advice.static_cylinder}). "
             "`quadcrawl simulate --servo valve` checks it in closed loop.", ""]
 
 
-def sizing_markdown(sizing: HydraulicSizing, figures: bool = True) -> str:
+def dynamic_lines(sizing: HydraulicSizing, dynamic: dict[str, Any] | None,
+                  run: dict[str, Any] | None) -> list[str]:
+    """The section on the ``--dynamic`` run: p99 and peak rod force per cylinder, the fall.
+
+    One row per cylinder when the four legs share their cylinders, else one per leg and
+    cylinder, each against that leg's own ``max_force``.
+    """
+    if dynamic is None or run is None:
+        return ["## Dynamic check", "", "Not run (`--dynamic` adds a short FPFC simulation).",
+                ""]
+    design = sizing.design
+    uniform = all(design.cylinders_of(leg) == design.cylinders for leg in LEGS)
+    lines = ["| cylinder | p99 [kN] | peak [kN] | limit [kN] | within |", "|---|---|---|---|---|"]
+    for name, c in dynamic.items():
+        rows = [(name, c)] if uniform else [(f"{leg} {name}", o) for leg, o in c["legs"].items()]
+        lines += [f"| {label} | {o['p99_n'] / 1e3:.2f} | {o['peak_n'] / 1e3:.2f} | "
+                  f"{o['max_force_n'] / 1e3:.2f} | {'no' if o['over'] else 'yes'} |"
+                  for label, o in rows]
+    fall = (f"**The robot fell** ({run['fall_reason'] or 'fell'}, at {run['fall_time_s']:.2f} s)"
+            if run["fell"] else "The robot did not fall")
+    return ["## Dynamic check", "",
+            f"FPFC simulation, {run['duration_s']:g} s on `{run['terrain']}`: {fall}; the body "
+            f"travelled {run['distance_m']:.3f} m. A peak must stay below 99 % of its "
+            "cylinder's `max_force`" + ("" if uniform else " (each leg's own)") + ".", "",
+            "\n".join(lines), ""]
+
+
+def sizing_markdown(sizing: HydraulicSizing, figures: bool = True,
+                    dynamic: dict[str, Any] | None = None,
+                    dynamic_run: dict[str, Any] | None = None) -> str:
     """The report of ``quadcrawl hydraulics``; it links the figures only when drawn."""
     s = sizing.summary()
     return "\n".join([
@@ -102,13 +137,15 @@ def sizing_markdown(sizing: HydraulicSizing, figures: bool = True) -> str:
         "Jacobian's transpose. Envelope: |f| / max_force + (v / max_speed)^2 (at most 1 "
         "inside the valve's load parabola).", "",
         "## Pump", "", totals_table(sizing), "", *supply_lines(sizing),
-        "## Cylinders (peaks over the four legs)", "", cylinder_table(sizing), "",
+        "## Cylinders (peaks over the four legs)" if sizing.uniform_cylinders else
+        "## Cylinders (per leg, each against its own limits)", "", cylinder_table(sizing), "",
+        *dynamic_lines(sizing, dynamic, dynamic_run),
         *(["![flow](flow.png)", "", "![force against stroke](force_stroke.png)", ""]
           if figures else ["Figures left out (`--no-figures`).", ""])])
 
 
 def sizing_csv(sizing: HydraulicSizing) -> str:
-    """Time series: t, flow [L/min], power [W], per leg and cylinder force [N] and speed."""
+    """Time series: t, flow [l/min], power [W], per leg and cylinder force [N] and speed."""
     names, columns = ["t", "flow_l_min", "power_w"], [sizing.times,
                                                        sizing.flow * L_MIN_PER_M3_S, sizing.power]
     for i, leg in enumerate(LEGS):
@@ -118,7 +155,7 @@ def sizing_csv(sizing: HydraulicSizing) -> str:
             names += [f"{leg}_cy_{name}_force", f"{leg}_cy_{name}_speed"]
             columns += [sizing.forces[:, i, j], sizing.speeds[:, i, j]]
     buffer = io.StringIO()
-    buffer.write(f"# {MARKER} (quadcrawl hydraulics; SI units, flow in L/min)\n")
+    buffer.write(f"# {MARKER} (quadcrawl hydraulics; SI units, flow in l/min)\n")
     np.savetxt(buffer, np.column_stack(columns), fmt="%.10g", delimiter=",",
                header=",".join(names), comments="")
     return buffer.getvalue()
@@ -129,11 +166,20 @@ def _json(data: dict[str, Any], command: str) -> str:
     return json.dumps(body, indent=2, allow_nan=False) + "\n"
 
 
-def sizing_files(sizing: HydraulicSizing, figures: bool = True) -> dict[str, str | bytes]:
-    """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures."""
+def sizing_files(sizing: HydraulicSizing, figures: bool = True,
+                 dynamic: dict[str, Any] | None = None,
+                 dynamic_run: dict[str, Any] | None = None) -> dict[str, str | bytes]:
+    """``hydraulics.md``, ``hydraulics.json``, ``hydraulics.csv`` and the two figures.
+
+    ``dynamic`` and ``dynamic_run`` (``hydraulics --dynamic``'s judged peaks and its run)
+    add the dynamic section to the report and the JSON (``dynamic``, ``dynamic_run``).
+    """
+    summary = sizing.summary()
+    if dynamic is not None:
+        summary = {**summary, "dynamic": dynamic, "dynamic_run": dynamic_run}
     files: dict[str, str | bytes] = {
-        "hydraulics.md": sizing_markdown(sizing, figures),
-        "hydraulics.json": _json(sizing.summary(), "quadcrawl hydraulics"),
+        "hydraulics.md": sizing_markdown(sizing, figures, dynamic, dynamic_run),
+        "hydraulics.json": _json(summary, "quadcrawl hydraulics"),
         "hydraulics.csv": sizing_csv(sizing)}
     if figures:
         from quadcrawl.reports.hydraulics_figures import flow_figure, force_stroke_figure
