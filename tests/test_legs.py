@@ -476,6 +476,8 @@ PAIR_OVERRIDDEN = MIRRORED_HIND + """
 D_h = 0.16
 [legs.RB]
 D_h = 0.16
+[hydraulics]
+accumulator_volume_l = 2.0  # the optimum's peak flow needs 1.15 l beside the 20 l/min pump
 """
 
 
