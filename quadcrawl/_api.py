@@ -198,6 +198,10 @@ def load_design(path: str | Path | None = None,
     if overrides is not None and not isinstance(overrides, dict):
         raise TypeError(f"`overrides`: expected a dict of dotted keys, got "
                         f"{_type_name(overrides)}")
+    for key in overrides or {}:
+        if not isinstance(key, str):
+            raise TypeError(f"`overrides`: key {key!r}: expected a dotted key (str), got "
+                            f"{_type_name(key)}")
     design = load(path, overrides)
     check_design(design)
     return design

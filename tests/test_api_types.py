@@ -20,6 +20,7 @@ def robot():
     (lambda d: quadcrawl.inverse_kinematics(None, [0, 0, 1.0]), "design"),
     (lambda d: quadcrawl.forward_kinematics(d, None), "lengths"),
     (lambda d: quadcrawl.load_design(123), "path"),
+    (lambda d: quadcrawl.load_design(overrides={1: 2}), "overrides"),
     (lambda d: quadcrawl.write_urdf(d, None), "out"),
     (lambda d: quadcrawl.export_controller(d, None), "out"),
     (lambda d: quadcrawl.crawl_gait(d, period="4"), "period"),
@@ -34,6 +35,12 @@ def robot():
 def test_wrong_types_are_type_errors_naming_the_parameter(robot, call, name):
     with pytest.raises(TypeError, match=f"`{name}`"):
         call(robot)
+
+
+def test_an_override_key_not_a_string_is_named():
+    """``{1: 2}`` used to fail deep in the loader ('int' object has no attribute 'split')."""
+    with pytest.raises(TypeError, match=r"`overrides`: key 1: expected a dotted key"):
+        quadcrawl.load_design(overrides={"payload.mass": 150.0, 1: 2})
 
 
 @pytest.mark.parametrize("call, name", [
