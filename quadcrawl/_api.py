@@ -445,7 +445,8 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
             ``random``, ``ramp``, ``stairs``, ``mixed`` or a terrain TOML file.
         controller: ``"none"``, ``"fpfc"``, ``"contact"`` or ``"attitude"``.
         duration: Simulated time [s] (the command's default: long enough for both humps).
-        seed: Seed of the ``rough`` and ``random`` terrains.
+        seed: Seed of the ``rough`` and ``random`` terrains (refused on a terrain
+            without one, as ``--seed`` is).
         frames: Frames to render (0: none; at most :data:`MAX_FRAMES`).
 
     Returns:
@@ -453,6 +454,7 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
 
     Raises:
         SimulationError: Bad terrain, controller or duration.
+        ArgumentError: A ``seed`` for a terrain that uses none.
     """
     from quadcrawl.simulation.loop import simulate as run
 
@@ -462,6 +464,14 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
     duration = _number("duration", duration, "duration")
     seed = None if seed is None else _number("seed", seed, "seed", integer=True)
     frames = _number("frames", frames, "frames", integer=True)
+    if seed is not None:
+        from quadcrawl.errors import ArgumentError
+        from quadcrawl.simulation.terrain import uses_seed
+
+        if not uses_seed(terrain):
+            raise ArgumentError(f"`seed`: terrain {terrain!r} does not use a seed (choose "
+                                "rough, random or a terrain file whose [rough] has no "
+                                "seed, or leave `seed` None)")
     return run(design, terrain, controller, duration, seed=seed, frames=frames)
 
 

@@ -45,6 +45,8 @@ def test_an_override_key_not_a_string_is_named():
 
 @pytest.mark.parametrize("call, name", [
     (lambda d: quadcrawl.simulate(d, "flat", frames=-1), "frames"),
+    # the command line refuses --seed on such a terrain; the API ignored it
+    (lambda d: quadcrawl.simulate(d, "flat", "fpfc", 1.0, seed=3), "seed"),
     (lambda d: quadcrawl.simulate(d, "flat", frames=10**9), "frames"),
     (lambda d: quadcrawl.simulate(d, "flat", duration=float("nan")), "duration"),
     (lambda d: quadcrawl.report(d, ""), "out"),
