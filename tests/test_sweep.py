@@ -380,6 +380,24 @@ def test_cli_sweep_json_report_and_errors(tmp_path, capsys):
     assert "12 run(s)" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("extra", [
+    ["--out", "out"], ["--resume"], ["--retry-errors"], ["--workers", "2"],
+    ["--scheduler", "tcp://127.0.0.1:8786"], ["--runner", "synthetic"], ["--no-report"],
+    ["--runner", "simulation", "--no-report"],
+])
+def test_check_refuses_the_options_of_a_run(tmp_path, capsys, monkeypatch, extra):
+    """--check ran nothing and silently ignored these; now they are refused in one line."""
+    monkeypatch.chdir(tmp_path)
+    study = _study(tmp_path)
+    assert cli.main(["sweep", study.source, "--check", *extra]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--check" in err
+    for flag in extra:
+        if flag.startswith("--"):
+            assert flag in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_scheduler_without_dask_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # as if not installed
     study = _study(tmp_path)

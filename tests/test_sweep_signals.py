@@ -279,11 +279,17 @@ def test_good_scheduler_addresses_pass_the_check():
         assert check_scheduler_address(address) == address
 
 
-def test_cli_refuses_a_bad_scheduler_in_one_line_even_with_check(tmp_path, capsys):
+def test_cli_refuses_a_bad_scheduler_in_one_line(tmp_path, capsys):
     study = _study(tmp_path, random=1)
-    assert cli.main(["sweep", study.source, "--check", "--scheduler", "nonsense"]) == 2
+    out = tmp_path / "out"
+    assert cli.main(["sweep", study.source, "--out", str(out), "--scheduler", "nonsense"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--scheduler" in err and "host:port" in err
+    assert not out.exists()
+    # --check runs nothing: a scheduler (good or bad) is refused with it
+    assert cli.main(["sweep", study.source, "--check", "--scheduler", "nonsense"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler" in err and "--check" in err
 
 
 def test_a_foreign_report_file_is_refused_before_the_first_run(tmp_path, capsys):

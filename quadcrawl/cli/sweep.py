@@ -30,7 +30,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from quadcrawl.cli.common import add_json_argument, integer_at_least, print_result
+from quadcrawl.cli.common import add_json_argument, integer_at_least, only_with, print_result
 from quadcrawl.cli.progress import Progress
 
 #: Exit code of a sweep none of whose runs succeeded.
@@ -57,8 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-report", action="store_true",
                         help="record the runs only; write no report")
     parser.add_argument("--check", action="store_true",
-                        help="validate the study and list its runs; run nothing")
-    parser.add_argument("--runner", default="simulation", metavar="NAME",
+                        help="validate the study and list its runs; run nothing (the "
+                             "options of a run are refused with it)")
+    parser.add_argument("--runner", default=None, metavar="NAME",
                         help="what a run does: 'simulation' (default), 'synthetic' (a "
                              "cheap stand-in that exercises the sweep machinery; its made-up "
                              "numbers are labelled so in the results and the report) or "
@@ -76,15 +77,20 @@ def run(args: argparse.Namespace) -> int:
     from quadcrawl.studies.sweep import check_scheduler_address, resolve_runner, run_sweep
     from quadcrawl.studies.sweep_lock import FolderLock
 
+    only_with("a run (not --check)", not args.check, add="drop --check",
+              out=args.out is not None, resume=args.resume, retry_errors=args.retry_errors,
+              workers=args.workers is not None, scheduler=args.scheduler is not None,
+              runner=args.runner is not None, no_report=args.no_report)
     study = load_study(args.study)
-    resolve_runner(args.runner)  # an unknown runner is refused under --check too
+    if args.check:
+        return _check(study, args.json)
+    runner = "simulation" if args.runner is None else args.runner
+    resolve_runner(runner)
     if args.scheduler is not None:
         try:
             check_scheduler_address(args.scheduler)
         except QuadcrawlError as error:
             raise QuadcrawlError(f"--scheduler: {error}") from error
-    if args.check:
-        return _check(study, args.json)
     if args.out is None:
         raise QuadcrawlError("--out DIR is required to run the sweep (or give --check)")
     check_folder(args.out)
@@ -95,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             summary = run_sweep(study, args.out, workers=args.workers,
                                 scheduler=args.scheduler, resume=args.resume,
-                                retry_errors=args.retry_errors, runner=args.runner,
+                                retry_errors=args.retry_errors, runner=runner,
                                 progress=printer)
         finally:
             printer.finish()
@@ -114,8 +120,8 @@ def run(args: argparse.Namespace) -> int:
             "runs_new": summary.new, "ok": summary.ok, "fell": summary.fell,
             "errors": summary.errors, "elapsed_s": summary.elapsed_s,
             "runs_per_minute": summary.runs_per_minute, "workers": summary.workers,
-            "controllers": report.get("controllers", {}), "runner": args.runner,
-            "simulated": report.get("simulated", args.runner == "simulation")}
+            "controllers": report.get("controllers", {}), "runner": runner,
+            "simulated": report.get("simulated", runner == "simulation")}
     if args.json:
         print_result("sweep", args.out, files, "ALL RUNS FAILED" if all_failed else "RECORDED",
                      **data)
