@@ -132,6 +132,18 @@ def test_unknown_keys_and_objectives_are_refused(tmp_path, capsys):
     assert not (tmp_path / "o" / "optimized.toml").exists()
 
 
+@pytest.mark.parametrize("vary", ["", " , "])
+def test_an_empty_vary_is_refused_as_the_api_refuses_vary_empty(tmp_path, capsys, vary):
+    """``--vary ""`` ran the default set (exit 0) while ``optimize(vary=[])`` is refused."""
+    out = tmp_path / "o"
+    with pytest.raises(SystemExit) as info:  # an argparse error
+        main(["optimize", "--vary", vary, "--starts", "1", "--out", str(out)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--vary" in err and "names no key" in err
+    assert not out.exists()
+
+
 def test_an_infeasible_problem_gives_the_reason_not_a_solver_dump(tmp_path, capfd):
     """Quasi-static forces below a hundredth of the limits cannot be had by the strokes."""
     assert main(["optimize", "--vary", "strokes", "--headroom", "100", "--starts", "1",

@@ -40,7 +40,12 @@ FILES = ("optimized.toml", "optimize.md", "optimize.json", "flow_before_after.pn
 
 
 def _keys(text: str) -> list[str]:
-    return [part.strip() for part in text.split(",") if part.strip()]
+    """An argparse type: comma-separated keys, at least one (as ``optimize(vary=[])``)."""
+    keys = [part.strip() for part in text.split(",") if part.strip()]
+    if not keys:
+        raise argparse.ArgumentTypeError(f"{text!r} names no key: name the keys to vary, or "
+                                         "leave --vary out for the default set")
+    return keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
