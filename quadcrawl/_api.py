@@ -46,7 +46,7 @@ MAX_LENGTH = SCALES["m"][1]
 BOUNDS: dict[str, tuple[float, float]] = {
     "rate": (1.0, 10_000.0), "margins rate": (1.0, 1000.0), "cycles": (1e-3, 100.0),
     "duration": (1e-3, 3600.0), "period": (0.01, 60.0), "length": (-MAX_LENGTH, MAX_LENGTH),
-    "height": (0.0, MAX_LENGTH), "step": SCALES["m"],
+    "height": SCALES["m"], "step": SCALES["m"],
     "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, 256),
 }
 #: Units of :data:`BOUNDS`, said in the messages.

@@ -60,6 +60,8 @@ def test_an_override_key_not_a_string_is_named():
     (lambda d: quadcrawl.crawl_gait(d, sway=False, step_height=1e300), "step_height"),
     (lambda d: quadcrawl.trajectory(d, sway=False, step_length=-1e3), "step_length"),
     (lambda d: quadcrawl.crawl_gait(d, duty_factor=float("inf")), "duty_factor"),
+    # the design file's bound (gait.step_height > 0), which crawl_gait accepted at 0
+    (lambda d: quadcrawl.crawl_gait(d, sway=False, step_height=0), "step_height"),
     (lambda d: quadcrawl.bezier(1e300, 1.0, delta=0.1), "start"),
     (lambda d: quadcrawl.bezier(0.0, 1.0, delta=1e300), "delta"),
     (lambda d: quadcrawl.bezier(0.0, 1.0, height=-1e3), "height"),

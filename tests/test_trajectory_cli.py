@@ -61,7 +61,9 @@ def test_bad_options_exit_2(tmp_path, bad):
 
 @pytest.mark.parametrize("flag, value, expected", [
     ("--duty-factor", "0.5", "in [0.75, 1) (a crawl lifts one leg at a time)"),
-    ("--step-height", "-0.1", "expected a step height [m] in [0, 100]"),  # named no option
+    ("--step-height", "-0.1", "expected a step height [m] in [1e-06, 100]"),  # named no option
+    # the design file's bound (gait.step_height > 0): 0 was accepted
+    ("--step-height", "0", "expected a step height [m] in [1e-06, 100]"),
     ("--step-length", "0", "expected a step length [m] in [1e-06, 100]"),  # was accepted
     ("--step-length", "-0.3", "expected a step length [m] in [1e-06, 100]"),
 ])

@@ -132,8 +132,8 @@ def bounded_float(what: str, low: float, high: float, note: str = "") -> Callabl
 #: Bounds of the command line's numbers, the same scale as the files' (schema.SCALES):
 #: a foot or cylinder coordinate within 100 m, a duration from 1 ms to an hour.
 LENGTH = bounded_float("length [m]", -SCALES["m"][1], SCALES["m"][1])
-#: A swing height: not below the ground (gait.step_height).
-STEP_HEIGHT = bounded_float("step height [m]", 0.0, SCALES["m"][1])
+#: A swing height: a positive length, as in the design file (gait.step_height).
+STEP_HEIGHT = bounded_float("step height [m]", *SCALES["m"])
 #: A stride: forward, a positive length as in the design file (gait.step_length).
 STEP_LENGTH = bounded_float("step length [m]", *SCALES["m"])
 DURATION = bounded_float("duration [s]", *SCALES["s"])

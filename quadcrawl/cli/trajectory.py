@@ -68,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step-length", type=STEP_LENGTH, metavar="M",
                         help="stride per swing [m], > 0")
     parser.add_argument("--step-height", type=STEP_HEIGHT, metavar="M",
-                        help="swing height [m], >= 0")
+                        help="swing height [m], > 0")
     parser.add_argument("--no-sway", action="store_true",
                         help="keep the body on its nominal path (default: the design's "
                              "stability.sway, as report, export and simulate use it)")
