@@ -215,7 +215,9 @@ def crawl_gait(design: Design, *, sway: bool | None = None, **changes: Any) -> C
         sway: Plan the body sway keeping ``stability.required_margin``; ``None``: as the
             design says (``stability.sway``); ``False`` is ``trajectory --no-sway``.
         **changes: Gait fields to change first (``period``, ``duty_factor``,
-            ``step_length``, ``step_height``, ``sequence``), like the command's options.
+            ``step_length``, ``step_height``, ``sequence``), like the command's options;
+            the ``sequence``'s leg names in any case (``"lf"`` is ``"LF"``), as
+            ``--sequence`` takes them.
 
     Raises:
         TrajectoryError: A change is invalid, or no sway keeps the required margin.
@@ -231,6 +233,8 @@ def crawl_gait(design: Design, *, sway: bool | None = None, **changes: Any) -> C
             if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
                 raise TypeError(f"`sequence`: expected a sequence of leg names, got "
                                 f"{_type_name(value)}")
+            # leg names in any case, as the command line's --sequence takes them
+            changes[name] = tuple(v.upper() if isinstance(v, str) else v for v in value)
         elif name in GAIT_CHANGES:
             changes[name] = _number(name, value, GAIT_CHANGES[name])
         else:

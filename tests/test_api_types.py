@@ -104,3 +104,17 @@ def test_the_bounds_are_the_command_lines():
         for outside in (low - abs(low) * 1e-6 - 1e-9, high + abs(high) * 1e-6):
             with pytest.raises(argparse.ArgumentTypeError):
                 parse(repr(outside))
+
+
+def test_leg_names_are_taken_in_any_case_as_the_command_line_takes_them(robot):
+    """``--sequence lf,rb,rf,lb`` was accepted, ``crawl_gait(sequence=["lf", ...])`` refused."""
+    import argparse
+
+    from quadcrawl.cli import common
+
+    lower = quadcrawl.crawl_gait(robot, sway=False, sequence=["lf", "rb", "Rf", "lB"])
+    assert lower.sequence == ("LF", "RB", "RF", "LB") == common.leg_sequence("lf,rb,Rf,lB")
+    with pytest.raises(argparse.ArgumentTypeError):
+        common.leg_sequence("lf,lf,rf,rb")
+    with pytest.raises(quadcrawl.errors.TrajectoryError, match="permutation"):
+        quadcrawl.crawl_gait(robot, sway=False, sequence=["lf", "lf", "rf", "rb"])
