@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.schema import SCALES
+from quadcrawl.schema import MAX_WORKERS, SCALES
 
 if TYPE_CHECKING:
     from quadcrawl.design import Design
@@ -47,7 +47,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "rate": (1.0, 10_000.0), "margins rate": (1.0, 1000.0), "cycles": (1e-3, 100.0),
     "duration": (1e-3, 3600.0), "period": (0.01, 60.0), "length": (-MAX_LENGTH, MAX_LENGTH),
     "height": SCALES["m"], "step": SCALES["m"],
-    "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, 256),
+    "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, MAX_WORKERS),
 }
 #: Units of :data:`BOUNDS`, said in the messages.
 UNITS: dict[str, str] = {"rate": " Hz", "margins rate": " Hz", "duration": " s",

@@ -104,6 +104,11 @@ SCALES: dict[str, tuple[float, float]] = {
     "no unit": (1e-6, 100.0),
 }
 
+#: Most local worker processes a sweep starts (``sweep --workers``, ``sweep(workers=)``,
+#: :func:`quadcrawl.studies.sweep.run_sweep`): far above any machine's cores, low enough
+#: that a typo cannot fork thousands of processes.
+MAX_WORKERS = 1024
+
 
 def clip(text: str, limit: int = MAX_TEXT) -> str:
     """``text`` cut in its middle to at most ``limit`` characters (``"abc...xyz"``)."""

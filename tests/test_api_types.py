@@ -118,3 +118,31 @@ def test_leg_names_are_taken_in_any_case_as_the_command_line_takes_them(robot):
         common.leg_sequence("lf,lf,rf,rb")
     with pytest.raises(quadcrawl.errors.TrajectoryError, match="permutation"):
         quadcrawl.crawl_gait(robot, sway=False, sequence=["lf", "lf", "rf", "rb"])
+
+
+def test_one_bound_of_the_workers_for_the_command_line_the_api_and_the_sweep(tmp_path):
+    """``sweep(workers=)`` took [1, 256], ``--workers`` [1, 1024], run_sweep any N >= 1."""
+    import argparse
+
+    from quadcrawl import _api
+    from quadcrawl.cli import sweep as sweep_cli
+    from quadcrawl.errors import QuadcrawlError
+    from quadcrawl.schema import MAX_WORKERS
+    from quadcrawl.studies.spec import load_study
+    from quadcrawl.studies.sweep import run_sweep
+
+    parser = argparse.ArgumentParser()
+    sweep_cli.add_arguments(parser)
+    workers = next(a for a in parser._actions if a.dest == "workers").type
+    assert workers(str(MAX_WORKERS)) == MAX_WORKERS
+    with pytest.raises(argparse.ArgumentTypeError):
+        workers(str(MAX_WORKERS + 1))
+    assert _api.BOUNDS["workers"] == (1, MAX_WORKERS)
+    path = tmp_path / "study.toml"
+    path.write_text('duration_s = 1.0\n[parameters]\n"fpfc.delta1" = [0.2]\n')
+    with pytest.raises(ArgumentError, match="`workers"):
+        quadcrawl.sweep(path, tmp_path / "a", workers=MAX_WORKERS + 1, runner="synthetic")
+    with pytest.raises(QuadcrawlError, match=f"`workers={MAX_WORKERS + 1}`"):
+        run_sweep(load_study(path), tmp_path / "b", workers=MAX_WORKERS + 1,
+                  runner="synthetic")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

@@ -32,6 +32,7 @@ from typing import Any
 
 from quadcrawl.cli.common import add_json_argument, integer_at_least, only_with, print_result
 from quadcrawl.cli.progress import Progress
+from quadcrawl.schema import MAX_WORKERS
 
 #: Exit code of a sweep none of whose runs succeeded.
 EXIT_ALL_FAILED = 1
@@ -44,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output folder (results.csv, runs/, report.md, figures); "
                              "required unless --check")
     where = parser.add_mutually_exclusive_group()  # a cluster brings its own workers
-    where.add_argument("--workers", type=integer_at_least(1, 1024), metavar="N", default=None,
+    where.add_argument("--workers", type=integer_at_least(1, MAX_WORKERS), metavar="N",
+                       default=None,
                        help="local worker processes (default: the usable cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run on this Dask distributed scheduler, e.g. tcp://host:8786, "

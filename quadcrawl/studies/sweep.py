@@ -61,6 +61,7 @@ import numpy as np
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError, SimulationError
 from quadcrawl.output import check_folder, check_writable, write_json
+from quadcrawl.schema import MAX_WORKERS
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep_lock import FolderLock
 
@@ -582,8 +583,8 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         scheduler = check_scheduler_address(scheduler)
     if runner == "simulation":
         _check_simulation(study)
-    if workers is not None and workers < 1:
-        raise QuadcrawlError(f"`workers={workers}`: expected at least 1")
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise QuadcrawlError(f"`workers={workers}`: expected a count in [1, {MAX_WORKERS}]")
     out = check_folder(out)  # empty, a file, under a file, read-only: refused here
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
