@@ -20,6 +20,7 @@ sample count, a physical range for a length) are one more check, not a new if-ch
 from __future__ import annotations
 
 import difflib
+import datetime
 import errno
 import json
 import math
@@ -174,6 +175,8 @@ def describe(value: Any) -> str:
     if isinstance(value, Mapping):
         items = list(value.items())[:20]
         return clip("{" + ", ".join(f"{_key(str(k))} = {describe(v)}" for k, v in items) + "}")
+    if isinstance(value, datetime.date | datetime.time):  # a TOML date, time or datetime
+        return value.isoformat()
     return clip(repr(value))
 
 
@@ -252,8 +255,16 @@ class OneOf(Check):
     def __call__(self, value: Any) -> Any:
         """The value itself."""
         if isinstance(value, list | dict) or value not in self.choices:
-            raise Invalid(f"expected one of {list(self.choices)}, got {describe(value)}")
+            raise Invalid(f"expected {alternatives(self.choices)}, got {describe(value)}")
         return value
+
+
+def alternatives(choices: Iterable[Any]) -> str:
+    """``"a" or "b"``, ``one of "a", "b" or "c"``: values in TOML spelling."""
+    spelled = [describe(choice) for choice in choices]
+    if len(spelled) <= 2:
+        return " or ".join(spelled)
+    return f"one of {', '.join(spelled[:-1])} or {spelled[-1]}"
 
 
 @dataclass(frozen=True)

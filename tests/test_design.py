@@ -63,7 +63,7 @@ def test_design_is_frozen(design):
         ("[cylinders]\nsw = { max_speed = -1.0 }\n", "cylinders.sw.max_speed", "positive"),
         ("[gait]\nsequence = ['LF', 'LF', 'RF', 'RB']\n", "gait.sequence", "permutation"),
         ("[gait]\nduty_factor = 0.5\n", "gait.duty_factor", "[0.75, 1)"),
-        ("[fpfc]\nmode = 'fancy'\n", "fpfc.mode", "expected one of"),
+        ("[fpfc]\nmode = 'fancy'\n", "fpfc.mode", 'expected "derived" or "paper"'),
         ("[fpfc]\ntheta1_deg = 0.0\n", "fpfc.theta1_deg", "(0, 90)"),
         ("[body]\nsize = [1.0, 2.0]\n", "body.size", "list of 3 numbers"),
         ("[hips]\nLF = [0.6, 'a', 0.0]\n", "hips.LF[1]", "expected a number"),

@@ -97,7 +97,7 @@ def test_dotted_overrides_reach_one_leg():
     ("[legs.LF.cylinders.xx]\nmin = 0.3\n", "legs.LF.cylinders.xx", "unknown key"),
     ("[legs.LF.cylinders.up]\nmin = 0.6\n", "legs.LF.cylinders.up", "min < max"),
     ("[legs.LF.cylinders.up]\nmax = 0.48\n", "legs.LF.cylinders.up.min", "retracted length"),
-    ("[legs]\nhind = \"backwards\"\n", "legs.hind", "expected one of"),
+    ("[legs]\nhind = \"backwards\"\n", "legs.hind", 'expected "same" or "mirrored"'),
     ("[legs]\nmirror_left = 1\n", "legs.mirror_left", "true or false"),
 ])
 def test_located_errors(tmp_path, text, key, words):

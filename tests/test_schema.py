@@ -72,7 +72,9 @@ def test_a_check_cannot_be_named_by_a_string():
      "expected a duty factor in [0.75, 1), got 1.0"),
     (IntAtLeast(1), 1.5, "expected an integer >= 1, got 1.5"),
     (IntInRange(1, 1000, "(memory)"), 1001, "expected an integer in [1, 1000] (memory), got 1001"),
-    (OneOf(("box", "bump")), "cone", "expected one of ['box', 'bump'], got \"cone\""),
+    # the choices in TOML spelling, not a Python list
+    (OneOf(("box", "bump")), "cone", 'expected "box" or "bump", got "cone"'),
+    (OneOf(("a", "b", "c")), 1, 'expected one of "a", "b" or "c", got 1'),
     (Expect("a positive number in m", Positive("m")), "deep",
      'expected a positive number in m, got "deep"'),
 ])
@@ -104,6 +106,14 @@ def test_describe_spells_values_as_toml():
     assert describe(-math.inf) == "-inf"
     assert describe([1, "a"]) == '[1, "a"]'
     assert describe({"min": 0.5}) == "{min = 0.5}"
+    # TOML dates and times as they are written, not datetime.datetime(1979, ...)
+    from quadcrawl import schema
+
+    data = schema.tomllib.loads("a = 1979-05-27T07:32:00Z\nb = 1979-05-27\nc = 07:32:00\n"
+                         "d = 1979-05-27T07:32:00")
+    assert describe(data["a"]) == "1979-05-27T07:32:00+00:00"
+    assert describe(data["b"]) == "1979-05-27" and describe(data["c"]) == "07:32:00"
+    assert describe(data["d"]) == "1979-05-27T07:32:00"
 
 
 def test_unknown_keys_suggest_the_close_one(tmp_path):

@@ -147,7 +147,7 @@ def test_valid_file_and_the_example(tmp_path):
     (("height = 0.04", "height = -1"),
      r"hump\[1\]\.height: expected a positive number in m up to 20, got -1"),
     (("depth = 0.05", 'depth = "deep"'), r"hole\[0\]\.depth: expected a positive number in m"),
-    (('shape = "box"', 'shape = "cone"'), r"hump\[0\]\.shape: expected one of \['box', 'bump'\]"),
+    (('shape = "box"', 'shape = "cone"'), r'hump\[0\]\.shape: expected "box" or "bump"'),
     (("width = 0.45\n[[hole]]", "width = 0.45\nradius = 2\n[[hole]]"),
      r"hump\[1\]\.radius: unknown key"),
     (("x = 2.4\n", ""), r"hole\[0\]\.x: missing key"),
