@@ -19,8 +19,8 @@ sample count, a physical range for a length) are one more check, not a new if-ch
 
 from __future__ import annotations
 
-import difflib
 import datetime
+import difflib
 import errno
 import json
 import math

@@ -38,12 +38,18 @@ def test_synthetic_numbers_are_labelled_everywhere(study, tmp_path, capsys):
     assert json.loads((out / "study.json").read_text())["runner"] == "synthetic"
 
 
-def test_resume_with_another_runner_is_refused_and_nothing_runs(study, tmp_path):
+def test_resume_with_another_runner_is_refused_and_nothing_runs(study, tmp_path, capsys):
     out = tmp_path / "out"
     run_sweep(load_study(study), out, workers=1, runner="synthetic")
     before = (out / RESULTS).read_bytes()
-    with pytest.raises(QuadcrawlError, match="runner 'synthetic', not 'simulation'"):
+    with pytest.raises(QuadcrawlError, match="runner 'synthetic', not 'simulation'") as info:
         run_sweep(load_study(study), out, workers=1, runner="simulation", resume=True)
+    # the library speaks of its parameters (it said --runner and --out), the CLI of flags
+    assert "resume with `runner=synthetic`, or choose another `out`" in str(info.value)
+    assert "--" not in str(info.value)
+    assert main(["sweep", str(study), "--out", str(out), "--resume", "--no-report"]) == 2
+    err = capsys.readouterr().err
+    assert "resume with --runner synthetic, or choose another --out" in err
     assert (out / RESULTS).read_bytes() == before
 
 

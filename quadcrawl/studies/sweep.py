@@ -417,7 +417,8 @@ def _check_runner(path: Path, rows: list[dict[str, str]], runner: str) -> None:
     if found:
         raise QuadcrawlError(
             f"{path}: its runs were made by the runner {found[0]!r}, not {runner!r}; "
-            f"resume with --runner {found[0]}, or choose another --out for the {runner!r} runs")
+            f"resume with `runner={found[0]}`, or choose another `out` for the {runner!r} "
+            "runs")
 
 
 def parse_table(text: str) -> tuple[list[str], list[list[str]], bool]:
