@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.schema import MAX_WORKERS, SCALES
+from quadcrawl.schema import MAX_WORKERS, SCALES, clip
 
 if TYPE_CHECKING:
     from quadcrawl.design import Design
@@ -111,6 +111,23 @@ def _text(name: str, value: Any, optional: bool = False) -> str | None:
     if not isinstance(value, str):
         raise TypeError(f"`{name}`: expected a string, got {_type_name(value)} {value!r:.60}")
     return value
+
+
+def _leg(value: Any) -> str:
+    """The ``leg`` parameter, one of :data:`~quadcrawl.design.LEGS` (as ``--leg`` takes it).
+
+    Raises:
+        TypeError: Not a string.
+        ArgumentError: Not a leg name.
+    """
+    from quadcrawl.design import LEGS
+    from quadcrawl.errors import ArgumentError
+
+    leg = _text("leg", value)
+    if leg not in LEGS:
+        raise ArgumentError(f"`leg`: unknown leg {clip(leg)!r}: expected one of "
+                            f"{', '.join(LEGS)}")
+    return leg
 
 
 def _folder(name: str, value: Any) -> Path:
@@ -401,7 +418,7 @@ def inverse_kinematics(design: Design, foot: ArrayLike,
     from quadcrawl.kinematics.mirror import LegKinematics
 
     design = _design(design)
-    return LegKinematics.of(design, _text("leg", leg)).ik(_points("foot", foot))
+    return LegKinematics.of(design, _leg(leg)).ik(_points("foot", foot))
 
 
 def forward_kinematics(design: Design, lengths: ArrayLike,
@@ -416,7 +433,7 @@ def forward_kinematics(design: Design, lengths: ArrayLike,
     from quadcrawl.kinematics.mirror import LegKinematics
 
     design = _design(design)
-    return LegKinematics.of(design, _text("leg", leg)).fk(_points("lengths", lengths))
+    return LegKinematics.of(design, _leg(leg)).fk(_points("lengths", lengths))
 
 
 def margins(design: Design, walk: CrawlGait | None = None, *,

@@ -69,6 +69,9 @@ def test_an_override_key_not_a_string_is_named():
     (lambda d: quadcrawl.inverse_kinematics(d, [[0, 0, 1.0], [0, float("inf"), 1.0]]),
      "foot"),
     (lambda d: quadcrawl.forward_kinematics(d, [float("nan"), 0.3, 0.3]), "lengths"),
+    # the parameter, not the design file ("m.toml: unknown leg 'lb'"); --leg refuses it too
+    (lambda d: quadcrawl.inverse_kinematics(d, [0.0, 0.0, 1.0], leg="lb"), "leg"),
+    (lambda d: quadcrawl.forward_kinematics(d, [0.3, 0.3, 0.3], leg="XX"), "leg"),
 ])
 def test_values_outside_the_command_lines_bounds_are_refused(robot, call, name, tmp_path,
                                                              monkeypatch):

@@ -391,7 +391,8 @@ def test_python_api_names_the_leg(mirrored_hind):
         np.testing.assert_array_equal(lengths, LegKinematics.of(mirrored_hind, leg).ik(foot))
         np.testing.assert_allclose(quadcrawl.forward_kinematics(mirrored_hind, lengths, leg=leg),
                                    foot, rtol=0, atol=1e-12)
-    with pytest.raises(DesignError, match="unknown leg"):
+    # the parameter is wrong, not the design file (a DesignError blamed the file)
+    with pytest.raises(quadcrawl.errors.ArgumentError, match="`leg`: unknown leg 'XX'"):
         quadcrawl.inverse_kinematics(mirrored_hind, foot, leg="XX")
 
 
