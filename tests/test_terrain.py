@@ -152,7 +152,11 @@ def test_valid_file_and_the_example(tmp_path):
      r"hump\[1\]\.radius: unknown key"),
     (("x = 2.4\n", ""), r"hole\[0\]\.x: missing key"),
     (('name = "t"', 'name = "t"\nspeed = 3'), r"speed: unknown key"),
-    (('name = "t"', 'name = "t"\nfriction = 0'), r"friction: expected a positive number"),
+    (('name = "t"', 'name = "t"\nfriction = 0'),
+     r"friction: expected a friction coefficient in \[1e-06, 100\], got 0"),
+    # the range, not "a positive number in no unit" for a positive value below it
+    (('name = "t"', 'name = "t"\nfriction = 1e-9'),
+     r"friction: expected a friction coefficient in \[1e-06, 100\], got 1e-09$"),
     (("x = 2.4", "x = inf"), r"hole\[0\]\.x: expected a number in m, got inf"),
 ])
 def test_bad_entries_are_named(tmp_path, change, message):

@@ -96,6 +96,7 @@ from quadcrawl.constants import GRAVITY
 from quadcrawl.design.design import LEGS, Design
 from quadcrawl.errors import SimulationError, TerrainError
 from quadcrawl.schema import (
+    SCALES,
     Check,
     Expect,
     InRange,
@@ -562,7 +563,9 @@ _WAVELENGTH = Expect("a number in m in [0.05, 20]", InRange(0.05, 20.0, "[]", un
 _ROUGH_KEYS: dict[str, Check] = {"amplitude": _SIZE, "wavelength": _WAVELENGTH,
                                  "start": _POSITION,
                                  "end": _POSITION, "seed": IntAtLeast(0)}
-_FRICTION = Expect("a positive number in no unit", Positive("no unit"))
+#: A friction coefficient: the files' range of a dimensionless value (schema.SCALES).
+_FRICTION = Expect("a friction coefficient in [{:g}, {:g}]".format(*SCALES["no unit"]),
+                   Positive("no unit"))
 _TOP_KEYS = ("friction", "hole", "hump", "name", "ramp", "rough", "soft", "stairs")
 
 
