@@ -379,24 +379,35 @@ def is_generated(path: Path) -> bool:
     this user's tag, with the SHA-256 it has now; a link is never generated, and no
     substring of a file decides.
     """
-    path = Path(path)
+    return _provenance(Path(path)) == "generated"
+
+
+def _provenance(path: Path) -> str | None:
+    """Whose ``path`` is: ``"generated"``, ``"changed"`` or ``None``.
+
+    ``"generated"``: :func:`is_generated`; ``"changed"``: a manifest lists it with other
+    bytes (quadcrawl wrote it, it was edited since); ``None``: not quadcrawl's.
+    """
     folder, name = path.parent, path.name
+    changed = False
     for _ in range(_DEPTH):
         try:
             root = _open_root(folder)
         except OSError:
-            return False
+            break
         try:
             entry = _files(_records(root)).get(name)
-            if entry is not None and _digest_at(root, name) in entry["_known"]:
-                return True
+            if entry is not None:
+                if _digest_at(root, name) in entry["_known"]:
+                    return "generated"
+                changed = True
         finally:
             os.close(root)
         name = f"{folder.name}/{name}"
         if folder == folder.parent:
             break
         folder = folder.parent
-    return False
+    return "changed" if changed else None
 
 
 def is_complete(folder: str | Path, command: str) -> bool:
@@ -488,6 +499,11 @@ def check_writable(paths: Iterable[str | Path], error: type[QuadcrawlError] = Qu
         if len(os.fsencode(target.name)) > NAME_MAX:
             raise error(f"{_short(target)}: a file name of more than {NAME_MAX} bytes")
         if os.path.lexists(target) and not is_generated(target):
+            if target.is_file() and not target.is_symlink() \
+                    and _provenance(target) == "changed":
+                raise error(
+                    f"{_short(target)}: was {verb} by quadcrawl and changed since, so it is "
+                    "kept; refusing to overwrite it (move it away or choose another `out`)")
             what = "is a symbolic link" if target.is_symlink() else "exists"
             raise error(
                 f"{_short(target)}: {what} and was not {verb} by quadcrawl; refusing to "
