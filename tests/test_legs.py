@@ -98,6 +98,8 @@ def test_dotted_overrides_reach_one_leg():
     ("[legs.LF.cylinders.up]\nmin = 0.6\n", "legs.LF.cylinders.up", "min < max"),
     ("[legs.LF.cylinders.up]\nmax = 0.48\n", "legs.LF.cylinders.up.min", "retracted length"),
     ("[legs]\nhind = \"backwards\"\n", "legs.hind", 'expected "same" or "mirrored"'),
+    # a leg's name with a value: it said "unknown key (expected one of: hind, ...)"
+    ("[legs]\nLB = 3\n", "legs.LB", "expected a table of the leg's values ([legs.LB]), got 3"),
     ("[legs]\nmirror_left = 1\n", "legs.mirror_left", "true or false"),
 ])
 def test_located_errors(tmp_path, text, key, words):

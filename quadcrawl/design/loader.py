@@ -155,6 +155,9 @@ def merge(base: dict[str, Any], update: dict[str, Any], source: str, prefix: str
                                   source, dotted)
             _merge_free(base.setdefault(key, {}), value)
             continue
+        if prefix == "legs." and key in LEGS:  # [legs] LB = 3: a leg's table, not a value
+            raise DesignError(f"expected a table of the leg's values ([legs.{key}]), got "
+                              f"{describe(value)}", source, dotted)
         if key not in base and dotted in OPTIONAL_KEYS:
             base[key] = copy.deepcopy(value)
         elif key not in base:
