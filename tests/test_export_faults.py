@@ -338,3 +338,21 @@ def test_compiled_c_is_clean_under_address_and_undefined_sanitizers(design, expo
     assert counts["faults"] >= len(INPUT_NAMES) * 5
     assert counts["ik_cases"] == 11**3 and 0 < counts["ik_codes"] < counts["ik_cases"]
     assert counts["bad"] == 0
+
+
+@pytest.mark.parametrize("given, why", [
+    ("/nonexistent/cc", "no such file"), ("no-such-cc-xyz", "no such program on the PATH"),
+])
+def test_a_given_compiler_that_cannot_be_used_is_named_with_the_reason(tmp_path, given, why):
+    """It said "no C compiler found (tried $CC, cc, gcc, clang)" of ``--compiler X``."""
+    from quadcrawl.errors import ExportError
+    from quadcrawl.export.compiler import compile_shared
+
+    source = tmp_path / "a.c"
+    source.write_text("int f(void) { return 1; }\n")
+    with pytest.raises(ExportError) as info:
+        compile_shared([source], tmp_path / "liba.so", given)
+    assert str(info.value) == f"`compiler={given}`: cannot be used as a C compiler: {why}"
+    from quadcrawl.cli.common import flag_message
+
+    assert flag_message(str(info.value)).startswith(f"--compiler {given}: cannot be used")

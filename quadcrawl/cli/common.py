@@ -19,7 +19,8 @@ from quadcrawl.schema import SCALES, clip
 #: backticks, alone (`out`) or with its value (`workers=0`, `resume=True`).
 FLAGS: dict[str, str] = {"out": "--out", "resume": "--resume", "workers": "--workers",
                          "scheduler": "--scheduler", "retry_errors": "--retry-errors",
-                         "robot_name": "--name", "runner": "--runner"}
+                         "robot_name": "--name", "runner": "--runner",
+                         "compiler": "--compiler"}
 _PARAMETER = re.compile(r"`(\w+)(?:=([^`]*))?`")
 
 

@@ -75,6 +75,22 @@ def _run(command: Sequence[str], what: str) -> None:
                           f"{' '.join(command)}:\n{messages}")
 
 
+def no_compiler(compiler: str | None = None) -> str:
+    """Why no compiler was found: the ``compiler`` given and its fault, or the defaults."""
+    if not compiler:
+        return "no C compiler found (tried $CC, " + ", ".join(CANDIDATES) + ")"
+    if os.sep in compiler or (os.altsep and os.altsep in compiler):
+        if not os.path.lexists(compiler):
+            why = "no such file"
+        elif os.path.isdir(compiler):
+            why = "it is a folder"
+        else:
+            why = "it is not an executable file"
+    else:
+        why = "no such program on the PATH"
+    return f"`compiler={compiler}`: cannot be used as a C compiler: {why}"
+
+
 def compile_shared(sources: Sequence[Path], output: Path, compiler: str | None = None) -> Path:
     """Compile C ``sources`` into the shared library ``output``.
 
@@ -83,7 +99,7 @@ def compile_shared(sources: Sequence[Path], output: Path, compiler: str | None =
     """
     cc = find_compiler(compiler)
     if cc is None:
-        raise ExportError("no C compiler found (tried $CC, " + ", ".join(CANDIDATES) + ")")
+        raise ExportError(no_compiler(compiler))
     include = sorted({str(Path(s).parent) for s in sources})
     command = [cc, *CFLAGS, *(f"-I{d}" for d in include), "-shared", "-o", str(output),
                *map(str, sources), "-lm"]
@@ -100,7 +116,7 @@ def compile_executable(sources: Sequence[Path], output: Path, compiler: str | No
     """
     cc = find_compiler(compiler)
     if cc is None:
-        raise ExportError("no C compiler found (tried $CC, " + ", ".join(CANDIDATES) + ")")
+        raise ExportError(no_compiler(compiler))
     include = sorted({str(Path(s).parent) for s in sources})
     command = [cc, *CFLAGS, *flags, *(f"-I{d}" for d in include), "-o", str(output),
                *map(str, sources), "-lm"]
