@@ -369,6 +369,10 @@ def sweep(study: str | Path, out: str | Path, *, workers: int | None = None,
           ) -> SweepSummary:
     """Run a study file's sweep into ``out`` and write its report: ``quadcrawl sweep``.
 
+    The local workers are spawned processes, which import the calling script again: in a
+    script, call ``sweep`` under ``if __name__ == "__main__":``, or every worker runs the
+    script (and its sweep) anew. A notebook or ``python -c`` needs no guard.
+
     Args:
         study: The study TOML file.
         out: Output folder (``results.csv``, ``runs/``, ``report.md``, figures).

@@ -85,3 +85,13 @@ def test_the_pages_snippets_run_in_order(tmp_path, monkeypatch):
     assert (tmp_path / "feet.csv").is_file()
     assert (tmp_path / "urdf" / "quadcrawl.urdf").is_file()
     assert (tmp_path / "controller" / "quadcrawl.c").is_file()
+
+
+def test_the_sweep_docs_say_to_guard_a_script_with_main():
+    """Spawned workers import the calling script again: without the guard it re-runs."""
+    from quadcrawl.studies.sweep import run_sweep
+
+    guard = 'if __name__ == "__main__":'
+    assert guard in inspect.getdoc(quadcrawl.sweep) and guard in inspect.getdoc(run_sweep)
+    assert guard in PAGE.read_text()
+    assert guard in (ROOT / "docs" / "api" / "studies.md").read_text()

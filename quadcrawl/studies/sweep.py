@@ -560,6 +560,9 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
               progress: Callable[[SweepProgress], None] | None = None) -> SweepSummary:
     """Run the study's missing runs and record each result as it arrives.
 
+    The local workers are spawned and import the calling script again: call this from a
+    script under ``if __name__ == "__main__":``, or every worker re-runs the script.
+
     Args:
         study: The study (see :func:`~quadcrawl.studies.spec.load_study`).
         out: Output folder (created if needed).
