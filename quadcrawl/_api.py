@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quadcrawl.schema import SCALES
+from quadcrawl.schema import MAX_WORKERS, SCALES, clip
 
 if TYPE_CHECKING:
     from quadcrawl.design import Design
@@ -46,8 +46,8 @@ MAX_LENGTH = SCALES["m"][1]
 BOUNDS: dict[str, tuple[float, float]] = {
     "rate": (1.0, 10_000.0), "margins rate": (1.0, 1000.0), "cycles": (1e-3, 100.0),
     "duration": (1e-3, 3600.0), "period": (0.01, 60.0), "length": (-MAX_LENGTH, MAX_LENGTH),
-    "height": (0.0, MAX_LENGTH), "step": SCALES["m"],
-    "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, 256),
+    "height": SCALES["m"], "step": SCALES["m"],
+    "seed": (0, 2**32 - 1), "frames": (0, MAX_FRAMES), "workers": (1, MAX_WORKERS),
 }
 #: Units of :data:`BOUNDS`, said in the messages.
 UNITS: dict[str, str] = {"rate": " Hz", "margins rate": " Hz", "duration": " s",
@@ -111,6 +111,23 @@ def _text(name: str, value: Any, optional: bool = False) -> str | None:
     if not isinstance(value, str):
         raise TypeError(f"`{name}`: expected a string, got {_type_name(value)} {value!r:.60}")
     return value
+
+
+def _leg(value: Any) -> str:
+    """The ``leg`` parameter, one of :data:`~quadcrawl.design.LEGS` (as ``--leg`` takes it).
+
+    Raises:
+        TypeError: Not a string.
+        ArgumentError: Not a leg name.
+    """
+    from quadcrawl.design import LEGS
+    from quadcrawl.errors import ArgumentError
+
+    leg = _text("leg", value)
+    if leg not in LEGS:
+        raise ArgumentError(f"`leg`: unknown leg {clip(leg)!r}: expected one of "
+                            f"{', '.join(LEGS)}")
+    return leg
 
 
 def _folder(name: str, value: Any) -> Path:
@@ -198,6 +215,10 @@ def load_design(path: str | Path | None = None,
     if overrides is not None and not isinstance(overrides, dict):
         raise TypeError(f"`overrides`: expected a dict of dotted keys, got "
                         f"{_type_name(overrides)}")
+    for key in overrides or {}:
+        if not isinstance(key, str):
+            raise TypeError(f"`overrides`: key {key!r}: expected a dotted key (str), got "
+                            f"{_type_name(key)}")
     design = load(path, overrides)
     check_design(design)
     return design
@@ -211,7 +232,9 @@ def crawl_gait(design: Design, *, sway: bool | None = None, **changes: Any) -> C
         sway: Plan the body sway keeping ``stability.required_margin``; ``None``: as the
             design says (``stability.sway``); ``False`` is ``trajectory --no-sway``.
         **changes: Gait fields to change first (``period``, ``duty_factor``,
-            ``step_length``, ``step_height``, ``sequence``), like the command's options.
+            ``step_length``, ``step_height``, ``sequence``), like the command's options;
+            the ``sequence``'s leg names in any case (``"lf"`` is ``"LF"``), as
+            ``--sequence`` takes them.
 
     Raises:
         TrajectoryError: A change is invalid, or no sway keeps the required margin.
@@ -227,6 +250,8 @@ def crawl_gait(design: Design, *, sway: bool | None = None, **changes: Any) -> C
             if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
                 raise TypeError(f"`sequence`: expected a sequence of leg names, got "
                                 f"{_type_name(value)}")
+            # leg names in any case, as the command line's --sequence takes them
+            changes[name] = tuple(v.upper() if isinstance(v, str) else v for v in value)
         elif name in GAIT_CHANGES:
             changes[name] = _number(name, value, GAIT_CHANGES[name])
         else:
@@ -344,6 +369,10 @@ def sweep(study: str | Path, out: str | Path, *, workers: int | None = None,
           ) -> SweepSummary:
     """Run a study file's sweep into ``out`` and write its report: ``quadcrawl sweep``.
 
+    The local workers are spawned processes, which import the calling script again: in a
+    script, call ``sweep`` under ``if __name__ == "__main__":``, or every worker runs the
+    script (and its sweep) anew. A notebook or ``python -c`` needs no guard.
+
     Args:
         study: The study TOML file.
         out: Output folder (``results.csv``, ``runs/``, ``report.md``, figures).
@@ -393,7 +422,7 @@ def inverse_kinematics(design: Design, foot: ArrayLike,
     from quadcrawl.kinematics.mirror import LegKinematics
 
     design = _design(design)
-    return LegKinematics.of(design, _text("leg", leg)).ik(_points("foot", foot))
+    return LegKinematics.of(design, _leg(leg)).ik(_points("foot", foot))
 
 
 def forward_kinematics(design: Design, lengths: ArrayLike,
@@ -408,7 +437,7 @@ def forward_kinematics(design: Design, lengths: ArrayLike,
     from quadcrawl.kinematics.mirror import LegKinematics
 
     design = _design(design)
-    return LegKinematics.of(design, _text("leg", leg)).fk(_points("lengths", lengths))
+    return LegKinematics.of(design, _leg(leg)).fk(_points("lengths", lengths))
 
 
 def margins(design: Design, walk: CrawlGait | None = None, *,
@@ -441,7 +470,8 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
             ``random``, ``ramp``, ``stairs``, ``mixed`` or a terrain TOML file.
         controller: ``"none"``, ``"fpfc"``, ``"contact"`` or ``"attitude"``.
         duration: Simulated time [s] (the command's default: long enough for both humps).
-        seed: Seed of the ``rough`` and ``random`` terrains.
+        seed: Seed of the ``rough`` and ``random`` terrains (refused on a terrain
+            without one, as ``--seed`` is).
         frames: Frames to render (0: none; at most :data:`MAX_FRAMES`).
 
     Returns:
@@ -449,6 +479,7 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
 
     Raises:
         SimulationError: Bad terrain, controller or duration.
+        ArgumentError: A ``seed`` for a terrain that uses none.
     """
     from quadcrawl.simulation.loop import simulate as run
 
@@ -458,6 +489,14 @@ def simulate(design: Design, terrain: str = "paper-humps", controller: str = "fp
     duration = _number("duration", duration, "duration")
     seed = None if seed is None else _number("seed", seed, "seed", integer=True)
     frames = _number("frames", frames, "frames", integer=True)
+    if seed is not None:
+        from quadcrawl.errors import ArgumentError
+        from quadcrawl.simulation.terrain import uses_seed
+
+        if not uses_seed(terrain):
+            raise ArgumentError(f"`seed`: terrain {terrain!r} does not use a seed (choose "
+                                "rough, random or a terrain file whose [rough] has no "
+                                "seed, or leave `seed` None)")
     return run(design, terrain, controller, duration, seed=seed, frames=frames)
 
 

@@ -98,7 +98,9 @@ def test_dotted_overrides_reach_one_leg():
     ("[legs.LF.cylinders.xx]\nmin = 0.3\n", "legs.LF.cylinders.xx", "unknown key"),
     ("[legs.LF.cylinders.up]\nmin = 0.6\n", "legs.LF.cylinders.up", "min < max"),
     ("[legs.LF.cylinders.up]\nmax = 0.48\n", "legs.LF.cylinders.up.min", "retracted length"),
-    ("[legs]\nhind = \"backwards\"\n", "legs.hind", "expected one of"),
+    ("[legs]\nhind = \"backwards\"\n", "legs.hind", 'expected "same" or "mirrored"'),
+    # a leg's name with a value: it said "unknown key (expected one of: hind, ...)"
+    ("[legs]\nLB = 3\n", "legs.LB", "expected a table of the leg's values ([legs.LB]), got 3"),
     ("[legs]\nmirror_left = 1\n", "legs.mirror_left", "true or false"),
 ])
 def test_located_errors(tmp_path, text, key, words):
@@ -392,7 +394,8 @@ def test_python_api_names_the_leg(mirrored_hind):
         np.testing.assert_array_equal(lengths, LegKinematics.of(mirrored_hind, leg).ik(foot))
         np.testing.assert_allclose(quadcrawl.forward_kinematics(mirrored_hind, lengths, leg=leg),
                                    foot, rtol=0, atol=1e-12)
-    with pytest.raises(DesignError, match="unknown leg"):
+    # the parameter is wrong, not the design file (a DesignError blamed the file)
+    with pytest.raises(quadcrawl.errors.ArgumentError, match="`leg`: unknown leg 'XX'"):
         quadcrawl.inverse_kinematics(mirrored_hind, foot, leg="XX")
 
 

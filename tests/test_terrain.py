@@ -147,12 +147,16 @@ def test_valid_file_and_the_example(tmp_path):
     (("height = 0.04", "height = -1"),
      r"hump\[1\]\.height: expected a positive number in m up to 20, got -1"),
     (("depth = 0.05", 'depth = "deep"'), r"hole\[0\]\.depth: expected a positive number in m"),
-    (('shape = "box"', 'shape = "cone"'), r"hump\[0\]\.shape: expected one of \['box', 'bump'\]"),
+    (('shape = "box"', 'shape = "cone"'), r'hump\[0\]\.shape: expected "box" or "bump"'),
     (("width = 0.45\n[[hole]]", "width = 0.45\nradius = 2\n[[hole]]"),
      r"hump\[1\]\.radius: unknown key"),
     (("x = 2.4\n", ""), r"hole\[0\]\.x: missing key"),
     (('name = "t"', 'name = "t"\nspeed = 3'), r"speed: unknown key"),
-    (('name = "t"', 'name = "t"\nfriction = 0'), r"friction: expected a positive number"),
+    (('name = "t"', 'name = "t"\nfriction = 0'),
+     r"friction: expected a friction coefficient in \[1e-06, 100\], got 0"),
+    # the range, not "a positive number in no unit" for a positive value below it
+    (('name = "t"', 'name = "t"\nfriction = 1e-9'),
+     r"friction: expected a friction coefficient in \[1e-06, 100\], got 1e-09$"),
     (("x = 2.4", "x = inf"), r"hole\[0\]\.x: expected a number in m, got inf"),
 ])
 def test_bad_entries_are_named(tmp_path, change, message):

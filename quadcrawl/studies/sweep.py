@@ -61,6 +61,7 @@ import numpy as np
 from quadcrawl.design import load_design
 from quadcrawl.errors import QuadcrawlError, SimulationError
 from quadcrawl.output import check_folder, check_writable, write_json
+from quadcrawl.schema import MAX_WORKERS
 from quadcrawl.studies.spec import RunSpec, Study
 from quadcrawl.studies.sweep_lock import FolderLock
 
@@ -416,7 +417,8 @@ def _check_runner(path: Path, rows: list[dict[str, str]], runner: str) -> None:
     if found:
         raise QuadcrawlError(
             f"{path}: its runs were made by the runner {found[0]!r}, not {runner!r}; "
-            f"resume with --runner {found[0]}, or choose another --out for the {runner!r} runs")
+            f"resume with `runner={found[0]}`, or choose another `out` for the {runner!r} "
+            "runs")
 
 
 def parse_table(text: str) -> tuple[list[str], list[list[str]], bool]:
@@ -558,6 +560,9 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
               progress: Callable[[SweepProgress], None] | None = None) -> SweepSummary:
     """Run the study's missing runs and record each result as it arrives.
 
+    The local workers are spawned and import the calling script again: call this from a
+    script under ``if __name__ == "__main__":``, or every worker re-runs the script.
+
     Args:
         study: The study (see :func:`~quadcrawl.studies.spec.load_study`).
         out: Output folder (created if needed).
@@ -582,8 +587,8 @@ def run_sweep(study: Study, out: str | Path, *, workers: int | None = None,
         scheduler = check_scheduler_address(scheduler)
     if runner == "simulation":
         _check_simulation(study)
-    if workers is not None and workers < 1:
-        raise QuadcrawlError(f"`workers={workers}`: expected at least 1")
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise QuadcrawlError(f"`workers={workers}`: expected a count in [1, {MAX_WORKERS}]")
     out = check_folder(out)  # empty, a file, under a file, read-only: refused here
     out.mkdir(parents=True, exist_ok=True)
     if retry_errors and not resume:
