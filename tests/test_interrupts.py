@@ -129,5 +129,7 @@ def test_sigint_inside_the_design_optimisation_is_an_interrupt(tmp_path):
     assert not (out / "optimized.toml").exists()
     from quadcrawl.cli import main
 
-    assert main(argv) == 0  # the next run into the folder completes
+    # The next run into the folder completes: a verdict (0, or 1 where the optimum's flow
+    # needs a larger supply than the design's pump), not a refusal (2) of the folder.
+    assert main(argv) in (0, 1)
     assert (out / "optimized.toml").is_file() and (out / "optimize.json").is_file()

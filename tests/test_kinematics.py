@@ -96,8 +96,9 @@ def test_round_trip_random_geometries(leg, a):
     foot = reachable_foot(leg, *a)
     try:
         lengths = inverse_kinematics(leg, foot)
-    except WorkspaceError as error:  # a random geometry may put beta outside (0, pi)
-        assert error.condition.startswith("beta_")
+    except WorkspaceError as error:  # a random geometry may put beta outside (0, pi), or
+        # so near 0 that the cylinder's length no longer inverts (a flat mount triangle)
+        assert error.condition.startswith("beta_") or "mount triangle" in error.condition
         return
     assert np.abs(forward_kinematics(leg, lengths) - foot).max() < 1e-9
 

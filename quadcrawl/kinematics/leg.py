@@ -98,7 +98,10 @@ def inverse_solution(leg: LegGeometry, foot: ArrayLike,
         WorkspaceError: A point is outside the workspace.
     """
     points = _as_points(foot, "foot tip")
-    after = INVERSE_CONDITIONS + (_stroke_conditions(cylinders) if cylinders else ())
+    # The lengths must be ones the FK takes back: at a flat mount triangle's edge (beta a
+    # rounding above 0) the cosine rule of eqs 15-17 rounds to exactly 1.
+    after = (INVERSE_CONDITIONS + FORWARD_INPUT_CONDITIONS
+             + (_stroke_conditions(cylinders) if cylinders else ()))
     return _run(INVERSE, leg, FOOT, points, (), after)
 
 
