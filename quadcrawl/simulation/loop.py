@@ -328,6 +328,18 @@ def _settle(robot: SimRobot, servo: Any, lengths: Array, client: int,
         pybullet.stepSimulation(physicsClientId=client)
 
 
+def _by_leg(force: Array) -> Array:
+    """The run's (ticks, 12) |rod force| [N] as (ticks, leg, cylinder up/dn/sw)."""
+    from quadcrawl.hydraulics.variables import NAMES
+
+    shape = (-1, len(LEGS), len(NAMES))
+    return force.reshape(shape) if force.size else np.zeros((1, *shape[1:]))
+
+
+def _peak_and_p99(values: Array) -> dict[str, float]:
+    return {"peak_n": float(values.max()), "p99_n": float(np.percentile(values, 99))}
+
+
 def _cylinder_forces(force: Array) -> dict[str, dict[str, float]]:
     """Peak and 99th-percentile |rod force| [N] per cylinder (up, dn, sw) over the legs.
 
@@ -335,26 +347,17 @@ def _cylinder_forces(force: Array) -> dict[str, dict[str, float]]:
     """
     from quadcrawl.hydraulics.variables import NAMES
 
-    out = {}
-    for j, name in enumerate(NAMES):
-        values = force[:, j::len(NAMES)] if force.size else np.zeros((1, len(LEGS)))
-        peaks = values.max(axis=1)
-        out[name] = {"peak_n": float(peaks.max()), "p99_n": float(np.percentile(peaks, 99))}
-    return out
+    per = _by_leg(force)
+    return {name: _peak_and_p99(per[:, :, j].max(axis=1)) for j, name in enumerate(NAMES)}
 
 
 def _leg_cylinder_forces(force: Array) -> dict[str, dict[str, dict[str, float]]]:
     """Peak and 99th-percentile |rod force| [N] of each leg's cylinders (leg -> up, dn, sw)."""
     from quadcrawl.hydraulics.variables import NAMES
 
-    out: dict[str, dict[str, dict[str, float]]] = {}
-    for i, leg in enumerate(LEGS):
-        out[leg] = {}
-        for j, name in enumerate(NAMES):
-            values = force[:, i * len(NAMES) + j] if force.size else np.zeros(1)
-            out[leg][name] = {"peak_n": float(values.max()),
-                              "p99_n": float(np.percentile(values, 99))}
-    return out
+    per = _by_leg(force)
+    return {leg: {name: _peak_and_p99(per[:, i, j]) for j, name in enumerate(NAMES)}
+            for i, leg in enumerate(LEGS)}
 
 
 def simulate(design: Design, terrain: Terrain | str, controller: str, duration: float, *,
@@ -649,8 +652,7 @@ class _Run:
         }
         extra: dict[str, Array] = {}
         metrics.update(self._support(n, extra))
-        limits = np.array([c.max_force for leg in LEGS
-                           for c in self.design.cylinders_of(leg).as_tuple()])
+        limits = self.force_limit  # each leg's own cylinders
         ratio = force / limits if n else np.zeros((1, limits.size))
         info = {
             "controller_backend": self.control.backend, "servo_backend": self.servo.backend,
