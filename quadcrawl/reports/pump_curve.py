@@ -248,11 +248,13 @@ _PANELS = (("min_supply_pressure_pa", "lowest supply pressure [MPa]", 1e-6),
            ("fall_rate", "fall rate [%]", 100.0))
 
 
-def pump_figure(study: Study, pump: dict[str, Any]) -> bytes:
+def pump_figure(study: Study, pump: dict[str, Any], note: str = "") -> bytes:
     """The curve: supply, tracking, walked distance and falls against the pump flow.
 
     One line per accumulator size (line style per controller); points outside the bounds
     are marked x; the bounds are dotted; the smallest pump within bounds is a vertical line.
+    ``note`` ends the title (the report's label of numbers that were not simulated), so the
+    figure says so on its own.
     """
     plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
@@ -291,7 +293,7 @@ def pump_figure(study: Study, pump: dict[str, Any]) -> bytes:
     if axes.flat[0].get_legend_handles_labels()[0]:
         axes.flat[0].legend(fontsize=8)
     smallest = pump["smallest_pump_l_min"]
-    fig.suptitle(f"{study.name}: the supply against the pump flow (x = outside the bounds; "
+    fig.suptitle(f"{study.name}{note}: the supply against the pump flow\n(x = outside the bounds; "
                  + (f"dashed: smallest pump within bounds, {smallest:g} l/min)"
                     if smallest is not None else "no pump within bounds)"), fontsize=10)
     fig.tight_layout()

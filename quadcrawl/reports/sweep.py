@@ -163,7 +163,8 @@ def sweep_report(study: Study, out: str | Path) -> SweepReport:
     summary = _summary(study, runs, worst, {k: v[0] for k, v in replays.items()})
     if is_pump_study(study) and runs:
         summary["pump"] = pump_summary(study, runs)
-        files[PUMP_FIGURE] = pump_figure(study, summary["pump"])
+        files[PUMP_FIGURE] = pump_figure(
+            study, summary["pump"], "" if simulated(runs) else _not_simulated(summary))
     text = _markdown(study, runs, summary, figures)
     body = {"generated_by": f"{MARKER} (quadcrawl sweep)", **summary}
     ordered = {REPORT: text.encode(),
