@@ -219,3 +219,33 @@ def test_an_interrupt_in_the_commit_window_leaves_a_folder_a_rerun_takes(tmp_pat
     write_files(tmp_path, {"a.txt": "100\n", "b.txt": "200\n", "c.txt": "300\n"}, "demo")
     assert (tmp_path / "c.txt").read_text() == "300\n"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".quadcrawl-staging")]
+
+
+@pytest.mark.parametrize("failure", [QuadcrawlError("infeasible"), KeyboardInterrupt()],
+                         ids=["error", "interrupt"])
+def test_a_failed_command_leaves_no_folder_it_made(tmp_path, monkeypatch, capsys, failure):
+    """The command fails after making ``--out`` (and its missing parents): they go again,
+    while a folder the user had stays, and so does a made folder that holds a file."""
+    import quadcrawl.reports.margins as margins
+
+    def fail(*_args, **_kwargs):
+        raise failure
+
+    monkeypatch.setattr(margins, "margins_report", fail)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    before = _tree(tmp_path)
+    assert main(["margins", "--out", str(mine / "new" / "deeper")]) != 0
+    assert _tree(tmp_path) == before  # new/ and deeper/ are gone, mine/ stays
+    assert main(["margins", "--out", str(mine)]) != 0
+    assert mine.is_dir()
+    capsys.readouterr()
+
+
+def test_only_empty_made_folders_are_discarded(tmp_path):
+    from quadcrawl.cli.common import discard_empty_outputs, output_dir
+
+    out = output_dir(str(tmp_path / "a" / "b"))
+    (tmp_path / "a" / "kept.txt").write_text("the user's")
+    discard_empty_outputs()
+    assert not out.exists() and (tmp_path / "a" / "kept.txt").is_file()

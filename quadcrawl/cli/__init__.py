@@ -153,8 +153,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(words)
     try:
-        with _interruptible():
-            return int(args._module.run(args) or 0)
+        from quadcrawl.cli.common import discard_empty_outputs
+
+        try:
+            with _interruptible():
+                code = int(args._module.run(args) or 0)
+        except BaseException:
+            discard_empty_outputs()  # an output folder is complete or absent
+            raise
+        discard_empty_outputs(keep=True)  # a later main() in this process starts afresh
+        return code
     except QuadcrawlError as error:
         from quadcrawl.cli.common import flag_message
 

@@ -195,21 +195,47 @@ def leg_sequence(text: str) -> tuple[str, ...]:
     return legs
 
 
+#: The folders :func:`output_dir` created in this process, the deepest first: a command that
+#: fails removes those it left empty (:func:`discard_empty_outputs`).
+_CREATED: list[Path] = []
+
+
 def output_dir(path: str) -> Path:
     """Create (if needed) and return an output folder; refuse one that cannot be written.
 
     Refused before any work: an empty path, a file, a path under a file, a name too long,
-    a read-only folder (:func:`quadcrawl.output.check_folder`).
+    a read-only folder (:func:`quadcrawl.output.check_folder`). The folders it creates
+    are remembered, so that a command which then fails leaves none of them behind empty.
     """
     from quadcrawl.output import check_folder
 
     out = check_folder(path)
+    missing = [folder for folder in (out, *out.parents) if not folder.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise QuadcrawlError(f"--out {clip(path)}: cannot create the folder "
                              f"({error.strerror})") from error
+    _CREATED.extend(missing)
     return out
+
+
+def discard_empty_outputs(keep: bool = False) -> None:
+    """Remove the folders :func:`output_dir` created that are still empty (after a failure).
+
+    Only an empty folder is removed (``rmdir``), the deepest first, so nothing written,
+    and nothing the user had, is ever lost; a folder that holds a file stays. ``keep``
+    (after a command that succeeded) forgets the folders instead of removing them.
+    """
+    if keep:
+        _CREATED.clear()
+    while _CREATED:
+        folder = _CREATED.pop(0)
+        try:
+            folder.rmdir()
+        except OSError:
+            _CREATED.clear()  # not empty (or not ours any more): its parents are not either
+            return
 
 
 def print_json(data: Any) -> None:
