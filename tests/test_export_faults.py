@@ -356,3 +356,30 @@ def test_a_given_compiler_that_cannot_be_used_is_named_with_the_reason(tmp_path,
     from quadcrawl.cli.common import flag_message
 
     assert flag_message(str(info.value)).startswith(f"--compiler {given}: cannot be used")
+
+
+def test_a_compiler_that_fails_leaves_the_export_folder_as_it_was(tmp_path, files):
+    """``export --compile`` wrote the sources, then the compiler failed: a half export."""
+    failing = tmp_path / "cc"
+    failing.write_text("#!/bin/sh\necho 'cc: internal error' >&2\nexit 1\n")
+    failing.chmod(0o755)
+    with pytest.raises(ExportError, match="internal error"):
+        library.write_compiled(files, tmp_path / "new", str(failing))
+    assert not (tmp_path / "new").exists()
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")
+    with pytest.raises(ExportError):
+        library.write_compiled(files, kept, str(failing))
+    assert sorted(p.name for p in kept.iterdir()) == ["notes.txt"]
+
+
+def test_write_compiled_writes_the_sources_and_a_library_that_loads(tmp_path, files, design):
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    paths = library.write_compiled(files, tmp_path / "out")
+    assert {p.name for p in paths} == {f.name for f in files} | {library.LIBRARY_NAME}
+    assert not [p for p in (tmp_path / "out").iterdir() if p.name.startswith(".")]
+    loaded = library.load_library(tmp_path / "out" / library.LIBRARY_NAME,
+                                  codegen.design_digest(design))
+    assert np.all(np.isfinite(loaded.leg_ik([0.0, 0.0, 1.0])))

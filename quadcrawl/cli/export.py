@@ -25,7 +25,12 @@ def run(args: argparse.Namespace) -> int:
     """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
     from quadcrawl.cli.common import print_result
     from quadcrawl.cli.progress import Progress
-    from quadcrawl.export.library import LIBRARY_NAME, build_library, export_files, write_files
+    from quadcrawl.export.library import (
+        LIBRARY_NAME,
+        export_files,
+        write_compiled,
+        write_files,
+    )
     from quadcrawl.output import check_folder, check_writable
     from quadcrawl.stability.design_gait import design_gait
 
@@ -34,17 +39,18 @@ def run(args: argparse.Namespace) -> int:
     if args.compile:  # refused before the sources are generated, not after
         check_writable([Path(args.out) / LIBRARY_NAME], verb="built")
     design = design_of(args)
-    bar = Progress("export", 4 if args.compile else 3, "steps")
+    bar = Progress("export", 3, "steps")
     try:
         bar.update(0, "the gait (body sway)")
         gait = design_gait(design)
         bar.update(1, "the C sources (CasADi)")
         files = export_files(design, gait=gait)
-        bar.update(2, "writing")
-        paths = write_files(files, args.out)
-        if args.compile:
-            bar.update(3, "compiling libquadcrawl.so")
-            paths.append(build_library(args.out, args.compiler))
+        if args.compile:  # compiled before anything is written: both or nothing
+            bar.update(2, "compiling libquadcrawl.so, then writing")
+            paths = write_compiled(files, args.out, args.compiler)
+        else:
+            bar.update(2, "writing")
+            paths = write_files(files, args.out)
         bar.update(bar.total, "done")
     finally:
         bar.close()

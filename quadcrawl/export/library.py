@@ -2,7 +2,8 @@
 
 * :func:`export_files` is every generated file of a design; :func:`write_files` writes
   them into a folder, never outside it and never over a file quadcrawl did not write.
-* :func:`build_library` compiles the C in that folder; :func:`load_library` loads the
+* :func:`build_library` compiles the C in that folder (:func:`write_compiled` writes and
+  compiles in one step, both or nothing); :func:`load_library` loads the
   shared library with ctypes as a :class:`CompiledFunctions`.
 * :func:`load_functions` does all of it and, when no C compiler is found, warns
   (:class:`~quadcrawl.export.compiler.CompilerNotFoundWarning`) and returns the
@@ -161,11 +162,49 @@ def build_library(directory: str | Path, compiler: str | None = None) -> Path:
     scratch = Path(tempfile.mkdtemp(prefix=f".{LIBRARY_NAME}.", dir=folder))  # unpredictable
     try:
         compile_shared(sources, scratch / LIBRARY_NAME, compiler)
-        if output.is_symlink():
-            raise ExportError(f"{output}: a symbolic link appeared; refusing to replace it")
-        (scratch / LIBRARY_NAME).replace(output)
+        return _install(scratch / LIBRARY_NAME, output)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+def write_compiled(files: Sequence[SourceFile], directory: str | Path,
+                   compiler: str | None = None) -> list[Path]:
+    """:func:`write_files`, and the library built from ``files``: both, or nothing.
+
+    The C is compiled first, in a private scratch folder, so that a compiler that is
+    missing or fails leaves ``directory`` as it was (created or not); then the files are
+    written and the library is moved in beside them.
+
+    Raises:
+        ExportError: No compiler, compilation failed, or a path is refused (as
+            :func:`write_files` and :func:`build_library`).
+    """
+    folder = check_folder(directory)
+    output = inside(folder, LIBRARY_NAME)
+    check_writable([output], verb="built")
+    scratch = Path(tempfile.mkdtemp(prefix="quadcrawl-export-"))
+    try:
+        for file in files:
+            if file.name.endswith((".c", ".h")):
+                (scratch / file.name).write_text(file.text, encoding="utf-8")
+        compile_shared([scratch / name for name in C_SOURCES], scratch / LIBRARY_NAME,
+                       compiler)
+        paths = write_files(files, folder)
+        staging = Path(tempfile.mkdtemp(prefix=f".{LIBRARY_NAME}.", dir=folder))
+        try:
+            shutil.copyfile(scratch / LIBRARY_NAME, staging / LIBRARY_NAME)
+            return [*paths, _install(staging / LIBRARY_NAME, output)]
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _install(built: Path, output: Path) -> Path:
+    """Move ``built`` (a file in ``output``'s folder) onto ``output`` and record it."""
+    if output.is_symlink():
+        raise ExportError(f"{output}: a symbolic link appeared; refusing to replace it")
+    built.replace(output)
     return record(output, "export --compile")
 
 
