@@ -269,17 +269,24 @@ def alternatives(choices: Iterable[Any]) -> str:
 
 @dataclass(frozen=True)
 class Permutation(Check):
-    """A list holding each of ``items`` once (strings), returned as a tuple."""
+    """A list holding each of ``items`` once (strings, in any case), returned as a tuple.
+
+    The names are matched regardless of case (``"lf"`` is ``"LF"``, as on the command
+    line) and returned spelled as in ``items``.
+    """
 
     items: tuple[str, ...]
 
     def __call__(self, value: Any) -> tuple[str, ...]:
-        """The permutation as a tuple."""
-        if (not isinstance(value, list) or not all(isinstance(v, str) for v in value)
-                or sorted(value) != sorted(self.items)):
+        """The permutation as a tuple of ``items``' spellings."""
+        spelling = {item.casefold(): item for item in self.items}
+        names = (tuple(spelling.get(v.casefold(), v) for v in value)
+                 if isinstance(value, list) and all(isinstance(v, str) for v in value)
+                 else None)
+        if names is None or sorted(names) != sorted(self.items):
             raise Invalid(f"expected a permutation of {list(self.items)}, got "
                           f"{describe(value)}")
-        return tuple(value)
+        return names
 
 
 @dataclass(frozen=True)

@@ -121,3 +121,10 @@ def test_impossible_mechanisms_are_design_errors(tmp_path, text, suspect):
         check_design(d)
     assert suspect in str(info.value)
     assert "not reachable" in str(info.value)
+
+
+def test_the_sequence_is_read_in_any_case_as_on_the_command_line(tmp_path):
+    path = write(tmp_path, "[gait]\nsequence = ['lf', 'Rb', 'RF', 'lb']\n")
+    assert load_design(path).gait.sequence == ("LF", "RB", "RF", "LB")
+    with pytest.raises(DesignError, match="permutation"):
+        load_design(write(tmp_path, "[gait]\nsequence = ['lf', 'LF', 'RF', 'RB']\n"))
