@@ -36,6 +36,10 @@ def test_synthetic_numbers_are_labelled_everywhere(study, tmp_path, capsys):
     title = (out / "report.md").read_text().splitlines()[1]
     assert title.startswith("# Sweep report") and "SYNTHETIC" in title
     assert json.loads((out / "study.json").read_text())["runner"] == "synthetic"
+    figures = sorted(out.rglob("*.png"))
+    assert figures  # each says so, for when it travels without its page
+    for figure in figures:
+        assert b"SYNTHETIC numbers, not simulated" in figure.read_bytes()[:4096], figure.name
 
 
 def test_resume_with_another_runner_is_refused_and_nothing_runs(study, tmp_path, capsys):

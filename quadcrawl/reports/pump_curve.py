@@ -297,7 +297,7 @@ def pump_figure(study: Study, pump: dict[str, Any], note: str = "") -> bytes:
                  + (f"dashed: smallest pump within bounds, {smallest:g} l/min)"
                     if smallest is not None else "no pump within bounds)"), fontsize=10)
     fig.tight_layout()
-    return png_bytes(fig, "pump curve")
+    return png_bytes(fig, f"pump curve{note}")
 
 
 def _panel_value(point: dict[str, Any], name: str) -> float:

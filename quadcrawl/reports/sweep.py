@@ -145,15 +145,16 @@ def sweep_report(study: Study, out: str | Path) -> SweepReport:
     runs = load_runs(study, out)
     files: dict[str, bytes] = {}
     figures: list[tuple[str, str]] = []
+    note = "" if simulated(runs) else _not_simulated(sorted({run.runner for run in runs}))
     if any(r.metrics for r in runs):
-        files[METRICS_FIGURE] = metrics_figure(study, runs)
+        files[METRICS_FIGURE] = metrics_figure(study, runs, note)
         figures.append((METRICS_FIGURE, "metric distributions per controller"))
     if len(study.terrains) > 1 and any(r.tilt is not None for r in runs):
-        files[TERRAIN_FIGURE] = terrain_figure(study, runs)
+        files[TERRAIN_FIGURE] = terrain_figure(study, runs, note)
         figures.append((TERRAIN_FIGURE, "peak tilt per terrain"))
     for parameter in varied(study):
         name = effect_name(parameter.path)
-        files[name] = effect_figure(study, runs, parameter.path)
+        files[name] = effect_figure(study, runs, parameter.path, note)
         figures.append((name, f"effect of {parameter.path}"))
     worst = worst_runs(runs)
     replays = {run.spec.run_id: _replay(study, run.spec, out) for run in worst}
@@ -163,8 +164,7 @@ def sweep_report(study: Study, out: str | Path) -> SweepReport:
     summary = _summary(study, runs, worst, {k: v[0] for k, v in replays.items()})
     if is_pump_study(study) and runs:
         summary["pump"] = pump_summary(study, runs)
-        files[PUMP_FIGURE] = pump_figure(
-            study, summary["pump"], "" if simulated(runs) else _not_simulated(summary))
+        files[PUMP_FIGURE] = pump_figure(study, summary["pump"], note)
     text = _markdown(study, runs, summary, figures)
     body = {"generated_by": f"{MARKER} (quadcrawl sweep)", **summary}
     ordered = {REPORT: text.encode(),
@@ -274,11 +274,11 @@ def _json_value(value: Any) -> Any:
     return [_json_value(v) for v in value] if isinstance(value, tuple) else value
 
 
-def _not_simulated(summary: dict[str, Any]) -> str:
-    """The title's label of numbers quadcrawl's simulation did not make."""
-    if set(summary["runners"]) == {"synthetic"}:
+def _not_simulated(runners: list[str]) -> str:
+    """The titles' label of numbers quadcrawl's simulation did not make (by ``runners``)."""
+    if set(runners) == {"synthetic"}:
         return " (SYNTHETIC numbers, not simulated)"
-    return f" (numbers from runner(s) {', '.join(summary['runners'])}, not quadcrawl's simulation)"
+    return f" (numbers from runner(s) {', '.join(runners)}, not quadcrawl's simulation)"
 
 
 def simulated(runs: list[Run]) -> bool:
@@ -382,8 +382,11 @@ def _label(metric: str) -> str:
     return f"{name.replace('_', ' ')} [{unit}]" if unit else name.replace("_", " ")
 
 
-def metrics_figure(study: Study, runs: list[Run]) -> bytes:
-    """Box plots of every kept numeric metric, one box per controller; falls marked x."""
+def metrics_figure(study: Study, runs: list[Run], note: str = "") -> bytes:
+    """Box plots of every kept numeric metric, one box per controller; falls marked x.
+
+    ``note`` follows the study's name in the title (numbers that were not simulated).
+    """
     plt = pyplot()
     names = [m for m in study.metrics if m != "fell"]
     columns = min(3, max(len(names), 1))
@@ -413,15 +416,18 @@ def metrics_figure(study: Study, runs: list[Run]) -> bytes:
     for ax in list(axes.flat)[len(names):]:
         ax.set_visible(False)
     failed = sum(r.status == "error" for r in runs)
-    fig.suptitle(f"{study.name}: metrics per controller ({len(runs) - failed} runs"
+    fig.suptitle(f"{study.name}{note}: metrics per controller ({len(runs) - failed} runs"
                  + (f", {failed} failed not shown" if failed else "")
                  + f"; x = fell; dotted = {study.tilt_limit_deg:g} deg)", fontsize=10)
     fig.tight_layout()
-    return png_bytes(fig, "metric distributions per controller")
+    return png_bytes(fig, f"metric distributions per controller{note}")
 
 
-def terrain_figure(study: Study, runs: list[Run]) -> bytes:
-    """Peak tilt on every terrain, one marker series per controller."""
+def terrain_figure(study: Study, runs: list[Run], note: str = "") -> bytes:
+    """Peak tilt on every terrain, one marker series per controller.
+
+    ``note``: as :func:`metrics_figure`.
+    """
     plt = pyplot()
     labels = [case.label for case in study.terrains]
     fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(labels) + 2.0), 3.8))
@@ -444,10 +450,10 @@ def terrain_figure(study: Study, runs: list[Run]) -> bytes:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     failed = sum(r.status == "error" for r in runs)
-    ax.set_title(f"{study.name}: peak tilt per terrain (max of |pitch|, |roll| peaks)"
+    ax.set_title(f"{study.name}{note}: peak tilt per terrain (max of |pitch|, |roll| peaks)"
                  + (f"; {failed} failed run(s) not shown" if failed else ""), fontsize=10)
     fig.tight_layout()
-    return png_bytes(fig, "peak tilt per terrain")
+    return png_bytes(fig, f"peak tilt per terrain{note}")
 
 
 def _positions(values: list[Any]) -> tuple[np.ndarray, list[str] | None]:
@@ -476,8 +482,11 @@ def _bins(x: np.ndarray, discrete: bool) -> list[tuple[float, np.ndarray]]:
     return out
 
 
-def effect_figure(study: Study, runs: list[Run], path: str) -> bytes:
-    """Peak tilt (points, mean line) and fall rate against one parameter, per controller."""
+def effect_figure(study: Study, runs: list[Run], path: str, note: str = "") -> bytes:
+    """Peak tilt (points, mean line) and fall rate against one parameter, per controller.
+
+    ``note``: as :func:`metrics_figure`.
+    """
     plt = pyplot()
     parameter = next(p for p in study.parameters if p.path == path)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
@@ -510,11 +519,10 @@ def effect_figure(study: Study, runs: list[Run], path: str) -> bytes:
     bottom.set_xlabel(effect_label(path, parameter.describe(), labels is not None))
     if labels is not None:
         bottom.set_xticks(range(len(labels)), labels, fontsize=7, rotation=20)
-    top.set_title(f"{study.name}: effect of {path} (x = fell; random draws binned by "
-                  "quantile)" if parameter.random else f"{study.name}: effect of {path} "
-                  "(x = fell)", fontsize=10)
+    binned = "; random draws binned by quantile" if parameter.random else ""
+    top.set_title(f"{study.name}{note}: effect of {path} (x = fell{binned})", fontsize=10)
     fig.tight_layout()
-    return png_bytes(fig, f"effect of {path}")
+    return png_bytes(fig, f"effect of {path}{note}")
 
 
 # ----------------------------------------------------------------------------- markdown
@@ -537,7 +545,8 @@ def _markdown(study: Study, runs: list[Run], summary: dict[str, Any],
     limit = study.tilt_limit_deg
     lines = [
         f"<!-- {MARKER} (quadcrawl sweep) -->",
-        f"# Sweep report: {study.name}" + ("" if simulated(runs) else _not_simulated(summary)),
+        f"# Sweep report: {study.name}"
+        + ("" if simulated(runs) else _not_simulated(summary["runners"])),
         "",
         *([] if simulated(runs) else [
             f"**The runs were made by the runner(s) {', '.join(summary['runners'])}, not by "
