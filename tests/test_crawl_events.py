@@ -142,6 +142,28 @@ def test_a_late_front_foot_holds_the_body_at_its_deadline_and_it_slows_smoothly(
     assert jump < 2e-5, jump
 
 
+def test_the_design_braking_time_sets_the_steps_ramp_and_its_deadlines(design, controller):
+    """``stability.braking_time_s`` is the step's ramp and its deadlines' stop (issue 21.4):
+    a slower stop brakes at the slower rate and shifts the stop's ZMP less, so no
+    deadline comes earlier."""
+    gait = controller.model.gait
+    slower = FpfcController.from_design(
+        load_design(overrides={"stability.braking_time_s": 0.6}), gait=gait)
+    assert slower.model.braking_time == 0.6 and controller.model.braking_time == 0.3
+    com, margin = controller.model.com, controller.model.liftoff_margin
+    fast = touchdown_deadlines(gait, com, margin)
+    assert touchdown_deadlines(gait, com, margin, 0.3) == fast  # the default is the key's
+    slow = touchdown_deadlines(gait, com, margin, 0.6)
+    assert all((slow[leg] - gait.touch_down(leg)) % gait.period
+               >= (fast[leg] - gait.touch_down(leg)) % gait.period - 1e-9 for leg in LEGS)
+    rows = walk(slower, 1.6, withheld="LF", until=1.4)
+    steps = np.abs(np.diff([r[1][SI["gait_rate"]] for r in rows]))
+    assert steps.max() <= DT / 0.6 + 1e-12 and steps.max() > 0.9 * DT / 0.6
+    t = np.array([r[0] for r in rows])
+    tau = np.array([r[1][SI["gait_t"]] for r in rows])
+    assert tau[t < 1.4].max() < slow["LF"]  # held by the slower stop's deadline
+
+
 def test_a_lift_off_waits_for_the_three_feet_that_remain(controller):
     """RB may not lift off while LB (one of the three that remain) carries no load."""
     gait = controller.model.gait

@@ -204,6 +204,24 @@ def test_the_key_covers_the_design_and_the_code(design, monkeypatch):
     assert gait_cache.sway_key(design) == key
 
 
+def test_the_stop_keys_change_the_key_and_their_defaults_keep_it(design):
+    """A stoppable sway or another braking time is another sway (issue 21.4); the default
+    values spell the design as it was before the keys existed (the goldens' hash)."""
+    from quadcrawl.design.digest import design_digest
+
+    key = gait_cache.sway_key(design)
+    stoppable = load_design(overrides={"stability.stoppable": True})
+    slower = load_design(overrides={"stability.braking_time_s": 0.45})
+    keys = {key, gait_cache.sway_key(stoppable), gait_cache.sway_key(slower)}
+    assert len(keys) == 3
+    assert len({design_digest(d) for d in (design, stoppable, slower)}) == 3
+    spelled = load_design(overrides={"stability.stoppable": False,
+                                     "stability.braking_time_s": 0.3})
+    assert gait_cache.sway_key(spelled) == key
+    golden = Path(__file__).parent / "golden" / "export" / "quadcrawl_plan.c"
+    assert f"Design hash: {design_digest(design)}" in golden.read_text(encoding="utf-8")
+
+
 def test_the_code_covers_every_layer_the_sway_may_import():
     """CODE holds the stability layer and every layer below it in the import contract.
 

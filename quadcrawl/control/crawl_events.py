@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from quadcrawl.constants import GRAVITY
-from quadcrawl.design.design import LEGS
+from quadcrawl.design.design import BRAKING_TIME, LEGS
 from quadcrawl.gait.crawl import CrawlGait, foot_body
 from quadcrawl.mathbackend.backend import NUMPY, MathBackend
 from quadcrawl.mathbackend.operations import (
@@ -58,8 +58,10 @@ from quadcrawl.mathbackend.operations import (
 
 #: Gait time before a held lift-off over which the rate brakes to zero [s].
 BRAKE_TIME = 0.15
-#: Time the rate takes at least to go from 0 to 1 or back [s].
-RAMP_TIME = 0.3
+#: Time the rate takes at least to go from 0 to 1 or back [s]: the default of the braking
+#: time (``design.stability.braking_time``, which a stoppable body sway plans its stops
+#: with; the FPFC step passes the design's).
+RAMP_TIME = BRAKING_TIME
 #: The gait time left [s] that counts as "no lift-off to wait for".
 FAR = 1.0e3
 #: Time step [s] over which :func:`touchdown_deadlines` samples the plan.
@@ -129,15 +131,16 @@ def landed(m: MathBackend, touched: Any, force: Any, contact_force: float) -> An
     return both(flag(m, touched > FLAG_ON), flag(m, force > contact_force))
 
 
-def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float
-                        ) -> dict[str, float]:
+def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float,
+                        braking_time: float = RAMP_TIME) -> dict[str, float]:
     """Per leg, the gait time [s] the body may not pass before the leg has landed.
 
     The latest time from the leg's planned touch-down on at which the plan's centre of
     mass (``com``, body frame [m]) is inside the triangle of the other three planned feet
     (body frame, level) by at least ``margin`` [m] *while braking*: the margin less the
     shift of the zero-moment point a stop from the plan's speed toward the nearest edge
-    causes (COM height times that speed over gravity times :data:`RAMP_TIME`). Sampled
+    causes (COM height times that speed over gravity times the ``braking_time`` [s],
+    default :data:`RAMP_TIME`). Sampled
     every :data:`DEADLINE_STEP`, searched back to mid-swing, capped at the next lift-off of
     any leg (which waits for this touch-down anyway). Times are in ``[0, period)``.
     """
@@ -155,7 +158,7 @@ def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float
         static = triangle_margin(NUMPY, (com[0], com[1]), [(f[0], f[1]) for f in feet])
         height = com[2] - float(np.mean([f[2] for f in feet]))
         closing = np.maximum(0.0, -np.gradient(static, times))
-        braking = static - height * closing / (GRAVITY * RAMP_TIME)
+        braking = static - height * closing / (GRAVITY * braking_time)
         safe = braking >= margin
         last = int(np.argmin(safe)) - 1 if not safe.all() else len(times) - 1
         out[leg] = float(times[max(last, SEARCH_STEPS)] % period)
@@ -163,7 +166,8 @@ def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float
 
 
 def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: float, dt: Any,
-                 old: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
+                 old: dict[str, Any], ramp_time: float = RAMP_TIME
+                 ) -> tuple[Any, Any, Any, Any]:
     """Advance the gait time by one tick.
 
     Args:
@@ -174,6 +178,7 @@ def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: fl
         period: The gait cycle [s].
         dt: The tick [s].
         old: The previous :data:`EVENT_STATE` entries.
+        ramp_time: Time the rate takes at least from 1 to 0 [s] (the braking time).
 
     Returns:
         ``(gait_t, gait_rate, stall, holding)``: the new state and the flag "the phase is
@@ -185,7 +190,7 @@ def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: fl
         until = m.fmod(m.fmod(when - tau, period) + period, period)  # in [0, period)
         left = select(m, allowed, left, smaller(m, left, until))
     target = clip(m, left / BRAKE_TIME, 0.0, 1.0)
-    step = dt / RAMP_TIME
+    step = dt / ramp_time
     new_rate = clip(m, target, rate - step, rate + step)
     new_rate = clip(m, new_rate, 0.0, 1.0)
     new_tau = tau + smaller(m, new_rate * dt, 0.5 * left)

@@ -637,7 +637,7 @@ def event_timing(m: MathBackend, model: FpfcModel, t: Any, dt: Any, state: FpfcS
     events = [(model.gait.lift_off(leg), allowed[leg]) for leg in LEGS]
     if model.runs("deadlines"):
         events += deadline_events(m, model, touched, inputs.force)
-    return GaitClock(*advance_gait(m, events, model.gait.period, dt, old))
+    return GaitClock(*advance_gait(m, events, model.gait.period, dt, old, model.braking_time))
 
 
 def deadline_events(m: MathBackend, model: FpfcModel, touched: dict[str, Any],
@@ -656,7 +656,7 @@ def deadline_events(m: MathBackend, model: FpfcModel, touched: dict[str, Any],
 @lru_cache(maxsize=16)
 def _deadlines(model: FpfcModel) -> dict[str, float]:
     """The touch-down deadlines of ``model``'s plan [s] (:func:`touchdown_deadlines`)."""
-    return touchdown_deadlines(model.gait, model.com, model.liftoff_margin)
+    return touchdown_deadlines(model.gait, model.com, model.liftoff_margin, model.braking_time)
 
 
 def follow_body_height(m: MathBackend, model: FpfcModel, old: Any, grounds: dict[str, Any],

@@ -15,6 +15,7 @@ import numpy as np
 
 from quadcrawl.control.attitude import AttitudeLaw
 from quadcrawl.design.design import (
+    BRAKING_TIME,
     DRAWN_LEG,
     FPFC_DEFAULT_EXTENSIONS,
     FPFC_EXTENSIONS,
@@ -148,6 +149,9 @@ class FpfcModel:
         liftoff_margin: ``design.fpfc.liftoff_margin`` [m].
         stall_timeout: ``design.fpfc.stall_timeout`` [s].
         com: Centre of mass in the body frame [m] (the design standing on its plan).
+        braking_time: ``design.stability.braking_time`` [s]: the event crawl's rate ramp
+            and the stop its touch-down deadlines plan with (a stoppable body sway plans
+            the same stop).
         extensions: The extensions beyond the paper the step runs (``design.fpfc``'s,
             names of :data:`~quadcrawl.design.design.FPFC_EXTENSIONS`; default
             :data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`).
@@ -168,6 +172,7 @@ class FpfcModel:
     liftoff_margin: float = 0.02
     stall_timeout: float = 2.0
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    braking_time: float = BRAKING_TIME
     extensions: tuple[str, ...] = FPFC_DEFAULT_EXTENSIONS
     legs: tuple[tuple[LegGeometry, Cylinders, Mirror], ...] = ()
 
@@ -213,6 +218,7 @@ class FpfcModel:
                    swing_force=design.hydraulics.swing_force_fraction,
                    timing=design.gait.timing, liftoff_margin=design.fpfc.liftoff_margin,
                    stall_timeout=design.fpfc.stall_timeout, com=_body_com(design, gait),
+                   braking_time=design.stability.braking_time,
                    extensions=checked_extensions(design.fpfc.extensions, design.source),
                    legs=() if design.uniform_legs else tuple(
                        (design.leg_of(leg), design.cylinders_of(leg),

@@ -75,6 +75,9 @@ FPFC_EXTENSIONS: tuple[str, ...] = (
 #: ``diagonal_balance`` makes on a rectangle of feet.
 FPFC_DEFAULT_EXTENSIONS: tuple[str, ...] = tuple(
     name for name in FPFC_EXTENSIONS if name != "load_sharing")
+#: Default ``stability.braking_time`` [s]: the event crawl's rate ramp from 1 to 0, which
+#: the touch-down deadlines and a stoppable body sway plan their stops with.
+BRAKING_TIME = 0.3
 #: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
 GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: Servo models of the simulation (``hydraulics.servo``): the ideal velocity servo, or the
@@ -390,10 +393,19 @@ class Stability:
     Attributes:
         required_margin: Smallest static stability margin the body sway must keep [m].
         sway: Whether plans use a body-sway trajectory (see the margins tools).
+        braking_time: Time a stop of the controller takes to brake the body from the
+            plan's speed to rest [s] (> 0): the event crawl's rate ramp and the
+            touch-down deadlines of the FPFC step, and the stop a stoppable sway plans.
+        stoppable: Whether the body sway also keeps the zero-moment point of such a stop,
+            begun at any instant, ``required_margin`` inside the support of the feet that
+            stay (``False``: the plain sway, the static margin alone).
     """
 
     required_margin: float = field(metadata=_meta(None, NonNegative("m")))
     sway: bool = field(metadata=_meta(None, Bool()))
+    braking_time: float = field(default=BRAKING_TIME,
+                                metadata=_meta("braking_time_s", Positive("s")))
+    stoppable: bool = field(default=False, metadata=_meta(None, Bool()))
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import dataclasses
 import hashlib
 import json
 
-from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, Design, Legs
+from quadcrawl.design.design import BRAKING_TIME, FPFC_DEFAULT_EXTENSIONS, Design, Legs
 
 
 def design_digest(design: Design) -> str:
@@ -18,7 +18,10 @@ def design_digest(design: Design) -> str:
     existed. ``[feet]`` (the simulation's
     contact pads) never enters the generated code and is left out; ``[legs]`` counts only
     when its legs are not four unmirrored copies of the drawn one (the reading before the
-    table existed).
+    table existed). ``stability.braking_time`` counts when it is not
+    :data:`~quadcrawl.design.design.BRAKING_TIME` (the event crawl's fixed ramp before the
+    key existed) and ``stability.stoppable`` when it is true (the plain sway was the only
+    one), so either changes the hash, and with it the cached sway and generated code.
     """
     values = dataclasses.asdict(design)
     values.pop("source", None)
@@ -27,5 +30,9 @@ def design_digest(design: Design) -> str:
         values["fpfc"].pop("extensions")
     if design.legs == Legs(mirror_left=False, hind="same"):
         values.pop("legs")
+    if design.stability.braking_time == BRAKING_TIME:
+        values["stability"].pop("braking_time")
+    if not design.stability.stoppable:
+        values["stability"].pop("stoppable")
     text = json.dumps(values, sort_keys=True, default=repr)
     return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
