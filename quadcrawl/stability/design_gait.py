@@ -36,8 +36,10 @@ from quadcrawl.stability.margins import (
     MarginTrace,
     com_acceleration,
     com_trajectory,
+    com_velocity,
     cycle_schedule,
     schedule_margins,
+    stop_point_of,
     zmp_of,
 )
 from quadcrawl.stability.support import SupportSchedule
@@ -111,10 +113,24 @@ def sway_rate(rate: float, period: float) -> float:
     return rate if bounded == count else bounded / period
 
 
+def _stop_offsets(model: RobotModel, schedule: SupportSchedule, sway: Sway | None,
+                  braking_time: float) -> tuple[Array, Array]:
+    """The stop point's offsets from the body origin without the sway's ``s + lead s'``."""
+    com = com_trajectory(model, schedule)
+    point, lead = stop_point_of(com, com_velocity(model, schedule.gait, schedule.times),
+                                braking_time)
+    offsets = point - schedule.body[:, :2]
+    if sway is not None:
+        period = schedule.gait.period
+        offsets = offsets - lead[:, None] * np.asarray(
+            sway.curve.derivative(1)(np.mod(schedule.times, period)))
+    return offsets, lead
+
+
 def plan_sway(design: Design, gait: CrawlGait | None = None, *,
               required_margin: float | None = None, rate: float = DEFAULT_RATE,
               zmp: bool = False, iterations: int = 2, max_iterations: int = 5,
-              **options: Any) -> SwayResult:
+              stoppable: bool | None = None, **options: Any) -> SwayResult:
     """Optimise a body sway and verify it with the Pinocchio centre of mass.
 
     Args:
@@ -126,6 +142,10 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
             (and the support events).
         zmp: Keep the margin for the cart-table ZMP (centre of mass moved by its
             acceleration) instead of the projected centre of mass.
+        stoppable: Also keep the margin for the zero-moment point of a braking stop
+            begun at any sample, over ``design.stability.braking_time`` (see
+            :func:`~quadcrawl.stability.sway.optimise_sway`'s ``stop``); ``None``:
+            ``design.stability.stoppable``. The check then asks it too.
         iterations: Optimisations with updated leg offsets before the first check.
         max_iterations: Optimisations allowed in all; after ``iterations`` each one
             raises the optimiser's tightening by the shortfall of the check.
@@ -139,21 +159,29 @@ def plan_sway(design: Design, gait: CrawlGait | None = None, *,
     model = robot_model(design)
     rate = sway_rate(rate, gait.period)
     schedule = cycle_schedule(gait, rate)
+    stoppable = design.stability.stoppable if stoppable is None else stoppable
+    braking = design.stability.braking_time
     offsets, lever = _offsets(model, schedule, None, zmp)
+    stop = _stop_offsets(model, schedule, None, braking) if stoppable else None
     tightening = options.pop("tightening", 1e-4)
     for count in range(1, max_iterations + 1):
         sway = optimise_sway(design, schedule, offsets, required, tightening=tightening,
-                             zmp_levers=lever, **options)
-        offsets, lever = _offsets(model, cycle_schedule(sway.gait, rate), sway, zmp)
+                             zmp_levers=lever, stop=stop, **options)
+        swayed = cycle_schedule(sway.gait, rate)
+        offsets, lever = _offsets(model, swayed, sway, zmp)
+        stop = _stop_offsets(model, swayed, sway, braking) if stoppable else None
         if count < iterations:
             continue
-        margins = schedule_margins(model, cycle_schedule(sway.gait, CHECK_DENSITY * rate))
+        margins = schedule_margins(model, cycle_schedule(sway.gait, CHECK_DENSITY * rate),
+                                   braking)
         achieved = margins.zmp_static if zmp else margins.static
+        if stoppable:
+            achieved = np.minimum(achieved, margins.stop_static)
         shortfall = required - float(achieved.min())
         if shortfall <= CHECK_TOLERANCE:
             return SwayResult(sway, margins, count)
         tightening += shortfall
-    what = "ZMP" if zmp else "centre of mass"
+    what = ("ZMP" if zmp else "centre of mass") + (" and stop" if stoppable else "")
     raise TrajectoryError(
         f"the body sway met the required margin {required:.4g} m in the optimiser but not "
         f"with the Pinocchio {what} after {max_iterations} iterations (worst "
@@ -182,6 +210,10 @@ def design_gait(design: Design) -> CrawlGait:
 
 def gait_margins(design: Design, gait: CrawlGait | None = None,
                  rate: float = DEFAULT_RATE) -> MarginTrace:
-    """Margins over one period of ``gait`` (default: the design's own, :func:`design_gait`)."""
+    """Margins over one period of ``gait`` (default: the design's own, :func:`design_gait`).
+
+    The stop margin too, with ``design.stability.braking_time``.
+    """
     gait = design_gait(design) if gait is None else gait
-    return schedule_margins(robot_model(design), cycle_schedule(gait, rate))
+    return schedule_margins(robot_model(design), cycle_schedule(gait, rate),
+                            design.stability.braking_time)

@@ -56,6 +56,10 @@ class MarginTrace:
             mass moved by its acceleration (:func:`zmp_of`); not part of the static
             analysis, shown because a body sway accelerates the body.
         zmp_static: Signed distance of the ZMP to the support polygon's boundary [m].
+        stop: With a braking time, the zero-moment point of a braking stop begun at each
+            sample (x, y) [m], (K, 2) (:func:`stop_point_of`); else ``None``.
+        stop_static: Signed distance of that point to the support polygon's boundary
+            [m] (the stop margin); else ``None``.
     """
 
     schedule: SupportSchedule
@@ -65,9 +69,14 @@ class MarginTrace:
     energy: Array
     zmp: Array
     zmp_static: Array
+    stop: Array | None = None
+    stop_static: Array | None = None
 
     def __post_init__(self) -> None:
-        for name in ("com", "static", "longitudinal", "energy", "zmp", "zmp_static"):
+        for name in ("com", "static", "longitudinal", "energy", "zmp", "zmp_static", "stop",
+                     "stop_static"):
+            if getattr(self, name) is None:
+                continue
             array = np.array(getattr(self, name), dtype=float)
             array.flags.writeable = False
             object.__setattr__(self, name, array)
@@ -98,11 +107,13 @@ class MarginTrace:
         return None
 
     def event_margins(self) -> list[dict[str, Any]]:
-        """Margins at every support event (time, leg, kind, three margins [m])."""
+        """Margins at every support event (time, leg, kind, three margins [m]; the stop's)."""
         return [{"time_s": e.time, "leg": e.leg, "kind": e.kind,
                  "static_margin_m": float(self.static[e.index]),
                  "longitudinal_margin_m": float(self.longitudinal[e.index]),
-                 "energy_margin_m": float(self.energy[e.index])}
+                 "energy_margin_m": float(self.energy[e.index]),
+                 **({} if self.stop_static is None
+                    else {"stop_margin_m": float(self.stop_static[e.index])})}
                 for e in self.schedule.events]
 
     def summary(self) -> dict[str, Any]:
@@ -113,6 +124,8 @@ class MarginTrace:
             "min_longitudinal_margin_m": float(self.longitudinal.min()),
             "min_energy_margin_m": float(self.energy.min()),
             "min_zmp_margin_m": float(self.zmp_static.min()),
+            "min_stop_margin_m": (None if self.stop_static is None
+                                  else float(self.stop_static.min())),
             "critical_time_s": self.critical_time,
             "critical_event": None if event is None else f"{event.leg} {event.kind}",
             "critical_stance": _stance_names(self.schedule, self.critical_index),
@@ -138,6 +151,27 @@ def _com_at(model: RobotModel, gait: CrawlGait, times: Array) -> Array:
     body = gait.body(times)[0]
     feet = np.stack([gait.foot(leg, times, "body")[0] for leg in LEGS], axis=1)
     return model.center_of_mass(model.configuration_from_feet(body, feet, False))
+
+
+def com_velocity(model: RobotModel, gait: CrawlGait, times: Array) -> Array:
+    """Velocity [m/s] (K, 3) of the centre of mass at ``times`` (central differences)."""
+    h = DIFFERENCE_STEP
+    t = np.asarray(times, dtype=float)
+    return (_com_at(model, gait, t + h) - _com_at(model, gait, t - h)) / (2 * h)
+
+
+def stop_point_of(com: Array, velocity: Array, braking_time: float) -> tuple[Array, Array]:
+    r"""Return the zero-moment point of a braking stop begun at each sample, and its lead [s].
+
+    A stop from the velocity :math:`\dot c` to rest in the braking time :math:`T_b`
+    decelerates by :math:`\dot c / T_b`; the cart-table ZMP (:func:`zmp_of`) then leads
+    the centre of mass by :math:`\kappa \dot c_{xy}` with :math:`\kappa = (c_z / g) / T_b`.
+
+    Returns:
+        ``(point (K, 2), lead (K,))``.
+    """
+    lead = com[:, 2] / GRAVITY / braking_time
+    return com[:, :2] + lead[:, None] * velocity[:, :2], lead
 
 
 def com_acceleration(model: RobotModel, gait: CrawlGait, times: Array) -> Array:
@@ -166,8 +200,13 @@ def zmp_of(com: Array, acceleration: Array) -> tuple[Array, Array]:
     return com[:, :2] - lever[:, None] * acceleration[:, :2], lever
 
 
-def schedule_margins(model: RobotModel, schedule: SupportSchedule) -> MarginTrace:
-    """Compute the static, longitudinal and energy margins at every sample of ``schedule``."""
+def schedule_margins(model: RobotModel, schedule: SupportSchedule,
+                     braking_time: float | None = None) -> MarginTrace:
+    """Compute the static, longitudinal and energy margins at every sample of ``schedule``.
+
+    With a ``braking_time`` [s] also the stop margin (:func:`stop_point_of`) on the
+    sample's support polygon (the feet that stay).
+    """
     com = com_trajectory(model, schedule)
     zmp, _ = zmp_of(com, com_acceleration(model, schedule.gait, schedule.times))
     direction = schedule.direction
@@ -180,8 +219,14 @@ def schedule_margins(model: RobotModel, schedule: SupportSchedule) -> MarginTrac
         longitudinal.append(longitudinal_margin(polygon, com[k], direction))
         energy.append(energy_margin(feet, com[k]))
         zmp_static.append(static_margin(polygon, zmp[k]))
+    stop = stop_static = None
+    if braking_time is not None:
+        stop, _ = stop_point_of(com, com_velocity(model, schedule.gait, schedule.times),
+                                braking_time)
+        stop_static = np.array([static_margin(schedule.polygon(k), stop[k])
+                                for k in range(schedule.times.size)])
     return MarginTrace(schedule, com, np.array(static), np.array(longitudinal),
-                       np.array(energy), zmp, np.array(zmp_static))
+                       np.array(energy), zmp, np.array(zmp_static), stop, stop_static)
 
 
 def cycle_schedule(gait: CrawlGait, rate: float = DEFAULT_RATE) -> SupportSchedule:

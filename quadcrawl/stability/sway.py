@@ -66,6 +66,12 @@ def _basis_values(u: Array) -> Array:
                     axis=-1) / 6
 
 
+def _basis_first(u: Array) -> Array:
+    """First derivatives of the blending functions w.r.t. ``u``, (n, 4)."""
+    return np.stack([-3 * (1 - u) ** 2, 9 * u * u - 12 * u, -9 * u * u + 6 * u + 3,
+                     3 * u * u], axis=-1) / 6
+
+
 def _basis_second(u: Array) -> Array:
     """Second derivatives of the blending functions w.r.t. ``u``, (n, 4)."""
     return np.stack([1 - u, 3 * u - 2, -3 * u + 1, u], axis=-1)
@@ -81,7 +87,8 @@ def spline_basis(times: ArrayLike, period: float, knots: int, order: int = 0) ->
         times: Times [s].
         period: Period [s].
         knots: Number of control points (>= 4).
-        order: 0 for the value, 2 for the second time derivative [1/s^2].
+        order: 0 for the value, 1 for the first time derivative [1/s], 2 for the second
+            [1/s^2].
     """
     t = np.asarray(times, dtype=float).reshape(-1)
     h = period / knots
@@ -90,10 +97,12 @@ def spline_basis(times: ArrayLike, period: float, knots: int, order: int = 0) ->
     u = x - span
     if order == 0:
         weights = _basis_values(u)
+    elif order == 1:
+        weights = _basis_first(u) / h
     elif order == 2:
         weights = _basis_second(u) / h**2
     else:
-        raise TrajectoryError(f"spline_basis: order must be 0 or 2, got {order!r}")
+        raise TrajectoryError(f"spline_basis: order must be 0, 1 or 2, got {order!r}")
     matrix = np.zeros((t.size, knots))
     for m in range(4):
         np.add.at(matrix, (np.arange(t.size), (span - 1 + m) % knots), weights[:, m])
@@ -127,6 +136,9 @@ class Sway:
             (with the centre-of-mass offsets it was given).
         bounds: Box (x, y) [m] on the offset from the legs' workspace.
         objective: Optimal value of the objective [m^2].
+        predicted_stop_margin: With a stop constraint, the optimiser's stop margin at each
+            schedule sample [m] (the stop's zero-moment point, see :func:`optimise_sway`);
+            else ``None``.
     """
 
     curve: PiecewiseBezier
@@ -136,6 +148,7 @@ class Sway:
     predicted_margin: Array
     bounds: tuple[float, float]
     objective: float
+    predicted_stop_margin: Array | None = None
 
     @property
     def amplitude(self) -> tuple[float, float]:
@@ -276,11 +289,14 @@ class _Constraints:
 
 
 def _constraints(schedule: SupportSchedule, base: Array, required: float, knots: int,
-                 levers: Array | None) -> _Constraints:
+                 levers: Array | None, leads: Array | None = None) -> _Constraints:
     basis = spline_basis(schedule.times, schedule.gait.period, knots)
     if levers is not None:  # the cart-table ZMP: s - lever * s''
         basis = basis - levers[:, None] * spline_basis(schedule.times, schedule.gait.period,
                                                        knots, order=2)
+    if leads is not None:  # the stop's ZMP: s + lead * s'
+        basis = basis + leads[:, None] * spline_basis(schedule.times, schedule.gait.period,
+                                                      knots, order=1)
     samples, a_x, a_y, rhs = [], [], [], []
     for k in range(schedule.times.size):
         normal, offset = _edges_at(schedule, k)
@@ -322,7 +338,8 @@ def _qp(gram: Array, rows: _Constraints, keep: NDArray[np.bool_], knots: int,
 
 def _solve(schedule: SupportSchedule, base: Array, required: float, knots: int,
            longitudinal: bool, bounds: tuple[float, float], weight: float,
-           levers: Array | None) -> tuple[Array, float] | str:
+           levers: Array | None, stop: tuple[Array, Array] | None = None
+           ) -> tuple[Array, float] | str:
     """Solve the QP by constraint generation; return (points, objective) or IPOPT's status.
 
     The QP is convex, so solving it on a subset of the rows (the events and every fourth
@@ -334,7 +351,13 @@ def _solve(schedule: SupportSchedule, base: Array, required: float, knots: int,
     scale = weight * (period / (2 * np.pi)) ** 4
     gram = (value.T @ value + scale * second.T @ second) / value.shape[0]
     rows = _constraints(schedule, base, required, knots, levers)
+    if stop is not None:  # the stop's rows, numbered after the static ones
+        more = _constraints(schedule, stop[0], required, knots, None, stop[1])
+        rows = _Constraints(np.concatenate([rows.sample, more.sample + schedule.times.size]),
+                            np.vstack([rows.a_x, more.a_x]), np.vstack([rows.a_y, more.a_y]),
+                            np.concatenate([rows.rhs, more.rhs]))
     seeds = {e.index for e in schedule.events} | set(range(0, schedule.times.size, 4))
+    seeds |= {k + schedule.times.size for k in seeds} if stop is not None else set()
     keep = np.isin(rows.sample, sorted(seeds))
     for _ in range(50):
         result = _qp(gram, rows, keep, knots, longitudinal, bounds)
@@ -370,7 +393,8 @@ def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayL
                   acceleration_weight: float = DEFAULT_ACCELERATION_WEIGHT,
                   tightening: float = DEFAULT_TIGHTENING,
                   bounds: tuple[float, float] | None = None,
-                  zmp_levers: ArrayLike | None = None) -> Sway:
+                  zmp_levers: ArrayLike | None = None,
+                  stop: tuple[ArrayLike, ArrayLike] | None = None) -> Sway:
     r"""Find the smallest smooth periodic body sway that keeps the static margin.
 
     Args:
@@ -389,6 +413,15 @@ def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayL
         zmp_levers: Per sample :math:`\lambda_k = c_z / (g + \ddot c_z)` [s^2]: constrain
             the cart-table ZMP :math:`c - \lambda \ddot c` instead of the centre of mass;
             ``com_offsets`` are then the ZMP offsets of everything but the sway.
+        stop: ``(offsets, leads)``: also keep the margin for the zero-moment point of a
+            braking stop, :math:`c + \kappa \dot c` with the lead
+            :math:`\kappa_k = (c_z / g) / T_b` [s] (a stop from the speed
+            :math:`\dot c` to rest in the braking time :math:`T_b` decelerates by
+            :math:`\dot c / T_b`, and the cart-table ZMP leads the centre of mass by the
+            lever times that), on the support polygon of the sample (the feet that stay:
+            a held gait lifts no foot). ``offsets`` (K, 2) [m] are that point's offset
+            from the body origin without the sway's own :math:`s + \kappa \dot s`,
+            ``leads`` (K,) [s].
 
     Raises:
         TrajectoryError: No such sway exists; the message says why (a support triangle
@@ -409,11 +442,18 @@ def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayL
                                   f"[s^2], got shape {np.shape(zmp_levers)}")
     nominal = gait.body(schedule.times)[0][:, :2]
     base = nominal + offsets
+    stopping = None
+    if stop is not None:
+        leads = np.asarray(stop[1], dtype=float).reshape(-1)
+        if leads.shape != (schedule.times.size,) or not np.isfinite(leads).all():
+            raise TrajectoryError(f"the stop's leads must be {schedule.times.size} finite "
+                                  f"values [s], got shape {np.shape(stop[1])}")
+        stopping = (nominal + _com_offsets(stop[0], schedule.times.size), leads)
     _three_foot_check(schedule, required, tightening)
     box = workspace_bounds(design, schedule, longitudinal) if bounds is None else bounds
     for _ in range(4):
         result = _solve(schedule, base, required + tightening, int(knots), longitudinal, box,
-                        acceleration_weight, levers)
+                        acceleration_weight, levers, stopping)
         if isinstance(result, str):
             _instant_check(schedule, base, box, required, tightening)
             raise NoSwayError(
@@ -438,8 +478,14 @@ def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayL
     if levers is not None:
         shift = shift - levers[:, None] * np.asarray(curve.derivative(2)(phase))
     predicted = _predicted(schedule, base + shift)
+    stop_margin = None
+    if stopping is not None:
+        lead_shift = np.asarray(curve(phase)) + stopping[1][:, None] * np.asarray(
+            curve.derivative(1)(phase))
+        stop_margin = _predicted(schedule, stopping[0] + lead_shift)
+        stop_margin.flags.writeable = False
     points.flags.writeable = False
     predicted.flags.writeable = False
     return Sway(curve, points, swayed, float(required), predicted, (float(box[0]),
-                float(box[1])), objective)
+                float(box[1])), objective, stop_margin)
 
