@@ -131,3 +131,36 @@ def test_verdict_words_a_shortfall_as_below_and_never_shows_minus_zero():
     line = verdict_line(held)
     assert "0.0 mm over the required" in line and "-0.0" not in line
     assert "holds the margin at its target" in line
+
+
+def test_the_stop_margin_is_printed_beside_the_static_one_with_its_cost(tmp_path, capsys):
+    design = tmp_path / "stoppable.toml"
+    design.write_text("[stability]\nstoppable = true\n")
+    code, out, _ = _run(capsys, "--design", str(design), "--out", str(tmp_path / "json"),
+                        "--json", *FAST)
+    assert code == 0
+    summary = json.loads(out)
+    required = summary["required_margin_m"]
+    assert summary["stoppable"] is True and summary["braking_time_s"] == 0.3
+    assert summary["min_stop_margin_m"] >= required - 1e-9
+    costs = summary["stop_constraint"]
+    assert costs["stoppable"]["min_stop_margin_m"] == summary["min_stop_margin_m"]
+    assert costs["plain"]["min_stop_margin_m"] < required - 0.02  # the plain sway cannot stop
+    assert costs["plain"]["min_static_margin_m"] >= required - 1e-9
+    assert max(costs["stoppable"]["sway_amplitude_m"]) > max(costs["plain"]["sway_amplitude_m"])
+    assert all(event["stop_margin_m"] >= required - 1e-9 for event in summary["events"])
+    code, out, _ = _run(capsys, "--design", str(design), "--out", str(tmp_path / "text"),
+                        *FAST)
+    line = next(line for line in out.splitlines() if line.startswith("stop margin"))
+    assert f"{1e3 * summary['min_stop_margin_m']:.1f} mm beside the static" in line
+    assert "stoppable sway is" in line and "the plain one" in line
+    text = (tmp_path / "text" / "margins.md").read_text()
+    assert "What the stop constraint costs" in text and "| stoppable (and the stop's) |" in text
+
+
+def test_a_plain_sway_says_it_cannot_stop_within_the_margin(tmp_path, capsys):
+    code, out, _ = _run(capsys, "--out", str(tmp_path), *FAST)
+    assert code == 0  # the verdict stays the static margin's
+    line = next(line for line in out.splitlines() if line.startswith("stop margin"))
+    assert "(plain sway, required 50.0 mm)" in line
+    assert "stability.stoppable = true makes the design's sway keep it" in line

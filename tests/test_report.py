@@ -112,7 +112,7 @@ def test_unknown_stage_is_a_usage_error(tmp_path, capsys) -> None:
 
 
 def _fake_margins(static_no_sway: float, static_sway: float | None):
-    def order(design, sequence):
+    def order(design, sequence, compare=False):
         def summary(value):
             return {"min_static_margin_m": value, "min_longitudinal_margin_m": value,
                     "min_energy_margin_m": value / 100, "critical_time_s": 0.5,
@@ -210,3 +210,25 @@ def test_the_whole_report_from_the_command_line(tmp_path, capsys) -> None:
     assert f"[{len(STAGES)}/{len(STAGES)}] simulation" in captured.err
     assert (tmp_path / "derive" / "equations.tex").is_file()
     assert statuses["derive"] == "passed" and statuses["gait"] == "passed"
+
+
+def test_the_margins_section_gives_the_stop_margin_and_its_cost() -> None:
+    def costs(stop, amplitude):
+        return {"min_static_margin_m": 0.0501, "min_zmp_margin_m": 0.07,
+                "min_stop_margin_m": stop, "sway_amplitude_m": amplitude,
+                "peak_sway_speed_m_s": 0.25}
+
+    summary = {"min_stop_margin_m": -0.0084, "required_margin_m": 0.05,
+               "braking_time_s": 0.3, "stoppable": False,
+               "stop_constraint": {"plain": costs(-0.0084, [0.029, 0.058]),
+                                   "stoppable": costs(0.0501, [0.035, 0.061]),
+                                   "error": None}}
+    blocks = check_stages._stop_blocks(summary)
+    assert "-8.4 mm (outside it)" in blocks[0].text
+    table = blocks[-1]
+    assert table.rows[0][0].startswith("plain") and table.rows[1][1] == "35 x 61 mm"
+    assert table.rows[1][-1] == "50.1 mm"
+    failed = {**summary, "stop_constraint": {"plain": summary["stop_constraint"]["plain"],
+                                             "stoppable": None, "error": "too small"}}
+    assert check_stages._stop_blocks(failed)[-1].rows[1][-1] == "too small"
+    assert check_stages._stop_blocks({"required_margin_m": 0.05}) == []

@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
               f"{_mm(summary['min_energy_margin_m'], 2)}, ZMP "
               f"{_mm(summary['min_zmp_margin_m'])}; static minimum at t = "
               f"{summary['critical_time_s']:.3f} s ({summary['critical_event'] or 'no event'})")
+        print(stop_line(summary))
         print(f"wrote {len(written)} files to {out} in {summary['elapsed_s']:.2f} s")
         print(verdict_line(summary))
     return 0 if summary["stable"] else EXIT_NOT_STABLE
@@ -112,6 +113,44 @@ def _mm(value: float, decimals: int = 1) -> str:
     from quadcrawl.schema import quantity
 
     return quantity(value, "mm", f".{decimals}f", 1e3)
+
+
+def _sway_text(costs: dict) -> str:
+    """A sway's size, speed and margins, e.g. ``35 x 61 mm at up to 0.337 m/s (static ...``."""
+    ax, ay = costs["sway_amplitude_m"]
+    return (f"{1e3 * ax:.0f} x {1e3 * ay:.0f} mm at up to "
+            f"{costs['peak_sway_speed_m_s']:.3f} m/s (static "
+            f"{_mm(costs['min_static_margin_m'])}, ZMP {_mm(costs['min_zmp_margin_m'])}, "
+            f"stop {_mm(costs['min_stop_margin_m'])})")
+
+
+def stop_line(summary: dict) -> str:
+    """The stop margin beside the static one, and what the stop constraint costs.
+
+    The stop margin is the static margin of a braking stop's zero-moment point begun at
+    any instant (``stability.braking_time_s``); with a sway, the plain and the stoppable
+    one side by side (``stop_constraint``: size, peak speed and margins).
+    """
+    stop = summary.get("min_stop_margin_m")
+    if stop is None:
+        return "stop margin: not computed"
+    required = summary["required_margin_m"]
+    kind = "fixed body"
+    if summary["sway"]:
+        kind = "stoppable sway" if summary["stoppable"] else "plain sway"
+    line = (f"stop margin (a stop in {summary['braking_time_s']:g} s begun at any instant) "
+            f"{_mm(stop)} beside the static {_mm(summary['min_static_margin_m'])} "
+            f"({kind}, required {_mm(required)})")
+    costs = summary.get("stop_constraint")
+    if not costs:
+        return line
+    if costs["stoppable"] is None:
+        return f"{line}; no stoppable sway exists: {costs['error']}"
+    line += (f"; what the stop costs: the stoppable sway is {_sway_text(costs['stoppable'])}, "
+             f"the plain one {_sway_text(costs['plain'])}")
+    if not summary["stoppable"] and stop < required:
+        line += "; stability.stoppable = true makes the design's sway keep it"
+    return line
 
 
 def verdict_line(summary: dict) -> str:

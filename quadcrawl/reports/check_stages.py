@@ -45,8 +45,12 @@ def _orders(design: Design) -> tuple[tuple[str, str, tuple[str, ...]], ...]:
     return (("paper", "paper", PAPER_SEQUENCE), ("recommended", *recommended))
 
 
-def _order_margins(design: Design, sequence: tuple[str, ...]) -> dict[str, Any]:
+def _order_margins(design: Design, sequence: tuple[str, ...], compare: bool = False
+                   ) -> dict[str, Any]:
     """Margins of one order without and (when one exists) with a body sway, and its figures.
+
+    With ``compare`` the sway of the other ``stability.stoppable`` too (the summary's
+    ``stop_constraint``: what the stop constraint costs).
 
     Returns:
         ``no_sway`` and ``with_sway`` (``None`` if no sway exists) summaries, the
@@ -57,7 +61,7 @@ def _order_margins(design: Design, sequence: tuple[str, ...]) -> dict[str, Any]:
     from quadcrawl.stability.margins_case import margins_case
 
     try:
-        case, error = margins_case(design, sequence, sway=True), None
+        case, error = margins_case(design, sequence, sway=True, compare=compare), None
     except QuadcrawlError as failure:  # no sway exists: say why, keep the fixed body
         case, error = margins_case(design, sequence, sway=False), str(failure)
     title = case_title(case)
@@ -73,11 +77,31 @@ def _order_margins(design: Design, sequence: tuple[str, ...]) -> dict[str, Any]:
 
 def _margin_row(label: str, case: str, s: dict[str, Any] | None, error: str | None) -> tuple:
     if s is None:
-        return (label, case, "no sway exists", "", "", error or "")
+        return (label, case, "no sway exists", "", "", "", error or "")
     event = s["critical_event"] or "between events"
+    stop = s.get("min_stop_margin_m")
     return (label, case, mm(s["min_static_margin_m"]), mm(s["min_longitudinal_margin_m"]),
-            f"{1e3 * s['min_energy_margin_m']:.2f} mm",
+            f"{1e3 * s['min_energy_margin_m']:.2f} mm", "" if stop is None else mm(stop),
             f"{s['critical_time_s']:.2f} s ({event})")
+
+
+def _stop_keys(design: Design) -> dict[str, Any]:
+    """The keys a fixed body's summary lacks for :func:`_stop_blocks`."""
+    return {"required_margin_m": design.stability.required_margin,
+            "braking_time_s": design.stability.braking_time,
+            "stoppable": design.stability.stoppable}
+
+
+def _stop_blocks(summary: dict[str, Any]) -> list[Block]:
+    """The walked gait's stop margin and what the stop constraint costs (issue 21.4)."""
+    from quadcrawl.reports.stop_margin import stop_cost_table, stop_sentence
+
+    sentence = stop_sentence(summary)
+    blocks: list[Block] = [] if sentence is None else [Paragraph(sentence)]
+    table = stop_cost_table(summary)
+    if table is not None:
+        blocks += [Paragraph(table[0]), table[1]]
+    return blocks
 
 
 def margins_stage(design: Design) -> StageResult:
@@ -88,7 +112,9 @@ def margins_stage(design: Design) -> StageResult:
     start = time.perf_counter()
     required = design.stability.required_margin
     orders = _orders(design)
-    results = {key: _order_margins(design, seq) for key, _, seq in orders}
+    walked_key = "paper" if tuple(design.gait.sequence) == PAPER_SEQUENCE else "recommended"
+    results = {key: _order_margins(design, seq, compare=key == walked_key)
+               for key, _, seq in orders}
     study = sequence_study(design, rate=50.0)
     rows = []
     for key, label, seq in orders:
@@ -96,8 +122,7 @@ def margins_stage(design: Design) -> StageResult:
         rows.append(_margin_row(f"{label} {','.join(seq)}", "fixed body", r["no_sway"], None))
         rows.append(_margin_row(f"{label} {','.join(seq)}", "body sway", r["with_sway"],
                                 r["sway_error"]))
-    walked = results["paper" if tuple(design.gait.sequence) == PAPER_SEQUENCE
-                     else "recommended"]
+    walked = results[walked_key]
     configured = walked["with_sway"] if design.stability.sway else walked["no_sway"]
     threshold = required if design.stability.sway else 0.0
     worst = None if configured is None else configured["min_static_margin_m"]
@@ -122,8 +147,9 @@ def margins_stage(design: Design) -> StageResult:
                   + (f"at least {mm(required)}." if design.stability.sway else
                      "a positive margin (the centre of mass inside the support polygon at "
                      "every instant).")),
-        Table(("order", "body", "static", "longitudinal", "energy (NESM)", "critical"),
-              tuple(rows), numeric=(2, 3, 4)),
+        Table(("order", "body", "static", "longitudinal", "energy (NESM)", "stop",
+               "critical"), tuple(rows), numeric=(2, 3, 4, 5)),
+        *_stop_blocks(walked["with_sway"] or {**walked["no_sway"], **_stop_keys(design)}),
         Paragraph(f"The paper's order with a fixed body: smallest static margin "
                   f"{mm(paper_fixed)}"
                   + (": the centre of mass leaves the support triangle, so the paper's "

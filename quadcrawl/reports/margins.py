@@ -28,6 +28,7 @@ from quadcrawl.reports.margins_figures import (
     top_figure,
 )
 from quadcrawl.reports.page import Table, markdown_table
+from quadcrawl.reports.stop_margin import stop_cost_table, stop_sentence
 from quadcrawl.schema import quantity
 from quadcrawl.stability.design_gait import SwayResult
 from quadcrawl.stability.margins import DEFAULT_RATE, MarginTrace
@@ -66,15 +67,29 @@ def _mm(value: float) -> str:
 def _summary_row(name: str, trace: MarginTrace) -> tuple[str, ...]:
     s = trace.summary()
     event = s["critical_event"] or "between events"
+    stop = s["min_stop_margin_m"]
     return (name, _mm(s["min_static_margin_m"]), _mm(s["min_longitudinal_margin_m"]),
             f"{1e3 * s['min_energy_margin_m']:.2f} mm", _mm(s["min_zmp_margin_m"]),
+            "" if stop is None else _mm(stop),
             f"{s['critical_time_s']:.3f} s ({event}; on {', '.join(s['critical_stance'])})")
 
 
 def _summary_table(rows: tuple[tuple[str, ...], ...]) -> list[str]:
     return markdown_table(Table(
-        ("case", "static", "longitudinal", "energy (NESM)", "ZMP", "critical instant (static)"),
-        rows, numeric=(1, 2, 3, 4)))
+        ("case", "static", "longitudinal", "energy (NESM)", "ZMP", "stop",
+         "critical instant (static)"), rows, numeric=(1, 2, 3, 4, 5)))
+
+
+def stop_lines(summary: dict[str, Any]) -> list[str]:
+    """The stop margin's paragraph and, with a comparison, the two sways side by side."""
+    sentence = stop_sentence(summary)
+    if sentence is None:
+        return []
+    lines = [sentence]
+    table = stop_cost_table(summary)
+    if table is not None:
+        lines += ["", table[0], "", *markdown_table(table[1])]
+    return lines
 
 
 def _events_table(trace: MarginTrace) -> str:
@@ -88,7 +103,7 @@ def _events_table(trace: MarginTrace) -> str:
 
 def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginTrace,
               sway: SwayResult | None, study: SequenceStudy | None, required: float,
-              elapsed: float, files: list[str], zmp: bool) -> str:
+              elapsed: float, files: list[str], zmp: bool, summary: dict[str, Any]) -> str:
     com = base.com.mean(axis=0) - base.schedule.body.mean(axis=0)
     lines = [
         f"<!-- {MARKER} (quadcrawl margins) -->",
@@ -119,10 +134,13 @@ def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginT
             f" (workspace box +-{1e3 * sway.sway.bounds[0]:.0f} mm, "
             f"+-{1e3 * sway.sway.bounds[1]:.0f} mm); {sway.iterations} optimisations with the "
             "legs' centre-of-mass share updated from Pinocchio; every sample's Pinocchio "
-            f"{'ZMP' if zmp else 'static'} margin meets the requirement"
+            f"{'ZMP' if zmp else 'static'}"
+            f"{' and stop' if design.stability.stoppable else ''} margin meets the requirement"
             + (" (the sway keeps the cart-table ZMP, not the projected centre of mass, "
                "inside: a dynamic, not a static, criterion)." if zmp else "."),
         ]
+    stop = stop_lines(summary)
+    lines += ["", *stop] if stop else []
     judged = zmp and sway is not None  # the verdict judges what the sway was asked to keep
     worst = float((trace.zmp_static if judged else trace.static).min())
     name, point = ("ZMP", "cart-table ZMP") if judged else ("static", "projected centre of mass")
@@ -180,6 +198,9 @@ def _markdown(design: Design, gait: CrawlGait, trace: MarginTrace, base: MarginT
         "- ZMP: the static margin of the cart-table zero-moment point",
         "  `c - c_z / (g + a_z) a` (centre-of-mass acceleration `a` by central differences),",
         "  a dynamic criterion shown for comparison: the body's accelerations move it.",
+        "- Stop: the static margin of the zero-moment point of a braking stop begun at",
+        "  the sample, `c + (c_z / g) / T_b * v` (velocity `v` by central differences,",
+        "  braking time `T_b`), on the sample's support polygon: a held gait lifts no foot.",
         "",
         f"Computed in {elapsed:.2f} s. Files: {', '.join(files)}.",
         "",
@@ -248,7 +269,7 @@ def margins_report(design: Design, sequence: tuple[str, ...] | None = None,
     names = [REPORT, SUMMARY, *files]
     summary["files"] = names
     text = _markdown(design, case.gait, trace, case.base, case.sway, table, required, elapsed,
-                     names, zmp)
+                     names, zmp, summary)
     body = {"generated_by": f"{MARKER} (quadcrawl margins)", **summary}
     ordered = {REPORT: text.encode(),
                SUMMARY: (json.dumps(body, indent=2, allow_nan=False) + "\n").encode(), **files}

@@ -5,7 +5,9 @@ plan's times plus the support events) the legs are put where the gait puts the f
 (inverse kinematics, strokes checked), Pinocchio gives the centre of mass of body,
 payload and moving legs, and :mod:`quadcrawl.stability.support` the margins on the
 stance feet's polygon. Three- and four-foot phases count alike; at a lift-off the lifting
-foot no longer supports, at a touch-down it does not support yet.
+foot no longer supports, at a touch-down it does not support yet. With a braking time
+the stop margin too: the margin of the zero-moment point of a stop begun at the sample
+(:func:`stop_point_of`), on the same polygon (a held gait lifts no foot).
 
 :func:`plan_margins` evaluates them along a plan; :mod:`quadcrawl.stability.design_gait`
 uses them to plan and check a body sway, and :mod:`quadcrawl.stability.sequence_study` to

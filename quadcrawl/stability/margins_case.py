@@ -12,7 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from quadcrawl.design.design import Design
+from quadcrawl.errors import TrajectoryError
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.stability.design_gait import SwayResult, gait_margins, plan_sway
 from quadcrawl.stability.margins import DEFAULT_RATE, MarginTrace
@@ -32,6 +35,12 @@ class MarginsCase:
         base: Margins with the body fixed.
         sway: The body sway and its margins; ``None``: none was asked for.
         zmp: The sway keeps the margin for the cart-table ZMP, not the centre of mass.
+        other: With a sway and ``compare``, the sway of the other
+            ``stability.stoppable`` (the plain one beside a stoppable one, and the other
+            way round), what the stop constraint costs or would cost; ``None``: not
+            computed, or none exists (``other_error`` says why).
+        other_error: Why the other sway does not exist (``None``: it does, or was not
+            asked for).
     """
 
     design: Design
@@ -39,6 +48,8 @@ class MarginsCase:
     base: MarginTrace
     sway: SwayResult | None = None
     zmp: bool = False
+    other: SwayResult | None = None
+    other_error: str | None = None
 
     @property
     def trace(self) -> MarginTrace:
@@ -90,13 +101,45 @@ class MarginsCase:
         if self.sway is not None:
             summary["no_sway"] = self.base.summary()
             summary["sway_amplitude_m"] = list(self.sway.sway.amplitude)
+        summary["braking_time_s"] = self.design.stability.braking_time
+        summary["stoppable"] = self.design.stability.stoppable
+        summary["stop_constraint"] = self.stop_constraint()
         summary["events"] = self.trace.event_margins()
         return summary
+
+    def stop_constraint(self) -> dict[str, Any] | None:
+        """What the stop constraint costs: the plain and the stoppable sway side by side.
+
+        ``plain`` and ``stoppable``: each sway's smallest static, ZMP and stop margins
+        [m], amplitude (x, y) [m] and peak speed [m/s] (:func:`sway_costs`), or ``None``
+        if that sway does not exist (``error`` says why). ``None`` without a comparison.
+        """
+        if self.sway is None or (self.other is None and self.other_error is None):
+            return None
+        own = "stoppable" if self.design.stability.stoppable else "plain"
+        other = "plain" if own == "stoppable" else "stoppable"
+        return {own: sway_costs(self.sway),
+                other: None if self.other is None else sway_costs(self.other),
+                "error": self.other_error}
+
+
+def sway_costs(result: SwayResult) -> dict[str, Any]:
+    """A sway's smallest margins [m] (static, ZMP, stop), amplitude [m], peak speed [m/s]."""
+    margins = result.margins
+    curve = result.sway.curve
+    phase = np.linspace(curve.t0, curve.t1, 801)
+    speed = np.linalg.norm(np.asarray(curve.derivative(1)(phase)), axis=1)
+    return {"min_static_margin_m": float(margins.static.min()),
+            "min_zmp_margin_m": float(margins.zmp_static.min()),
+            "min_stop_margin_m": (None if margins.stop_static is None
+                                  else float(margins.stop_static.min())),
+            "sway_amplitude_m": list(result.sway.amplitude),
+            "peak_sway_speed_m_s": float(speed.max())}
 
 
 def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
                  sway: bool | None = None, rate: float = DEFAULT_RATE,
-                 zmp: bool = False) -> MarginsCase:
+                 zmp: bool = False, compare: bool = True) -> MarginsCase:
     """Compute the margins of one crawl order of ``design``.
 
     Args:
@@ -105,6 +148,8 @@ def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
         sway: Optimise a body sway; ``None``: the design's ``stability.sway``.
         rate: Sampling rate of the margins [Hz].
         zmp: Let the sway keep the margin for the cart-table ZMP instead of the COM.
+        compare: With a sway, also optimise the one of the other ``stability.stoppable``
+            (:attr:`MarginsCase.other`: what the stop constraint costs).
 
     Raises:
         TrajectoryError: A sway was asked for and none exists (the reason is given).
@@ -113,4 +158,11 @@ def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
     use_sway = design.stability.sway if sway is None else sway
     base = gait_margins(design, gait, rate)
     result = plan_sway(design, gait, rate=rate, zmp=zmp) if use_sway else None
-    return MarginsCase(design, gait, base, result, zmp)
+    other = error = None
+    if result is not None and compare:
+        try:
+            other = plan_sway(design, gait, rate=rate, zmp=zmp,
+                              stoppable=not design.stability.stoppable)
+        except TrajectoryError as failure:
+            error = str(failure)
+    return MarginsCase(design, gait, base, result, zmp, other, error)
