@@ -76,6 +76,16 @@ def test_design_is_frozen(design):
         # two legs on one hip used to be accepted
         ("[hips]\nRF = [0.6, 0.3, 0.0]\n", "hips.RF", "coincides with hips.LF"),
         ("[hips]\nRB = [0.6, 0.3, 0.0005]\n", "hips.RB", "at least 1 mm from the others"),
+        # the stoppable sway's keys (issue 21.4)
+        ("[stability]\nbraking_time_s = 0.0\n", "stability.braking_time_s",
+         "expected a positive value in s, got 0.0"),
+        ("[stability]\nbraking_time_s = -0.3\n", "stability.braking_time_s",
+         "expected a positive value in s, got -0.3"),
+        ("[stability]\nbraking_time_s = \"fast\"\n", "stability.braking_time_s", "fast"),
+        ("[stability]\nstoppable = 1\n", "stability.stoppable", "expected true or false"),
+        ('[stability]\nstoppable = "yes"\n', "stability.stoppable", "expected true or false"),
+        ("[stability]\nbraking_time = 0.3\n", "stability.braking_time",
+         "did you mean 'braking_time_s'"),
     ],
 )
 def test_bad_values_name_file_key_and_expectation(tmp_path, text, key, expected):
