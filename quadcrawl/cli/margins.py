@@ -128,8 +128,8 @@ def stop_line(summary: dict) -> str:
     """The stop margin beside the static one, and what the stop constraint costs.
 
     The stop margin is the static margin of a braking stop's zero-moment point begun at
-    any instant (``stability.braking_time_s``); with a sway, the plain and the stoppable
-    one side by side (``stop_constraint``: size, peak speed and margins).
+    any instant (``stability.braking_time_s``); with the stoppable sway, the plain one
+    beside it (``stop_constraint``: size, peak speed and margins).
     """
     stop = summary.get("min_stop_margin_m")
     if stop is None:
@@ -142,14 +142,14 @@ def stop_line(summary: dict) -> str:
             f"{_mm(stop)} beside the static {_mm(summary['min_static_margin_m'])} "
             f"({kind}, required {_mm(required)})")
     costs = summary.get("stop_constraint")
-    if not costs:
-        return line
-    if costs["stoppable"] is None:
+    if costs and costs["stoppable"] is None:
         return f"{line}; no stoppable sway exists: {costs['error']}"
-    line += (f"; what the stop costs: the stoppable sway is {_sway_text(costs['stoppable'])}, "
-             f"the plain one {_sway_text(costs['plain'])}")
-    if not summary["stoppable"] and stop < required:
-        line += "; stability.stoppable = true makes the design's sway keep it"
+    if costs:
+        line += (f"; what the stop costs: the stoppable sway is "
+                 f"{_sway_text(costs['stoppable'])}, the plain one {_sway_text(costs['plain'])}")
+    if summary["sway"] and not summary["stoppable"] and stop < required:
+        line += ("; stability.stoppable = true makes the design's sway keep it (and "
+                 "reports what that costs)")
     return line
 
 

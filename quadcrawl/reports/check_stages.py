@@ -113,7 +113,8 @@ def margins_stage(design: Design) -> StageResult:
     required = design.stability.required_margin
     orders = _orders(design)
     walked_key = "paper" if tuple(design.gait.sequence) == PAPER_SEQUENCE else "recommended"
-    results = {key: _order_margins(design, seq, compare=key == walked_key)
+    results = {key: _order_margins(design, seq, compare=key == walked_key
+                                   and design.stability.stoppable)
                for key, _, seq in orders}
     study = sequence_study(design, rate=50.0)
     rows = []

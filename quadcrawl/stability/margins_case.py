@@ -139,7 +139,7 @@ def sway_costs(result: SwayResult) -> dict[str, Any]:
 
 def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
                  sway: bool | None = None, rate: float = DEFAULT_RATE,
-                 zmp: bool = False, compare: bool = True) -> MarginsCase:
+                 zmp: bool = False, compare: bool | None = None) -> MarginsCase:
     """Compute the margins of one crawl order of ``design``.
 
     Args:
@@ -149,7 +149,10 @@ def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
         rate: Sampling rate of the margins [Hz].
         zmp: Let the sway keep the margin for the cart-table ZMP instead of the COM.
         compare: With a sway, also optimise the one of the other ``stability.stoppable``
-            (:attr:`MarginsCase.other`: what the stop constraint costs).
+            (:attr:`MarginsCase.other`: what the stop constraint costs). ``None``: when the
+            design asks for the stoppable sway, the one whose cost is paid (a second
+            optimisation, seconds to a minute; the plain sway's stop margin is known
+            without it).
 
     Raises:
         TrajectoryError: A sway was asked for and none exists (the reason is given).
@@ -159,6 +162,8 @@ def margins_case(design: Design, sequence: tuple[str, ...] | None = None,
     base = gait_margins(design, gait, rate)
     result = plan_sway(design, gait, rate=rate, zmp=zmp) if use_sway else None
     other = error = None
+    if compare is None:
+        compare = design.stability.stoppable
     if result is not None and compare:
         try:
             other = plan_sway(design, gait, rate=rate, zmp=zmp,
