@@ -117,10 +117,12 @@ def test_the_plain_sway_fails_the_stop_check(design):
 
 
 @pytest.mark.parametrize("overrides", [
-    {"payload.com": [0.08, -0.05, 0.3]},  # off-centre, forward and to the right
-    {"payload.mass": 180.0},  # heavier
-    {"stability.braking_time_s": 0.5, "payload.com": [-0.06, 0.04, 0.35]},
-], ids=["off-centre", "heavier", "slower-stop"])
+    pytest.param({"payload.com": [0.08, -0.05, 0.3]}, id="off-centre"),  # forward, right
+    # two more sway optimisations each: in the full suite, not the quick loop
+    pytest.param({"payload.mass": 180.0}, id="heavier", marks=pytest.mark.slow),
+    pytest.param({"stability.braking_time_s": 0.5, "payload.com": [-0.06, 0.04, 0.35]},
+                 id="slower-stop", marks=pytest.mark.slow),
+])
 def test_other_designs_keep_the_stop_margin(overrides):
     design = load_design(overrides={**overrides, "stability.stoppable": True})
     result = plan_sway(design)
