@@ -24,7 +24,8 @@ The step is written as named stages. **The paper** (section 4) comes first:
 
 Then **one function per extension** beyond the paper, each switched by its name in
 ``design.fpfc.extensions`` (:data:`~quadcrawl.design.design.FPFC_EXTENSIONS`, default
-:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, all but ``load_sharing``;
+:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, all but ``load_sharing``,
+``edge_reflex`` and ``slip_reflex``;
 ``extensions = []`` runs the paper alone). The switch acts when the expression is built,
 so a step without an extension has no trace of it (in the generated C neither):
 
@@ -38,6 +39,8 @@ so a step without an extension has no trace of it (in the generated C neither):
 ``load_sharing``        :func:`share_loads`: four feet down, each foot's load to its share
 ``lost_ground``         :func:`lost_ground`: an unloaded stance foot seeks the ground
 ``snag_climb``          :func:`snag_climb`: a swing foot held by a face climbs over it
+``edge_reflex``         :func:`edge_reflex`: a late-swing force on a trailing foot is a face's
+``slip_reflex``         :func:`slip_reflex`: a stance foot slides or is lost: set down, hold
 ``soft_swing``          :func:`soft_swing`: a swinging leg uses part of its force
 ======================  ==============================================================
 
@@ -381,7 +384,8 @@ class GaitClock(NamedTuple):
 class Contact(NamedTuple):
     """One leg's contact state after this tick (:func:`paper_contact` and its extensions).
 
-    ``seeking`` and ``snag`` are flags of this tick; the others are the new
+    ``seeking`` and ``snag`` are flags of this tick; ``drop`` [m] and ``drop_rate``
+    [m/s] are the set-down of :func:`slip_reflex` (``None``: off); the others are the new
     :class:`LegState` entries (the swing flag apart).
     """
 
@@ -394,6 +398,22 @@ class Contact(NamedTuple):
     ground: Any
     liftoff_ground: Any
     hole: Any
+    drop: Any = None
+    drop_rate: Any = None
+
+
+class Reflex(NamedTuple):
+    """What :func:`edge_reflex` and :func:`slip_reflex` read in one leg's contact logic.
+
+    Attributes:
+        foot: The measured foot, body frame [m] (:func:`_measured_foot`, once per tick).
+        planned_x: The plan's foot x at this tick, body frame [m].
+        down: Flag: the leg sets down (``slip_reflex``; ``None``: off).
+    """
+
+    foot: tuple[Any, Any, Any]
+    planned_x: Any
+    down: Any
 
 
 # --- The step, over a math backend ----------------------------------------------------
@@ -496,7 +516,7 @@ def paper_attitude(m: MathBackend, model: FpfcModel, roll: Any, pitch: Any,
 def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegState,
                   inputs: FpfcInputs, trig: tuple[Any, Any, Any, Any], swing: Any,
                   progress: Any, ground_z: Any, advance: Any, blend: Any,
-                  terrain: Terrain) -> Contact:
+                  terrain: Terrain, reflex: Reflex | None = None) -> Contact:
     """Run the contact state machine of one leg: lift-off, touchdown latch, hole search.
 
     The paper's obstacle and hole subcases: lift-off (the swing flag rising) clears
@@ -508,23 +528,40 @@ def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegS
     :func:`snag_climb`, ``body_height``, ``diagonal_balance`` and ``load_sharing``
     (through ``terrain``) add their terms when they run; grounds are latched above the
     start's nominal ground, so the body height offset is added to the measurement.
+    ``reflex``: what :func:`edge_reflex` and :func:`slip_reflex` read (``None``: neither
+    runs).
     """
     s = model.settings
     lift = both(swing, negation(flag(m, old.swing > FLAG_ON)))
     touched = select(m, lift, 0.0, flag(m, old.touched > FLAG_ON))
     liftoff_ground = select(m, lift, old.ground, old.liftoff_ground)
     contact = flag(m, inputs.force[leg] > model.contact_force)
-    foot = _measured_foot(m, model, leg, inputs.lengths[leg])
+    foot = (_measured_foot(m, model, leg, inputs.lengths[leg]) if reflex is None
+            else reflex.foot)
     measured_ground = _level_height(foot, trig) - ground_z
     late = either(negation(swing), flag(m, progress >= s.latch_progress))
+    down = None if reflex is None else reflex.down
+    face = contact if down is None else both(contact, negation(down))  # a set-down's is none
+    edge = (edge_reflex(m, model, old, swing, late, face, foot, reflex.planned_x, blend)
+            if reflex is not None and model.runs("edge_reflex") else None)
     latch = both(both(negation(touched), contact), late)
+    if edge is not None:  # a face's force latches no ground, and releases a latch in swing
+        latch = both(latch, negation(edge))
     touched = either(touched, latch)
+    if edge is not None:
+        touched = both(touched, negation(edge))
     searching = both(negation(swing), negation(touched))
-    snag, climb, hold = (snag_climb(m, model, dt, old, swing, progress, late, contact, lift,
-                                    advance, blend) if model.runs("snag_climb")
+    snag, climb, hold = (snag_climb(m, model, dt, old, swing, progress, late, face, lift,
+                                    advance, blend, edge)
+                         if model.runs("snag_climb") or edge is not None
                          else (None, 0.0 * dt, 0.0 * dt))
     unloaded, seeking = (lost_ground(m, model, dt, old, swing, touched, contact)
-                         if model.runs("lost_ground") else (0.0 * dt, None))
+                         if model.runs("lost_ground") or down is not None
+                         else (0.0 * dt, None))
+    if not model.runs("lost_ground"):  # the slip reflex keeps the timer, it does not seek
+        seeking = None
+    drop, drop_rate = ((None, None) if down is None
+                       else set_down(m, model, dt, old.hole, lift, swing, down, contact))
     ground = select(m, latch, _plus(measured_ground, terrain.body), old.ground)
     moved = _minus(ground, None if seeking is None else s.seek_speed * dt * seeking)
     moved = _plus(moved, None if terrain.balance is None else terrain.balance * dt)
@@ -536,7 +573,8 @@ def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegS
     return Contact(
         touched=touched, seeking=seeking, unloaded=unloaded, climb=climb, hold=hold, snag=snag,
         ground=moved, liftoff_ground=liftoff_ground,
-        hole=select(m, searching, smaller(m, old.hole + s.hole_speed * dt, s.hole_depth), 0.0))
+        hole=select(m, searching, smaller(m, old.hole + s.hole_speed * dt, s.hole_depth),
+                    0.0 if drop is None else drop), drop=drop, drop_rate=drop_rate)
 
 
 def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
@@ -548,9 +586,9 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
     and reaching ``touchdown_depth`` below the expected ground through the profile of eq
     31; after the touch: the latched ground; stance: the latched ground; hole search:
     ``hole`` below the swing's aim. Terms of the extensions ``snag_climb``
-    (``climb``), ``lost_ground`` (the seek speed), ``body_height`` (every target moves
-    down by the offset), ``diagonal_balance`` and ``load_sharing`` are added when they
-    run.
+    (``climb``), ``slip_reflex`` (the set-down ``drop``), ``lost_ground`` (the seek
+    speed), ``body_height`` (every target moves down by the offset), ``diagonal_balance``
+    and ``load_sharing`` are added when they run.
 
     Args:
         m: The math backend.
@@ -574,9 +612,9 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
     target, body, body_rate = terrain.expected, terrain.body, terrain.body_rate
     aim = -s.touchdown_depth if target is None else target - s.touchdown_depth
     climbing = None if new.snag is None else s.climb_speed * new.snag * (1.0 - blend)
-    free = (_minus(pz + lifted() * (1.0 - blend) + aim * blend, body),
-            _minus(_plus(vz - (_minus(lifted(), target) + s.touchdown_depth) * slope, climbing),
-                   body_rate))
+    free = (_minus(_minus(pz + lifted() * (1.0 - blend) + aim * blend, new.drop), body),
+            _minus(_minus(_plus(vz - (_minus(lifted(), target) + s.touchdown_depth) * slope,
+                                climbing), new.drop_rate), body_rate))
     held = (_minus(ground_z + new.ground, body),
             _plus(_plus(_minus(ground_vz, body_rate), terrain.balance), terrain.share))
     seek = None if new.seeking is None else s.seek_speed * new.seeking
@@ -769,7 +807,7 @@ def lost_ground(m: MathBackend, model: FpfcModel, dt: Any, old: LegState, swing:
 
 def snag_climb(m: MathBackend, model: FpfcModel, dt: Any, old: LegState, swing: Any,
                progress: Any, late: Any, contact: Any, lift: Any, advance: Any,
-               blend: Any) -> tuple[Any, Any, Any]:
+               blend: Any, edge: Any = None) -> tuple[Any, Any, Any]:
     r"""Extension ``snag_climb``: a swing foot that meets a face while rising climbs over it.
 
     A force in the rising part of the swing (progress from ``snag_progress`` to
@@ -777,16 +815,116 @@ def snag_climb(m: MathBackend, model: FpfcModel, dt: Any, old: LegState, swing: 
     :math:`c \leftarrow c + v_c \Delta t` (``climb_speed``), and stops advancing over the
     ground: the held-back motion :math:`h \leftarrow h + \dot x\,\Delta t / \max(1 - b,
     0.05)` (:data:`HOLD_FADE_FLOOR`) is given back as the profile :math:`b` of eq 31
-    goes on, so the foot still lands on its planned foothold. Returns the snag flag, the
-    new climb [m] and hold [m] (zero outside the swing).
+    goes on, so the foot still lands on its planned foothold. An edge (``edge``, the flag
+    of :func:`edge_reflex`) climbs and holds alike; with ``snag_climb`` off only the edge
+    does. Returns the snag flag, the new climb [m] and hold [m] (zero outside the swing).
     """
     s = model.settings
     rising = both(both(swing, flag(m, progress >= s.snag_progress)), negation(late))
-    snag = both(rising, contact)
+    snag = both(rising, contact) if model.runs("snag_climb") else None
+    snag = edge if snag is None else snag if edge is None else either(snag, edge)
     climb = select(m, lift, 0.0 * dt, old.climb) + s.climb_speed * dt * snag
     hold = select(m, swing, select(m, lift, 0.0 * dt, old.hold)
                   + snag * dt * advance / larger(m, 1.0 - blend, HOLD_FADE_FLOOR), 0.0 * dt)
     return snag, select(m, swing, climb, 0.0 * climb), hold
+
+
+def edge_reflex(m: MathBackend, model: FpfcModel, old: LegState, swing: Any, late: Any,
+                contact: Any, foot: Sequence[Any], planned_x: Any, blend: Any) -> Any:
+    r"""Extension ``edge_reflex``: an early contact that holds the foot back is a face's.
+
+    The step reads each foot's normal force alone (one number per foot in the C
+    inputs), so it tells a face by what the force does to the foot: a position servo
+    deflects along the force. In the late swing (from ``latch_progress`` on, while the
+    leg still swings) a contact while the measured foot (FK, body frame) trails its
+    forward command,
+
+    .. math:: x_{cmd} - x_{meas} > \Delta_e, \qquad x_{cmd} = x_{plan} - h\,(1 - b),
+
+    (``design.fpfc.edge_lag`` :math:`\Delta_e`; :math:`h` the held-back motion,
+    :math:`b` the profile of eq 31) comes from a mostly horizontal force: the foot met a
+    box's front face or a rim before its planned touch-down. The flag latches no ground
+    and releases a latch taken in this swing; :func:`snag_climb`'s hold and climb then
+    stop the foot's forward travel and lift it over the edge (at ``climb_speed``),
+    instead of holding its height while the plan pushes it into the face (2-3 kN,
+    issue 21). The hold is given back as the swing goes on, so the foot still lands on
+    its foothold. Returns the flag.
+    """
+    command = planned_x - old.hold * (1.0 - blend)
+    trails = flag(m, command - foot[0] > model.reflexes.edge_lag)
+    return both(both(both(swing, late), contact), trails)
+
+
+def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
+                inputs: FpfcInputs, feet: dict[str, tuple[Any, Any, Any]]
+                ) -> tuple[dict[str, Any], Any]:
+    r"""Extension ``slip_reflex``: a stance foot slides or is lost; the swing sets down.
+
+    A stance foot :math:`j` (not swinging at the previous tick, touched down) is *lost*
+    when it has carried no load (force at most ``fpfc.contact_force``) for longer than
+    ``fpfc.slip_delay_s`` :math:`t_s`, :math:`u_j + \Delta t > t_s` (the ``unloaded``
+    timer), and *slides* when its measured foot :math:`p_j` (FK, body frame, ``feet``)
+    is off its track by more than ``fpfc.slip_limit`` :math:`d_s`,
+
+    .. math:: (p_{j,x} - q_{j,x}(	au))^2 + (p_{j,y} - q_{j,y}(	au))^2 > d_s^2,
+
+    with :math:`q_j(	au)` the plan's foot at the gait time of the measurement (the
+    previous tick's): a foot latches on its track, which the plan carries back at the
+    body's speed, so the track is where it latched (the leg lengths see a foot that
+    moves against its leg, not a robot that slides on all four feet). The alarm
+
+    .. math:: A = igvee_j (\mathrm{lost}_j ee \mathrm{slides}_j)
+              \wedge igvee_i \mathrm{swing}_i
+
+    holds the gait at once (:func:`fpfc_step`: the gait time kept, its rate 0, so it
+    ramps up again over the event timing's ramp) until the three stance feet carry load
+    and keep their tracks, and sets each swinging leg down (:func:`set_down`) onto the
+    ground under it, so that the robot stands on three feet again instead of two. With
+    ``gait.timing = "clock"`` or without ``events`` there is no gait time to hold; the
+    set-down still acts. Returns per leg the flag "set down" (:math:`A` and the leg
+    swings) and :math:`A`.
+    """
+    r = model.reflexes
+    swinging: Any = None
+    alarm: Any = None
+    for leg in LEGS:
+        old = state.legs[leg]
+        swing = flag(m, old.swing > FLAG_ON)
+        swinging = swing if swinging is None else either(swinging, swing)
+        stance = both(negation(swing), flag(m, old.touched > FLAG_ON))
+        lost = both(flag(m, inputs.force[leg] <= model.contact_force),
+                    flag(m, old.unloaded + dt > r.slip_delay))
+        (qx, qy, _), _, _ = foot_body(m, model.gait, leg, state.gait_t)
+        dx, dy = feet[leg][0] - qx, feet[leg][1] - qy
+        slides = flag(m, dx * dx + dy * dy > r.slip_limit * r.slip_limit)
+        bad = both(stance, either(lost, slides))
+        alarm = bad if alarm is None else either(alarm, bad)
+    alarm = both(alarm, swinging)
+    return {leg: both(alarm, flag(m, state.legs[leg].swing > FLAG_ON)) for leg in LEGS}, alarm
+
+
+def set_down(m: MathBackend, model: FpfcModel, dt: Any, old_depth: Any, lift: Any,
+             swing: Any, down: Any, contact: Any) -> tuple[Any, Any]:
+    r"""The set-down of a swinging leg (``slip_reflex``): its depth [m] and rate [m/s].
+
+    While the leg is to set down (``down``) and has no contact, the depth below its swing
+    profile grows at ``fpfc.setdown_speed`` :math:`v_d`; with contact it stays (the foot
+    props the body); once the alarm is over it shrinks at :math:`v_d` back into the
+    profile. :math:`d \leftarrow \mathrm{clip}(d + v_d \Delta t\,(g - r), 0, d_h + h_s)`
+    (:math:`g`, :math:`r`: the flags "grows", "shrinks"; at most the hole search's
+    ``hole_depth`` :math:`d_h` below the step height :math:`h_s`). Held in the ``hole``
+    entry, which is 0 in swing otherwise; at the swing's end the hole search goes on from
+    it (the profile then is at the swing's aim, so the foot does not jump). 0 at a
+    lift-off and outside the swing.
+    """
+    v = model.reflexes.setdown_speed
+    depth = select(m, lift, 0.0 * dt, old_depth)
+    grows = both(down, negation(contact))
+    shrinks = both(negation(down), flag(m, depth > 0.0))
+    change = grows - shrinks
+    new = clip(m, depth + v * dt * change, 0.0,
+               model.settings.hole_depth + model.gait.step_height)
+    return select(m, swing, new, 0.0 * dt), select(m, swing, v * change, 0.0 * dt)
 
 
 def soft_swing(model: FpfcModel, swing: Any) -> Any:
@@ -805,7 +943,8 @@ EXTENSION_STAGES: dict[str, Callable[..., Any]] = {
     "levelling": levelling, "events": event_timing, "deadlines": deadline_events,
     "body_height": follow_body_height, "expected_ground": expected_ground_of,
     "diagonal_balance": balance_diagonals, "load_sharing": share_loads,
-    "lost_ground": lost_ground, "snag_climb": snag_climb, "soft_swing": soft_swing}
+    "lost_ground": lost_ground, "snag_climb": snag_climb, "edge_reflex": edge_reflex,
+    "slip_reflex": slip_reflex, "soft_swing": soft_swing}
 assert tuple(EXTENSION_STAGES) == FPFC_EXTENSIONS, "one stage per extension name"
 
 
@@ -814,12 +953,15 @@ assert tuple(EXTENSION_STAGES) == FPFC_EXTENSIONS, "one stage per extension name
 
 def _leg_step(m: MathBackend, model: FpfcModel, leg: str, clock: GaitClock, dt: Any,
               state: FpfcState, inputs: FpfcInputs, trig: tuple[Any, Any, Any, Any],
-              use_contact: Any, change: Any, terrain: Terrain
+              use_contact: Any, change: Any, terrain: Terrain,
+              reflex: tuple[Any, Any] | None = None
               ) -> tuple[LegState, list[Any], list[Any]]:
     """One leg's tick: its new state, length commands and rates.
 
     The plan is read at the gait time ``clock.time`` [s] and its velocities scaled by
-    ``clock.rate``; ``change`` is the leg's attitude change [m].
+    ``clock.rate``; ``change`` is the leg's attitude change [m]; ``reflex``: the measured
+    foot (body frame [m]) and the set-down flag (``None`` when ``slip_reflex`` is off),
+    when a reflex runs.
     """
     gait = model.gait
     t, speed = clock.time, clock.rate
@@ -834,7 +976,8 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, clock: GaitClock, dt: 
     blend, slope = _blend(progress)
     profile = (blend, slope * speed / gait.swing_duration)
     new = paper_contact(m, model, leg, dt, old, inputs, trig, swing, progress, ground[0],
-                        advance, blend, terrain)
+                        advance, blend, terrain,
+                        None if reflex is None else Reflex(reflex[0], px, reflex[1]))
     z, z_rate = paper_height(m, model, swing, profile, (pz, vz), ground, new, terrain)
     x, x_rate = px, vx
     if new.snag is not None:  # snag_climb: the held-back motion and its fade-out
@@ -857,8 +1000,10 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     The order: the input guard; the paper's attitude law (:func:`paper_attitude`) and the
     ``levelling`` integral, bounded by the strokes; the gait time (``events``,
     ``deadlines``); the terrain estimate (``body_height``, ``expected_ground``,
-    ``diagonal_balance``, ``load_sharing``); per leg the paper's contact (with ``lost_ground`` and
-    ``snag_climb``) and the IK; the force scales (``soft_swing``); a fault holds the state.
+    ``diagonal_balance``, ``load_sharing``); the ``slip_reflex`` alarm, which holds the gait
+    time; per leg the paper's contact (with ``lost_ground``, ``snag_climb``,
+    ``edge_reflex`` and the set-down) and the IK; the force scales (``soft_swing``); a
+    fault holds the state.
 
     Args:
         m: The math backend (NumPy: arrays or floats per entry; CasADi: SX scalars).
@@ -891,25 +1036,39 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     changes = bounded_changes(m, leg_travel(model), [
         select(m, use_attitude, _plus(c, c_level), 0.0 * c)
         for c, c_level in zip(changes, extra, strict=True)])
-    # measured once when the load law needs them too (the events measure their own else,
-    # so a step without load_sharing is the one of before, node for node)
-    feet = _measured_feet(m, model, u, trig) if model.runs("load_sharing") else None
+    # measured once when the load law or a reflex needs them too (the events measure their
+    # own else, so a step without these is the one of before, node for node)
+    reflexes = model.runs("edge_reflex") or model.runs("slip_reflex")
+    body_feet = ({leg: _measured_foot(m, model, leg, u.lengths[leg]) for leg in LEGS}
+                 if reflexes else None)
+    feet = (_measured_feet(m, model, u, trig) if body_feet is None
+            else {leg: level_xy(body_feet[leg], trig) for leg in LEGS}) if (
+        model.runs("load_sharing") or reflexes) else None
     clock = event_timing(m, model, t, dt, s, u, trig, feet)
+    down: dict[str, Any] = dict.fromkeys(LEGS)
+    if model.runs("slip_reflex") and body_feet is not None:
+        down, alarm = slip_reflex(m, model, dt, s, u, body_feet)
+        if model.timing == "events" and model.runs("events"):  # the gait holds at once
+            clock = GaitClock(select(m, alarm, s.gait_t, clock.time),
+                              select(m, alarm, 0.0 * dt, clock.rate),
+                              select(m, alarm, s.stall + dt, clock.stall),
+                              either(clock.holding, alarm))
     grounds = {leg: s.legs[leg].ground for leg in LEGS}
     height, height_rate = (follow_body_height(m, model, s.body_height, grounds, dt, use_contact)
                            if model.runs("body_height") else (None, None))
     balance = (balance_diagonals(m, model, s, u, use_contact)
                if model.runs("diagonal_balance") else dict.fromkeys(LEGS))
-    share = (share_loads(m, model, s, u, feet, use_contact) if feet is not None
-             else dict.fromkeys(LEGS))
+    share = (share_loads(m, model, s, u, feet, use_contact)
+             if feet is not None and model.runs("load_sharing") else dict.fromkeys(LEGS))
     legs, commands, rates, scales = {}, {}, {}, {}
     for leg, change in zip(LEGS, changes, strict=True):
         terrain = Terrain(height, height_rate,
                           expected_ground_of(m, model, leg, grounds)
                           if model.runs("expected_ground") else None, balance[leg],
                           share[leg])
-        legs[leg], commands[leg], rates[leg] = _leg_step(m, model, leg, clock, dt, s, u, trig,
-                                                         use_contact, change, terrain)
+        legs[leg], commands[leg], rates[leg] = _leg_step(
+            m, model, leg, clock, dt, s, u, trig, use_contact, change, terrain,
+            None if body_feet is None else (body_feet[leg], down[leg]))
         scales[leg] = (soft_swing(model, legs[leg].swing) if model.runs("soft_swing")
                        else 1.0 + 0.0 * t)
     new = FpfcState(t, legs, (level[0], level[1]), clock.time, clock.rate, clock.stall,

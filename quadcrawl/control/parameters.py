@@ -36,7 +36,7 @@ ALPHA_MIN = 0.05
 #: The two twist corrections of a four-foot support, of which a step runs at most one.
 TWIST_LAWS: tuple[str, ...] = ("diagonal_balance", "load_sharing")
 
-__all__ = ["ALPHA_MIN", "FLAG_ON", "TWIST_LAWS", "FpfcModel", "FpfcSettings",
+__all__ = ["ALPHA_MIN", "FLAG_ON", "TWIST_LAWS", "FpfcModel", "FpfcSettings", "Reflexes",
            "checked_extensions"]
 
 
@@ -112,6 +112,41 @@ class FpfcSettings:
         return described(self)
 
 
+@dataclass(frozen=True)
+class Reflexes:
+    """The reflexes' settings (``design.fpfc``'s keys of the same names; units SI).
+
+    Attributes:
+        edge_lag: Lag [m] of a swinging foot behind its forward command, with a force on
+            it, from which the force is a face's (``edge_reflex``).
+        slip_limit: Horizontal travel [m] of a stance foot off its track from which it
+            slides (``slip_reflex``).
+        slip_delay: Time [s] a stance foot carries no load before it is lost
+            (``slip_reflex``).
+        setdown_speed: Speed [m/s] of a swinging leg's set-down (``slip_reflex``).
+    """
+
+    edge_lag: float = 0.03
+    slip_limit: float = 0.02
+    slip_delay: float = 0.02
+    setdown_speed: float = 0.5
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            positive = item.name != "slip_delay"
+            if not (isinstance(value, int | float) and isfinite(value)
+                    and (value > 0.0 if positive else value >= 0.0)):
+                raise DesignError(f"expected a finite value {'> 0' if positive else '>= 0'}, "
+                                  f"got {value!r}", "<fpfc model>", f"fpfc.{item.name}")
+
+    @classmethod
+    def from_design(cls, design: Design) -> Reflexes:
+        """The reflexes' settings of ``design.fpfc``."""
+        f = design.fpfc
+        return cls(f.edge_lag, f.slip_limit, f.slip_delay, f.setdown_speed)
+
+
 def checked_extensions(names: Any, source: str = "<fpfc model>") -> tuple[str, ...]:
     """``names`` as a tuple in the order of :data:`FPFC_EXTENSIONS`.
 
@@ -155,6 +190,7 @@ class FpfcModel:
             cylinders, mirror)`` (``design.leg_of``, ``cylinders_of``, ``mirror_of``);
             empty when every leg is the drawn one, so such a model (and the code
             generated from it) is the one without per-leg tables.
+        reflexes: The settings of ``edge_reflex`` and ``slip_reflex``.
     """
 
     gait: CrawlGait
@@ -170,6 +206,7 @@ class FpfcModel:
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     extensions: tuple[str, ...] = FPFC_DEFAULT_EXTENSIONS
     legs: tuple[tuple[LegGeometry, Cylinders, Mirror], ...] = ()
+    reflexes: Reflexes = field(default_factory=Reflexes)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extensions", checked_extensions(self.extensions))
@@ -216,7 +253,8 @@ class FpfcModel:
                    extensions=checked_extensions(design.fpfc.extensions, design.source),
                    legs=() if design.uniform_legs else tuple(
                        (design.leg_of(leg), design.cylinders_of(leg),
-                        Mirror(*design.mirror_of(leg))) for leg in LEGS))
+                        Mirror(*design.mirror_of(leg))) for leg in LEGS),
+                   reflexes=Reflexes.from_design(design))
 
     def runs(self, extension: str) -> bool:
         """Whether the step runs ``extension`` (a name of ``FPFC_EXTENSIONS``)."""

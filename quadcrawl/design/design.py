@@ -69,12 +69,18 @@ FPFC_MODES: tuple[str, ...] = ("derived", "paper")
 #: step applies them (:mod:`quadcrawl.control.fpfc`); none of them: the paper's law alone.
 FPFC_EXTENSIONS: tuple[str, ...] = (
     "levelling", "events", "deadlines", "body_height", "expected_ground", "diagonal_balance",
-    "load_sharing", "lost_ground", "snag_climb", "soft_swing")
+    "load_sharing", "lost_ground", "snag_climb", "edge_reflex", "slip_reflex", "soft_swing")
+#: The extensions that are selectable but not in the default set: ``load_sharing``
+#: (its ablation is in errata S8), whose twist correction ``diagonal_balance`` makes on a
+#: rectangle of feet, and the two reflexes of issue 21 (their ablation: errata S10).
+FPFC_OPTIONAL_EXTENSIONS: tuple[str, ...] = ("load_sharing", "edge_reflex", "slip_reflex")
 #: The extensions a design runs when ``fpfc.extensions`` is not given: all but
-#: ``load_sharing`` (selectable; its ablation is in errata S8), whose twist correction
-#: ``diagonal_balance`` makes on a rectangle of feet.
+#: :data:`FPFC_OPTIONAL_EXTENSIONS`.
 FPFC_DEFAULT_EXTENSIONS: tuple[str, ...] = tuple(
-    name for name in FPFC_EXTENSIONS if name != "load_sharing")
+    name for name in FPFC_EXTENSIONS if name not in FPFC_OPTIONAL_EXTENSIONS)
+#: The ``[fpfc]`` keys of the reflexes (``edge_reflex``, ``slip_reflex``), by field name:
+#: a design hash counts one only when it is not its default (the hash of before the keys).
+FPFC_REFLEX_KEYS: tuple[str, ...] = ("edge_lag", "slip_limit", "slip_delay", "setdown_speed")
 #: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
 GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: Servo models of the simulation (``hydraulics.servo``): the ideal velocity servo, or the
@@ -368,6 +374,15 @@ class Fpfc:
         extensions: The step's extensions beyond the paper that run, names from
             :data:`FPFC_EXTENSIONS` (default :data:`FPFC_DEFAULT_EXTENSIONS`; empty: the
             paper's law alone).
+        edge_lag: How far [m] a swinging foot with a force on it may trail its forward
+            command before the force counts as a face's (``edge_reflex``).
+        slip_limit: How far [m] a stance foot may move horizontally off its track (where
+            it latched, carried along by the plan) before it counts as sliding
+            (``slip_reflex``).
+        slip_delay: How long [s] a stance foot may carry no load before it counts as
+            lost (``slip_reflex``).
+        setdown_speed: Speed [m/s] at which a swinging leg sets down while a stance foot
+            slides or is lost (``slip_reflex``).
     """
 
     theta1: float = field(metadata=_meta("theta1_deg", THRESHOLD_ANGLE))
@@ -381,6 +396,16 @@ class Fpfc:
     stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
     extensions: tuple[str, ...] = field(default=FPFC_DEFAULT_EXTENSIONS,
                                         metadata=_meta(None, Subset(FPFC_EXTENSIONS)))
+    edge_lag: float = field(default=0.03, metadata=_meta(None, InRange(
+        0.0, 0.2, "(]", what="a length in m", note="(a foot's lag behind its command)",
+        unit="m")))
+    slip_limit: float = field(default=0.02, metadata=_meta(None, InRange(
+        0.0, 0.2, "(]", what="a length in m", note="(a stance foot's slide)", unit="m")))
+    slip_delay: float = field(default=0.02, metadata=_meta("slip_delay_s", InRange(
+        0.0, 1.0, "[]", what="a time in s", note="(an unloaded stance foot's grace)",
+        unit="s")))
+    setdown_speed: float = field(default=0.5, metadata=_meta(None, InRange(
+        0.0, 5.0, "(]", what="a speed in m/s", note="(a foot's set-down)", unit="m/s")))
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import dataclasses
 import hashlib
 import json
 
-from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, Design, Legs
+from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, FPFC_REFLEX_KEYS, Design, Fpfc, Legs
 
 
 def design_digest(design: Design) -> str:
@@ -15,7 +15,8 @@ def design_digest(design: Design) -> str:
     ``fpfc.extensions`` counts only when it is not the default set
     (:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, every extension there was
     before ``load_sharing``), so the hash of a design is the one it had before the key
-    existed. ``[feet]`` (the simulation's
+    existed; so do the reflexes' keys (:data:`~quadcrawl.design.design.FPFC_REFLEX_KEYS`)
+    at their defaults. ``[feet]`` (the simulation's
     contact pads) never enters the generated code and is left out; ``[legs]`` counts only
     when its legs are not four unmirrored copies of the drawn one (the reading before the
     table existed).
@@ -25,6 +26,10 @@ def design_digest(design: Design) -> str:
     values.pop("feet", None)
     if design.fpfc.extensions == FPFC_DEFAULT_EXTENSIONS:
         values["fpfc"].pop("extensions")
+    defaults = {item.name: item.default for item in dataclasses.fields(Fpfc)}
+    for key in FPFC_REFLEX_KEYS:
+        if getattr(design.fpfc, key) == defaults[key]:
+            values["fpfc"].pop(key)
     if design.legs == Legs(mirror_left=False, hind="same"):
         values.pop("legs")
     text = json.dumps(values, sort_keys=True, default=repr)
