@@ -323,6 +323,71 @@ def test_paper_mode_design_exports_its_own_law(design, plain, reference, tmp_pat
     assert np.any(np.abs(derived[:, CHANGES] - np.asarray(out).T[:, CHANGES]) > 1e-3)
 
 
+#: The reference's extensions with the two reflexes of issue 21 switched on.
+REFLEXES = ("edge_reflex", "slip_reflex")
+
+
+@pytest.fixture(scope="module")
+def reflex_design(design):
+    return replace(design, fpfc=replace(design.fpfc,
+                                        extensions=(*design.fpfc.extensions, *REFLEXES)))
+
+
+def reflex_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`all_cases` with unloaded timers below and past ``fpfc.slip_delay_s``,
+    set-down depths in swing, and swing feet pulled back behind their commands."""
+    x, u = all_cases(design, n, seed)
+    rng = np.random.default_rng(seed + 100)
+    gait = CrawlGait.from_design(design)
+    for leg in LEGS:
+        x[:, SI[f"{leg}_unloaded"]] = rng.choice([0.0, 0.01, 0.05, 0.5], len(x))
+        swing = x[:, SI[f"{leg}_swing"]] == 1.0
+        x[swing, SI[f"{leg}_hole"]] = rng.choice([0.0, 0.0, 0.05], swing.sum())
+        pulled = rng.random(len(x)) < 0.3
+        feet = gait.foot(leg, u[:, II["t"]], "leg")[0] - [0.06, 0.0, 0.0]
+        lengths = inverse_kinematics(design.leg, feet)
+        for j, cy in enumerate(("cy_up", "cy_dn", "cy_sw")):
+            u[pulled, II[f"{leg}_{cy}"]] = lengths[pulled, j]
+    return x, u
+
+
+def test_the_reflexes_export_as_the_reference_step(reflex_design, plain, tmp_path):
+    controller = FpfcController.from_design(reflex_design, gait=plain)
+    assert set(REFLEXES) <= set(controller.model.extensions)
+    x, u = reflex_cases(reflex_design, 3000, seed=9)
+    expected = controller.step(x, u)
+    new, out = expected
+    # the cases reach both reflexes: a set-down with the gait held, an edge's climb
+    held = (out[:, OUTPUT_NAMES.index("stalled")] == 1.0) & (new[:, SI["gait_rate"]] == 0.0)
+    dropping = np.zeros(len(x), dtype=bool)
+    for leg in LEGS:
+        dropping |= (new[:, SI[f"{leg}_hole"]] > x[:, SI[f"{leg}_hole"]]) & (
+            x[:, SI[f"{leg}_swing"]] == 1.0)
+    assert (held & dropping).sum() >= 20
+    default = FpfcController.from_design(replace(reflex_design, fpfc=replace(
+        reflex_design.fpfc, extensions=tuple(e for e in reflex_design.fpfc.extensions
+                                             if e not in REFLEXES))), gait=plain)
+    default_new, default_out = default.step(x, u)
+    assert (np.abs(default_out - out).max(axis=1) > 1e-6).sum() >= 100
+    faces = sum(((default_new[:, SI[f"{leg}_touched"]] == 1.0) & (new[:, SI[f"{leg}_touched"]]
+                                                                 == 0.0)).sum() for leg in LEGS)
+    assert faces >= 20  # a latch the edge reflex refused
+    files = library.export_files(reflex_design, gait=plain)
+    library.write_files(files, tmp_path)
+    module = library.load_python_module(tmp_path / "quadcrawl_generated.py")
+    assert_agree(expected, module.module.fpfc_step(x, u), "NumPy module with the reflexes")
+    function = codegen.exported_functions(controller.model)["fpfc_step"].map(len(x))
+    c_new, c_out = function(x.T, u.T)
+    assert_agree(expected, (np.asarray(c_new).T, np.asarray(c_out).T), "CasADi with the reflexes")
+    if find_compiler() is None:
+        pytest.skip("no C compiler: the NumPy module and the CasADi function agreed")
+    compiled = library.load_library(library.build_library(tmp_path),
+                                    codegen.design_digest(reflex_design))
+    results = [compiled.fpfc_step(xi, ui) for xi, ui in zip(x, u, strict=True)]
+    actual = tuple(np.array(r) for r in zip(*results, strict=True))
+    assert_agree(expected, actual, "compiled C with the reflexes")
+
+
 # --- Golden files ---------------------------------------------------------------------
 
 

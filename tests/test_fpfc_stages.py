@@ -25,6 +25,7 @@ from quadcrawl.control.fpfc import (
     FpfcModel,
     FpfcOutputs,
     FpfcState,
+    Reflexes,
     _deadlines,
     fpfc_function,
     pack_inputs,
@@ -37,7 +38,7 @@ from quadcrawl.export import codegen
 from quadcrawl.export.library import load_python_module
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.kinematics.equations import CYLINDERS
-from quadcrawl.kinematics.leg import inverse_kinematics
+from quadcrawl.kinematics.leg import fk_jacobian, forward_kinematics, inverse_kinematics
 from quadcrawl.mathbackend.backend import NUMPY
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -283,6 +284,145 @@ def test_snag_climb(design, full, plain):
     lf = [OI[f"{leg}_{cy}_rate"] for cy in CYLINDERS]
     assert np.abs(on_out[lf] - off_out[lf]).max() > 1e-3  # it lifts faster, stops advancing
     assert run(without(full, "snag_climb"), x, u)[0][SI["LF_climb"]] == 0.0
+
+
+def _lengths(design, gait: CrawlGait, t: float, shift: dict[str, tuple[float, ...]]
+             ) -> np.ndarray:
+    """Measured lengths of the plan's feet at ``t``, some moved by ``shift`` (leg frame [m])."""
+    feet = np.stack([np.add(gait.foot(leg, t, "leg")[0], shift.get(leg, (0.0, 0.0, 0.0)))
+                     for leg in LEGS])
+    return inverse_kinematics(design.leg, feet)
+
+
+def _foot_velocity(design, out: np.ndarray, leg: str) -> np.ndarray:
+    """The commanded foot velocity of ``leg``, leg frame (x forward, z down) [m/s]."""
+    commands = out[[OI[f"{leg}_{cy}_cmd"] for cy in CYLINDERS]]
+    rates = out[[OI[f"{leg}_{cy}_rate"] for cy in CYLINDERS]]
+    return fk_jacobian(design.leg, commands) @ rates
+
+
+def test_edge_reflex_stops_the_foot_and_lifts_it_over_the_face(design, full, plain):
+    leg = "LF"
+    t = swing_time(plain, leg, 0.7)  # late: from latch_progress on, still swinging
+    x = start(full, t, **{f"{leg}_touched": 0.0, f"{leg}_swing": 1.0})
+    trailing = pack_inputs(t, 0.0, 0.0, (400.0, 600.0, 600.0, 600.0),
+                           _lengths(design, plain, t, {leg: (-0.05, 0.0, 0.0)}), True, True)
+    on_new, on_out = run(only(full, "edge_reflex"), x, trailing)
+    off_new, off_out = run(only(full), x, trailing)
+    # off: the paper latches the ground and holds the height while the plan drives on
+    assert off_new[SI["LF_touched"]] == 1.0 and off_new[SI["LF_climb"]] == 0.0
+    off_v = _foot_velocity(design, off_out, leg)
+    assert off_v[0] > 0.1 and abs(off_v[2]) < 1e-6
+    # on: a face, no latch; the foot stands still over the ground and rises
+    assert on_new[SI["LF_touched"]] == 0.0
+    assert on_new[SI["LF_climb"]] > 0.0 and on_new[SI["LF_hold"]] > 0.0
+    on_v = _foot_velocity(design, on_out, leg)
+    assert on_v[0] < -0.5 * plain.body_speed  # the body moves on, the foot stays
+    assert on_v[2] == pytest.approx(-full.settings.climb_speed, rel=1e-6)  # up: z points down
+    assert off_plan_v(design, full, plain, t, leg)[2] > 0.1  # the plan itself descends
+    # the target: the measured foot raised by climb_speed x dt
+    on_cmd = forward_kinematics(design.leg, on_out[[OI[f"LF_{cy}_cmd"] for cy in CYLINDERS]])
+    measured = np.add(plain.foot(leg, t, "leg")[0], (-0.05, 0.0, 0.0))
+    assert on_cmd[2] == pytest.approx(measured[2] - full.settings.climb_speed * DT, abs=1e-9)
+    # a force on a foot that follows its command is a top face: the paper's latch
+    on_plan_new = run(only(full, "edge_reflex"), x, on_plan(plain, design, t))[0]
+    assert on_plan_new[SI["LF_touched"]] == 1.0 and on_plan_new[SI["LF_climb"]] == 0.0
+    # it needs no snag_climb, and the edge_lag decides
+    lax = replace(full, reflexes=replace(full.reflexes, edge_lag=0.08))
+    assert run(only(lax, "edge_reflex"), x, trailing)[0][SI["LF_touched"]] == 1.0
+    assert run(without(full, "edge_reflex"), x, trailing)[0][SI["LF_touched"]] == 1.0
+
+
+def off_plan_v(design, full, plain, t: float, leg: str) -> np.ndarray:
+    """The commanded foot velocity of ``leg`` in its free swing (no contact) at ``t``."""
+    x = start(full, t, **{f"{leg}_touched": 0.0, f"{leg}_swing": 1.0})
+    u = on_plan(plain, design, t, forces=[0.0 if o == leg else 600.0 for o in LEGS])
+    return _foot_velocity(design, run(only(full), x, u)[1], leg)
+
+
+def _slipping(design, full, plain, leg: str = "LF", progress: float = 0.4):
+    """A state with ``leg`` mid-swing and RB unloaded for 50 ms (past slip_delay)."""
+    t = swing_time(plain, leg, progress)
+    x = start(full, t, **{f"{leg}_touched": 0.0, f"{leg}_swing": 1.0, "RB_unloaded": 0.05})
+    return t, x
+
+
+def test_slip_reflex_sets_the_swing_down_and_holds_the_gait(design, full, plain):
+    t, x = _slipping(design, full, plain)
+    lost = on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 0.0))  # RB carries nothing
+    model = only(full, "events", "slip_reflex")
+    on_new, on_out = run(model, x, lost)
+    off_new, off_out = run(only(full, "events"), x, lost)
+    assert off_out[OI["stalled"]] == 0.0 and off_new[SI["gait_t"]] == pytest.approx(t)
+    assert off_new[SI["LF_hole"]] == 0.0
+    # on: the gait time holds at once, its rate is 0, the swinging LF sets down
+    assert on_out[OI["stalled"]] == 1.0 and on_new[SI["gait_t"]] == x[SI["gait_t"]]
+    assert on_new[SI["gait_rate"]] == 0.0
+    assert on_new[SI["LF_hole"]] == pytest.approx(full.reflexes.setdown_speed * DT)
+    on_v = _foot_velocity(design, on_out, "LF")  # the plan is held: only the set-down moves
+    assert on_v == pytest.approx([0.0, 0.0, full.reflexes.setdown_speed], abs=1e-9)
+    assert abs(_foot_velocity(design, off_out, "LF")[0]) > 0.1  # off: the swing goes on
+    # a stance foot that carries load and keeps its track raises no alarm
+    good = run(model, x, on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 600.0)))
+    assert good[1][OI["stalled"]] == 0.0 and good[0][SI["LF_hole"]] == 0.0
+    # an unloaded foot within slip_delay is not lost yet
+    fresh = x.copy()
+    fresh[SI["RB_unloaded"]] = 0.0
+    assert run(model, fresh, lost)[1][OI["stalled"]] == 0.0
+    assert run(without(full, "slip_reflex"), x, lost)[0][SI["LF_hole"]] == 0.0
+
+
+def test_slip_reflex_sees_a_sliding_stance_foot(design, full, plain):
+    t, x = _slipping(design, full, plain)
+    x[SI["RB_unloaded"]] = 0.0
+    model = only(full, "events", "slip_reflex")
+    for shift, alarm in (((0.03, 0.0, 0.0), 1.0), ((0.0, 0.025, 0.0), 1.0),
+                         ((0.012, 0.012, 0.0), 0.0)):  # 1.7 cm < slip_limit
+        u = pack_inputs(t, 0.0, 0.0, (0.0, 600.0, 600.0, 600.0),
+                        _lengths(design, plain, t, {"RB": shift}), True, True)
+        new, out = run(model, x, u)
+        assert out[OI["stalled"]] == alarm, shift
+        assert (new[SI["LF_hole"]] > 0.0) == bool(alarm), shift
+
+
+def test_slip_reflex_holds_until_three_feet_carry_load_and_then_lifts_back(design, full, plain):
+    t, x = _slipping(design, full, plain)
+    model = only(full, "events", "slip_reflex")
+    lost = on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 0.0))
+    x = run(model, x, lost)[0]
+    for _ in range(20):  # 20 ms more: still lost, the foot keeps setting down, the gait waits
+        lost[0] += DT
+        x = run(model, x, lost)[0]
+    depth = x[SI["LF_hole"]]
+    assert depth == pytest.approx(21 * full.reflexes.setdown_speed * DT)
+    assert x[SI["gait_t"]] == pytest.approx(t - DT) and x[SI["gait_rate"]] == 0.0
+    touching = lost.copy()  # LF finds the ground: it props the body, the depth stays
+    touching[0] += DT
+    touching[3] = 400.0
+    x = run(model, x, touching)[0]
+    assert x[SI["LF_hole"]] == depth and x[SI["LF_touched"]] == 0.0
+    back = touching.copy()  # RB carries load again: the gait ramps up, LF lifts back
+    back[0] += DT
+    back[6] = 600.0
+    new = run(model, x, back)[0]
+    assert new[SI["gait_rate"]] == pytest.approx(DT / 0.3)  # the event timing's ramp
+    assert new[SI["gait_t"]] > x[SI["gait_t"]]
+    assert new[SI["LF_hole"]] == pytest.approx(depth - full.reflexes.setdown_speed * DT)
+
+
+def test_the_reflex_keys_are_design_keys_with_located_errors(design):
+    reflexes = FpfcModel.from_design(design, gait=CrawlGait.from_design(design)).reflexes
+    assert (reflexes.edge_lag, reflexes.slip_limit, reflexes.slip_delay,
+            reflexes.setdown_speed) == (0.03, 0.02, 0.02, 0.5)
+    changed = load_design(overrides={"fpfc.slip_limit": 0.03})
+    assert codegen.design_digest(changed) != codegen.design_digest(design)
+    for key, value in (("edge_lag", 0.0), ("edge_lag", -0.01), ("slip_limit", 1.0),
+                       ("slip_delay_s", -0.1), ("setdown_speed", 0.0),
+                       ("setdown_speed", "fast")):
+        with pytest.raises(DesignError, match=rf"fpfc\.{key}"):
+            load_design(overrides={f"fpfc.{key}": value})
+    with pytest.raises(DesignError, match=r"fpfc\.slip_limit"):
+        Reflexes(slip_limit=float("nan"))
 
 
 def _feet_xy(gait: CrawlGait, t: float) -> np.ndarray:

@@ -78,7 +78,7 @@ from quadcrawl.control.crawl_events import (
     touchdown_deadlines,
 )
 from quadcrawl.control.guard import bounded_changes, leg_travel, sanitised
-from quadcrawl.control.parameters import ALPHA_MIN, FLAG_ON, FpfcModel, FpfcSettings
+from quadcrawl.control.parameters import ALPHA_MIN, FLAG_ON, FpfcModel, FpfcSettings, Reflexes
 from quadcrawl.control.terrain_following import body_height, diagonal_balance, expected_ground
 from quadcrawl.design.design import FPFC_EXTENSIONS, LEGS, Design
 from quadcrawl.errors import QuadcrawlError
@@ -117,6 +117,7 @@ __all__ = [
     "FpfcSettings",
     "FpfcState",
     "LegState",
+    "Reflexes",
     "Terrain",
     "describe",
     "force_scales",
@@ -384,7 +385,8 @@ class GaitClock(NamedTuple):
 class Contact(NamedTuple):
     """One leg's contact state after this tick (:func:`paper_contact` and its extensions).
 
-    ``seeking`` and ``snag`` are flags of this tick; ``drop`` [m] and ``drop_rate``
+    ``seeking``, ``snag`` and ``edge`` (``edge_reflex``) are flags of this tick;
+    ``drop`` [m] and ``drop_rate``
     [m/s] are the set-down of :func:`slip_reflex` (``None``: off); the others are the new
     :class:`LegState` entries (the swing flag apart).
     """
@@ -400,6 +402,7 @@ class Contact(NamedTuple):
     hole: Any
     drop: Any = None
     drop_rate: Any = None
+    edge: Any = None
 
 
 class Reflex(NamedTuple):
@@ -574,7 +577,7 @@ def paper_contact(m: MathBackend, model: FpfcModel, leg: str, dt: Any, old: LegS
         touched=touched, seeking=seeking, unloaded=unloaded, climb=climb, hold=hold, snag=snag,
         ground=moved, liftoff_ground=liftoff_ground,
         hole=select(m, searching, smaller(m, old.hole + s.hole_speed * dt, s.hole_depth),
-                    0.0 if drop is None else drop), drop=drop, drop_rate=drop_rate)
+                    0.0 if drop is None else drop), drop=drop, drop_rate=drop_rate, edge=edge)
 
 
 def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[Any, Any],
@@ -612,6 +615,7 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
     target, body, body_rate = terrain.expected, terrain.body, terrain.body_rate
     aim = -s.touchdown_depth if target is None else target - s.touchdown_depth
     climbing = None if new.snag is None else s.climb_speed * new.snag * (1.0 - blend)
+
     free = (_minus(_minus(pz + lifted() * (1.0 - blend) + aim * blend, new.drop), body),
             _minus(_minus(_plus(vz - (_minus(lifted(), target) + s.touchdown_depth) * slope,
                                 climbing), new.drop_rate), body_rate))
@@ -624,6 +628,8 @@ def paper_height(m: MathBackend, model: FpfcModel, swing: Any, profile: tuple[An
     search = (_minus(_plus(pz, target) - s.touchdown_depth - new.hole, body),
               _minus(vz - select(m, flag(m, new.hole < s.hole_depth), s.hole_speed, 0.0),
                      body_rate))
+    if new.edge is not None:  # edge_climb: the foot rises from where it is at climb_speed
+        free = (free[0], select(m, new.edge, s.climb_speed + 0.0 * free[1], free[1]))
     touched = new.touched
     z, rate = (select(m, swing, select(m, touched, h, f), select(m, touched, st, se))
                for h, f, st, se in zip(held, free, stance, search, strict=True))
@@ -817,7 +823,8 @@ def snag_climb(m: MathBackend, model: FpfcModel, dt: Any, old: LegState, swing: 
     0.05)` (:data:`HOLD_FADE_FLOOR`) is given back as the profile :math:`b` of eq 31
     goes on, so the foot still lands on its planned foothold. An edge (``edge``, the flag
     of :func:`edge_reflex`) climbs and holds alike; with ``snag_climb`` off only the edge
-    does. Returns the snag flag, the new climb [m] and hold [m] (zero outside the swing).
+    does (its climb is then set by :func:`edge_climb`). Returns the snag flag, the new
+    climb [m] and hold [m] (zero outside the swing).
     """
     s = model.settings
     rising = both(both(swing, flag(m, progress >= s.snag_progress)), negation(late))
@@ -853,6 +860,24 @@ def edge_reflex(m: MathBackend, model: FpfcModel, old: LegState, swing: Any, lat
     command = planned_x - old.hold * (1.0 - blend)
     trails = flag(m, command - foot[0] > model.reflexes.edge_lag)
     return both(both(both(swing, late), contact), trails)
+
+
+def edge_climb(m: MathBackend, model: FpfcModel, dt: Any, new: Contact, foot_z: Any,
+               free_z: Any, blend: Any) -> Any:
+    r"""The climb [m] of a foot at an edge (``edge_reflex``): it rises from where it is.
+
+    In the late swing the profile of eq 31 fades the climb :math:`c` out,
+    :math:`z = z_0 + c\,(1 - b)`, and the plan descends toward the touch-down, so a climb
+    that grows at ``climb_speed`` :math:`v_c` would barely hold the foot's height. At an
+    edge the climb is set so that the target is the measured foot :math:`z_m` (body
+    frame) raised by :math:`v_c \Delta t`:
+    :math:`c = c_{old} + \max(z_m + v_c \Delta t - z, 0) / \max(1 - b, 0.05)`, with :math:`z`
+    the free swing's target with the old climb (``free_z``). After the edge the climb
+    stays and fades out with the swing, which then lowers the foot onto the face's top.
+    """
+    rise = (foot_z + model.settings.climb_speed * dt - free_z) / larger(
+        m, 1.0 - blend, HOLD_FADE_FLOOR)
+    return select(m, new.edge, new.climb + larger(m, rise, 0.0), new.climb)
 
 
 def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
@@ -979,6 +1004,11 @@ def _leg_step(m: MathBackend, model: FpfcModel, leg: str, clock: GaitClock, dt: 
                         advance, blend, terrain,
                         None if reflex is None else Reflex(reflex[0], px, reflex[1]))
     z, z_rate = paper_height(m, model, swing, profile, (pz, vz), ground, new, terrain)
+    if new.edge is not None:  # edge_climb: the climb that lifts the foot from where it is
+        free_z = paper_height(m, model, 1.0 + 0.0 * dt, profile, (pz, vz), ground,
+                              new._replace(touched=0.0 * dt, edge=None), terrain)[0]
+        new = new._replace(climb=edge_climb(m, model, dt, new, reflex[0][2], free_z, blend))
+        z, z_rate = paper_height(m, model, swing, profile, (pz, vz), ground, new, terrain)
     x, x_rate = px, vx
     if new.snag is not None:  # snag_climb: the held-back motion and its fade-out
         x = select(m, use_contact, px - new.hold * (1.0 - blend), px)
