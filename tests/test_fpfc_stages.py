@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadcrawl.control.crawl_events import RAMP_TIME
 from quadcrawl.control.fpfc import (
     EXTENSION_STAGES,
     INPUT_NAMES,
@@ -355,13 +356,14 @@ def test_slip_reflex_sets_the_swing_down_and_holds_the_gait(design, full, plain)
     off_new, off_out = run(only(full, "events"), x, lost)
     assert off_out[OI["stalled"]] == 0.0 and off_new[SI["gait_t"]] == pytest.approx(t)
     assert off_new[SI["LF_hole"]] == 0.0
-    # on: the gait time holds at once, its rate is 0, the swinging LF sets down
-    assert on_out[OI["stalled"]] == 1.0 and on_new[SI["gait_t"]] == x[SI["gait_t"]]
-    assert on_new[SI["gait_rate"]] == 0.0
+    # on: the gait brakes at once (over the event timing's ramp), the swinging LF sets down
+    rate = 1.0 - DT / RAMP_TIME
+    assert on_out[OI["stalled"]] == 1.0 and on_new[SI["gait_rate"]] == pytest.approx(rate)
+    assert on_new[SI["gait_t"]] == pytest.approx(x[SI["gait_t"]] + rate * DT)
     assert on_new[SI["LF_hole"]] == pytest.approx(full.reflexes.setdown_speed * DT)
-    on_v = _foot_velocity(design, on_out, "LF")  # the plan is held: only the set-down moves
-    assert on_v == pytest.approx([0.0, 0.0, full.reflexes.setdown_speed], abs=1e-9)
-    assert abs(_foot_velocity(design, off_out, "LF")[0]) > 0.1  # off: the swing goes on
+    setdown = _foot_velocity(design, on_out, "LF") - rate * _foot_velocity(design, off_out, "LF")
+    # (the two commands lie 0.5 mm apart: their Jacobians differ by that)
+    assert setdown == pytest.approx([0.0, 0.0, full.reflexes.setdown_speed], abs=1e-4)
     # a stance foot that carries load and keeps its track raises no alarm
     good = run(model, x, on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 600.0)))
     assert good[1][OI["stalled"]] == 0.0 and good[0][SI["LF_hole"]] == 0.0
@@ -386,26 +388,31 @@ def test_slip_reflex_sees_a_sliding_stance_foot(design, full, plain):
 
 
 def test_slip_reflex_holds_until_three_feet_carry_load_and_then_lifts_back(design, full, plain):
-    t, x = _slipping(design, full, plain)
+    t, x = _slipping(design, full, plain, progress=0.1)  # still early when the ramp has held
     model = only(full, "events", "slip_reflex")
     lost = on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 0.0))
-    x = run(model, x, lost)[0]
-    for _ in range(20):  # 20 ms more: still lost, the foot keeps setting down, the gait waits
-        lost[0] += DT
+    ticks = int(RAMP_TIME / DT) + 20
+    for _ in range(ticks):  # still lost: the foot sets down, the gait brakes to a hold
         x = run(model, x, lost)[0]
+        lost[0] += DT
+    held = x[SI["gait_t"]]
+    assert x[SI["gait_rate"]] == 0.0 and held < t + RAMP_TIME / 2  # the ramp's distance
+    x = run(model, x, lost)[0]
+    lost[0] += DT
+    assert x[SI["gait_t"]] == held and x[SI["stall"]] >= (ticks + 1) * DT - 1e-9
     depth = x[SI["LF_hole"]]
-    assert depth == pytest.approx(21 * full.reflexes.setdown_speed * DT)
-    assert x[SI["gait_t"]] == pytest.approx(t - DT) and x[SI["gait_rate"]] == 0.0
+    bound = full.settings.hole_depth + plain.step_height
+    assert depth == pytest.approx(min((ticks + 1) * full.reflexes.setdown_speed * DT, bound))
     touching = lost.copy()  # LF finds the ground: it props the body, the depth stays
-    touching[0] += DT
     touching[3] = 400.0
     x = run(model, x, touching)[0]
     assert x[SI["LF_hole"]] == depth and x[SI["LF_touched"]] == 0.0
     back = touching.copy()  # RB carries load again: the gait ramps up, LF lifts back
     back[0] += DT
     back[6] = 600.0
+    depth = x[SI["LF_hole"]]
     new = run(model, x, back)[0]
-    assert new[SI["gait_rate"]] == pytest.approx(DT / 0.3)  # the event timing's ramp
+    assert new[SI["gait_rate"]] == pytest.approx(DT / RAMP_TIME)  # the event timing's ramp
     assert new[SI["gait_t"]] > x[SI["gait_t"]]
     assert new[SI["LF_hole"]] == pytest.approx(depth - full.reflexes.setdown_speed * DT)
 

@@ -70,6 +70,7 @@ from numpy.typing import ArrayLike, NDArray
 from quadcrawl.control.attitude import derived_lengths
 from quadcrawl.control.crawl_events import (
     EVENT_STATE,
+    RAMP_TIME,
     advance_gait,
     landed,
     level_xy,
@@ -901,9 +902,9 @@ def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
     .. math:: A = igvee_j (\mathrm{lost}_j ee \mathrm{slides}_j)
               \wedge igvee_i \mathrm{swing}_i
 
-    holds the gait at once (:func:`fpfc_step`: the gait time kept, its rate 0, so it
-    ramps up again over the event timing's ramp) until the three stance feet carry load
-    and keep their tracks, and sets each swinging leg down (:func:`set_down`) onto the
+    holds the gait (:func:`slip_hold`: the rate brakes at once, over the event timing's
+    ramp, and ramps up again after) until the three stance feet carry load and keep their
+    tracks, and sets each swinging leg down (:func:`set_down`) onto the
     ground under it, so that the robot stands on three feet again instead of two. With
     ``gait.timing = "clock"`` or without ``events`` there is no gait time to hold; the
     set-down still acts. Returns per leg the flag "set down" (:math:`A` and the leg
@@ -926,6 +927,25 @@ def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
         alarm = bad if alarm is None else either(alarm, bad)
     alarm = both(alarm, swinging)
     return {leg: both(alarm, flag(m, state.legs[leg].swing > FLAG_ON)) for leg in LEGS}, alarm
+
+
+def slip_hold(m: MathBackend, dt: Any, state: FpfcState, clock: GaitClock,
+              alarm: Any) -> GaitClock:
+    r"""The gait hold of ``slip_reflex``: while the alarm lasts the rate brakes to 0.
+
+    :math:`r \leftarrow \min(r_e, \max(r - \Delta t / T_r, 0))` and
+    :math:`	au \leftarrow 	au + \min(r\,\Delta t, 	au_e - 	au)`, with :math:`r_e`,
+    :math:`	au_e` the event timing's and :math:`T_r` its ramp
+    (:data:`~quadcrawl.control.crawl_events.RAMP_TIME`): the braking starts at once but
+    takes the ramp, since a stop within the servo's 25 ms would shift the zero-moment
+    point by about 0.3 m (COM height 0.9 m times 3.3 m/s^2 over gravity), the ramp's
+    by 2.5 cm. The stall grows and the hold is flagged.
+    """
+    braked = smaller(m, clock.rate, larger(m, state.gait_rate - dt / RAMP_TIME, 0.0))
+    time = state.gait_t + smaller(m, braked * dt, clock.time - state.gait_t)
+    return GaitClock(select(m, alarm, time, clock.time), select(m, alarm, braked, clock.rate),
+                     select(m, alarm, state.stall + dt, clock.stall),
+                     either(clock.holding, alarm))
 
 
 def set_down(m: MathBackend, model: FpfcModel, dt: Any, old_depth: Any, lift: Any,
@@ -1078,11 +1098,8 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     down: dict[str, Any] = dict.fromkeys(LEGS)
     if model.runs("slip_reflex") and body_feet is not None:
         down, alarm = slip_reflex(m, model, dt, s, u, body_feet)
-        if model.timing == "events" and model.runs("events"):  # the gait holds at once
-            clock = GaitClock(select(m, alarm, s.gait_t, clock.time),
-                              select(m, alarm, 0.0 * dt, clock.rate),
-                              select(m, alarm, s.stall + dt, clock.stall),
-                              either(clock.holding, alarm))
+        if model.timing == "events" and model.runs("events"):
+            clock = slip_hold(m, dt, s, clock, alarm)
     grounds = {leg: s.legs[leg].ground for leg in LEGS}
     height, height_rate = (follow_body_height(m, model, s.body_height, grounds, dt, use_contact)
                            if model.runs("body_height") else (None, None))
