@@ -236,8 +236,11 @@ def pinocchio_ik(design, feet: np.ndarray, leg: str = "RF", tolerance: float = 1
     return elapsed, worst, iterations / len(feet)
 
 
-def run(points: int, steps: int) -> dict[str, float]:
+def run(points: int, steps: int, extensions: tuple[str, ...] = ()) -> dict[str, float]:
     design = load_design()
+    if extensions:  # the default set and these (e.g. the reflexes of issue 21)
+        design = load_design(overrides={"fpfc.extensions": [*design.fpfc.extensions,
+                                                            *extensions]})
     results: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="quadcrawl-bench-") as name:
         folder = Path(name)
@@ -301,8 +304,11 @@ def main(argv: list[str] | None = None) -> int:
                         "solvers")
     parser.add_argument("--steps", type=int, default=4000, help="samples of the batch paths")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--extensions", default="", help="comma-separated FPFC extensions "
+                        "run besides the default set (e.g. edge_reflex,slip_reflex)")
     args = parser.parse_args(argv)
-    results = run(args.points, args.steps)
+    results = run(args.points, args.steps,
+                  tuple(name for name in args.extensions.split(",") if name))
     print(json.dumps(results, indent=2) if args.json else report(results))
     return 0
 

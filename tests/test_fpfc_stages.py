@@ -96,7 +96,8 @@ def swing_time(gait: CrawlGait, leg: str, progress: float) -> float:
 
 def test_the_key_defaults_to_the_default_set_and_takes_any_subset():
     assert load_design().fpfc.extensions == FPFC_DEFAULT_EXTENSIONS
-    assert set(FPFC_EXTENSIONS) - set(FPFC_DEFAULT_EXTENSIONS) == {"load_sharing"}
+    assert set(FPFC_EXTENSIONS) - set(FPFC_DEFAULT_EXTENSIONS) == {"load_sharing", "edge_reflex",
+                                                                    "slip_reflex"}
     assert load_design(overrides={"fpfc.extensions": []}).fpfc.extensions == ()
     some = load_design(overrides={"fpfc.extensions": ["soft_swing", "events"]})
     assert some.fpfc.extensions == ("events", "soft_swing")  # the order of the stages
