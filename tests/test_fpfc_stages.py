@@ -421,7 +421,7 @@ def test_slip_reflex_holds_until_three_feet_carry_load_and_then_lifts_back(desig
 def test_the_reflex_keys_are_design_keys_with_located_errors(design):
     reflexes = FpfcModel.from_design(design, gait=CrawlGait.from_design(design)).reflexes
     assert (reflexes.edge_lag, reflexes.slip_limit, reflexes.slip_delay,
-            reflexes.setdown_speed) == (0.03, 0.02, 0.02, 0.5)
+            reflexes.setdown_speed) == (0.01, 0.02, 0.02, 0.5)
     changed = load_design(overrides={"fpfc.slip_limit": 0.03})
     assert codegen.design_digest(changed) != codegen.design_digest(design)
     for key, value in (("edge_lag", 0.0), ("edge_lag", -0.01), ("slip_limit", 1.0),

@@ -126,7 +126,7 @@ class Reflexes:
         setdown_speed: Speed [m/s] of a swinging leg's set-down (``slip_reflex``).
     """
 
-    edge_lag: float = 0.03
+    edge_lag: float = 0.01
     slip_limit: float = 0.02
     slip_delay: float = 0.02
     setdown_speed: float = 0.5

@@ -396,7 +396,7 @@ class Fpfc:
     stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
     extensions: tuple[str, ...] = field(default=FPFC_DEFAULT_EXTENSIONS,
                                         metadata=_meta(None, Subset(FPFC_EXTENSIONS)))
-    edge_lag: float = field(default=0.03, metadata=_meta(None, InRange(
+    edge_lag: float = field(default=0.01, metadata=_meta(None, InRange(
         0.0, 0.2, "(]", what="a length in m", note="(a foot's lag behind its command)",
         unit="m")))
     slip_limit: float = field(default=0.02, metadata=_meta(None, InRange(
