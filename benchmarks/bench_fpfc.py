@@ -239,8 +239,8 @@ def pinocchio_ik(design, feet: np.ndarray, leg: str = "RF", tolerance: float = 1
 def run(points: int, steps: int, extensions: tuple[str, ...] = ()) -> dict[str, float]:
     design = load_design()
     if extensions:  # the default set and these (e.g. the reflexes of issue 21)
-        design = load_design(overrides={"fpfc.extensions": [*design.fpfc.extensions,
-                                                            *extensions]})
+        design = load_design(overrides={"fpfc.extensions": [*design.fpfc.extensions, *(
+            name for name in extensions if name not in design.fpfc.extensions)]})
     results: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="quadcrawl-bench-") as name:
         folder = Path(name)

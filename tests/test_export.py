@@ -329,8 +329,8 @@ REFLEXES = ("edge_reflex", "slip_reflex")
 
 @pytest.fixture(scope="module")
 def reflex_design(design):
-    return replace(design, fpfc=replace(design.fpfc,
-                                        extensions=(*design.fpfc.extensions, *REFLEXES)))
+    names = (*design.fpfc.extensions, *(n for n in REFLEXES if n not in design.fpfc.extensions))
+    return replace(design, fpfc=replace(design.fpfc, extensions=names))
 
 
 def reflex_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

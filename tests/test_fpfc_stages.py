@@ -33,7 +33,12 @@ from quadcrawl.control.fpfc import (
     share_loads,
 )
 from quadcrawl.design import load_design
-from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, FPFC_EXTENSIONS, LEGS
+from quadcrawl.design.design import (
+    FPFC_DEFAULT_EXTENSIONS,
+    FPFC_EXTENSIONS,
+    FPFC_UNHASHED_EXTENSIONS,
+    LEGS,
+)
 from quadcrawl.errors import DesignError
 from quadcrawl.export import codegen
 from quadcrawl.export.library import load_python_module
@@ -96,8 +101,8 @@ def swing_time(gait: CrawlGait, leg: str, progress: float) -> float:
 
 def test_the_key_defaults_to_the_default_set_and_takes_any_subset():
     assert load_design().fpfc.extensions == FPFC_DEFAULT_EXTENSIONS
-    assert set(FPFC_EXTENSIONS) - set(FPFC_DEFAULT_EXTENSIONS) == {"load_sharing", "edge_reflex",
-                                                                    "slip_reflex"}
+    assert set(FPFC_EXTENSIONS) - set(FPFC_DEFAULT_EXTENSIONS) == {"load_sharing", "slip_reflex"}
+    assert "edge_reflex" in FPFC_DEFAULT_EXTENSIONS  # errata S10
     assert load_design(overrides={"fpfc.extensions": []}).fpfc.extensions == ()
     some = load_design(overrides={"fpfc.extensions": ["soft_swing", "events"]})
     assert some.fpfc.extensions == ("events", "soft_swing")  # the order of the stages
@@ -131,6 +136,10 @@ def test_the_default_key_keeps_the_design_hash_of_the_goldens(design):
     assert codegen.design_digest(design) == golden
     paper = replace(design, fpfc=replace(design.fpfc, extensions=()))
     assert codegen.design_digest(paper) != golden
+    # the default set before edge_reflex joined it keeps the hash of before the key
+    # (the goldens' until errata S10), the new default has its own
+    before = replace(design, fpfc=replace(design.fpfc, extensions=FPFC_UNHASHED_EXTENSIONS))
+    assert codegen.design_digest(before) == "sha256:2079c269e52211af" != golden
 
 
 # --- The default is the step of before; the paper alone differs --------------------------

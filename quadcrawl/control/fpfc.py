@@ -24,8 +24,8 @@ The step is written as named stages. **The paper** (section 4) comes first:
 
 Then **one function per extension** beyond the paper, each switched by its name in
 ``design.fpfc.extensions`` (:data:`~quadcrawl.design.design.FPFC_EXTENSIONS`, default
-:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, all but ``load_sharing``,
-``edge_reflex`` and ``slip_reflex``;
+:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, all but ``load_sharing`` and
+``slip_reflex``;
 ``extensions = []`` runs the paper alone). The switch acts when the expression is built,
 so a step without an extension has no trace of it (in the generated C neither):
 

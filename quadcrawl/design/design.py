@@ -72,8 +72,14 @@ FPFC_EXTENSIONS: tuple[str, ...] = (
     "load_sharing", "lost_ground", "snag_climb", "edge_reflex", "slip_reflex", "soft_swing")
 #: The extensions that are selectable but not in the default set: ``load_sharing``
 #: (its ablation is in errata S8), whose twist correction ``diagonal_balance`` makes on a
-#: rectangle of feet, and the two reflexes of issue 21 (their ablation: errata S10).
-FPFC_OPTIONAL_EXTENSIONS: tuple[str, ...] = ("load_sharing", "edge_reflex", "slip_reflex")
+#: rectangle of feet, and ``slip_reflex``, which made the random class worse on top of
+#: ``edge_reflex`` (errata S10).
+FPFC_OPTIONAL_EXTENSIONS: tuple[str, ...] = ("load_sharing", "slip_reflex")
+#: The default set before ``edge_reflex`` joined it: a design with these extensions has
+#: the hash it had before ``fpfc.extensions`` existed (:mod:`quadcrawl.design.digest`).
+FPFC_UNHASHED_EXTENSIONS: tuple[str, ...] = tuple(
+    name for name in FPFC_EXTENSIONS
+    if name not in (*FPFC_OPTIONAL_EXTENSIONS, "edge_reflex"))
 #: The extensions a design runs when ``fpfc.extensions`` is not given: all but
 #: :data:`FPFC_OPTIONAL_EXTENSIONS`.
 FPFC_DEFAULT_EXTENSIONS: tuple[str, ...] = tuple(

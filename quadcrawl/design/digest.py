@@ -6,25 +6,25 @@ import dataclasses
 import hashlib
 import json
 
-from quadcrawl.design.design import FPFC_DEFAULT_EXTENSIONS, FPFC_REFLEX_KEYS, Design, Fpfc, Legs
+from quadcrawl.design.design import FPFC_REFLEX_KEYS, FPFC_UNHASHED_EXTENSIONS, Design, Fpfc, Legs
 
 
 def design_digest(design: Design) -> str:
     """Hash of every value of a design (its source excluded): ``sha256:<16 hex>``.
 
-    ``fpfc.extensions`` counts only when it is not the default set
-    (:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, every extension there was
-    before ``load_sharing``), so the hash of a design is the one it had before the key
-    existed; so do the reflexes' keys (:data:`~quadcrawl.design.design.FPFC_REFLEX_KEYS`)
-    at their defaults. ``[feet]`` (the simulation's
-    contact pads) never enters the generated code and is left out; ``[legs]`` counts only
-    when its legs are not four unmirrored copies of the drawn one (the reading before the
-    table existed).
+    ``fpfc.extensions`` counts only when it is not the set the step ran before the key
+    existed (:data:`~quadcrawl.design.design.FPFC_UNHASHED_EXTENSIONS`, the default until
+    ``edge_reflex`` joined it), so such a design keeps the hash it had before the key
+    existed, and the reference's changed with its default set. The reflexes' keys
+    (:data:`~quadcrawl.design.design.FPFC_REFLEX_KEYS`) count only off their defaults.
+    ``[feet]`` (the simulation's contact pads) never enters the generated code and is
+    left out; ``[legs]`` counts only when its legs are not four unmirrored copies of the
+    drawn one (the reading before the table existed).
     """
     values = dataclasses.asdict(design)
     values.pop("source", None)
     values.pop("feet", None)
-    if design.fpfc.extensions == FPFC_DEFAULT_EXTENSIONS:
+    if design.fpfc.extensions == FPFC_UNHASHED_EXTENSIONS:
         values["fpfc"].pop("extensions")
     defaults = {item.name: item.default for item in dataclasses.fields(Fpfc)}
     for key in FPFC_REFLEX_KEYS:
