@@ -3,7 +3,7 @@
  * Clean entry points over the CasADi-generated functions (static work arrays).
  * Design: quadcrawl reference quadruped (300 kg class, 100 kg payload)
  * Source: <reference>
- * Design hash: sha256:2079c269e52211af
+ * Design hash: sha256:1f6fc08518f29dce
  * FPFC settings: touchdown_depth 0.01 m, hole_speed 0.15 m/s, hole_depth 0.15 m,
  *   latch_progress 0.5, max_dt 0.05 s, seek_speed 0.1 m/s, seek_delay 0.15 s,
  *   snag_progress 0.1, climb_speed 0.6 m/s, level_limit 0.1 rad, height_time 1 s,
@@ -148,7 +148,7 @@ int quadcrawl_layout(int* n_state, int* n_input, int* n_output) {
 }
 
 const char* quadcrawl_design_hash(void) {
-  return "sha256:2079c269e52211af";
+  return "sha256:1f6fc08518f29dce";
 }
 
 const char* quadcrawl_generator(void) {
