@@ -340,7 +340,7 @@ def reflex_cases(design, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed + 100)
     gait = CrawlGait.from_design(design)
     for leg in LEGS:
-        x[:, SI[f"{leg}_unloaded"]] = rng.choice([0.0, 0.01, 0.05, 0.5], len(x))
+        x[:, SI[f"{leg}_unloaded"]] = rng.choice([0.0, 0.05, 0.0995, 0.5], len(x))
         swing = x[:, SI[f"{leg}_swing"]] == 1.0
         x[swing, SI[f"{leg}_hole"]] = rng.choice([0.0, 0.0, 0.05], swing.sum())
         pulled = rng.random(len(x)) < 0.3

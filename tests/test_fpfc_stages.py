@@ -352,9 +352,9 @@ def off_plan_v(design, full, plain, t: float, leg: str) -> np.ndarray:
 
 
 def _slipping(design, full, plain, leg: str = "LF", progress: float = 0.4):
-    """A state with ``leg`` mid-swing and RB unloaded for 50 ms (past slip_delay)."""
+    """A state with ``leg`` mid-swing and RB unloaded for 0.2 s (past slip_delay)."""
     t = swing_time(plain, leg, progress)
-    x = start(full, t, **{f"{leg}_touched": 0.0, f"{leg}_swing": 1.0, "RB_unloaded": 0.05})
+    x = start(full, t, **{f"{leg}_touched": 0.0, f"{leg}_swing": 1.0, "RB_unloaded": 0.2})
     return t, x
 
 
@@ -430,7 +430,7 @@ def test_slip_reflex_holds_until_three_feet_carry_load_and_then_lifts_back(desig
 def test_the_reflex_keys_are_design_keys_with_located_errors(design):
     reflexes = FpfcModel.from_design(design, gait=CrawlGait.from_design(design)).reflexes
     assert (reflexes.edge_lag, reflexes.slip_limit, reflexes.slip_delay,
-            reflexes.setdown_speed) == (0.01, 0.02, 0.02, 0.5)
+            reflexes.setdown_speed) == (0.01, 0.02, 0.1, 0.5)
     changed = load_design(overrides={"fpfc.slip_limit": 0.03})
     assert codegen.design_digest(changed) != codegen.design_digest(design)
     for key, value in (("edge_lag", 0.0), ("edge_lag", -0.01), ("slip_limit", 1.0),

@@ -128,7 +128,7 @@ class Reflexes:
 
     edge_lag: float = 0.01
     slip_limit: float = 0.02
-    slip_delay: float = 0.02
+    slip_delay: float = 0.1
     setdown_speed: float = 0.5
 
     def __post_init__(self) -> None:

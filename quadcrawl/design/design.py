@@ -407,7 +407,7 @@ class Fpfc:
         unit="m")))
     slip_limit: float = field(default=0.02, metadata=_meta(None, InRange(
         0.0, 0.2, "(]", what="a length in m", note="(a stance foot's slide)", unit="m")))
-    slip_delay: float = field(default=0.02, metadata=_meta("slip_delay_s", InRange(
+    slip_delay: float = field(default=0.1, metadata=_meta("slip_delay_s", InRange(
         0.0, 1.0, "[]", what="a time in s", note="(an unloaded stance foot's grace)",
         unit="s")))
     setdown_speed: float = field(default=0.5, metadata=_meta(None, InRange(
