@@ -6,28 +6,41 @@ import dataclasses
 import hashlib
 import json
 
-from quadcrawl.design.design import BRAKING_TIME, FPFC_DEFAULT_EXTENSIONS, Design, Legs
+from quadcrawl.design.design import (
+    BRAKING_TIME,
+    FPFC_REFLEX_KEYS,
+    FPFC_UNHASHED_EXTENSIONS,
+    Design,
+    Fpfc,
+    Legs,
+)
 
 
 def design_digest(design: Design) -> str:
     """Hash of every value of a design (its source excluded): ``sha256:<16 hex>``.
 
-    ``fpfc.extensions`` counts only when it is not the default set
-    (:data:`~quadcrawl.design.design.FPFC_DEFAULT_EXTENSIONS`, every extension there was
-    before ``load_sharing``), so the hash of a design is the one it had before the key
-    existed. ``[feet]`` (the simulation's
-    contact pads) never enters the generated code and is left out; ``[legs]`` counts only
-    when its legs are not four unmirrored copies of the drawn one (the reading before the
-    table existed). ``stability.braking_time`` counts when it is not
-    :data:`~quadcrawl.design.design.BRAKING_TIME` (the event crawl's fixed ramp before the
-    key existed) and ``stability.stoppable`` when it is true (the plain sway was the only
-    one), so either changes the hash, and with it the cached sway and generated code.
+    ``fpfc.extensions`` counts only when it is not the set the step ran before the key
+    existed (:data:`~quadcrawl.design.design.FPFC_UNHASHED_EXTENSIONS`, the default until
+    ``edge_reflex`` joined it), so such a design keeps the hash it had before the key
+    existed, and the reference's changed with its default set. The reflexes' keys
+    (:data:`~quadcrawl.design.design.FPFC_REFLEX_KEYS`) count only off their defaults.
+    ``[feet]`` (the simulation's contact pads) never enters the generated code and is
+    left out; ``[legs]`` counts only when its legs are not four unmirrored copies of the
+    drawn one (the reading before the table existed). ``stability.braking_time`` counts
+    when it is not :data:`~quadcrawl.design.design.BRAKING_TIME` (the event crawl's fixed
+    ramp before the key existed) and ``stability.stoppable`` when it is true (the plain
+    sway was the only one), so either changes the hash, and with it the cached sway and
+    generated code.
     """
     values = dataclasses.asdict(design)
     values.pop("source", None)
     values.pop("feet", None)
-    if design.fpfc.extensions == FPFC_DEFAULT_EXTENSIONS:
+    if design.fpfc.extensions == FPFC_UNHASHED_EXTENSIONS:
         values["fpfc"].pop("extensions")
+    defaults = {item.name: item.default for item in dataclasses.fields(Fpfc)}
+    for key in FPFC_REFLEX_KEYS:
+        if getattr(design.fpfc, key) == defaults[key]:
+            values["fpfc"].pop(key)
     if design.legs == Legs(mirror_left=False, hind="same"):
         values.pop("legs")
     if design.stability.braking_time == BRAKING_TIME:
