@@ -1,6 +1,6 @@
 """Benchmark and validation runs of ``quadcrawl simulate`` (run by hand; minutes, not seconds).
 
-    python benchmarks/bench_simulation.py rtf [--repeat 3] [--duration 10]
+    python benchmarks/bench_simulation.py rtf [--repeat 3] [--duration 10] [--servo valve]
     python benchmarks/bench_simulation.py paper [--fixed-body] [--paper-law] [--iterations N]
     python benchmarks/bench_simulation.py ablation [--fixed-body] [--paper-law]
     python benchmarks/bench_simulation.py unstable
@@ -140,8 +140,8 @@ def _run_all(jobs: list[tuple], workers: int) -> list[tuple[str, _Result]]:
     return [(label, _Result(m, i, r)) for label, m, i, r in outcomes]
 
 
-def rtf(repeat: int, duration: float = 10.0) -> None:
-    design = load_design()
+def rtf(repeat: int, duration: float = 10.0, servo: str = "ideal") -> None:
+    design = load_design(overrides={"hydraulics.servo": servo})
     best = None
     for _ in range(repeat):
         result = simulate(design, "paper-humps", "fpfc", duration)
@@ -241,6 +241,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=10.0,
                         help="simulated time of an rtf run [s]")
+    parser.add_argument("--servo", choices=("ideal", "valve"), default="ideal",
+                        help="servo model of an rtf run")
     parser.add_argument("--count", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--fixed-body", action="store_true")
@@ -261,7 +263,7 @@ def main(argv: list[str] | None = None) -> None:
     overrides = {**(FIXED_BODY if args.fixed_body else {}),
                  **(dict(PAPER_ATTITUDE_LAW) if args.paper_law else {})}
     if args.what in ("rtf", "all"):
-        rtf(args.repeat, args.duration)
+        rtf(args.repeat, args.duration, args.servo)
     if args.what in ("paper", "all"):
         paper(overrides, args.iterations, args.workers, chosen or ("none", "fpfc"))
     if args.what in ("ablation", "all"):

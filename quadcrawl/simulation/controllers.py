@@ -21,6 +21,7 @@ buffers the next tick overwrites.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import replace
 from typing import Any
 
@@ -53,6 +54,8 @@ CLOCK_TIMED: frozenset[str] = frozenset({"fpfc-clock"})
 _N = len(LEGS) * len(CYLINDERS)
 #: Joints driven by a cylinder, first in each leg's ``JOINTS`` (abduction, hip, knee).
 _CYLINDER_JOINTS = len(CYLINDERS)
+#: The force scales of a tick with every leg at full force.
+_FULL_FORCE = (1.0,) * len(LEGS)
 
 
 def check_controller(name: str) -> str:
@@ -185,10 +188,15 @@ class GeneratedFpfcController(Controller):
         index = {n: i for i, n in enumerate(INPUT_NAMES)}
         self._u[:] = 0.0
         self._u[index["use_contact"]], self._u[index["use_attitude"]] = flags
-        self._slots = (index["t"], index["roll"], index["pitch"])
-        self._force_slots = slice(index[f"{LEGS[0]}_force"], index[f"{LEGS[-1]}_force"] + 1)
-        # ctypes aliases of the input and output vectors: a Python float or a list is
-        # written into (or read from) them without NumPy's conversions, once per tick
+        # the tick's inputs t, roll, pitch and the foot forces are consecutive, as are its
+        # outputs from attitude_active to stall_timeout: one struct call writes, one reads
+        # them, on ctypes aliases of the vectors (no NumPy conversions, once per tick)
+        sensed = ("t", "roll", "pitch", *(f"{leg}_force" for leg in LEGS))
+        if [index[n] for n in sensed] != list(range(index["t"], index["t"] + len(sensed))):
+            raise SimulationError("the FPFC inputs t, roll, pitch and the foot forces are "
+                                  "expected consecutive")
+        self._sensed_at = self._u.itemsize * index["t"]  # byte offsets
+        self._pack_sensed = struct.Struct(f"{len(sensed)}d").pack_into
         self._u_c = np.ctypeslib.as_ctypes(self._u)
         self._out_c = np.ctypeslib.as_ctypes(self._out)
         first, last = f"{LEGS[0]}_{CYLINDERS[0]}", f"{LEGS[-1]}_{CYLINDERS[-1]}"
@@ -196,11 +204,21 @@ class GeneratedFpfcController(Controller):
         out = {n: i for i, n in enumerate(OUTPUT_NAMES)}
         self._commands = self._out[out[f"{first}_cmd"]:out[f"{last}_cmd"] + 1]
         self._rates = self._out[out[f"{first}_rate"]:out[f"{last}_rate"] + 1]
-        self._active = out["attitude_active"]
         self._scale_slots = slice(out[f"{LEGS[0]}_force_scale"],
                                   out[f"{LEGS[-1]}_force_scale"] + 1)
-        self._stalled, self._timeout = out["stalled"], out["stall_timeout"]
         self._gait_time = out["gait_time"]
+        read = ("attitude_active", "stalled", "stall_timeout")
+        self._flags_at = out[read[0]]
+        self._flags_offset = self._out.itemsize * self._flags_at
+        span = out[read[-1]] + 1 - self._flags_at
+        self._unpack_flags = struct.Struct(f"{span}d").unpack_from
+        self._active, self._stalled, self._timeout = (out[n] - self._flags_at for n in read)
+        self._scales_in_flags = slice(self._scale_slots.start - self._flags_at,
+                                      self._scale_slots.stop - self._flags_at)
+        if not 0 <= self._scales_in_flags.start < self._scales_in_flags.stop <= span:
+            raise SimulationError("the FPFC outputs <leg>_force_scale are expected between "
+                                  "attitude_active and stall_timeout")
+        self._scales: tuple[float, ...] = (1.0,) * len(LEGS)
         self.stall_timeouts = 0
         self._ticked = False  # no tick since start(): full force
         self._state[:] = self._functions.fpfc_initial_state(0.0)
@@ -221,10 +239,10 @@ class GeneratedFpfcController(Controller):
         Only a leg whose scale is not 1 (the swinging one) is multiplied: ``x * 1.0 == x``,
         so the result is the product with :attr:`force_scale`, bit for bit.
         """
-        if not self._ticked:
+        if not self._ticked or self._scales == _FULL_FORCE:
             return limits
         per_leg = N_JOINTS // len(LEGS)
-        for leg, scale in enumerate(self._out_c[self._scale_slots]):
+        for leg, scale in enumerate(self._scales):
             if scale != 1.0:
                 for joint in range(leg * per_leg, leg * per_leg + _CYLINDER_JOINTS):
                     limits[joint] *= scale
@@ -245,18 +263,14 @@ class GeneratedFpfcController(Controller):
     def step(self, k: int, t: float, roll: float, pitch: float, forces: list[float],
              lengths: Array) -> tuple[Array, Array]:
         """Run one FPFC tick on the sensors; return its commands [m] and rates [m/s]."""
-        u = self._u_c
-        i_t, i_roll, i_pitch = self._slots
-        u[i_t] = t
-        u[i_roll] = roll
-        u[i_pitch] = pitch
-        u[self._force_slots] = forces
+        self._pack_sensed(self._u_c, self._sensed_at, t, roll, pitch, *forces)
         self._lengths[:] = lengths
         self._functions.fpfc_tick()
-        out = self._out_c
-        self.attitude_active = out[self._active]
-        self.stalled = out[self._stalled]
-        timeout = out[self._timeout]
+        flags = self._unpack_flags(self._out_c, self._flags_offset)
+        self.attitude_active = flags[self._active]
+        self.stalled = flags[self._stalled]
+        self._scales = flags[self._scales_in_flags]
+        timeout = flags[self._timeout]
         self.stall_timeouts += int(timeout > FLAG_ON and self._timed_out < FLAG_ON)  # new ones
         self._timed_out = timeout
         self._ticked = True

@@ -513,6 +513,10 @@ class _Run:
         frame_ticks = set(self.frame_ticks)
         step = pybullet.stepSimulation
         pending = rec.pending.append
+        read_joints, read_contacts, base_pose = robot.read_joints, robot.read_contacts, \
+            robot.base_pose
+        measure, control_step, actuate = servo.measure, control.step, servo.actuate
+        apply, force_at = robot.apply, rec.force
         clock = time.perf_counter
         sensors = servos = controller = actuators = record = physics = 0.0
         control.start()
@@ -521,9 +525,9 @@ class _Run:
         for k in range(self.ticks):
             t = k * dt
             t0 = clock()
-            robot.read_joints(q, torques)
-            feet = robot.read_contacts()
-            position, orientation = robot.base_pose()
+            read_joints(q, torques)
+            feet = read_contacts()
+            position, orientation = base_pose()
             x, y = orientation[0], orientation[1]
             if (1.0 - 2.0 * (x * x + y * y) < cos_fall or robot.body_contact
                     or position[2] < z_floor) and self._fallen(position, orientation):
@@ -534,19 +538,19 @@ class _Run:
                 break
             roll, pitch = euler_roll_pitch(orientation)
             t1 = clock()
-            servo.measure()
+            measure()
             t2 = clock()
-            command, rate = control.step(k, t, roll, pitch, feet, lengths)
+            command, rate = control_step(k, t, roll, pitch, feet, lengths)
             commands[:] = command
             rates[:] = rate
             t3 = clock()
-            servo.actuate()
+            actuate()
             t4 = clock()
-            robot.apply(targets.tolist(), scale_limits(limits.tolist()), reactions.tolist())
+            apply(targets.tolist(), scale_limits(limits.tolist()), reactions.tolist())
             t5 = clock()
             roll_at[k] = roll
             pitch_at[k] = pitch
-            rec.force[k] = forces_out
+            force_at[k] = forces_out
             pending(robot.readings)
             if k % every == 0:
                 self._sample(t, roll, pitch, feet, lengths, commands, position, orientation)

@@ -20,7 +20,9 @@ in the order of :data:`~quadcrawl.model.urdf.JOINTS` (16 entries).
 from __future__ import annotations
 
 import math
+import struct
 import tempfile
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +46,8 @@ TOUCH_DISTANCE = 0.005
 #: PyBullet's joint motor call and its modes, looked up once (the loop calls it per tick).
 _set_motors = pybullet.setJointMotorControlArray
 _VELOCITY, _TORQUE = pybullet.VELOCITY_CONTROL, pybullet.TORQUE_CONTROL
+#: A joint state's angle and applied motor torque (``getJointStates``).
+_ANGLE, _TORQUE_OF = itemgetter(0), itemgetter(3)
 
 
 def check_contact(contact: str) -> str:
@@ -56,25 +60,6 @@ def check_contact(contact: str) -> str:
         raise SimulationError(f"contact: expected one of {', '.join(CONTACTS)}, got "
                               f"{contact!r}")
     return contact
-
-
-def _add_force(readings: list[float], leg: int, contact: Any) -> None:
-    """Add one contact point's ground force on foot ``leg`` to a tick's readings.
-
-    The force on the robot is the normal force along the contact normal (which points
-    from the ground to the foot) minus the two friction forces along their directions
-    (PyBullet reports the friction the ground feels).
-    """
-    normal, fn, f1, d1, f2, d2 = (contact[7], contact[9], contact[10], contact[11],
-                                  contact[12], contact[13])
-    base = 4 + 3 * leg
-    fz = fn * normal[2] - f1 * d1[2] - f2 * d2[2]
-    readings[base] += fn * normal[0] - f1 * d1[0] - f2 * d2[0]
-    readings[base + 1] += fn * normal[1] - f1 * d1[1] - f2 * d2[1]
-    readings[base + 2] += fz
-    point = contact[6]
-    readings[16] += fz * point[0]
-    readings[17] += fz * point[1]
 
 
 def _foot_segment(leg: str) -> str:
@@ -141,6 +126,7 @@ class SimRobot:
             raise SimulationError(f"the URDF of {design.source} has no joint or link "
                                   f"{error}") from error
         self._foot_of = {link: i for i, link in enumerate(self.feet)}
+        self._pack_joints = struct.Struct(f"{len(self.joints)}d").pack_into
         self._links = list(range(pybullet.getNumJoints(self.body, physicsClientId=client)))
         self._masses = np.array([pybullet.getDynamicsInfo(self.body, k, physicsClientId=client)[0]
                                  for k in [-1, *self._links]])
@@ -191,11 +177,12 @@ class SimRobot:
     def read_joints(self, angles: Any, torques: Any) -> None:
         """Write joint angles [rad] and last motor torques [N m] into two 16-arrays.
 
-        NumPy arrays or ctypes arrays (the loop's: a list fills those fastest).
+        Any writable buffers of 16 float64 (NumPy or ctypes arrays), packed in place.
         """
         states = pybullet.getJointStates(self.body, self.joints, self.client)
-        angles[:] = [s[0] for s in states]
-        torques[:] = [s[3] for s in states]
+        pack = self._pack_joints
+        pack(angles, 0, *map(_ANGLE, states))
+        pack(torques, 0, *map(_TORQUE_OF, states))
 
     def read_contacts(self) -> list[float]:
         """Normal force [N] on each foot (legs of ``LEGS``).
@@ -205,7 +192,6 @@ class SimRobot:
         with a contact point closer than :data:`TOUCH_DISTANCE`, loaded or not) and
         :attr:`body_contact` (the body box touches something).
         """
-        forces = [0.0, 0.0, 0.0, 0.0]
         touching = [False, False, False, False]
         body_contact = False
         foot_of = self._foot_of
@@ -213,14 +199,25 @@ class SimRobot:
         # bodyA, bodyB (any), linkIndexA (any), linkIndexB (any), client
         for contact in pybullet.getContactPoints(self.body, -1, -2, -2, self.client):
             leg = foot_of.get(contact[3])
-            if leg is not None:
-                forces[leg] += contact[9]
-                if contact[8] < TOUCH_DISTANCE:
-                    touching[leg] = True
-                _add_force(readings, leg, contact)
-            elif contact[3] == -1:
-                body_contact = True
-        readings[:4] = forces
+            if leg is None:
+                if contact[3] == -1:
+                    body_contact = True
+                continue
+            # The ground's force on the foot: the normal force along the contact normal
+            # (from the ground to the foot) minus the two friction forces along their
+            # directions (PyBullet reports the friction the ground feels).
+            _, _, _, _, _, _, point, normal, distance, fn, f1, d1, f2, d2 = contact
+            readings[leg] += fn
+            if distance < TOUCH_DISTANCE:
+                touching[leg] = True
+            base = 4 + 3 * leg
+            fz = fn * normal[2] - f1 * d1[2] - f2 * d2[2]
+            readings[base] += fn * normal[0] - f1 * d1[0] - f2 * d2[0]
+            readings[base + 1] += fn * normal[1] - f1 * d1[1] - f2 * d2[1]
+            readings[base + 2] += fz
+            readings[16] += fz * point[0]
+            readings[17] += fz * point[1]
+        forces = readings[:4]
         self.readings = readings
         self.forces = forces
         self.touching = touching

@@ -25,6 +25,7 @@ tracking error; :meth:`ValveServo.outputs_of_run` gives the run's numbers.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from typing import Any
 
@@ -57,6 +58,7 @@ RUN_OUTPUTS: tuple[str, ...] = ("min_supply_pressure_pa", "mean_pump_flow_l_min"
                                 "tracking_rms_m")
 _PUMP_FLOW, _PUMP_SAT, _PUMP_POWER = (MEANS.index(n) for n in
                                       ("pump_flow", "pump_saturated", "pump_power"))
+_copy = ctypes.memmove
 
 
 class ValveServo:
@@ -89,19 +91,36 @@ class ValveServo:
         self._torque = np.zeros(len(cylinders))
         self._previous = np.zeros(len(cylinders))
         self._moving = False
-        self._forces = np.zeros(len(cylinders))
+        # the rod forces of the last hydraulic tick: the step's own output buffer (zero
+        # before the first), read by the next tick's spool law and measure
+        self._forces = self._hydraulics.outputs["forces"]
+        self._state_at = self._state.ctypes.data
+        self._next_state_at = self._hydraulics.outputs["next_state"].ctypes.data
+        self._state_bytes = self._state.nbytes
         self._error = np.zeros(len(cylinders))
-        # (leg, joint) and (leg, cylinder) views of the flat buffers, made once.
+        self._feedback = np.zeros(len(cylinders))
+        # every view the tick reads or writes, made once
+        hydraulic = self._hydraulics.inputs
+        self._spool, self._positions = hydraulic["commands"], hydraulic["positions"]
+        self._speeds = hydraulic["speeds"]
+        self._commands, self._rates = self.inputs["commands"], self.inputs["rates"]
+        self._lengths, self._levers = self.outputs["lengths"], self.outputs["levers"]
+        self._measured_forces = self.outputs["forces"]
         joints, per_leg = (len(LEGS), N_LEG_JOINTS), (len(LEGS), len(CYLINDERS))
-        self._targets = self.outputs["targets"].reshape(joints)
-        self._limits = self.outputs["limits"].reshape(joints)
-        self._reactions = self.outputs["reactions"].reshape(joints)
-        self._motors = self.inputs["torques"].reshape(joints)
-        self._leg_torque = self._torque.reshape(per_leg)
+        targets = self.outputs["targets"].reshape(joints)
+        limits = self.outputs["limits"].reshape(joints)
+        reactions = self.outputs["reactions"].reshape(joints)
+        self._cylinder_targets, self._cylinder_limits = targets[:, :3], limits[:, :3]
+        self._reactions = tuple(reactions[:, j] for j in range(N_LEG_JOINTS))
+        leg_torque = self._torque.reshape(per_leg)
+        self._up, self._dn, self._sw = (leg_torque[:, k] for k in range(len(CYLINDERS)))
         self._width = len(MEANS) + 2 * self.circuit.size + 2
         self._table = np.zeros((0, self._width))
         self._count = 0
         self._recording = False
+        self._means = self._hydraulics.outputs["means"]
+        self._pressures = self._state[self.circuit.size:]
+        self._columns = (slice(0, len(MEANS)), slice(len(MEANS), self._width - 1))
 
     def start(self) -> None:
         """Start recording (the loop calls it after settling)."""
@@ -112,42 +131,43 @@ class ValveServo:
     def measure(self) -> None:
         """Lengths and levers from the joint angles; the circuit's rod forces."""
         self._geometry.measure()
-        self.outputs["forces"][:] = self._forces
+        self._measured_forces[:] = self._forces
 
     def actuate(self) -> None:
         """Spool commands, one hydraulic tick, joint torques (after :meth:`measure`)."""
-        lengths = self.outputs["lengths"]
-        hydraulic = self._hydraulics.inputs
-        error = self._error
-        np.clip(self.inputs["commands"], self._low, self._high, out=error)
+        lengths = self._lengths
+        error, spool = self._error, self._spool
+        np.maximum(self._commands, self._low, out=error)  # the command within the stroke
+        np.minimum(error, self._high, out=error)
         error -= lengths
-        spool = hydraulic["commands"]
         np.multiply(error, self._gain, out=spool)
-        spool += self.inputs["rates"]
+        spool += self._rates
         spool /= self._reference_speed
-        spool -= PRESSURE_FEEDBACK * self._forces / self._stall
-        np.subtract(lengths, self._low, out=hydraulic["positions"])
+        feedback = self._feedback
+        np.multiply(self._forces, PRESSURE_FEEDBACK, out=feedback)
+        feedback /= self._stall
+        spool -= feedback
+        np.subtract(lengths, self._low, out=self._positions)
         if self._moving:
-            np.subtract(lengths, self._previous, out=hydraulic["speeds"])
-            hydraulic["speeds"] /= self.dt
+            np.subtract(lengths, self._previous, out=self._speeds)
+            self._speeds /= self.dt
         self._previous[:] = lengths
         self._moving = True
         self._hydraulics.step()
-        out = self._hydraulics.outputs
-        self._state[:] = out["next_state"]
-        self._forces[:] = out["forces"]
+        _copy(self._state_at, self._next_state_at, self._state_bytes)
         self._geometry.actuate()
         self._drive()
         if self._recording:
-            self._record(out["means"], error)
+            self._record(error)
 
-    def _record(self, means: Array, error: Array) -> None:
+    def _record(self, error: Array) -> None:
         """One row of the run's table: tick means, pressures, tracking error."""
         if self._count == self._table.shape[0]:
             self._table = np.concatenate((self._table, np.zeros_like(self._table)))
         row = self._table[self._count]
-        row[:len(MEANS)] = means
-        row[len(MEANS):-1] = self._state[self.circuit.size:]
+        means, pressures = self._columns
+        row[means] = self._means
+        row[pressures] = self._pressures
         row[-1] = math.sqrt(float(error @ error) / error.size)
         self._count += 1
 
@@ -157,16 +177,15 @@ class ValveServo:
         The ankle's motor is the only one left: half its torque is the pantograph's share
         on the knee (as in the ideal servo); the rest are the cylinders'.
         """
-        np.multiply(self.outputs["levers"], self._forces, out=self._torque)
-        up, dn, sw = self._leg_torque[:, 0], self._leg_torque[:, 1], self._leg_torque[:, 2]
-        self._targets[:, :3] = 0.0
-        self._limits[:, :3] = 0.0
-        reactions = self._reactions
-        reactions[:, 0] = sw
-        np.add(up, dn, out=reactions[:, 1])
-        np.multiply(self._motors[:, 3], 0.5, out=reactions[:, 2])
-        reactions[:, 2] += dn
-        reactions[:, 3] = 0.0
+        np.multiply(self._levers, self._forces, out=self._torque)
+        up, dn = self._up, self._dn
+        self._cylinder_targets[...] = 0.0
+        self._cylinder_limits[...] = 0.0
+        abduction, hip, knee, ankle = self._reactions
+        abduction[...] = self._sw
+        np.add(up, dn, out=hip)
+        knee += dn  # measure left the pantograph's half of the ankle torque there
+        ankle[...] = 0.0
 
     def outputs_of_run(self) -> dict[str, float]:
         """The run's :data:`RUN_OUTPUTS` (finite; zeros for a run of no tick)."""
