@@ -25,8 +25,8 @@ tracking error; :meth:`ValveServo.outputs_of_run` gives the run's numbers.
 
 from __future__ import annotations
 
-import ctypes
 import math
+import struct
 from typing import Any
 
 import numpy as np
@@ -58,7 +58,6 @@ RUN_OUTPUTS: tuple[str, ...] = ("min_supply_pressure_pa", "mean_pump_flow_l_min"
                                 "tracking_rms_m")
 _PUMP_FLOW, _PUMP_SAT, _PUMP_POWER = (MEANS.index(n) for n in
                                       ("pump_flow", "pump_saturated", "pump_power"))
-_copy = ctypes.memmove
 
 
 class ValveServo:
@@ -79,48 +78,48 @@ class ValveServo:
         self.backend = self._hydraulics.backend
         self.dt = 1.0 / rate
         cylinders = [c for leg in LEGS for c in design.cylinders_of(leg).as_tuple()]
-        self._low = np.array([c.min for c in cylinders])
-        self._high = np.array([c.max for c in cylinders])
-        self._gain = design.hydraulics.bandwidth
         flow = design.hydraulics.valve_rated_flow_l_min * M3_S_PER_L_MIN
-        self._reference_speed = np.array([flow / c.piston_area for c in cylinders])
-        self._stall = np.array([c.piston_area * design.hydraulics.supply_pressure
-                                for c in cylinders])
+        # per cylinder: stroke ends [m], rod speed of a fully open valve [m/s], stall force [N]
+        self._cylinders = tuple(zip(
+            (c.min for c in cylinders), (c.max for c in cylinders),
+            (flow / c.piston_area for c in cylinders),
+            (c.piston_area * design.hydraulics.supply_pressure for c in cylinders),
+            strict=True))
+        self._gain = design.hydraulics.bandwidth
         self._state = self._hydraulics.inputs["state"]
         self._state[:] = self.circuit.initial_state()
-        self._torque = np.zeros(len(cylinders))
-        self._previous = np.zeros(len(cylinders))
-        self._moving = False
-        # the rod forces of the last hydraulic tick: the step's own output buffer (zero
-        # before the first), read by the next tick's spool law and measure
-        self._forces = self._hydraulics.outputs["forces"]
-        self._state_at = self._state.ctypes.data
-        self._next_state_at = self._hydraulics.outputs["next_state"].ctypes.data
-        self._state_bytes = self._state.nbytes
+        self._previous: tuple[float, ...] = ()  # the last tick's lengths (none before)
         self._error = np.zeros(len(cylinders))
-        self._feedback = np.zeros(len(cylinders))
-        # every view the tick reads or writes, made once
+        # The tick works on Python floats, read from and written to the buffers with one
+        # struct call per vector: a dozen NumPy calls on 12-vectors cost more, between
+        # physics steps that leave NumPy's code out of the caches. Float for float the
+        # same operations in the same order as the vectorised law, so the same results.
+        cylinder = struct.Struct(f"{len(cylinders)}d")
+        self._read, self._write = cylinder.unpack_from, cylinder.pack_into
+        state = struct.Struct(f"{self._state.size}d")
+        self._read_state, self._write_state = state.unpack_from, state.pack_into
         hydraulic = self._hydraulics.inputs
         self._spool, self._positions = hydraulic["commands"], hydraulic["positions"]
         self._speeds = hydraulic["speeds"]
-        self._commands, self._rates = self.inputs["commands"], self.inputs["rates"]
-        self._lengths, self._levers = self.outputs["lengths"], self.outputs["levers"]
-        self._measured_forces = self.outputs["forces"]
+        out = self._hydraulics.outputs
+        self._next_state, self._forces, self._means = out["next_state"], out["forces"], \
+            out["means"]
+        # (leg, joint) and (leg, cylinder) views of the flat buffers for the joint torques
         joints, per_leg = (len(LEGS), N_LEG_JOINTS), (len(LEGS), len(CYLINDERS))
-        targets = self.outputs["targets"].reshape(joints)
-        limits = self.outputs["limits"].reshape(joints)
+        self._levers = self.outputs["levers"]
+        self._torque = np.zeros(len(cylinders))
+        self._cylinder_targets = self.outputs["targets"].reshape(joints)[:, :3]
+        self._cylinder_limits = self.outputs["limits"].reshape(joints)[:, :3]
         reactions = self.outputs["reactions"].reshape(joints)
-        self._cylinder_targets, self._cylinder_limits = targets[:, :3], limits[:, :3]
         self._reactions = tuple(reactions[:, j] for j in range(N_LEG_JOINTS))
         leg_torque = self._torque.reshape(per_leg)
         self._up, self._dn, self._sw = (leg_torque[:, k] for k in range(len(CYLINDERS)))
         self._width = len(MEANS) + 2 * self.circuit.size + 2
+        self._pressures = self._state[self.circuit.size:]
+        self._columns = (slice(0, len(MEANS)), slice(len(MEANS), self._width - 1))
         self._table = np.zeros((0, self._width))
         self._count = 0
         self._recording = False
-        self._means = self._hydraulics.outputs["means"]
-        self._pressures = self._state[self.circuit.size:]
-        self._columns = (slice(0, len(MEANS)), slice(len(MEANS), self._width - 1))
 
     def start(self) -> None:
         """Start recording (the loop calls it after settling)."""
@@ -131,34 +130,41 @@ class ValveServo:
     def measure(self) -> None:
         """Lengths and levers from the joint angles; the circuit's rod forces."""
         self._geometry.measure()
-        self._measured_forces[:] = self._forces
+        # the rod forces of the last hydraulic tick (zero before the first)
+        self._write(self.outputs["forces"], 0, *self._read(self._forces))
 
     def actuate(self) -> None:
-        """Spool commands, one hydraulic tick, joint torques (after :meth:`measure`)."""
-        lengths = self._lengths
-        error, spool = self._error, self._spool
-        np.maximum(self._commands, self._low, out=error)  # the command within the stroke
-        np.minimum(error, self._high, out=error)
-        error -= lengths
-        np.multiply(error, self._gain, out=spool)
-        spool += self._rates
-        spool /= self._reference_speed
-        feedback = self._feedback
-        np.multiply(self._forces, PRESSURE_FEEDBACK, out=feedback)
-        feedback /= self._stall
-        spool -= feedback
-        np.subtract(lengths, self._low, out=self._positions)
-        if self._moving:
-            np.subtract(lengths, self._previous, out=self._speeds)
-            self._speeds /= self.dt
-        self._previous[:] = lengths
-        self._moving = True
+        """Spool commands, one hydraulic tick, joint torques (after :meth:`measure`).
+
+        The spool law of the module docstring, cylinder by cylinder, with the command
+        clipped to the stroke.
+        """
+        read, write = self._read, self._write
+        lengths = read(self.outputs["lengths"])
+        gain, errors, spools, positions = self._gain, [], [], []
+        for command, rate, length, force, (low, high, speed, stall) in zip(
+                read(self.inputs["commands"]), read(self.inputs["rates"]), lengths,
+                read(self._forces), self._cylinders, strict=True):
+            command = low if command < low else command  # np.clip's order, NaN kept
+            command = high if command > high else command
+            error = command - length
+            errors.append(error)
+            spools.append((error * gain + rate) / speed - PRESSURE_FEEDBACK * force / stall)
+            positions.append(length - low)
+        write(self._spool, 0, *spools)
+        write(self._positions, 0, *positions)
+        if self._previous:
+            dt = self.dt
+            write(self._speeds, 0, *[(length - previous) / dt for length, previous
+                                     in zip(lengths, self._previous, strict=True)])
+        self._previous = lengths
         self._hydraulics.step()
-        _copy(self._state_at, self._next_state_at, self._state_bytes)
+        self._write_state(self._state, 0, *self._read_state(self._next_state))
         self._geometry.actuate()
         self._drive()
         if self._recording:
-            self._record(error)
+            write(self._error, 0, *errors)
+            self._record(self._error)
 
     def _record(self, error: Array) -> None:
         """One row of the run's table: tick means, pressures, tracking error."""
@@ -168,23 +174,25 @@ class ValveServo:
         means, pressures = self._columns
         row[means] = self._means
         row[pressures] = self._pressures
-        row[-1] = math.sqrt(float(error @ error) / error.size)
+        row[-1] = math.sqrt(float(error.dot(error)) / error.size)
         self._count += 1
 
     def _drive(self) -> None:
         """Joint torques of the rod forces; the cylinders' velocity motors off.
 
-        The ankle's motor is the only one left: half its torque is the pantograph's share
-        on the knee (as in the ideal servo); the rest are the cylinders'.
+        By virtual work the up cylinder's torque acts on the hip, the dn cylinder's on
+        the hip and the knee, the sw cylinder's on the abduction. The ankle's motor is
+        the only one left: half its torque is the pantograph's share on the knee (as in
+        the ideal servo; ``measure`` left it in the knee's reaction); the rest are the
+        cylinders'.
         """
         np.multiply(self._levers, self._forces, out=self._torque)
-        up, dn = self._up, self._dn
         self._cylinder_targets[...] = 0.0
         self._cylinder_limits[...] = 0.0
         abduction, hip, knee, ankle = self._reactions
         abduction[...] = self._sw
-        np.add(up, dn, out=hip)
-        knee += dn  # measure left the pantograph's half of the ankle torque there
+        np.add(self._up, self._dn, out=hip)
+        knee += self._dn
         ankle[...] = 0.0
 
     def outputs_of_run(self) -> dict[str, float]:
