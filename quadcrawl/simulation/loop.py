@@ -204,7 +204,9 @@ class _SeriesRecorder:
         self.centres = np.zeros((samples, 1 + links, 3))
         self.touching = np.zeros((samples, len(LEGS)), dtype=bool)
         self.contact = np.zeros((ticks, READINGS))  # every tick's contact readings
-        self.pending: list[list[float]] = []  # those not yet in ``contact`` (cheap to append)
+        # the contact points of the ticks not yet in ``contact`` (PyBullet's tuples, cheap
+        # to keep): turned into readings once a sample period, not in every tick
+        self.pending: list[Any] = []
         self.stored = 0
         self.gait_time = np.zeros(samples)
         self.feet = np.zeros((samples, len(LEGS)))
@@ -213,11 +215,12 @@ class _SeriesRecorder:
         self.commands = np.zeros((samples, len(_CYLINDER_NAMES)))
         self.count = 0
 
-    def store_contacts(self) -> None:
-        """Move the pending contact readings into :attr:`contact` (once a sample period)."""
+    def store_contacts(self, robot: SimRobot) -> None:
+        """Store the pending ticks' contact readings in :attr:`contact` (once a sample period)."""
         if self.pending:
             end = self.stored + len(self.pending)
-            self.contact[self.stored:end] = self.pending
+            readings = robot.contact_readings
+            self.contact[self.stored:end] = [readings(c) for c in self.pending]
             self.stored = end
             self.pending.clear()
 
@@ -551,7 +554,7 @@ class _Run:
             roll_at[k] = roll
             pitch_at[k] = pitch
             force_at[k] = forces_out
-            pending(robot.readings)
+            pending(robot.contacts)
             if k % every == 0:
                 self._sample(t, roll, pitch, feet, lengths, commands, position, orientation)
             if k in frame_ticks:
@@ -573,7 +576,7 @@ class _Run:
         else:
             k = self.ticks
         self.done = k
-        rec.store_contacts()
+        rec.store_contacts(robot)
         self.wall = clock() - start
         self.physics = physics
         self.phases = dict(zip(PHASES, (sensors, servos, controller, actuators, record,
@@ -594,7 +597,7 @@ class _Run:
         sample["attitude_active"][s] = self.control.attitude_active
         sample["stalled"][s] = self.control.stalled
         rec.gait_time[s] = self.control.gait_time
-        rec.store_contacts()
+        rec.store_contacts(self.robot)
         rec.pose[s, :3] = position
         rec.pose[s, 3:] = orientation
         self.robot.read_links(position, rec.centres[s], rec.tips[s])

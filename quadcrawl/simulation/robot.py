@@ -135,7 +135,7 @@ class SimRobot:
         #: Velocity gains of the motors: PyBullet's default, 1 (see :meth:`apply`).
         self._unit_gains = [1.0] * len(self.joints)
         self.forces = [0.0] * len(LEGS)
-        self.readings = [0.0] * READINGS
+        self.contacts: tuple[Any, ...] = ()
         self.touching = [False] * len(LEGS)
         self.body_contact = False
         self.reset(body_position, angles)
@@ -187,29 +187,50 @@ class SimRobot:
     def read_contacts(self) -> list[float]:
         """Normal force [N] on each foot (legs of ``LEGS``).
 
-        Also sets :attr:`readings` (the tick's contact readings for the support metrics,
-        :data:`~quadcrawl.simulation.support_metrics.READINGS`), :attr:`touching` (feet
-        with a contact point closer than :data:`TOUCH_DISTANCE`, loaded or not) and
-        :attr:`body_contact` (the body box touches something).
+        Also sets :attr:`contacts` (the tick's contact points, PyBullet's tuples, for
+        :meth:`contact_readings`), :attr:`touching` (feet with a contact point closer than
+        :data:`TOUCH_DISTANCE`, loaded or not) and :attr:`body_contact` (the body box
+        touches something).
         """
+        forces = [0.0, 0.0, 0.0, 0.0]
         touching = [False, False, False, False]
         body_contact = False
         foot_of = self._foot_of
-        readings = [0.0] * READINGS
         # bodyA, bodyB (any), linkIndexA (any), linkIndexB (any), client
-        for contact in pybullet.getContactPoints(self.body, -1, -2, -2, self.client):
+        contacts = pybullet.getContactPoints(self.body, -1, -2, -2, self.client)
+        for contact in contacts:
+            leg = foot_of.get(contact[3])
+            if leg is not None:
+                forces[leg] += contact[9]
+                if contact[8] < TOUCH_DISTANCE:
+                    touching[leg] = True
+            elif contact[3] == -1:
+                body_contact = True
+        self.contacts = contacts
+        self.forces = forces
+        self.touching = touching
+        self.body_contact = body_contact
+        return forces
+
+    def contact_readings(self, contacts: Any) -> list[float]:
+        """The contact readings of one tick's contact points (:attr:`contacts`).
+
+        :data:`~quadcrawl.simulation.support_metrics.READINGS` numbers: per foot the
+        normal force [N], then per foot the ground's force on it in the world [N], then
+        the sums of vertical force times the contact points' world x and y [N m]. A
+        foot's force is the normal force along the contact normal (which points from the
+        ground to the foot) minus the two friction forces along their directions
+        (PyBullet reports the friction the ground feels). Summed point by point in
+        PyBullet's order, so the normal forces equal :meth:`read_contacts`'s.
+        """
+        foot_of = self._foot_of
+        readings = [0.0] * READINGS
+        for contact in contacts:
             leg = foot_of.get(contact[3])
             if leg is None:
-                if contact[3] == -1:
-                    body_contact = True
                 continue
-            # The ground's force on the foot: the normal force along the contact normal
-            # (from the ground to the foot) minus the two friction forces along their
-            # directions (PyBullet reports the friction the ground feels).
-            _, _, _, _, _, _, point, normal, distance, fn, f1, d1, f2, d2 = contact
+            _, _, _, _, _, _, point, normal, _, fn, f1, d1, f2, d2 = contact
             readings[leg] += fn
-            if distance < TOUCH_DISTANCE:
-                touching[leg] = True
             base = 4 + 3 * leg
             fz = fn * normal[2] - f1 * d1[2] - f2 * d2[2]
             readings[base] += fn * normal[0] - f1 * d1[0] - f2 * d2[0]
@@ -217,12 +238,7 @@ class SimRobot:
             readings[base + 2] += fz
             readings[16] += fz * point[0]
             readings[17] += fz * point[1]
-        forces = readings[:4]
-        self.readings = readings
-        self.forces = forces
-        self.touching = touching
-        self.body_contact = body_contact
-        return forces
+        return readings
 
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Position [m] of the base's centre of mass and orientation (x, y, z, w)."""
