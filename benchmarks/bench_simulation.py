@@ -11,9 +11,11 @@
     python benchmarks/bench_simulation.py soft [--terrains soft-left]
     python benchmarks/bench_simulation.py all
 
-* ``rtf``: the real-time factor of the full loop at 1 kHz (compiled FPFC and servo model)
-  and of the physics step alone, best of ``--repeat`` runs of 10 s on ``paper-humps``,
-  and where a tick's time goes (the loop's own phase timers, ``info["tick_us"]``).
+* ``rtf``: the real-time factor of the full loop at 1 kHz (compiled FPFC and servo model,
+  the ideal servo or ``--servo valve``) and of the physics step alone, best of
+  ``--repeat`` runs of 10 s on ``paper-humps``, and where a tick's time goes (the loop's
+  own phase timers, ``info["tick_us"]``; wall-clock, so on a shared machine compare the
+  shares within one run, not runs).
 * ``paper``: ``none`` and ``fpfc`` on ``paper-humps`` (box) and ``paper-bumps`` (smooth).
 * ``ablation``: ``none``, ``contact``, ``attitude``, ``fpfc`` on both paper terrains.
 * ``unstable``: the paper's crawl order (LF, LB, RF, RB) without sway, every controller.
