@@ -111,6 +111,7 @@ class ValveServo:
         self._cylinder_targets = self.outputs["targets"].reshape(joints)[:, :3]
         self._cylinder_limits = self.outputs["limits"].reshape(joints)[:, :3]
         reactions = self.outputs["reactions"].reshape(joints)
+        self._ankle_motor = self.inputs["torques"].reshape(joints)[:, 3]
         self._reactions = tuple(reactions[:, j] for j in range(N_LEG_JOINTS))
         leg_torque = self._torque.reshape(per_leg)
         self._up, self._dn, self._sw = (leg_torque[:, k] for k in range(len(CYLINDERS)))
@@ -183,8 +184,7 @@ class ValveServo:
         By virtual work the up cylinder's torque acts on the hip, the dn cylinder's on
         the hip and the knee, the sw cylinder's on the abduction. The ankle's motor is
         the only one left: half its torque is the pantograph's share on the knee (as in
-        the ideal servo; ``measure`` left it in the knee's reaction); the rest are the
-        cylinders'.
+        the ideal servo); the rest are the cylinders'.
         """
         np.multiply(self._levers, self._forces, out=self._torque)
         self._cylinder_targets[...] = 0.0
@@ -192,6 +192,7 @@ class ValveServo:
         abduction, hip, knee, ankle = self._reactions
         abduction[...] = self._sw
         np.add(self._up, self._dn, out=hip)
+        np.multiply(self._ankle_motor, 0.5, out=knee)
         knee += self._dn
         ankle[...] = 0.0
 
