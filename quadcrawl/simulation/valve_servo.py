@@ -26,6 +26,7 @@ tracking error; :meth:`ValveServo.outputs_of_run` gives the run's numbers.
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any
 
 import numpy as np
@@ -77,28 +78,46 @@ class ValveServo:
         self.backend = self._hydraulics.backend
         self.dt = 1.0 / rate
         cylinders = [c for leg in LEGS for c in design.cylinders_of(leg).as_tuple()]
-        self._low = np.array([c.min for c in cylinders])
-        self._high = np.array([c.max for c in cylinders])
-        self._gain = design.hydraulics.bandwidth
         flow = design.hydraulics.valve_rated_flow_l_min * M3_S_PER_L_MIN
-        self._reference_speed = np.array([flow / c.piston_area for c in cylinders])
-        self._stall = np.array([c.piston_area * design.hydraulics.supply_pressure
-                                for c in cylinders])
+        # per cylinder: stroke ends [m], rod speed of a fully open valve [m/s], stall force [N]
+        self._cylinders = tuple(zip(
+            (c.min for c in cylinders), (c.max for c in cylinders),
+            (flow / c.piston_area for c in cylinders),
+            (c.piston_area * design.hydraulics.supply_pressure for c in cylinders),
+            strict=True))
+        self._gain = design.hydraulics.bandwidth
         self._state = self._hydraulics.inputs["state"]
         self._state[:] = self.circuit.initial_state()
-        self._torque = np.zeros(len(cylinders))
-        self._previous = np.zeros(len(cylinders))
-        self._moving = False
-        self._forces = np.zeros(len(cylinders))
+        self._previous: tuple[float, ...] = ()  # the last tick's lengths (none before)
         self._error = np.zeros(len(cylinders))
-        # (leg, joint) and (leg, cylinder) views of the flat buffers, made once.
+        # The tick works on Python floats, read from and written to the buffers with one
+        # struct call per vector: a dozen NumPy calls on 12-vectors cost more, between
+        # physics steps that leave NumPy's code out of the caches. Float for float the
+        # same operations in the same order as the vectorised law, so the same results.
+        cylinder = struct.Struct(f"{len(cylinders)}d")
+        self._read, self._write = cylinder.unpack_from, cylinder.pack_into
+        state = struct.Struct(f"{self._state.size}d")
+        self._read_state, self._write_state = state.unpack_from, state.pack_into
+        hydraulic = self._hydraulics.inputs
+        self._spool, self._positions = hydraulic["commands"], hydraulic["positions"]
+        self._speeds = hydraulic["speeds"]
+        out = self._hydraulics.outputs
+        self._next_state, self._forces, self._means = out["next_state"], out["forces"], \
+            out["means"]
+        # (leg, joint) and (leg, cylinder) views of the flat buffers for the joint torques
         joints, per_leg = (len(LEGS), N_LEG_JOINTS), (len(LEGS), len(CYLINDERS))
-        self._targets = self.outputs["targets"].reshape(joints)
-        self._limits = self.outputs["limits"].reshape(joints)
-        self._reactions = self.outputs["reactions"].reshape(joints)
-        self._motors = self.inputs["torques"].reshape(joints)
-        self._leg_torque = self._torque.reshape(per_leg)
+        self._levers = self.outputs["levers"]
+        self._torque = np.zeros(len(cylinders))
+        self._cylinder_targets = self.outputs["targets"].reshape(joints)[:, :3]
+        self._cylinder_limits = self.outputs["limits"].reshape(joints)[:, :3]
+        reactions = self.outputs["reactions"].reshape(joints)
+        self._ankle_motor = self.inputs["torques"].reshape(joints)[:, 3]
+        self._reactions = tuple(reactions[:, j] for j in range(N_LEG_JOINTS))
+        leg_torque = self._torque.reshape(per_leg)
+        self._up, self._dn, self._sw = (leg_torque[:, k] for k in range(len(CYLINDERS)))
         self._width = len(MEANS) + 2 * self.circuit.size + 2
+        self._pressures = self._state[self.circuit.size:]
+        self._columns = (slice(0, len(MEANS)), slice(len(MEANS), self._width - 1))
         self._table = np.zeros((0, self._width))
         self._count = 0
         self._recording = False
@@ -112,61 +131,70 @@ class ValveServo:
     def measure(self) -> None:
         """Lengths and levers from the joint angles; the circuit's rod forces."""
         self._geometry.measure()
-        self.outputs["forces"][:] = self._forces
+        # the rod forces of the last hydraulic tick (zero before the first)
+        self._write(self.outputs["forces"], 0, *self._read(self._forces))
 
     def actuate(self) -> None:
-        """Spool commands, one hydraulic tick, joint torques (after :meth:`measure`)."""
-        lengths = self.outputs["lengths"]
-        hydraulic = self._hydraulics.inputs
-        error = self._error
-        np.clip(self.inputs["commands"], self._low, self._high, out=error)
-        error -= lengths
-        spool = hydraulic["commands"]
-        np.multiply(error, self._gain, out=spool)
-        spool += self.inputs["rates"]
-        spool /= self._reference_speed
-        spool -= PRESSURE_FEEDBACK * self._forces / self._stall
-        np.subtract(lengths, self._low, out=hydraulic["positions"])
-        if self._moving:
-            np.subtract(lengths, self._previous, out=hydraulic["speeds"])
-            hydraulic["speeds"] /= self.dt
-        self._previous[:] = lengths
-        self._moving = True
+        """Spool commands, one hydraulic tick, joint torques (after :meth:`measure`).
+
+        The spool law of the module docstring, cylinder by cylinder, with the command
+        clipped to the stroke.
+        """
+        read, write = self._read, self._write
+        lengths = read(self.outputs["lengths"])
+        gain, errors, spools, positions = self._gain, [], [], []
+        for command, rate, length, force, (low, high, speed, stall) in zip(
+                read(self.inputs["commands"]), read(self.inputs["rates"]), lengths,
+                read(self._forces), self._cylinders, strict=True):
+            command = low if command < low else command  # np.clip's order, NaN kept
+            command = high if command > high else command
+            error = command - length
+            errors.append(error)
+            spools.append((error * gain + rate) / speed - PRESSURE_FEEDBACK * force / stall)
+            positions.append(length - low)
+        write(self._spool, 0, *spools)
+        write(self._positions, 0, *positions)
+        if self._previous:
+            dt = self.dt
+            write(self._speeds, 0, *[(length - previous) / dt for length, previous
+                                     in zip(lengths, self._previous, strict=True)])
+        self._previous = lengths
         self._hydraulics.step()
-        out = self._hydraulics.outputs
-        self._state[:] = out["next_state"]
-        self._forces[:] = out["forces"]
+        self._write_state(self._state, 0, *self._read_state(self._next_state))
         self._geometry.actuate()
         self._drive()
         if self._recording:
-            self._record(out["means"], error)
+            write(self._error, 0, *errors)
+            self._record(self._error)
 
-    def _record(self, means: Array, error: Array) -> None:
+    def _record(self, error: Array) -> None:
         """One row of the run's table: tick means, pressures, tracking error."""
         if self._count == self._table.shape[0]:
             self._table = np.concatenate((self._table, np.zeros_like(self._table)))
         row = self._table[self._count]
-        row[:len(MEANS)] = means
-        row[len(MEANS):-1] = self._state[self.circuit.size:]
-        row[-1] = math.sqrt(float(error @ error) / error.size)
+        means, pressures = self._columns
+        row[means] = self._means
+        row[pressures] = self._pressures
+        row[-1] = math.sqrt(float(error.dot(error)) / error.size)
         self._count += 1
 
     def _drive(self) -> None:
         """Joint torques of the rod forces; the cylinders' velocity motors off.
 
-        The ankle's motor is the only one left: half its torque is the pantograph's share
-        on the knee (as in the ideal servo); the rest are the cylinders'.
+        By virtual work the up cylinder's torque acts on the hip, the dn cylinder's on
+        the hip and the knee, the sw cylinder's on the abduction. The ankle's motor is
+        the only one left: half its torque is the pantograph's share on the knee (as in
+        the ideal servo); the rest are the cylinders'.
         """
-        np.multiply(self.outputs["levers"], self._forces, out=self._torque)
-        up, dn, sw = self._leg_torque[:, 0], self._leg_torque[:, 1], self._leg_torque[:, 2]
-        self._targets[:, :3] = 0.0
-        self._limits[:, :3] = 0.0
-        reactions = self._reactions
-        reactions[:, 0] = sw
-        np.add(up, dn, out=reactions[:, 1])
-        np.multiply(self._motors[:, 3], 0.5, out=reactions[:, 2])
-        reactions[:, 2] += dn
-        reactions[:, 3] = 0.0
+        np.multiply(self._levers, self._forces, out=self._torque)
+        self._cylinder_targets[...] = 0.0
+        self._cylinder_limits[...] = 0.0
+        abduction, hip, knee, ankle = self._reactions
+        abduction[...] = self._sw
+        np.add(self._up, self._dn, out=hip)
+        np.multiply(self._ankle_motor, 0.5, out=knee)
+        knee += self._dn
+        ankle[...] = 0.0
 
     def outputs_of_run(self) -> dict[str, float]:
         """The run's :data:`RUN_OUTPUTS` (finite; zeros for a run of no tick)."""
