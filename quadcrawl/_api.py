@@ -512,17 +512,16 @@ def export_controller(design: Design, out: str | Path, *,
 
     Raises:
         QuadcrawlError: A file in ``out`` was not written by quadcrawl (nothing written).
-        ExportError: Compiling failed or no C compiler was found.
+        ExportError: Compiling failed or no C compiler was found (nothing written: the
+            C is compiled before the files are).
     """
-    from quadcrawl.export.library import build_library, export_files, write_files
+    from quadcrawl.export.library import export_files, write_compiled, write_files
     from quadcrawl.stability.design_gait import design_gait
 
     design, out = _design(design), _folder("out", out)
     compile = bool(_flag("compile", compile))
-    paths = write_files(export_files(design, gait=design_gait(design)), out)
-    if compile:
-        paths.append(build_library(out))
-    return paths
+    files = export_files(design, gait=design_gait(design))
+    return write_compiled(files, out) if compile else write_files(files, out)
 
 
 def write_urdf(design: Design, out: str | Path) -> list[Path]:

@@ -383,3 +383,23 @@ def test_write_compiled_writes_the_sources_and_a_library_that_loads(tmp_path, fi
     loaded = library.load_library(tmp_path / "out" / library.LIBRARY_NAME,
                                   codegen.design_digest(design))
     assert np.all(np.isfinite(loaded.leg_ik([0.0, 0.0, 1.0])))
+
+
+def test_a_compiler_that_makes_nothing_or_an_empty_name_is_refused(tmp_path, files):
+    with pytest.raises(ExportError, match=r"exited 0 but made no libquadcrawl\.so"):
+        library.write_compiled(files, tmp_path / "a", "true")
+    with pytest.raises(ExportError, match="expected the name or path of a C compiler"):
+        library.write_compiled(files, tmp_path / "b", "")
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_api_export_compiles_before_it_writes(tmp_path, monkeypatch):
+    import quadcrawl
+
+    failing = tmp_path / "cc"
+    failing.write_text("#!/bin/sh\nexit 1\n")
+    failing.chmod(0o755)
+    monkeypatch.setenv("CC", str(failing))
+    with pytest.raises(ExportError):
+        quadcrawl.export_controller(quadcrawl.load_design(), tmp_path / "out", compile=True)
+    assert not (tmp_path / "out").exists()

@@ -242,6 +242,16 @@ def test_a_failed_command_leaves_no_folder_it_made(tmp_path, monkeypatch, capsys
     capsys.readouterr()
 
 
+def test_a_verdict_that_wrote_nothing_leaves_no_folder(tmp_path, capsys):
+    """NOT STABLE with no sway to report (exit 1) wrote no file but kept its folder."""
+    design = tmp_path / "bigm.toml"
+    design.write_text("[stability]\nrequired_margin = 0.5\n")
+    out = tmp_path / "new" / "margins"
+    assert main(["margins", "--design", str(design), "--out", str(out), "--no-study"]) == 1
+    assert "NOT STABLE" in capsys.readouterr().out
+    assert not (tmp_path / "new").exists()
+
+
 def test_only_empty_made_folders_are_discarded(tmp_path):
     from quadcrawl.cli.common import discard_empty_outputs, output_dir
 

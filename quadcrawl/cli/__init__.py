@@ -161,7 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except BaseException:
             discard_empty_outputs()  # an output folder is complete or absent
             raise
-        discard_empty_outputs(keep=True)  # a later main() in this process starts afresh
+        # a verdict (exit 1) may come before anything is written; a later main() in
+        # this process starts afresh either way
+        discard_empty_outputs(keep=code == 0)
         return code
     except QuadcrawlError as error:
         from quadcrawl.cli.common import flag_message

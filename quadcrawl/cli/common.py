@@ -221,7 +221,9 @@ def output_dir(path: str) -> Path:
 
 
 def discard_empty_outputs(keep: bool = False) -> None:
-    """Remove the folders :func:`output_dir` created that are still empty (after a failure).
+    """Remove the folders :func:`output_dir` created that are still empty.
+
+    Called after a failure, or a verdict that wrote nothing.
 
     Only an empty folder is removed (``rmdir``), the deepest first, so nothing written,
     and nothing the user had, is ever lost; a folder that holds a file stays. ``keep``

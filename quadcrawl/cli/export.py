@@ -25,6 +25,7 @@ def run(args: argparse.Namespace) -> int:
     """Write the C sources, headers, Makefile, README and NumPy module (and compile)."""
     from quadcrawl.cli.common import print_result
     from quadcrawl.cli.progress import Progress
+    from quadcrawl.export.compiler import compiler_path
     from quadcrawl.export.library import (
         LIBRARY_NAME,
         export_files,
@@ -38,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     check_folder(args.out)
     if args.compile:  # refused before the sources are generated, not after
         check_writable([Path(args.out) / LIBRARY_NAME], verb="built")
+        compiler_path(args.compiler)
     design = design_of(args)
     bar = Progress("export", 3, "steps")
     try:

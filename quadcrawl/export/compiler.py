@@ -63,7 +63,11 @@ def compiler_found(what: str, compiler: str | None = None, stacklevel: int = 2) 
     return False
 
 
-def _run(command: Sequence[str], what: str) -> None:
+def _run(command: Sequence[str], what: str, output: Path | None = None) -> None:
+    """Run a compiler ``command``; ``output`` must exist after it.
+
+    (A "compiler" such as ``true`` exits 0 and makes nothing.)
+    """
     try:
         result = subprocess.run(list(command), capture_output=True, text=True,
                                 timeout=TIMEOUT, check=False)
@@ -73,6 +77,9 @@ def _run(command: Sequence[str], what: str) -> None:
         messages = (result.stderr or result.stdout).strip()
         raise ExportError(f"{what} failed (exit {result.returncode}) with "
                           f"{' '.join(command)}:\n{messages}")
+    if output is not None and not output.is_file():
+        raise ExportError(f"`compiler={command[0]}`: exited 0 but made no {output.name}; "
+                          "expected a C compiler (cc, gcc or clang)")
 
 
 def no_compiler(compiler: str | None = None) -> str:
@@ -91,19 +98,32 @@ def no_compiler(compiler: str | None = None) -> str:
     return f"`compiler={compiler}`: cannot be used as a C compiler: {why}"
 
 
+def compiler_path(compiler: str | None = None) -> str:
+    """The compiler's path (:func:`find_compiler`); an empty name is refused, not defaulted.
+
+    Raises:
+        ExportError: ``compiler`` is empty, or no compiler is found (:func:`no_compiler`).
+    """
+    if compiler is not None and not compiler.strip():
+        raise ExportError(f"`compiler={compiler!r}`: expected the name or path of a C compiler "
+                          "(or none, for $CC, " + ", ".join(CANDIDATES) + ")")
+    cc = find_compiler(compiler)
+    if cc is None:
+        raise ExportError(no_compiler(compiler))
+    return cc
+
+
 def compile_shared(sources: Sequence[Path], output: Path, compiler: str | None = None) -> Path:
     """Compile C ``sources`` into the shared library ``output``.
 
     Raises:
         ExportError: No compiler, or the compilation failed (its messages included).
     """
-    cc = find_compiler(compiler)
-    if cc is None:
-        raise ExportError(no_compiler(compiler))
+    cc = compiler_path(compiler)
     include = sorted({str(Path(s).parent) for s in sources})
     command = [cc, *CFLAGS, *(f"-I{d}" for d in include), "-shared", "-o", str(output),
                *map(str, sources), "-lm"]
-    _run(command, f"compiling {output.name}")
+    _run(command, f"compiling {output.name}", output)
     return output
 
 
@@ -114,11 +134,9 @@ def compile_executable(sources: Sequence[Path], output: Path, compiler: str | No
     Raises:
         ExportError: No compiler, or the compilation failed.
     """
-    cc = find_compiler(compiler)
-    if cc is None:
-        raise ExportError(no_compiler(compiler))
+    cc = compiler_path(compiler)
     include = sorted({str(Path(s).parent) for s in sources})
     command = [cc, *CFLAGS, *flags, *(f"-I{d}" for d in include), "-o", str(output),
                *map(str, sources), "-lm"]
-    _run(command, f"compiling {output.name}")
+    _run(command, f"compiling {output.name}", output)
     return output
