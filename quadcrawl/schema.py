@@ -291,9 +291,13 @@ class Permutation(Check):
 
 @dataclass(frozen=True)
 class Subset(Check):
-    """A list of distinct names from ``items``, returned as a tuple in the order of ``items``."""
+    """A list of distinct names from ``items``, returned as a tuple in the order of ``items``.
+
+    ``exclusive``: groups of names of which the list may hold at most one each.
+    """
 
     items: tuple[str, ...]
+    exclusive: tuple[tuple[str, ...], ...] = ()
 
     def __call__(self, value: Any) -> tuple[str, ...]:
         """The names as a tuple, in the order of ``items``."""
@@ -305,6 +309,10 @@ class Subset(Check):
                 raise Invalid(f"expected names from {known}, got the unknown name {describe(v)}")
         if len(set(value)) != len(value):
             raise Invalid(f"expected each name once, got {describe(value)}")
+        for group in self.exclusive:
+            if len(set(group) & set(value)) > 1:
+                raise Invalid(f"expected at most one of {list(group)}, got "
+                              f"{describe([v for v in value if v in group])}")
         return tuple(item for item in self.items if item in value)
 
 

@@ -62,6 +62,9 @@ def test_design_is_frozen(design):
         ("[cylinders]\nup = { max = 0.6 }\n", "cylinders.up", "law of cosines"),
         ("[cylinders]\nsw = { max_speed = -1.0 }\n", "cylinders.sw.max_speed", "positive"),
         ("[gait]\nsequence = ['LF', 'LF', 'RF', 'RB']\n", "gait.sequence", "permutation"),
+        # accepted by every command but export and simulate, and by sweep --check
+        ("[fpfc]\nextensions = ['load_sharing', 'diagonal_balance']\n", "fpfc.extensions",
+         "at most one of ['diagonal_balance', 'load_sharing']"),
         ("[gait]\nduty_factor = 0.5\n", "gait.duty_factor", "[0.75, 1)"),
         ("[fpfc]\nmode = 'fancy'\n", "fpfc.mode", 'expected "derived" or "paper"'),
         ("[fpfc]\ntheta1_deg = 0.0\n", "fpfc.theta1_deg", "(0, 90)"),

@@ -125,7 +125,10 @@ def test_a_model_refuses_an_unknown_extension(full):
 
 
 def test_a_model_runs_at_most_one_twist_law(design):
-    both_laws = load_design(overrides={"fpfc.extensions": ["diagonal_balance", "load_sharing"]})
+    with pytest.raises(DesignError, match=r"fpfc\.extensions: expected at most one of"):
+        load_design(overrides={"fpfc.extensions": ["diagonal_balance", "load_sharing"]})
+    both_laws = replace(design, fpfc=replace(
+        design.fpfc, extensions=("diagonal_balance", "load_sharing")))  # past the loader
     with pytest.raises(DesignError, match=r"fpfc\.extensions.*at most one of.*got both"):
         FpfcModel.from_design(both_laws, gait=CrawlGait.from_design(both_laws))
 

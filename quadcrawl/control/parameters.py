@@ -20,6 +20,7 @@ from quadcrawl.design.design import (
     FPFC_DEFAULT_EXTENSIONS,
     FPFC_EXTENSIONS,
     LEGS,
+    TWIST_LAWS,
     Cylinders,
     Design,
     LegGeometry,
@@ -34,8 +35,6 @@ from quadcrawl.schema import described, setting
 
 #: Smallest half-angle between the leg links a target may ask for (reach guard) [rad].
 ALPHA_MIN = 0.05
-#: The two twist corrections of a four-foot support, of which a step runs at most one.
-TWIST_LAWS: tuple[str, ...] = ("diagonal_balance", "load_sharing")
 
 __all__ = ["ALPHA_MIN", "FLAG_ON", "TWIST_LAWS", "FpfcModel", "FpfcSettings", "Reflexes",
            "checked_extensions"]

@@ -70,6 +70,9 @@ FPFC_MODES: tuple[str, ...] = ("derived", "paper")
 FPFC_EXTENSIONS: tuple[str, ...] = (
     "levelling", "events", "deadlines", "body_height", "expected_ground", "diagonal_balance",
     "load_sharing", "lost_ground", "snag_climb", "edge_reflex", "slip_reflex", "soft_swing")
+#: The two twist corrections of a four-foot support, of which a step runs at most one
+#: (two forms of the same correction).
+TWIST_LAWS: tuple[str, ...] = ("diagonal_balance", "load_sharing")
 #: The extensions that are selectable but not in the default set: ``load_sharing``
 #: (its ablation is in errata S8), whose twist correction ``diagonal_balance`` makes on a
 #: rectangle of feet, and ``slip_reflex``, which made the random class worse on top of
@@ -403,8 +406,8 @@ class Fpfc:
     level_rate: float = field(metadata=_meta(None, NonNegative("1/s")))
     liftoff_margin: float = field(default=0.02, metadata=_meta(None, NonNegative("m")))
     stall_timeout: float = field(default=2.0, metadata=_meta("stall_timeout_s", Positive("s")))
-    extensions: tuple[str, ...] = field(default=FPFC_DEFAULT_EXTENSIONS,
-                                        metadata=_meta(None, Subset(FPFC_EXTENSIONS)))
+    extensions: tuple[str, ...] = field(default=FPFC_DEFAULT_EXTENSIONS, metadata=_meta(
+        None, Subset(FPFC_EXTENSIONS, exclusive=(TWIST_LAWS,))))
     edge_lag: float = field(default=0.01, metadata=_meta(None, InRange(
         0.0, 0.2, "(]", what="a length in m", note="(a foot's lag behind its command)",
         unit="m")))
