@@ -232,3 +232,6 @@ def test_the_margins_section_gives_the_stop_margin_and_its_cost() -> None:
                                              "stoppable": None, "error": "too small"}}
     assert check_stages._stop_blocks(failed)[-1].rows[1][-1] == "too small"
     assert check_stages._stop_blocks({"required_margin_m": 0.05}) == []
+    assert table.rows[0][0] == "plain (static margin only)"
+    zmp = check_stages._stop_blocks({**summary, "judged_margin": "zmp"})[-1]
+    assert zmp.rows[0][0] == "plain (ZMP margin only)"  # --zmp: the plain sway keeps the ZMP's

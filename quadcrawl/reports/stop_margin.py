@@ -52,7 +52,8 @@ def stop_cost_table(summary: dict[str, Any]) -> tuple[str, Table] | None:
     costs = summary.get("stop_constraint")
     if not costs:
         return None
-    rows = (_cost_row("plain (static margin only)", costs["plain"], costs["error"]),
+    kept = "ZMP" if summary.get("judged_margin") == "zmp" else "static"  # --zmp
+    rows = (_cost_row(f"plain ({kept} margin only)", costs["plain"], costs["error"]),
             _cost_row("stoppable (and the stop's)", costs["stoppable"], costs["error"]))
     walked = "stoppable" if summary["stoppable"] else "plain"
     text = (f"What the stop constraint costs (the design walks the {walked} sway): the "
