@@ -19,6 +19,7 @@ def _name(raw: str) -> str:
 
 
 def newest(report_path: str) -> dict[str, str]:
+    """Name -> version of every distribution in a ``pip --dry-run --report`` file."""
     with open(report_path, encoding="utf-8") as file:
         report = json.load(file)
     return {_name(item["metadata"]["name"]): item["metadata"]["version"]
@@ -26,6 +27,7 @@ def newest(report_path: str) -> dict[str, str]:
 
 
 def pinned(path: str) -> dict[str, str]:
+    """Name -> version of a constraints file of ``name==version`` lines."""
     versions = {}
     with open(path, encoding="utf-8") as file:
         for line in file:
@@ -37,6 +39,7 @@ def pinned(path: str) -> dict[str, str]:
 
 
 def main(report_path: str, pinned_path: str) -> int:
+    """Print the differences; 0: none, 1: some, 2: an input could not be read."""
     try:
         today, pins = newest(report_path), pinned(pinned_path)
     except (OSError, ValueError, KeyError) as error:
