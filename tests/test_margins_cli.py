@@ -136,10 +136,10 @@ def test_verdict_words_a_shortfall_as_below_and_never_shows_minus_zero():
 def test_the_stop_margin_is_printed_beside_the_static_one_with_its_cost(tmp_path, capsys):
     design = tmp_path / "stoppable.toml"
     design.write_text("[stability]\nstoppable = true\n")
-    code, out, _ = _run(capsys, "--design", str(design), "--out", str(tmp_path / "json"),
-                        "--json", *FAST)
+    code, out, _ = _run(capsys, "--design", str(design), "--out", str(tmp_path / "text"),
+                        *FAST)  # one run (two sway optimisations): its text and its file
     assert code == 0
-    summary = json.loads(out)
+    summary = json.loads((tmp_path / "text" / "margins.json").read_text())
     required = summary["required_margin_m"]
     assert summary["stoppable"] is True and summary["braking_time_s"] == 0.3
     assert summary["min_stop_margin_m"] >= required - 1e-9
@@ -149,8 +149,6 @@ def test_the_stop_margin_is_printed_beside_the_static_one_with_its_cost(tmp_path
     assert costs["plain"]["min_static_margin_m"] >= required - 1e-9
     assert max(costs["stoppable"]["sway_amplitude_m"]) > max(costs["plain"]["sway_amplitude_m"])
     assert all(event["stop_margin_m"] >= required - 1e-9 for event in summary["events"])
-    code, out, _ = _run(capsys, "--design", str(design), "--out", str(tmp_path / "text"),
-                        *FAST)
     line = next(line for line in out.splitlines() if line.startswith("stop margin"))
     assert f"{1e3 * summary['min_stop_margin_m']:.1f} mm beside the static" in line
     assert "stoppable sway is" in line and "the plain one" in line
