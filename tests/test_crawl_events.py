@@ -11,6 +11,7 @@ from quadcrawl.control.crawl_events import (
     BRAKE_TIME,
     DEADLINE_STEP,
     SEARCH_STEPS,
+    advance_gait,
     touchdown_deadlines,
     triangle_margin,
 )
@@ -23,6 +24,7 @@ from quadcrawl.control.fpfc import (
     pack_inputs,
 )
 from quadcrawl.design import LEGS, load_design
+from quadcrawl.design.design import BRAKING_TIME
 from quadcrawl.design.loader import load_design as load_file
 from quadcrawl.errors import DesignError
 from quadcrawl.mathbackend.backend import NUMPY
@@ -227,3 +229,40 @@ def test_timing_and_the_new_fpfc_keys_are_checked(tmp_path):
         path.write_text(text, encoding="utf-8")
         with pytest.raises(DesignError, match=message):
             load_file(str(path))
+
+
+def brake_ramp(braking_time, dt=DT):
+    """Rates and gait-time speeds [1] of :func:`advance_gait` braking at full speed toward a
+    lift-off held for good (``event_timing``'s call: the lift-off's gait time with the flag
+    "allowed" off)."""
+    period, liftoff = 4.0, 2.0
+    old = {"gait_t": liftoff - 2.0 * braking_time, "gait_rate": 1.0, "stall": 0.0}
+    rates, speeds = [], []
+    for _ in range(int(4.0 * braking_time / dt)):
+        tau, rate, stall, _holding = advance_gait(NUMPY, [(liftoff, 0.0)], period, dt, old,
+                                                  braking_time)
+        assert tau < liftoff  # never passes the held lift-off
+        speeds.append(float(tau - old["gait_t"]) / dt)
+        old = {"gait_t": tau, "gait_rate": rate, "stall": stall}
+        rates.append(float(rate))
+    return np.asarray(rates), np.asarray(speeds)
+
+
+@pytest.mark.parametrize("braking_time", [0.2, BRAKING_TIME, 1.2])
+def test_a_held_liftoff_brakes_linearly_over_the_braking_time(braking_time):
+    """The stop is the key's: the rate falls from 1 to 0 at 1 / braking_time per second and
+    lasts braking_time (the old fixed 0.15 s braking distance cut a longer ramp short: at
+    1.0 s the rate fell to 0 in about 25 ms, and a shorter one followed ``left / 0.15``)."""
+    rates, speeds = brake_ramp(braking_time)
+    braking = np.flatnonzero(rates < 1.0)
+    stopped = rates < 1e-6  # then the rate creeps toward 0 with the gap left (halved a tick)
+    first, last = braking[0], int(np.argmax(stopped))
+    assert stopped[last:].all()
+    assert (last - first + 1) * DT == pytest.approx(braking_time, abs=2 * DT)
+    slope = np.diff(rates[first - 1:last + 1]) / DT
+    assert slope == pytest.approx(-1.0 / braking_time, rel=1e-4)
+    # the gait time moves at that rate (the old code's cap at half the gap left stopped it
+    # while the rate was still high); only in the ramp's last tenth, where the tick's
+    # discretisation leaves it half a tick of gait time short, does the cap take over
+    moving = rates > 0.1
+    assert np.abs(speeds - rates)[moving].max() < 3 * DT / braking_time

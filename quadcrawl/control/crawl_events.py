@@ -29,10 +29,13 @@ the body by up to 6 deg on the random terrains, errata S8). Written over the mat
 so it is in the generated C.
 
 The rate brakes smoothly: its target is :math:`\min(1, D / T_b)` with :math:`D` the gait
-time left to the nearest lift-off that is not yet allowed and :math:`T_b` =
-:data:`BRAKE_TIME`, and :math:`r` follows it at most :math:`1 / T_r` per second
-(:data:`RAMP_TIME`), so the commands never step; :math:`\tau` never passes a forbidden
-lift-off. The planned velocities are scaled by :math:`r` (the chain rule), so the rates
+time left to the nearest lift-off that is not yet allowed and :math:`T_b = T_r / 2`, and
+:math:`r` follows it at most :math:`1 / T_r` per second, :math:`T_r` the braking time
+(``stability.braking_time_s``, default :data:`RAMP_TIME`), so the commands never step;
+:math:`\tau` never passes a forbidden lift-off. A linear ramp from 1 to 0 in :math:`T_r`
+covers :math:`T_r / 2` of gait time, so a stop begun :math:`T_b` before the held event is
+that ramp (a fixed :math:`T_b` shorter than :math:`T_r / 2` would cut a longer ramp short:
+the gait time's step is capped at half the gap left). The planned velocities are scaled by :math:`r` (the chain rule), so the rates
 fed forward stay consistent with the commands.
 """
 
@@ -56,12 +59,14 @@ from quadcrawl.mathbackend.operations import (
     smaller,
 )
 
-#: Gait time before a held lift-off over which the rate brakes to zero [s].
-BRAKE_TIME = 0.15
 #: Time the rate takes at least to go from 0 to 1 or back [s]: the default of the braking
 #: time (``design.stability.braking_time``, which a stoppable body sway plans its stops
 #: with; the FPFC step passes the design's).
 RAMP_TIME = BRAKING_TIME
+#: Gait time before a held lift-off over which the rate brakes to zero [s], for the default
+#: braking time: half of it, the gait time a linear ramp from 1 to 0 covers (see
+#: :func:`brake_distance`).
+BRAKE_TIME = RAMP_TIME / 2
 #: The gait time left [s] that counts as "no lift-off to wait for".
 FAR = 1.0e3
 #: Time step [s] over which :func:`touchdown_deadlines` samples the plan.
@@ -165,6 +170,11 @@ def touchdown_deadlines(gait: CrawlGait, com: Sequence[float], margin: float,
     return out
 
 
+def brake_distance(braking_time: float) -> float:
+    """Gait time [s] a linear ramp of the rate from 1 to 0 in ``braking_time`` [s] covers."""
+    return braking_time / 2
+
+
 def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: float, dt: Any,
                  old: dict[str, Any], ramp_time: float = RAMP_TIME
                  ) -> tuple[Any, Any, Any, Any]:
@@ -178,7 +188,8 @@ def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: fl
         period: The gait cycle [s].
         dt: The tick [s].
         old: The previous :data:`EVENT_STATE` entries.
-        ramp_time: Time the rate takes at least from 1 to 0 [s] (the braking time).
+        ramp_time: Time the rate takes at least from 1 to 0 [s] (the braking time); the
+            braking starts :func:`brake_distance` of gait time before a held event.
 
     Returns:
         ``(gait_t, gait_rate, stall, holding)``: the new state and the flag "the phase is
@@ -189,7 +200,7 @@ def advance_gait(m: MathBackend, events: Sequence[tuple[float, Any]], period: fl
     for when, allowed in events:
         until = m.fmod(m.fmod(when - tau, period) + period, period)  # in [0, period)
         left = select(m, allowed, left, smaller(m, left, until))
-    target = clip(m, left / BRAKE_TIME, 0.0, 1.0)
+    target = clip(m, left / brake_distance(ramp_time), 0.0, 1.0)
     step = dt / ramp_time
     new_rate = clip(m, target, rate - step, rate + step)
     new_rate = clip(m, new_rate, 0.0, 1.0)
