@@ -384,6 +384,24 @@ def test_slip_reflex_sets_the_swing_down_and_holds_the_gait(design, full, plain)
     assert run(without(full, "slip_reflex"), x, lost)[0][SI["LF_hole"]] == 0.0
 
 
+def test_slip_hold_brakes_over_the_designs_braking_time(design, full, plain):
+    """The slip reflex's hold ramps the rate over ``stability.braking_time_s``, the event
+    timing's ramp, not the default 0.3 s."""
+    t, x = _slipping(design, full, plain)
+    lost = on_plan(plain, design, t, forces=(0.0, 600.0, 600.0, 0.0))
+    slower = FpfcModel.from_design(load_design(overrides={"stability.braking_time_s": 0.5}),
+                                   gait=plain)
+    assert slower.braking_time == 0.5
+    rates = {}
+    for name, model in (("default", full), ("slower", slower)):
+        new, out = run(only(model, "events", "slip_reflex"), x, lost)
+        assert out[OI["stalled"]] == 1.0
+        rates[name] = new[SI["gait_rate"]]
+    assert rates["default"] == pytest.approx(1.0 - DT / RAMP_TIME)
+    assert rates["slower"] == pytest.approx(1.0 - DT / 0.5)
+    assert rates["slower"] > rates["default"]
+
+
 def test_slip_reflex_sees_a_sliding_stance_foot(design, full, plain):
     t, x = _slipping(design, full, plain)
     x[SI["RB_unloaded"]] = 0.0

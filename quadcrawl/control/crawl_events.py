@@ -35,8 +35,8 @@ time left to the nearest lift-off that is not yet allowed and :math:`T_b = T_r /
 :math:`\tau` never passes a forbidden lift-off. A linear ramp from 1 to 0 in :math:`T_r`
 covers :math:`T_r / 2` of gait time, so a stop begun :math:`T_b` before the held event is
 that ramp (a fixed :math:`T_b` shorter than :math:`T_r / 2` would cut a longer ramp short:
-the gait time's step is capped at half the gap left). The planned velocities are scaled by :math:`r` (the chain rule), so the rates
-fed forward stay consistent with the commands.
+the gait time's step is capped at half the gap left). The planned velocities are scaled
+by :math:`r` (the chain rule), so the rates fed forward stay consistent with the commands.
 """
 
 from __future__ import annotations

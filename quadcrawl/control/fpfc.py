@@ -70,7 +70,6 @@ from numpy.typing import ArrayLike, NDArray
 from quadcrawl.control.attitude import derived_lengths
 from quadcrawl.control.crawl_events import (
     EVENT_STATE,
-    RAMP_TIME,
     advance_gait,
     landed,
     level_xy,
@@ -892,15 +891,15 @@ def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
     timer), and *slides* when its measured foot :math:`p_j` (FK, body frame, ``feet``)
     is off its track by more than ``fpfc.slip_limit`` :math:`d_s`,
 
-    .. math:: (p_{j,x} - q_{j,x}(	au))^2 + (p_{j,y} - q_{j,y}(	au))^2 > d_s^2,
+    .. math:: (p_{j,x} - q_{j,x}(\tau))^2 + (p_{j,y} - q_{j,y}(\tau))^2 > d_s^2,
 
-    with :math:`q_j(	au)` the plan's foot at the gait time of the measurement (the
+    with :math:`q_j(\tau)` the plan's foot at the gait time of the measurement (the
     previous tick's): a foot latches on its track, which the plan carries back at the
     body's speed, so the track is where it latched (the leg lengths see a foot that
     moves against its leg, not a robot that slides on all four feet). The alarm
 
-    .. math:: A = igvee_j (\mathrm{lost}_j ee \mathrm{slides}_j)
-              \wedge igvee_i \mathrm{swing}_i
+    .. math:: A = \bigvee_j (\mathrm{lost}_j \vee \mathrm{slides}_j)
+              \wedge \bigvee_i \mathrm{swing}_i
 
     holds the gait (:func:`slip_hold`: the rate brakes at once, over the event timing's
     ramp, and ramps up again after) until the three stance feet carry load and keep their
@@ -929,19 +928,20 @@ def slip_reflex(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState,
     return {leg: both(alarm, flag(m, state.legs[leg].swing > FLAG_ON)) for leg in LEGS}, alarm
 
 
-def slip_hold(m: MathBackend, dt: Any, state: FpfcState, clock: GaitClock,
+def slip_hold(m: MathBackend, model: FpfcModel, dt: Any, state: FpfcState, clock: GaitClock,
               alarm: Any) -> GaitClock:
     r"""The gait hold of ``slip_reflex``: while the alarm lasts the rate brakes to 0.
 
     :math:`r \leftarrow \min(r_e, \max(r - \Delta t / T_r, 0))` and
-    :math:`	au \leftarrow 	au + \min(r\,\Delta t, 	au_e - 	au)`, with :math:`r_e`,
-    :math:`	au_e` the event timing's and :math:`T_r` its ramp
-    (:data:`~quadcrawl.control.crawl_events.RAMP_TIME`): the braking starts at once but
+    :math:`\tau \leftarrow \tau + \min(r\,\Delta t, \tau_e - \tau)`, with :math:`r_e`,
+    :math:`\tau_e` the event timing's and :math:`T_r` its ramp, the design's braking time
+    (``model.braking_time``, ``stability.braking_time_s``): the braking starts at once but
     takes the ramp, since a stop within the servo's 25 ms would shift the zero-moment
     point by about 0.3 m (COM height 0.9 m times 3.3 m/s^2 over gravity), the ramp's
     by 2.5 cm. The stall grows and the hold is flagged.
     """
-    braked = smaller(m, clock.rate, larger(m, state.gait_rate - dt / RAMP_TIME, 0.0))
+    braked = smaller(m, clock.rate,
+                     larger(m, state.gait_rate - dt / model.braking_time, 0.0))
     time = state.gait_t + smaller(m, braked * dt, clock.time - state.gait_t)
     return GaitClock(select(m, alarm, time, clock.time), select(m, alarm, braked, clock.rate),
                      select(m, alarm, state.stall + dt, clock.stall),
@@ -1099,7 +1099,7 @@ def fpfc_step(m: MathBackend, model: FpfcModel, state: Sequence[Any],
     if model.runs("slip_reflex") and body_feet is not None:
         down, alarm = slip_reflex(m, model, dt, s, u, body_feet)
         if model.timing == "events" and model.runs("events"):
-            clock = slip_hold(m, dt, s, clock, alarm)
+            clock = slip_hold(m, model, dt, s, clock, alarm)
     grounds = {leg: s.legs[leg].ground for leg in LEGS}
     height, height_rate = (follow_body_height(m, model, s.body_height, grounds, dt, use_contact)
                            if model.runs("body_height") else (None, None))
