@@ -77,10 +77,33 @@ def test_design_is_frozen(design):
         ("[hips]\nRF = [0.6, 0.3, 0.0]\n", "hips.RF", "coincides with hips.LF"),
         ("[hips]\nRB = [0.6, 0.3, 0.0005]\n", "hips.RB", "at least 1 mm from the others"),
         # the stoppable sway's keys (issue 21.4)
+        # the braking time the event crawl can honour: the servo's 25 ms to twice the swing
+        # (one message for every refusal, with its range)
         ("[stability]\nbraking_time_s = 0.0\n", "stability.braking_time_s",
-         "expected a positive value in s, got 0.0"),
+         "expected a braking time in s in [0.025, 1.2] (at least the cylinders' servo time "
+         "constant 1 / hydraulics.bandwidth_per_s, at most twice the swing"),
         ("[stability]\nbraking_time_s = -0.3\n", "stability.braking_time_s",
-         "expected a positive value in s, got -0.3"),
+         "in [0.025, 1.2] (at least the cylinders' servo time constant"),
+        ("[stability]\nbraking_time_s = 0.0005\n", "stability.braking_time_s",
+         "in [0.025, 1.2] (at least the cylinders' servo time constant"),
+        ("[stability]\nbraking_time_s = 0.02\n", "stability.braking_time_s",
+         "in [0.025, 1.2]"),
+        ("[stability]\nbraking_time_s = 1.25\n", "stability.braking_time_s",
+         "in [0.025, 1.2]"),
+        ("[stability]\nbraking_time_s = 1e9\n", "stability.braking_time_s",
+         "in [0.025, 1.2]"),
+        ("[stability]\nbraking_time_s = inf\n", "stability.braking_time_s",
+         "expected a finite number, got inf"),
+        ("[stability]\nbraking_time_s = 0.3\n[hydraulics]\nbandwidth_per_s = 2.5\n",
+         "stability.braking_time_s", "in [0.4, 1.2]"),  # a slower servo
+        ("[stability]\nbraking_time_s = 0.5\n[gait]\nperiod_s = 1.0\n",
+         "stability.braking_time_s", "in [0.025, 0.3]"),  # a shorter swing
+        ("[gait]\nduty_factor = 0.998\n", "stability.braking_time_s",
+         "no braking time fits this design: expected one in [0.025, 0.016]"),
+        ("[stability]\nstoppable = true\nsway = false\n", "stability.stoppable",
+         "applies to the body sway; set stability.sway = true"),
+        ("[stability]\nstoppable = true\n[gait]\ntiming = \"clock\"\n",
+         "stability.stoppable", 'with gait.timing = "clock" the gait never stops'),
         ("[stability]\nbraking_time_s = \"fast\"\n", "stability.braking_time_s", "fast"),
         ("[stability]\nstoppable = 1\n", "stability.stoppable", "expected true or false"),
         ('[stability]\nstoppable = "yes"\n', "stability.stoppable", "expected true or false"),

@@ -90,6 +90,25 @@ FPFC_REFLEX_KEYS: tuple[str, ...] = ("edge_lag", "slip_limit", "slip_delay", "se
 #: Default ``stability.braking_time`` [s]: the event crawl's rate ramp from 1 to 0, which
 #: the touch-down deadlines and a stoppable body sway plan their stops with.
 BRAKING_TIME = 0.3
+#: What bounds ``stability.braking_time_s``, said after its range in a refusal.
+BRAKING_TIME_BOUNDS = ("(at least the cylinders' servo time constant 1 / "
+                       "hydraulics.bandwidth_per_s, at most twice the swing, "
+                       "2 (1 - gait.duty_factor) gait.period_s)")
+
+
+def braking_time_range(gait: Gait, hydraulics: Hydraulics) -> tuple[float, float]:
+    """The braking times [s] the event crawl can honour: ``(shortest, longest)``.
+
+    Shortest: the servo's time constant ``1 / hydraulics.bandwidth`` (25 ms for the
+    reference): the cylinders cannot follow a faster ramp, and a stop that short shifts
+    the zero-moment point by about 0.3 m at the reference's speed. Longest: twice the
+    swing, ``2 (1 - duty) period`` (1.2 s for the reference's 0.6 s swing): a linear ramp
+    of ``T`` covers ``T / 2`` of gait time, and a swing's touch-down deadline, which is
+    held until the foot lands, lies at least a swing after its lift-off; a longer ramp
+    would begin before that lift-off, so the gait would brake from the lift-off of every
+    swing on, not only on a late touch-down.
+    """
+    return 1.0 / hydraulics.bandwidth, 2.0 * (1.0 - gait.duty_factor) * gait.period
 #: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
 GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: Servo models of the simulation (``hydraulics.servo``): the ideal velocity servo, or the
@@ -425,17 +444,21 @@ class Stability:
         required_margin: Smallest static stability margin the body sway must keep [m].
         sway: Whether plans use a body-sway trajectory (see the margins tools).
         braking_time: Time a stop of the controller takes to brake the body from the
-            plan's speed to rest [s] (> 0): the event crawl's rate ramp and the
-            touch-down deadlines of the FPFC step, and the stop a stoppable sway plans.
+            plan's speed to rest [s]: the event crawl's rate ramp and the touch-down
+            deadlines of the FPFC step, and the stop a stoppable sway plans; in
+            :func:`braking_time_range` (the loader checks it).
         stoppable: Whether the body sway also keeps the zero-moment point of such a stop,
             begun at any instant, ``required_margin`` inside the support of the feet that
-            stay (``False``: the plain sway, the static margin alone).
+            stay (``False``: the plain sway, the static margin alone). Only with
+            ``sway`` and ``gait.timing = "events"`` (the loader checks it).
     """
 
     required_margin: float = field(metadata=_meta(None, NonNegative("m")))
     sway: bool = field(metadata=_meta(None, Bool()))
-    braking_time: float = field(default=BRAKING_TIME,
-                                metadata=_meta("braking_time_s", Positive("s")))
+    # any finite number here: its range depends on the gait and the servo, so the loader
+    # checks it (braking_time_range), with one message for every refusal
+    braking_time: float = field(default=BRAKING_TIME, metadata=_meta("braking_time_s", InRange(
+        -math.inf, math.inf, what="a braking time in s", unit="s")))
     stoppable: bool = field(default=False, metadata=_meta(None, Bool()))
 
 

@@ -25,12 +25,14 @@ from typing import Any
 
 from quadcrawl import schema
 from quadcrawl.design.design import (
+    BRAKING_TIME_BOUNDS,
     LEGS,
     Cylinder,
     Cylinders,
     Design,
     LegGeometry,
     LegOverride,
+    braking_time_range,
 )
 from quadcrawl.errors import DesignError
 from quadcrawl.schema import Internal, describe, located, table_keys, unknown_key
@@ -194,6 +196,7 @@ def design_from_dict(data: dict[str, Any], source: str) -> Design:
     _check_cylinders(design, source)
     _check_supply(design, source)
     _check_hips(design, source)
+    _check_stability(design, source)
     return design
 
 
@@ -212,6 +215,31 @@ def _check_hips(design: Design, source: str) -> None:
                     f"coincides with hips.{other} = {list(hips.of(other))} m (expected every "
                     f"leg's hip at least {1e3 * HIP_SEPARATION:g} mm from the others, got "
                     f"{1e3 * gap:.3g} mm)", source, f"hips.{leg}")
+
+
+def _check_stability(design: Design, source: str) -> None:
+    """A braking time the event crawl can honour; a stoppable sway only where it acts."""
+    shortest, longest = braking_time_range(design.gait, design.hydraulics)
+    key = "stability.braking_time_s"
+    value = design.stability.braking_time
+    if shortest > longest:
+        raise DesignError(
+            f"no braking time fits this design: expected one in [{shortest:g}, {longest:g}] "
+            f"s {BRAKING_TIME_BOUNDS}, an empty range, got {describe(value)} (raise "
+            "hydraulics.bandwidth_per_s, or lengthen the swing: a lower gait.duty_factor or a "
+            "longer gait.period_s)", source, key)
+    located(schema.InRange(shortest, longest, "[]", what="a braking time in s",
+                           note=BRAKING_TIME_BOUNDS, unit="s"), value, DesignError, source, key)
+    if not design.stability.stoppable:
+        return
+    if not design.stability.sway:
+        raise DesignError("applies to the body sway; set stability.sway = true (or "
+                          "stability.stoppable = false)", source, "stability.stoppable")
+    if design.gait.timing == "clock":
+        raise DesignError(
+            'plans a stop of the event crawl, and with gait.timing = "clock" the gait never '
+            'stops; set gait.timing = "events" (or stability.stoppable = false)', source,
+            "stability.stoppable")
 
 
 def _check_supply(design: Design, source: str) -> None:
