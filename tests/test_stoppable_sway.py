@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull
 
 from quadcrawl.constants import GRAVITY
 from quadcrawl.design import LEGS, load_design
-from quadcrawl.errors import TrajectoryError
+from quadcrawl.errors import NoSwayError, TrajectoryError
 from quadcrawl.gait.crawl import CrawlGait
 from quadcrawl.model.mass_model import robot_model
 from quadcrawl.stability.design_gait import design_gait, gait_margins, plan_sway
@@ -114,6 +114,22 @@ def test_the_plain_sway_fails_the_stop_check(design):
     assert gait_margins(design, plain).static.min() >= required - BETWEEN_SAMPLES
     _, margins = stop_margins_by_hand(design, plain)
     assert margins.min() < required - 0.02  # about -8 mm against the required 50 mm
+
+
+def test_an_impossible_stop_is_named_as_the_cause():
+    """A stop too hard for any sway (the shortest braking time the loader allows, 25 ms)
+    says the stop is what fails and names its keys, not the plain sway's remedies (the
+    plain sway exists: the duty factor, the knots and the margin are not the cause)."""
+    design = load_design(overrides={"stability.stoppable": True,
+                                    "stability.braking_time_s": 0.025})
+    plan_sway(design, stoppable=False)  # the plain sway exists
+    with pytest.raises(NoSwayError) as info:
+        plan_sway(design)
+    message = str(info.value)
+    assert "zero-moment point of a stop in 0.025 s" in message
+    assert "lengthen stability.braking_time_s" in message
+    assert "stability.stoppable = false" in message
+    assert "raise the duty factor" not in message
 
 
 @pytest.mark.parametrize("overrides", [

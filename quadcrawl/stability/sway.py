@@ -387,6 +387,23 @@ def _com_offsets(values: ArrayLike, count: int) -> Array:
     return np.array(offsets[:, :2])
 
 
+def _stop_check(design: Design, schedule: SupportSchedule, base: Array, required: float,
+                tightening: float, knots: int, longitudinal: bool,
+                bounds: tuple[float, float], weight: float, levers: Array | None,
+                status: str) -> None:
+    """Raise NoSwayError naming the stop when the plain sway (without it) exists."""
+    if isinstance(_solve(schedule, base, required + tightening, knots, longitudinal, bounds,
+                         weight, levers), str):
+        return  # the plain sway fails too: its own diagnosis
+    raise NoSwayError(
+        f"no smooth periodic body sway ({knots} control points per axis"
+        f"{'' if longitudinal else ', lateral only'}) keeps the zero-moment point of a stop "
+        f"in {design.stability.braking_time:g} s (stability.braking_time_s) "
+        f"{required:.4g} m inside the feet that stay (IPOPT: {status}), although the plain "
+        "sway keeps the static margin: the stop is what cannot be kept; lengthen "
+        "stability.braking_time_s (a gentler stop) or set stability.stoppable = false")
+
+
 def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayLike,
                   required_margin: float | None = None, *, knots: int = DEFAULT_KNOTS,
                   longitudinal: bool = True,
@@ -455,6 +472,9 @@ def optimise_sway(design: Design, schedule: SupportSchedule, com_offsets: ArrayL
         result = _solve(schedule, base, required + tightening, int(knots), longitudinal, box,
                         acceleration_weight, levers, stopping)
         if isinstance(result, str):
+            if stopping is not None:
+                _stop_check(design, schedule, base, required, tightening, int(knots),
+                            longitudinal, box, acceleration_weight, levers, result)
             _instant_check(schedule, base, box, required, tightening)
             raise NoSwayError(
                 f"no smooth periodic body sway ({knots} control points per axis"
