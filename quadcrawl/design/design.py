@@ -109,6 +109,8 @@ def braking_time_range(gait: Gait, hydraulics: Hydraulics) -> tuple[float, float
     swing on, not only on a late touch-down.
     """
     return 1.0 / hydraulics.bandwidth, 2.0 * (1.0 - gait.duty_factor) * gait.period
+
+
 #: Gait timings (``gait.timing``): lift-offs wait for support events, or follow the clock.
 GAIT_TIMINGS: tuple[str, ...] = ("events", "clock")
 #: Servo models of the simulation (``hydraulics.servo``): the ideal velocity servo, or the
