@@ -164,3 +164,11 @@ def test_the_sequence_is_read_in_any_case_as_on_the_command_line(tmp_path):
     assert load_design(path).gait.sequence == ("LF", "RB", "RF", "LB")
     with pytest.raises(DesignError, match="permutation"):
         load_design(write(tmp_path, "[gait]\nsequence = ['lf', 'LF', 'RF', 'RB']\n"))
+
+
+def test_a_short_period_names_the_default_braking_time_it_outgrew(tmp_path):
+    """The design set only the period; the refusal says the 0.3 s is the reference's."""
+    with pytest.raises(DesignError, match=r"reference's 0.3 s does not fit this design's gait: "
+                                          r"expected a braking time in s in \[0.025, 0.24\]"):
+        load_design(write(tmp_path, "[gait]\nperiod_s = 0.8\n"))
+    load_design(write(tmp_path, "[gait]\nperiod_s = 0.8\n[stability]\nbraking_time_s = 0.2\n"))

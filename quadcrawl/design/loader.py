@@ -25,6 +25,7 @@ from typing import Any
 
 from quadcrawl import schema
 from quadcrawl.design.design import (
+    BRAKING_TIME,
     BRAKING_TIME_BOUNDS,
     LEGS,
     Cylinder,
@@ -228,6 +229,11 @@ def _check_stability(design: Design, source: str) -> None:
             f"s {BRAKING_TIME_BOUNDS}, an empty range, got {describe(value)} (raise "
             "hydraulics.bandwidth_per_s, or lengthen the swing: a lower gait.duty_factor or a "
             "longer gait.period_s)", source, key)
+    if value == BRAKING_TIME and not shortest <= value <= longest:  # the default, unsaid
+        raise DesignError(
+            f"the reference's {BRAKING_TIME:g} s does not fit this design's gait: expected a "
+            f"braking time in s in [{shortest:g}, {longest:g}] {BRAKING_TIME_BOUNDS}; set "
+            f"{key} in that range", source, key)
     located(schema.InRange(shortest, longest, "[]", what="a braking time in s",
                            note=BRAKING_TIME_BOUNDS, unit="s"), value, DesignError, source, key)
     if not design.stability.stoppable:
