@@ -15,6 +15,15 @@ from quadcrawl.design.design import (
     Legs,
 )
 
+#: Keys added after designs were hashed, as ``(table, field, value before the key)``: each
+#: counts only off that value, so a design that does not use it keeps its hash.
+_COUNTED_OFF_BEFORE: tuple[tuple[str, str, object], ...] = (
+    *(("fpfc", key, next(f.default for f in dataclasses.fields(Fpfc) if f.name == key))
+      for key in FPFC_REFLEX_KEYS),
+    ("stability", "braking_time", BRAKING_TIME),
+    ("stability", "stoppable", False),
+)
+
 
 def design_digest(design: Design) -> str:
     """Hash of every value of a design (its source excluded): ``sha256:<16 hex>``.
@@ -37,15 +46,10 @@ def design_digest(design: Design) -> str:
     values.pop("feet", None)
     if design.fpfc.extensions == FPFC_UNHASHED_EXTENSIONS:
         values["fpfc"].pop("extensions")
-    defaults = {item.name: item.default for item in dataclasses.fields(Fpfc)}
-    for key in FPFC_REFLEX_KEYS:
-        if getattr(design.fpfc, key) == defaults[key]:
-            values["fpfc"].pop(key)
     if design.legs == Legs(mirror_left=False, hind="same"):
         values.pop("legs")
-    if design.stability.braking_time == BRAKING_TIME:
-        values["stability"].pop("braking_time")
-    if not design.stability.stoppable:
-        values["stability"].pop("stoppable")
+    for table, key, before in _COUNTED_OFF_BEFORE:
+        if getattr(getattr(design, table), key) == before:
+            values[table].pop(key)
     text = json.dumps(values, sort_keys=True, default=repr)
     return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
