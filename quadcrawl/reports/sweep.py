@@ -416,10 +416,10 @@ def metrics_figure(study: Study, runs: list[Run], note: str = "") -> bytes:
     for ax in list(axes.flat)[len(names):]:
         ax.set_visible(False)
     failed = sum(r.status == "error" for r in runs)
-    fig.suptitle(f"{study.name}{note}: metrics per controller ({len(runs) - failed} runs"
+    fig.suptitle(f"{study.name}{note}:\nmetrics per controller ({len(runs) - failed} runs"
                  + (f", {failed} failed not shown" if failed else "")
                  + f"; x = fell; dotted = {study.tilt_limit_deg:g} deg)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.55 / fig.get_figheight()))  # the title
     return png_bytes(fig, f"metric distributions per controller{note}")
 
 
@@ -450,7 +450,7 @@ def terrain_figure(study: Study, runs: list[Run], note: str = "") -> bytes:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     failed = sum(r.status == "error" for r in runs)
-    ax.set_title(f"{study.name}{note}: peak tilt per terrain (max of |pitch|, |roll| peaks)"
+    ax.set_title(f"{study.name}{note}:\npeak tilt per terrain (max of |pitch|, |roll| peaks)"
                  + (f"; {failed} failed run(s) not shown" if failed else ""), fontsize=10)
     fig.tight_layout()
     return png_bytes(fig, f"peak tilt per terrain{note}")
@@ -520,7 +520,7 @@ def effect_figure(study: Study, runs: list[Run], path: str, note: str = "") -> b
     if labels is not None:
         bottom.set_xticks(range(len(labels)), labels, fontsize=7, rotation=20)
     binned = "; random draws binned by quantile" if parameter.random else ""
-    top.set_title(f"{study.name}{note}: effect of {path} (x = fell{binned})", fontsize=10)
+    top.set_title(f"{study.name}{note}:\neffect of {path} (x = fell{binned})", fontsize=10)
     fig.tight_layout()
     return png_bytes(fig, f"effect of {path}{note}")
 
